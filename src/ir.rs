@@ -1,0 +1,263 @@
+//! The scenario IR: one fully elaborated instance of a scenario, every value
+//! in SI units (metres, seconds, watts, joules, radians, linear ratios).
+//! It is what `dlrc compile` emits and what the model builds a problem
+//! instance from. Indices are 0-based here (the language is 1-based).
+
+use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
+
+/// The IR format tag; bumped when the IR changes incompatibly.
+pub const IR_FORMAT: &str = "dlrc-ir/1";
+
+/// Standard gravity (m/s^2), to turn a mass into a weight.
+pub const STANDARD_GRAVITY: f64 = 9.806_65;
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct ScenarioIr {
+    pub format: String,
+    /// The scenario's name.
+    pub scenario: String,
+    /// The instance's name within the scenario (`fleet.uavs=3`); empty when
+    /// the scenario has no sweep.
+    pub instance: String,
+    /// The swept values that define this instance.
+    pub sweep: Vec<SweepPoint>,
+    /// The master seed: every random stream not seeded explicitly derives from it.
+    pub seed: u64,
+    pub description: String,
+    pub corridor: Corridor,
+    pub devices: Devices,
+    pub channel: Channel,
+    pub fleet: Fleet,
+    pub isac: Isac,
+    pub objective: Objective,
+    pub solver: Solver,
+}
+
+impl ScenarioIr {
+    /// A file-system friendly name of the instance (`uavs-3`), or `""`.
+    pub fn instance_dir(&self) -> String {
+        self.sweep
+            .iter()
+            .map(|p| {
+                let short = p.parameter.rsplit('.').next().unwrap_or(&p.parameter);
+                let v: String = p
+                    .display
+                    .chars()
+                    .filter_map(|c| match c {
+                        ' ' => None,
+                        c if c.is_ascii_alphanumeric() || c == '.' || c == '-' => Some(c),
+                        _ => Some('_'),
+                    })
+                    .collect();
+                format!("{short}-{v}")
+            })
+            .collect::<Vec<_>>()
+            .join("_")
+    }
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct SweepPoint {
+    /// Where the sweep stands (`fleet.uavs`).
+    pub parameter: String,
+    /// The value in SI units (linear for dB).
+    pub value: f64,
+    /// The value as written (`8 dB`, `3`).
+    pub display: String,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Corridor {
+    /// Width (x) and height (y) of the area, from the origin.
+    pub area_m: [f64; 2],
+    pub towers: Towers,
+    pub lines: Lines,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub enum Towers {
+    /// Towers at the given ground positions.
+    Explicit { positions_m: Vec<[f64; 2]> },
+    /// `count` towers evenly spaced (by arc length) along a polyline, each
+    /// displaced by a uniform offset in `[-jitter, jitter]` on both axes.
+    Along {
+        count: u32,
+        polyline_m: Vec<[f64; 2]>,
+        jitter_m: f64,
+        seed: u64,
+    },
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub enum Lines {
+    /// A line between each pair of consecutive towers.
+    Chain,
+    /// Lines between the given tower pairs (0-based).
+    Explicit { pairs: Vec<[u32; 2]> },
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Devices {
+    pub placement: Placement,
+    pub tx_power_w: f64,
+    pub noise_w: f64,
+    /// The MD-UAV uplink SINR threshold (linear).
+    pub sinr_threshold: f64,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub enum Placement {
+    Explicit {
+        positions_m: Vec<[f64; 3]>,
+    },
+    /// `count` devices placed uniformly along the lines (by length), each
+    /// offset laterally by up to `within_m`, at a uniform height in `height_m`.
+    NearLines {
+        count: u32,
+        within_m: f64,
+        height_m: [f64; 2],
+        seed: u64,
+    },
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Channel {
+    /// The named environment the LoS parameters came from, if any.
+    pub environment: Option<String>,
+    /// Al-Hourani's `a` (the paper's C), elevation angle in degrees.
+    pub los_a: f64,
+    /// Al-Hourani's `b` (the paper's D), per degree.
+    pub los_b: f64,
+    /// When set, the LoS probability is this constant instead of eq. 3.
+    pub los_probability: Option<f64>,
+    /// kappa: NLoS amplitude attenuation.
+    pub nlos_attenuation: f64,
+    /// beta: power gain at the 1 m reference distance (linear).
+    pub reference_gain: f64,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct RotaryWing {
+    pub name: String,
+    /// W: aircraft weight (N), payload excluded.
+    pub weight_n: f64,
+    pub air_density_kg_m3: f64,
+    pub rotor_radius_m: f64,
+    pub disc_area_m2: f64,
+    pub blade_angular_velocity_rad_s: f64,
+    pub solidity: f64,
+    pub fuselage_area_m2: f64,
+    /// k: incremental correction to induced power.
+    pub induced_correction: f64,
+    /// delta: profile drag coefficient.
+    pub profile_drag: f64,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Fleet {
+    pub uavs: u32,
+    pub model: RotaryWing,
+    /// Extra payload mass (kg) that adds its weight to W.
+    pub payload_kg: f64,
+    /// Constant extra power drawn all the time (W).
+    pub circuit_power_w: f64,
+    pub altitude_m: f64,
+    pub speed_m_s: f64,
+    pub start_m: [f64; 2],
+    pub goal_m: [f64; 2],
+    pub safe_distance_m: f64,
+    /// L: ULA elements.
+    pub antennas: u32,
+    pub battery_j: f64,
+    /// Number of discrete headings (evenly spaced from 0 rad).
+    pub headings: u32,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub enum Links {
+    /// UAV m sends to UAV m+1.
+    Chain,
+    /// Directed links (from, to), 0-based.
+    Explicit { edges: Vec<[u32; 2]> },
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub enum Receiver {
+    /// f = 1_L / sqrt(L).
+    Uniform,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Isac {
+    pub links: Links,
+    /// Resolved directed links (0-based), for convenience.
+    pub edges: Vec<[u32; 2]>,
+    /// gamma_th^U (linear).
+    pub sinr_threshold: f64,
+    pub noise_w: f64,
+    pub max_power_w: f64,
+    pub sense_angles_rad: Vec<f64>,
+    /// Gamma: beampattern gain threshold, in watts of a^H R a.
+    pub beampattern_threshold_w: f64,
+    /// Rician K (linear).
+    pub rician_k: f64,
+    pub receiver: Receiver,
+    /// beta for inter-UAV links (linear).
+    pub reference_gain: f64,
+    /// Seed of the per-link, per-slot NLoS draws.
+    pub seed: u64,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Objective {
+    pub minimize: String,
+    pub horizon_s: f64,
+    pub slot_s: f64,
+    pub slots: u32,
+    /// The mission must end (every UAV at the goal) within this time.
+    pub mission_budget_s: f64,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(untagged)]
+pub enum OptionValue {
+    Int(i64),
+    Float(f64),
+    Text(String),
+}
+
+impl OptionValue {
+    pub fn as_f64(&self) -> f64 {
+        match self {
+            OptionValue::Int(i) => *i as f64,
+            OptionValue::Float(f) => *f,
+            OptionValue::Text(_) => f64::NAN,
+        }
+    }
+    pub fn as_str(&self) -> &str {
+        match self {
+            OptionValue::Text(s) => s,
+            _ => "",
+        }
+    }
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct LowerLayer {
+    /// `reduced` (the exact small form) or `full` (the L x L SDR).
+    pub form: String,
+    pub tolerance: f64,
+    pub max_iterations: u32,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Solver {
+    /// The method `dlrc solve` runs when none is named.
+    pub method: String,
+    /// The methods a comparison runs.
+    pub compare: Vec<String>,
+    /// Options of every method, defaults filled in.
+    pub options: BTreeMap<String, BTreeMap<String, OptionValue>>,
+    pub lower: LowerLayer,
+}

@@ -1,0 +1,13 @@
+//! dlrc: a declarative scenario compiler and optimizer for UAV data
+//! collection along power-line corridors under ISAC QoS guarantees.
+//!
+//! The library is the pure core: it never touches files or terminals
+//! (see ARCHITECTURE.md). Start with [`compile`] (source to [`ir::ScenarioIr`]).
+
+pub mod diag;
+pub mod ir;
+pub mod sema;
+pub mod source;
+pub mod syntax;
+
+pub use sema::{CompileOutput, Override, compile, compile_source};

@@ -1,0 +1,289 @@
+//! The upper-layer methods a scenario may name, and their options with the
+//! documented defaults (docs/defaults.md lists the same table).
+
+use super::units::Dim;
+
+/// The kind and range of an option value.
+#[derive(Clone, Copy, Debug)]
+pub enum OptKind {
+    Int { min: i64, max: i64 },
+    Float { min: f64, max: f64 },
+    Quantity { dim: Dim, min: f64, max: f64 },
+    Symbol(&'static [&'static str]),
+}
+
+#[derive(Clone, Copy, Debug)]
+pub enum OptDefault {
+    Int(i64),
+    Float(f64),
+    Symbol(&'static str),
+}
+
+#[derive(Clone, Copy, Debug)]
+pub struct OptSpec {
+    pub name: &'static str,
+    pub kind: OptKind,
+    pub default: OptDefault,
+    pub doc: &'static str,
+}
+
+#[derive(Clone, Copy, Debug)]
+pub struct MethodSpec {
+    pub name: &'static str,
+    pub aliases: &'static [&'static str],
+    /// Keeps the inter-UAV links (checks ISAC every slot)?
+    pub connected: bool,
+    pub doc: &'static str,
+    pub options: &'static [OptSpec],
+}
+
+const fn int(name: &'static str, d: i64, min: i64, max: i64, doc: &'static str) -> OptSpec {
+    OptSpec {
+        name,
+        kind: OptKind::Int { min, max },
+        default: OptDefault::Int(d),
+        doc,
+    }
+}
+const fn float(name: &'static str, d: f64, min: f64, max: f64, doc: &'static str) -> OptSpec {
+    OptSpec {
+        name,
+        kind: OptKind::Float { min, max },
+        default: OptDefault::Float(d),
+        doc,
+    }
+}
+const fn qty(
+    name: &'static str,
+    dim: Dim,
+    d: f64,
+    min: f64,
+    max: f64,
+    doc: &'static str,
+) -> OptSpec {
+    OptSpec {
+        name,
+        kind: OptKind::Quantity { dim, min, max },
+        default: OptDefault::Float(d),
+        doc,
+    }
+}
+const fn sym(
+    name: &'static str,
+    d: &'static str,
+    allowed: &'static [&'static str],
+    doc: &'static str,
+) -> OptSpec {
+    OptSpec {
+        name,
+        kind: OptKind::Symbol(allowed),
+        default: OptDefault::Symbol(d),
+        doc,
+    }
+}
+
+const MAPPO_OPTIONS: &[OptSpec] = &[
+    int("episodes", 2000, 1, 10_000_000, "training episodes"),
+    int("envs", 8, 1, 4096, "environments stepped together"),
+    int(
+        "hidden",
+        256,
+        1,
+        65_536,
+        "hidden layer width (paper Table I)",
+    ),
+    float(
+        "actor_lr",
+        1e-4,
+        0.0,
+        1.0,
+        "actor learning rate (paper Table I)",
+    ),
+    float(
+        "critic_lr",
+        3e-4,
+        0.0,
+        1.0,
+        "critic learning rate (paper Table I)",
+    ),
+    float(
+        "entropy",
+        0.01,
+        0.0,
+        10.0,
+        "entropy coefficient (paper Table I)",
+    ),
+    int(
+        "minibatch",
+        256,
+        1,
+        1 << 24,
+        "minibatch size (paper Table I)",
+    ),
+    int("epochs", 5, 1, 1000, "PPO epochs per update"),
+    float("clip", 0.2, 0.0, 1.0, "PPO clip ratio (paper Table I)"),
+    float("gae_lambda", 0.95, 0.0, 1.0, "GAE lambda (paper Table I)"),
+    float(
+        "discount",
+        0.99,
+        0.0,
+        1.0,
+        "discount factor eta (paper Table I)",
+    ),
+];
+
+const DRL_SC_OPTIONS: &[OptSpec] = &[
+    int("episodes", 2000, 1, 10_000_000, "training episodes"),
+    int("envs", 8, 1, 4096, "environments stepped together"),
+    int("hidden", 256, 1, 65_536, "hidden layer width"),
+    float("actor_lr", 1e-4, 0.0, 1.0, "actor learning rate"),
+    float("critic_lr", 3e-4, 0.0, 1.0, "critic learning rate"),
+    float("entropy", 0.01, 0.0, 10.0, "entropy coefficient"),
+    int("minibatch", 256, 1, 1 << 24, "minibatch size"),
+    int("epochs", 5, 1, 1000, "PPO epochs per update"),
+    float("clip", 0.2, 0.0, 1.0, "PPO clip ratio"),
+    float("gae_lambda", 0.95, 0.0, 1.0, "GAE lambda"),
+    float("discount", 0.99, 0.0, 1.0, "discount factor"),
+    qty(
+        "radar_power",
+        Dim::POWER,
+        2.0,
+        0.0,
+        1e4,
+        "circuit power of the separate radar (paper: 2 W)",
+    ),
+    qty(
+        "radar_mass",
+        Dim::MASS,
+        0.2,
+        0.0,
+        100.0,
+        "payload mass of the separate radar (a documented guess)",
+    ),
+];
+
+/// Every method, in a fixed order.
+pub const METHODS: &[MethodSpec] = &[
+    MethodSpec {
+        name: "greedy-offline",
+        aliases: &[],
+        connected: false,
+        doc: "plans each UAV's device order up front, then flies it (paper baseline, disconnected)",
+        options: &[sym(
+            "split",
+            "contiguous",
+            &["contiguous", "nearest"],
+            "how devices are shared among UAVs: contiguous groups along the start-goal axis, or nearest route",
+        )],
+    },
+    MethodSpec {
+        name: "greedy-online",
+        aliases: &[],
+        connected: true,
+        doc: "decides slot by slot, checking the ISAC links before each move (paper baseline, connected)",
+        options: &[int(
+            "headings_tried",
+            8,
+            1,
+            360,
+            "alternative headings tried when a move would break a link",
+        )],
+    },
+    MethodSpec {
+        name: "pso",
+        aliases: &["pso-offline"],
+        connected: false,
+        doc: "particle swarm over assignment, order and pass points (paper baseline, disconnected)",
+        options: &[
+            int("particles", 40, 2, 100_000, "swarm size"),
+            int("iterations", 150, 1, 1_000_000, "iterations"),
+            float("inertia", 0.72, 0.0, 2.0, "inertia weight"),
+            float(
+                "cognitive",
+                1.49,
+                0.0,
+                10.0,
+                "pull towards a particle's own best",
+            ),
+            float("social", 1.49, 0.0, 10.0, "pull towards the swarm's best"),
+            qty(
+                "miss_penalty",
+                Dim::ENERGY,
+                1e5,
+                0.0,
+                1e15,
+                "fitness penalty per missed device",
+            ),
+        ],
+    },
+    MethodSpec {
+        name: "ga",
+        aliases: &["ga-offline"],
+        connected: false,
+        doc: "genetic algorithm with permutation encoding and a UAV split (paper baseline, disconnected)",
+        options: &[
+            int("population", 60, 2, 100_000, "population size"),
+            int("generations", 150, 1, 1_000_000, "generations"),
+            float("crossover", 0.9, 0.0, 1.0, "order-crossover probability"),
+            float("mutation", 0.2, 0.0, 1.0, "mutation probability"),
+            int("tournament", 3, 1, 1000, "tournament size"),
+            int("elite", 2, 0, 1000, "individuals copied unchanged"),
+            qty(
+                "miss_penalty",
+                Dim::ENERGY,
+                1e5,
+                0.0,
+                1e15,
+                "fitness penalty per missed device",
+            ),
+        ],
+    },
+    MethodSpec {
+        name: "mappo",
+        aliases: &["drl-sdr"],
+        connected: true,
+        doc: "MAPPO upper layer with the SDR lower layer (the paper's DRL-SDR)",
+        options: MAPPO_OPTIONS,
+    },
+    MethodSpec {
+        name: "drl-sc",
+        aliases: &[],
+        connected: true,
+        doc: "MAPPO with a separate radar: extra payload and circuit power (paper baseline)",
+        options: DRL_SC_OPTIONS,
+    },
+    MethodSpec {
+        name: "milp",
+        aliases: &[],
+        connected: false,
+        doc: "MILP relaxation of the upper layer (good_lp)",
+        options: &[
+            qty("time_limit", Dim::TIME, 60.0, 0.0, 1e7, "solver time limit"),
+            float("gap", 1e-3, 0.0, 1.0, "relative optimality gap"),
+            int(
+                "waypoints",
+                20,
+                2,
+                10_000,
+                "waypoints per UAV in the relaxation",
+            ),
+        ],
+    },
+];
+
+/// Looks a method up by name or alias; returns its canonical spec.
+pub fn method(name: &str) -> Option<&'static MethodSpec> {
+    METHODS
+        .iter()
+        .find(|m| m.name == name || m.aliases.contains(&name))
+}
+
+/// All names and aliases, for "did you mean".
+pub fn method_names() -> impl Iterator<Item = &'static str> {
+    METHODS
+        .iter()
+        .flat_map(|m| std::iter::once(m.name).chain(m.aliases.iter().copied()))
+}
+
+/// Lower-layer forms.
+pub const LOWER_FORMS: &[&str] = &["reduced", "full"];

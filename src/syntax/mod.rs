@@ -1,0 +1,608 @@
+//! Parsing: source text to [`ast::File`] plus diagnostics. Never fails and
+//! never panics: a line that does not parse becomes a diagnostic and the
+//! parse goes on (see the `bad_line` rules in `grammar/dlr.pest`).
+
+pub mod ast;
+
+use crate::diag::{Code, Diagnostic, Diagnostics, Span};
+use crate::source::FileId;
+use ast::*;
+use pest::Parser as _;
+use pest::iterators::Pair;
+
+#[derive(pest_derive::Parser)]
+#[grammar = "../grammar/dlr.pest"]
+struct DlrParser;
+
+/// Deepest bracket nesting accepted; deeper input is refused before parsing
+/// (the parser and evaluator are recursive in nesting depth only).
+pub const MAX_NESTING: usize = 64;
+/// At most this many syntax errors are reported per file.
+pub const MAX_SYNTAX_ERRORS: usize = 50;
+
+/// Parses one file.
+pub fn parse(file: FileId, text: &str) -> (File, Diagnostics) {
+    let mut diags = Diagnostics::default();
+    if let Some(d) = check_nesting(file, text) {
+        diags.push(d);
+        return (File { items: vec![] }, diags);
+    }
+    let pairs = match DlrParser::parse(Rule::file, text) {
+        Ok(p) => p,
+        Err(e) => {
+            diags.push(pest_error(file, text, 0, &e));
+            return (File { items: vec![] }, diags);
+        }
+    };
+    let mut lower = Lower {
+        file,
+        text,
+        diags: &mut diags,
+        bad: 0,
+    };
+    let mut items = Vec::new();
+    for pair in pairs.flatten().take(1) {
+        for p in pair.into_inner() {
+            if let Some(item) = lower.item(p) {
+                items.push(item);
+            }
+        }
+    }
+    if lower.bad > MAX_SYNTAX_ERRORS {
+        let extra = lower.bad - MAX_SYNTAX_ERRORS;
+        let end = text.len();
+        diags.push(Diagnostic::new(
+            Code::Syntax,
+            Span::new(file, end, end),
+            format!("{extra} more lines do not parse"),
+            "only the first errors are shown",
+        ));
+    }
+    (File { items }, diags)
+}
+
+/// Parses the value of a `--set path=VALUE` override.
+pub fn parse_arg(file: FileId, text: &str) -> Result<Arg, Diagnostic> {
+    if let Some(d) = check_nesting(file, text) {
+        return Err(d);
+    }
+    let mut pairs =
+        DlrParser::parse(Rule::set_value, text).map_err(|e| pest_error(file, text, 0, &e))?;
+    let mut diags = Diagnostics::default();
+    let mut lower = Lower {
+        file,
+        text,
+        diags: &mut diags,
+        bad: 0,
+    };
+    let top = pairs.next().expect("set_value");
+    let arg = top
+        .into_inner()
+        .find(|p| p.as_rule() == Rule::arg)
+        .expect("arg");
+    Ok(lower.arg(arg))
+}
+
+fn check_nesting(file: FileId, text: &str) -> Option<Diagnostic> {
+    let mut depth = 0usize;
+    let bytes = text.as_bytes();
+    let mut i = 0;
+    let mut in_str = false;
+    while i < bytes.len() {
+        let c = bytes[i];
+        if in_str {
+            match c {
+                b'\\' => i += 1,
+                b'"' | b'\n' => in_str = false,
+                _ => {}
+            }
+        } else {
+            match c {
+                b'"' => in_str = true,
+                b'/' if bytes.get(i + 1) == Some(&b'/') => {
+                    while i < bytes.len() && bytes[i] != b'\n' {
+                        i += 1;
+                    }
+                    continue;
+                }
+                b'/' if bytes.get(i + 1) == Some(&b'*') => {
+                    i += 2;
+                    while i + 1 < bytes.len() && !(bytes[i] == b'*' && bytes[i + 1] == b'/') {
+                        i += 1;
+                    }
+                    i += 2;
+                    continue;
+                }
+                b'(' | b'[' | b'{' => {
+                    depth += 1;
+                    if depth > MAX_NESTING {
+                        return Some(
+                            Diagnostic::new(
+                                Code::TooDeep,
+                                Span::new(file, i, i + 1),
+                                format!("brackets nested more than {MAX_NESTING} deep"),
+                                "nesting limit reached here",
+                            )
+                            .with_help("split the expression with `let` constants"),
+                        );
+                    }
+                }
+                b')' | b']' | b'}' => depth = depth.saturating_sub(1),
+                _ => {}
+            }
+        }
+        i += 1;
+    }
+    None
+}
+
+fn describe(rule: &Rule) -> Option<&'static str> {
+    Some(match rule {
+        Rule::quantity | Rule::number => "a number",
+        Rule::unit => "a unit",
+        Rule::string => "a string",
+        Rule::path | Rule::ident | Rule::head => "a name",
+        Rule::expr | Rule::product | Rule::unary | Rule::paren => "a value",
+        Rule::tuple => "a tuple `(a, b)`",
+        Rule::list => "a list `[a, b]`",
+        Rule::sweep => "`sweep`",
+        Rule::range => "a range `a..b`",
+        Rule::cmp => "a comparison (`>=`, `<=`)",
+        Rule::arg => "a value",
+        Rule::modifier | Rule::keyword => "a keyword (`to`, `along`, `seed`, ...)",
+        Rule::block => "a block `{ ... }`",
+        Rule::add_op | Rule::mul_op => "an operator",
+        Rule::let_stmt | Rule::stmt => "a statement",
+        Rule::EOI => "the end of the line",
+        _ => return None,
+    })
+}
+
+/// Converts a pest error (positions relative to `offset`) into a diagnostic.
+fn pest_error(file: FileId, text: &str, offset: usize, e: &pest::error::Error<Rule>) -> Diagnostic {
+    use pest::error::{ErrorVariant, InputLocation};
+    let pos = match e.location {
+        InputLocation::Pos(p) => p,
+        InputLocation::Span((s, _)) => s,
+    } + offset;
+    let pos = pos.min(text.len());
+    let mut expected: Vec<&str> = match &e.variant {
+        ErrorVariant::ParsingError { positives, .. } => {
+            positives.iter().filter_map(describe).collect()
+        }
+        ErrorVariant::CustomError { .. } => vec![],
+    };
+    expected.sort();
+    expected.dedup();
+    let found = found_at(text, pos);
+    let message = if expected.is_empty() {
+        format!("unexpected {found}")
+    } else {
+        format!("expected {}, found {found}", join_or(&expected))
+    };
+    let end = next_char_end(text, pos);
+    Diagnostic::new(
+        Code::Syntax,
+        Span::new(file, pos, end),
+        message,
+        "not expected here",
+    )
+}
+
+fn join_or(items: &[&str]) -> String {
+    match items {
+        [] => String::new(),
+        [a] => (*a).to_string(),
+        _ => format!(
+            "{} or {}",
+            items[..items.len() - 1].join(", "),
+            items[items.len() - 1]
+        ),
+    }
+}
+
+fn next_char_end(text: &str, pos: usize) -> usize {
+    text[pos..]
+        .chars()
+        .next()
+        .map_or(pos, |c| pos + c.len_utf8())
+}
+
+fn found_at(text: &str, pos: usize) -> String {
+    match text[pos..].chars().next() {
+        None => "the end of the file".into(),
+        Some('\n') => "the end of the line".into(),
+        Some(c) if c.is_control() => format!("the control character U+{:04X}", c as u32),
+        Some(_) => {
+            let word: String = text[pos..]
+                .chars()
+                .take_while(|c| !c.is_whitespace())
+                .take(20)
+                .collect();
+            format!("`{word}`")
+        }
+    }
+}
+
+struct Lower<'a> {
+    file: FileId,
+    text: &'a str,
+    diags: &'a mut Diagnostics,
+    bad: usize,
+}
+
+impl Lower<'_> {
+    fn span(&self, p: &Pair<Rule>) -> Span {
+        let s = p.as_span();
+        Span::new(self.file, s.start(), s.end())
+    }
+
+    fn ident(&self, p: Pair<Rule>) -> Ident {
+        Ident {
+            name: p.as_str().to_string(),
+            span: self.span(&p),
+        }
+    }
+
+    fn item(&mut self, p: Pair<Rule>) -> Option<Item> {
+        match p.as_rule() {
+            Rule::stmt => Some(Item::Stmt(self.stmt(p))),
+            Rule::let_stmt => Some(Item::Let(self.let_stmt(p))),
+            Rule::bad_line | Rule::bad_top => {
+                self.bad_line(p);
+                None
+            }
+            _ => None,
+        }
+    }
+
+    fn bad_line(&mut self, p: Pair<Rule>) {
+        self.bad += 1;
+        if self.bad > MAX_SYNTAX_ERRORS {
+            return;
+        }
+        let start = p.as_span().start();
+        let line = p.as_str();
+        let rest = &self.text[start..];
+        let d = match DlrParser::parse(Rule::strict_line_prefix, rest) {
+            Ok(_) => Diagnostic::new(
+                Code::Syntax,
+                self.span(&p),
+                "this line does not parse",
+                "here",
+            ),
+            Err(e) => {
+                let d = pest_error(self.file, self.text, start, &e);
+                if d.primary.span.start >= self.text.len() && line.contains('{') {
+                    let brace = start + line.rfind('{').unwrap_or(0);
+                    Diagnostic::new(
+                        Code::Unclosed,
+                        Span::new(self.file, brace, brace + 1),
+                        "this `{` is never closed",
+                        "block opened here",
+                    )
+                    .with_label(
+                        Span::new(self.file, self.text.len(), self.text.len()),
+                        "the file ends here",
+                    )
+                    .with_help("add the missing `}`")
+                } else {
+                    d
+                }
+            }
+        };
+        self.diags.push(d);
+    }
+
+    fn let_stmt(&mut self, p: Pair<Rule>) -> Let {
+        let span = self.span(&p);
+        let mut it = p.into_inner().filter(|c| c.as_rule() != Rule::kw_let);
+        let name = self.ident(it.next().expect("let name"));
+        let v = it.next().expect("let value");
+        Let {
+            name,
+            value: self.value(v),
+            span,
+        }
+    }
+
+    fn stmt(&mut self, p: Pair<Rule>) -> Stmt {
+        let span = self.span(&p);
+        let mut head = None;
+        let mut arg = None;
+        let mut modifiers = Vec::new();
+        let mut block = None;
+        for c in p.into_inner() {
+            match c.as_rule() {
+                Rule::head => head = Some(self.ident(c)),
+                Rule::arg => arg = Some(self.arg(c)),
+                Rule::modifier => {
+                    let mut it = c.into_inner();
+                    let keyword = self.ident(it.next().expect("keyword"));
+                    let arg = it.next().map(|a| self.arg(a));
+                    modifiers.push(Modifier { keyword, arg });
+                }
+                Rule::block => block = Some(self.block(c)),
+                _ => {}
+            }
+        }
+        Stmt {
+            head: head.expect("head"),
+            arg,
+            modifiers,
+            block,
+            span,
+        }
+    }
+
+    fn block(&mut self, p: Pair<Rule>) -> Block {
+        let span = self.span(&p);
+        let mut items = Vec::new();
+        for c in p.into_inner() {
+            if let Some(i) = self.item(c) {
+                items.push(i);
+            }
+        }
+        Block { items, span }
+    }
+
+    fn arg(&mut self, p: Pair<Rule>) -> Arg {
+        let span = self.span(&p);
+        let mut cmp = None;
+        let mut value = None;
+        for c in p.into_inner() {
+            match c.as_rule() {
+                Rule::cmp => {
+                    let s = self.span(&c);
+                    let op = match c.as_str() {
+                        ">=" => Cmp::Ge,
+                        "<=" => Cmp::Le,
+                        ">" => Cmp::Gt,
+                        "<" => Cmp::Lt,
+                        _ => Cmp::Eq,
+                    };
+                    cmp = Some((op, s));
+                }
+                _ => value = Some(self.value(c)),
+            }
+        }
+        Arg {
+            cmp,
+            value: value.expect("arg value"),
+            span,
+        }
+    }
+
+    fn value(&mut self, p: Pair<Rule>) -> Value {
+        match p.as_rule() {
+            Rule::sweep => {
+                let span = self.span(&p);
+                let inner = p
+                    .into_inner()
+                    .find(|c| c.as_rule() != Rule::kw_sweep)
+                    .expect("sweep body");
+                let kind = match inner.as_rule() {
+                    Rule::range => {
+                        let mut it = inner.into_inner().filter(|c| c.as_rule() != Rule::kw_step);
+                        let from = self.expr(it.next().expect("from"));
+                        let to = self.expr(it.next().expect("to"));
+                        let step = it.next().map(|s| self.expr(s));
+                        SweepKind::Range { from, to, step }
+                    }
+                    _ => SweepKind::List(inner.into_inner().map(|e| self.expr(e)).collect()),
+                };
+                Value::Sweep(Sweep { kind, span })
+            }
+            _ => Value::Expr(self.expr(p)),
+        }
+    }
+
+    fn expr(&mut self, p: Pair<Rule>) -> Expr {
+        let span = self.span(&p);
+        match p.as_rule() {
+            Rule::expr | Rule::product => {
+                let mut it = p.into_inner();
+                let first = self.expr(it.next().expect("operand"));
+                let mut rest = Vec::new();
+                while let Some(op) = it.next() {
+                    let op = match op.as_str() {
+                        "+" => Op::Add,
+                        "-" => Op::Sub,
+                        "*" => Op::Mul,
+                        _ => Op::Div,
+                    };
+                    let rhs = self.expr(it.next().expect("rhs"));
+                    rest.push((op, rhs));
+                }
+                if rest.is_empty() {
+                    first
+                } else {
+                    Expr {
+                        kind: ExprKind::Chain {
+                            first: Box::new(first),
+                            rest,
+                        },
+                        span,
+                    }
+                }
+            }
+            Rule::unary => {
+                let mut count = 0;
+                let mut atom = None;
+                for c in p.into_inner() {
+                    if c.as_rule() == Rule::neg {
+                        count += 1;
+                    } else {
+                        atom = Some(self.expr(c));
+                    }
+                }
+                let atom = atom.expect("atom");
+                if count == 0 {
+                    atom
+                } else {
+                    Expr {
+                        kind: ExprKind::Neg {
+                            count,
+                            expr: Box::new(atom),
+                        },
+                        span,
+                    }
+                }
+            }
+            Rule::quantity => {
+                let mut it = p.into_inner();
+                let num = it.next().expect("number");
+                let text = num.as_str().to_string();
+                let number = text.parse::<f64>().unwrap_or(f64::NAN);
+                let unit = it.next().map(|u| self.ident(u));
+                Expr {
+                    kind: ExprKind::Quantity { number, text, unit },
+                    span,
+                }
+            }
+            Rule::string => {
+                let raw = p.into_inner().next().map(|s| s.as_str()).unwrap_or("");
+                Expr {
+                    kind: ExprKind::Str(unescape(raw)),
+                    span,
+                }
+            }
+            Rule::path => Expr {
+                kind: ExprKind::Path(p.into_inner().map(|i| self.ident(i)).collect()),
+                span,
+            },
+            Rule::tuple => Expr {
+                kind: ExprKind::Tuple(p.into_inner().map(|e| self.expr(e)).collect()),
+                span,
+            },
+            Rule::list => Expr {
+                kind: ExprKind::List(p.into_inner().map(|e| self.expr(e)).collect()),
+                span,
+            },
+            Rule::paren => {
+                let inner = self.expr(p.into_inner().next().expect("paren expr"));
+                Expr {
+                    kind: ExprKind::Paren(Box::new(inner)),
+                    span,
+                }
+            }
+            r => unreachable!("unexpected rule {r:?}"),
+        }
+    }
+}
+
+fn unescape(s: &str) -> String {
+    let mut out = String::with_capacity(s.len());
+    let mut chars = s.chars();
+    while let Some(c) = chars.next() {
+        if c == '\\' {
+            match chars.next() {
+                Some('n') => out.push('\n'),
+                Some('t') => out.push('\t'),
+                Some(o) => out.push(o),
+                None => {}
+            }
+        } else {
+            out.push(c);
+        }
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn ok(src: &str) -> File {
+        let (f, d) = parse(FileId(0), src);
+        assert!(d.items.is_empty(), "{:?}", d.items);
+        f
+    }
+
+    #[test]
+    fn parses_statement_shapes() {
+        let f = ok("fleet {\n  speed 20 m/s\n  from (0 m, 2500 m) to (2500 m, 0 m)\n}\n");
+        let Item::Stmt(s) = &f.items[0] else { panic!() };
+        assert_eq!(s.head.name, "fleet");
+        let b = s.block.as_ref().unwrap();
+        assert_eq!(b.items.len(), 2);
+        let Item::Stmt(from) = &b.items[1] else {
+            panic!()
+        };
+        assert_eq!(from.modifiers[0].keyword.name, "to");
+    }
+
+    #[test]
+    fn keywords_are_not_units() {
+        let f = ok("count 30 near lines within 100 m seed 7");
+        let Item::Stmt(s) = &f.items[0] else { panic!() };
+        let Value::Expr(Expr {
+            kind: ExprKind::Quantity { unit, .. },
+            ..
+        }) = &s.arg.as_ref().unwrap().value
+        else {
+            panic!()
+        };
+        assert!(unit.is_none());
+        assert_eq!(s.modifiers.len(), 3);
+    }
+
+    #[test]
+    fn negative_log_quantities_keep_their_sign() {
+        let f = ok("noise -94 dBm");
+        let Item::Stmt(s) = &f.items[0] else { panic!() };
+        let Value::Expr(Expr {
+            kind: ExprKind::Quantity { number, .. },
+            ..
+        }) = &s.arg.as_ref().unwrap().value
+        else {
+            panic!()
+        };
+        assert_eq!(*number, -94.0);
+    }
+
+    #[test]
+    fn sweeps_and_comparisons() {
+        let f = ok("sinr >= sweep 0 dB..14 dB step 2 dB, uavs sweep [1, 2, 3]");
+        assert_eq!(f.items.len(), 2);
+    }
+
+    #[test]
+    fn bad_lines_are_all_reported() {
+        let (f, d) = parse(
+            FileId(0),
+            "a {\n  speed 20 m/s oops\n  ok 1\n  what ) now\n}\n",
+        );
+        assert_eq!(d.items.len(), 2, "{:?}", d.items);
+        let Item::Stmt(s) = &f.items[0] else { panic!() };
+        assert_eq!(s.block.as_ref().unwrap().items.len(), 1);
+    }
+
+    #[test]
+    fn unclosed_block() {
+        let (_, d) = parse(FileId(0), "a {\n  b 1\n");
+        assert_eq!(d.items[0].code, Code::Unclosed);
+    }
+
+    #[test]
+    fn deep_nesting_is_refused() {
+        let src = format!("x {}1{}", "(".repeat(200), ")".repeat(200));
+        let (_, d) = parse(FileId(0), &src);
+        assert_eq!(d.items[0].code, Code::TooDeep);
+    }
+
+    #[test]
+    fn long_chains_stay_flat() {
+        let src = format!("x 1{}", " + 1".repeat(50_000));
+        let f = ok(&src);
+        let Item::Stmt(s) = &f.items[0] else { panic!() };
+        let Value::Expr(Expr {
+            kind: ExprKind::Chain { rest, .. },
+            ..
+        }) = &s.arg.as_ref().unwrap().value
+        else {
+            panic!()
+        };
+        assert_eq!(rest.len(), 50_000);
+    }
+}
