@@ -25,11 +25,7 @@ impl Span {
         if self.file != other.file {
             return self;
         }
-        Span::new(
-            self.file,
-            self.start.min(other.start),
-            self.end.max(other.end),
-        )
+        Span::new(self.file, self.start.min(other.start), self.end.max(other.end))
     }
 }
 
@@ -141,11 +137,7 @@ impl Code {
         }
     }
     pub fn severity(self) -> Severity {
-        if self.as_str().starts_with('W') {
-            Severity::Warning
-        } else {
-            Severity::Error
-        }
+        if self.as_str().starts_with('W') { Severity::Warning } else { Severity::Error }
     }
 }
 
@@ -168,19 +160,11 @@ pub struct Diagnostic {
 }
 
 impl Diagnostic {
-    pub fn new(
-        code: Code,
-        span: Span,
-        message: impl Into<String>,
-        label: impl Into<String>,
-    ) -> Self {
+    pub fn new(code: Code, span: Span, message: impl Into<String>, label: impl Into<String>) -> Self {
         Diagnostic {
             code,
             message: message.into(),
-            primary: Label {
-                span,
-                message: label.into(),
-            },
+            primary: Label { span, message: label.into() },
             secondary: Vec::new(),
             notes: Vec::new(),
             help: None,
@@ -201,10 +185,7 @@ impl Diagnostic {
         self
     }
     pub fn with_label(mut self, span: Span, message: impl Into<String>) -> Self {
-        self.secondary.push(Label {
-            span,
-            message: message.into(),
-        });
+        self.secondary.push(Label { span, message: message.into() });
         self
     }
 }
@@ -289,11 +270,7 @@ pub fn render(db: &SourceDb, diags: &[Diagnostic], color: bool) -> String {
         let (ps, pe) = clamp(d.primary.span);
         let (line, col) = line_col(text, d.primary.span.start);
         let mut report = Report::build(kind, (name.clone(), ps..pe))
-            .with_config(
-                Config::default()
-                    .with_color(color)
-                    .with_index_type(ariadne::IndexType::Char),
-            )
+            .with_config(Config::default().with_color(color).with_index_type(ariadne::IndexType::Char))
             .with_code(d.code.as_str())
             .with_message(format!("{} ({}:{}:{})", d.message, name, line, col))
             .with_label(ALabel::new((name.clone(), ps..pe)).with_message(&d.primary.message));
@@ -304,8 +281,7 @@ pub fn render(db: &SourceDb, diags: &[Diagnostic], color: bool) -> String {
             let s = floor_char(t, l.span.start.min(t.len()));
             let e = floor_char(t, l.span.end.min(t.len())).max(s);
             let (s, e) = (to_chars(t, s), to_chars(t, e));
-            report =
-                report.with_label(ALabel::new((f.name.clone(), s..e)).with_message(&l.message));
+            report = report.with_label(ALabel::new((f.name.clone(), s..e)).with_message(&l.message));
             if !cache_files.iter().any(|(n, _)| n == &f.name) {
                 cache_files.push((f.name.clone(), t.clone()));
             }
@@ -319,16 +295,7 @@ pub fn render(db: &SourceDb, diags: &[Diagnostic], color: bool) -> String {
         let mut buf = Vec::new();
         let cache = ariadne::sources(cache_files);
         if report.finish().write(cache, &mut buf).is_err() {
-            let _ = writeln!(
-                out,
-                "{}[{}]: {} ({}:{}:{})",
-                sev_word(d),
-                d.code.as_str(),
-                d.message,
-                name,
-                line,
-                col
-            );
+            let _ = writeln!(out, "{}[{}]: {} ({}:{}:{})", sev_word(d), d.code.as_str(), d.message, name, line, col);
             continue;
         }
         out.push_str(&String::from_utf8_lossy(&buf));
@@ -383,10 +350,7 @@ pub fn levenshtein(a: &str, b: &str) -> usize {
 }
 
 /// The closest candidate within a small edit distance.
-pub fn did_you_mean<'a>(
-    word: &str,
-    candidates: impl IntoIterator<Item = &'a str>,
-) -> Option<&'a str> {
+pub fn did_you_mean<'a>(word: &str, candidates: impl IntoIterator<Item = &'a str>) -> Option<&'a str> {
     let mut best: Option<(usize, &str)> = None;
     for c in candidates {
         let d = levenshtein(&word.to_lowercase(), &c.to_lowercase());

@@ -81,12 +81,7 @@ pub enum Towers {
     Explicit { positions_m: Vec<[f64; 2]> },
     /// `count` towers evenly spaced (by arc length) along a polyline, each
     /// displaced by a uniform offset in `[-jitter, jitter]` on both axes.
-    Along {
-        count: u32,
-        polyline_m: Vec<[f64; 2]>,
-        jitter_m: f64,
-        seed: u64,
-    },
+    Along { count: u32, polyline_m: Vec<[f64; 2]>, jitter_m: f64, seed: u64 },
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]

@@ -4,6 +4,10 @@
 //! The library is the pure core: it never touches files or terminals
 //! (see ARCHITECTURE.md). Start with [`compile`] (source to [`ir::ScenarioIr`]).
 
+// Diagnostics are large on purpose (labels, notes, help) and travel on the
+// cold error path only.
+#![allow(clippy::result_large_err)]
+
 pub mod diag;
 pub mod ir;
 pub mod sema;

@@ -25,28 +25,16 @@ pub struct SourceDb {
 }
 
 impl SourceDb {
-    pub fn add(
-        &mut self,
-        name: impl Into<String>,
-        text: impl Into<String>,
-        stdlib: bool,
-    ) -> FileId {
+    pub fn add(&mut self, name: impl Into<String>, text: impl Into<String>, stdlib: bool) -> FileId {
         let id = FileId(self.files.len() as u32);
-        self.files.push(SourceFile {
-            name: name.into(),
-            text: text.into(),
-            stdlib,
-        });
+        self.files.push(SourceFile { name: name.into(), text: text.into(), stdlib });
         id
     }
     pub fn file(&self, id: FileId) -> &SourceFile {
         &self.files[id.0 as usize]
     }
     pub fn find(&self, name: &str) -> Option<FileId> {
-        self.files
-            .iter()
-            .position(|f| f.name == name)
-            .map(|i| FileId(i as u32))
+        self.files.iter().position(|f| f.name == name).map(|i| FileId(i as u32))
     }
     pub fn len(&self) -> usize {
         self.files.len()
@@ -60,8 +48,15 @@ impl SourceDb {
 #[derive(Clone, Debug, PartialEq)]
 pub enum LoadError {
     NotFound,
-    NotUtf8 { valid_up_to: usize },
-    TooLarge { bytes: u64 },
+    /// Not UTF-8: the text up to the first bad byte is valid; `lossy` is
+    /// the whole file with bad bytes replaced (for showing the location).
+    NotUtf8 {
+        valid_up_to: usize,
+        lossy: String,
+    },
+    TooLarge {
+        bytes: u64,
+    },
     Other(String),
 }
 
@@ -78,12 +73,11 @@ pub const MAX_SOURCE_BYTES: u64 = 4 * 1024 * 1024;
 /// Turns raw bytes into source text, or the reason it cannot be one.
 pub fn decode_source(bytes: Vec<u8>) -> Result<String, LoadError> {
     if bytes.len() as u64 > MAX_SOURCE_BYTES {
-        return Err(LoadError::TooLarge {
-            bytes: bytes.len() as u64,
-        });
+        return Err(LoadError::TooLarge { bytes: bytes.len() as u64 });
     }
-    String::from_utf8(bytes).map_err(|e| LoadError::NotUtf8 {
-        valid_up_to: e.utf8_error().valid_up_to(),
+    String::from_utf8(bytes).map_err(|e| {
+        let valid_up_to = e.utf8_error().valid_up_to();
+        LoadError::NotUtf8 { valid_up_to, lossy: String::from_utf8_lossy(e.as_bytes()).into_owned() }
     })
 }
 
@@ -108,18 +102,9 @@ impl Loader for MemoryLoader {
 
 /// The stdlib, embedded in the binary: (import path, text).
 pub const STDLIB: &[(&str, &str)] = &[
-    (
-        "std/uav/zeng2019",
-        include_str!("../stdlib/uav/zeng2019.dlr"),
-    ),
-    (
-        "std/channel/al-hourani",
-        include_str!("../stdlib/channel/al-hourani.dlr"),
-    ),
-    (
-        "std/paper/xie2026",
-        include_str!("../stdlib/paper/xie2026.dlr"),
-    ),
+    ("std/uav/zeng2019", include_str!("../stdlib/uav/zeng2019.dlr")),
+    ("std/channel/al-hourani", include_str!("../stdlib/channel/al-hourani.dlr")),
+    ("std/paper/xie2026", include_str!("../stdlib/paper/xie2026.dlr")),
 ];
 
 /// Looks up a stdlib module by import path (`std/uav/zeng2019`).
@@ -173,14 +158,8 @@ mod tests {
     use super::*;
     #[test]
     fn joins_relative_paths() {
-        assert_eq!(
-            join_relative("scenarios/paper/a.dlr", "common"),
-            "scenarios/paper/common.dlr"
-        );
-        assert_eq!(
-            join_relative("scenarios/paper/a.dlr", "../b.dlr"),
-            "scenarios/b.dlr"
-        );
+        assert_eq!(join_relative("scenarios/paper/a.dlr", "common"), "scenarios/paper/common.dlr");
+        assert_eq!(join_relative("scenarios/paper/a.dlr", "../b.dlr"), "scenarios/b.dlr");
         assert_eq!(join_relative("a.dlr", "./x/y"), "x/y.dlr");
         assert_eq!(join_relative("a.dlr", "../y"), "../y.dlr");
         assert_eq!(join_relative("/abs/a.dlr", "b"), "/abs/b.dlr");

@@ -77,12 +77,7 @@ pub fn main() -> i32 {
                 0
             }
         }
-        Command::Compile {
-            file,
-            emit,
-            out,
-            set,
-        } => {
+        Command::Compile { file, emit, out, set } => {
             let Some(res) = compile_file(&file, &set) else {
                 return 2;
             };
@@ -91,14 +86,11 @@ pub fn main() -> i32 {
                 return 1;
             }
             let text = match emit {
-                Emit::Ron => ron::ser::to_string_pretty(
-                    &res.instances,
-                    ron::ser::PrettyConfig::new().indentor("  ".to_string()),
-                )
-                .map_err(|e| e.to_string()),
-                Emit::Json => {
-                    serde_json::to_string_pretty(&res.instances).map_err(|e| e.to_string())
+                Emit::Ron => {
+                    ron::ser::to_string_pretty(&res.instances, ron::ser::PrettyConfig::new().indentor("  ".to_string()))
+                        .map_err(|e| e.to_string())
                 }
+                Emit::Json => serde_json::to_string_pretty(&res.instances).map_err(|e| e.to_string()),
             };
             let text = match text {
                 Ok(t) => t + "\n",
@@ -149,11 +141,7 @@ fn report(out: &CompileOutput) {
     let errors = diags.iter().filter(|d| d.is_error()).count();
     let warnings = diags.len() - errors;
     if errors > 0 {
-        eprintln!(
-            "{errors} error{}, {warnings} warning{}",
-            plural(errors),
-            plural(warnings)
-        );
+        eprintln!("{errors} error{}, {warnings} warning{}", plural(errors), plural(warnings));
     }
 }
 

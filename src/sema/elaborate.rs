@@ -23,13 +23,7 @@ pub(super) struct Fields {
 impl Fields {
     fn new(path: impl Into<String>, span: Span, stmts: Vec<Stmt>) -> Self {
         let n = stmts.len();
-        Fields {
-            path: path.into(),
-            span,
-            stmts,
-            used: vec![false; n],
-            asked: Vec::new(),
-        }
+        Fields { path: path.into(), span, stmts, used: vec![false; n], asked: Vec::new() }
     }
     fn get(&mut self, name: &'static str) -> Option<Stmt> {
         self.asked.push(name);
@@ -82,51 +76,29 @@ impl Cx<'_> {
         let _ = top.get("sweeps");
         let seed_v = seed.unwrap_or(1);
 
-        let corridor = self
-            .section(&mut top, "corridor")
-            .and_then(|mut f| self.corridor(&mut f, seed_v));
-        let devices = self
-            .section(&mut top, "devices")
-            .and_then(|mut f| self.devices(&mut f, seed_v));
-        let channel = self
-            .section(&mut top, "channel")
-            .and_then(|mut f| self.channel(&mut f));
-        let fleet = self
-            .section(&mut top, "fleet")
-            .and_then(|mut f| self.fleet(&mut f));
+        let corridor = self.section(&mut top, "corridor").and_then(|mut f| self.corridor(&mut f, seed_v));
+        let devices = self.section(&mut top, "devices").and_then(|mut f| self.devices(&mut f, seed_v));
+        let channel = self.section(&mut top, "channel").and_then(|mut f| self.channel(&mut f));
+        let fleet = self.section(&mut top, "fleet").and_then(|mut f| self.fleet(&mut f));
         let uavs = fleet.as_ref().map(|f| f.uavs);
-        let isac = self
-            .section(&mut top, "isac")
-            .and_then(|mut f| self.isac(&mut f, uavs, seed_v));
+        let isac = self.section(&mut top, "isac").and_then(|mut f| self.isac(&mut f, uavs, seed_v));
         let objective = self.objective(&mut top);
         let solver = self.solver(&mut top);
         self.finish(top);
 
-        let (corridor, devices, channel, fleet, isac, objective, solver) = (
-            corridor?, devices?, channel?, fleet?, isac?, objective?, solver?,
-        );
+        let (corridor, devices, channel, fleet, isac, objective, solver) =
+            (corridor?, devices?, channel?, fleet?, isac?, objective?, solver?);
         // Warnings that need several sections.
         let [w, h] = corridor.area_m;
         let inside = |p: [f64; 2]| p[0] >= 0.0 && p[1] >= 0.0 && p[0] <= w && p[1] <= h;
         if !inside(fleet.start_m) || !inside(fleet.goal_m) {
             let span = self.from_span.unwrap_or(def.name.span);
-            let which = if !inside(fleet.start_m) {
-                "start"
-            } else {
-                "goal"
-            };
-            let p = if which == "start" {
-                fleet.start_m
-            } else {
-                fleet.goal_m
-            };
+            let which = if !inside(fleet.start_m) { "start" } else { "goal" };
+            let p = if which == "start" { fleet.start_m } else { fleet.goal_m };
             self.err(Diagnostic::new(
                 Code::OutsideArea,
                 span,
-                format!(
-                    "the {which} ({} m, {} m) is outside the corridor area {} m x {} m",
-                    p[0], p[1], w, h
-                ),
+                format!("the {which} ({} m, {} m) is outside the corridor area {} m x {} m", p[0], p[1], w, h),
                 format!("{which} outside the area"),
             ));
         }
@@ -165,11 +137,7 @@ impl Cx<'_> {
             if *used {
                 continue;
             }
-            let place = if f.path.is_empty() {
-                "a scenario".to_string()
-            } else {
-                format!("`{}`", f.path)
-            };
+            let place = if f.path.is_empty() { "a scenario".to_string() } else { format!("`{}`", f.path) };
             let d = Diagnostic::new(
                 Code::UnknownField,
                 s.head.span,
@@ -188,15 +156,16 @@ impl Cx<'_> {
     }
 
     fn section(&mut self, top: &mut Fields, name: &'static str) -> Option<Fields> {
-        let path = if top.path.is_empty() {
-            name.to_string()
-        } else {
-            format!("{}.{name}", top.path)
-        };
+        let path = if top.path.is_empty() { name.to_string() } else { format!("{}.{name}", top.path) };
         let Some(s) = top.get(name) else {
             self.err(
-                Diagnostic::new(Code::MissingField, top.span, format!("the scenario has no `{name}` section"), format!("`{name}` missing"))
-                    .with_help(format!("add `{name} {{ ... }}`, or extend a complete scenario such as `xie2026.baseline`")),
+                Diagnostic::new(
+                    Code::MissingField,
+                    top.span,
+                    format!("the scenario has no `{name}` section"),
+                    format!("`{name}` missing"),
+                )
+                .with_help(format!("add `{name} {{ ... }}`, or extend a complete scenario such as `xie2026.baseline`")),
             );
             return None;
         };
@@ -208,10 +177,7 @@ impl Cx<'_> {
             self.err(Diagnostic::new(
                 Code::WrongKind,
                 s.span,
-                format!(
-                    "`{}` is a section: write `{} {{ ... }}`",
-                    s.head.name, s.head.name
-                ),
+                format!("`{}` is a section: write `{} {{ ... }}`", s.head.name, s.head.name),
                 "expected a block",
             ));
             return None;
@@ -221,24 +187,16 @@ impl Cx<'_> {
     }
 
     fn missing(&mut self, f: &Fields, name: &str, example: &str) {
+        let whose = if f.path.is_empty() { "the scenario".to_string() } else { format!("`{}`", f.path) };
         self.err(
-            Diagnostic::new(
-                Code::MissingField,
-                f.span,
-                format!("`{}` needs `{name}`", f.path),
-                format!("no `{name}` here"),
-            )
-            .with_help(format!("add e.g. `{name} {example}`")),
+            Diagnostic::new(Code::MissingField, f.span, format!("{whose} needs `{name}`"), format!("no `{name}` here"))
+                .with_help(format!("add e.g. `{name} {example}`")),
         );
     }
 
     /// Evaluates the argument of a statement, after checking its shape.
     fn value(&mut self, s: &Stmt, path: &str, mods: &[&str], cmp: Option<Cmp>) -> Option<V> {
-        self.field = if path.is_empty() {
-            s.head.name.clone()
-        } else {
-            format!("{path}.{}", s.head.name)
-        };
+        self.field = if path.is_empty() { s.head.name.clone() } else { format!("{path}.{}", s.head.name) };
         self.check_mods(s, mods);
         if let Some(b) = &s.block {
             self.err(Diagnostic::new(
@@ -264,18 +222,13 @@ impl Cx<'_> {
     fn check_cmp(&mut self, arg: &Arg, head: &str, want: Option<Cmp>) {
         match (arg.cmp, want) {
             (None, _) => {}
-            (Some((c, _)), Some(w))
-                if c == w || (w == Cmp::Ge && c == Cmp::Gt) || (w == Cmp::Le && c == Cmp::Lt) => {}
+            (Some((c, _)), Some(w)) if c == w || (w == Cmp::Ge && c == Cmp::Gt) || (w == Cmp::Le && c == Cmp::Lt) => {}
             (Some((_, sp)), Some(w)) => self.err(Diagnostic::new(
                 Code::WrongKind,
                 sp,
                 format!(
                     "`{head}` is {}: write `{head} {} ...`",
-                    if w == Cmp::Ge {
-                        "a lower bound"
-                    } else {
-                        "an upper bound"
-                    },
+                    if w == Cmp::Ge { "a lower bound" } else { "an upper bound" },
                     w.as_str()
                 ),
                 "wrong comparison",
@@ -283,10 +236,7 @@ impl Cx<'_> {
             (Some((c, sp)), None) => self.err(Diagnostic::new(
                 Code::WrongKind,
                 sp,
-                format!(
-                    "`{head}` is a value, not a bound: drop the `{}`",
-                    c.as_str()
-                ),
+                format!("`{head}` is a value, not a bound: drop the `{}`", c.as_str()),
                 "no comparison here",
             )),
         }
@@ -333,16 +283,14 @@ impl Cx<'_> {
     fn modifier(&mut self, s: &Stmt, kw: &str, path: &str) -> Option<V> {
         let m = s.modifier(kw)?;
         let arg = m.arg.as_ref()?;
-        self.field = format!("{path}.{}.{kw}", s.head.name)
-            .trim_start_matches('.')
-            .to_string();
+        self.field = format!("{path}.{}.{kw}", s.head.name).trim_start_matches('.').to_string();
         self.check_cmp(arg, kw, if kw == "gain" { Some(Cmp::Ge) } else { None });
         self.eval_value(&arg.value)
     }
 
     // ----- conversions -----
 
-    fn to_q(&mut self, v: &V, dim: Dim, bound: Bound, what: &str) -> Option<f64> {
+    fn read_q(&mut self, v: &V, dim: Dim, bound: Bound, what: &str) -> Option<f64> {
         let Val::Num(q) = &v.val else {
             self.err(Diagnostic::new(
                 Code::WrongKind,
@@ -353,21 +301,14 @@ impl Cx<'_> {
             return None;
         };
         if q.dim != dim {
-            let found_unit = q
-                .written
-                .as_ref()
-                .map(|(_, u)| u.text.clone())
-                .unwrap_or_default();
+            let found_unit = q.written.as_ref().map(|(_, u)| u.text.clone()).unwrap_or_default();
             let label = if found_unit.is_empty() {
                 format!("this is {}", q.dim.name())
             } else {
                 format!("this is {} ({found_unit})", q.dim.name())
             };
-            let number = q
-                .written
-                .as_ref()
-                .map(|(x, _)| super::eval::fmt_num(*x))
-                .unwrap_or_else(|| super::eval::fmt_num(q.si));
+            let number =
+                q.written.as_ref().map(|(x, _)| super::eval::fmt_num(*x)).unwrap_or_else(|| super::eval::fmt_num(q.si));
             let d = Diagnostic::new(
                 Code::WrongDimension,
                 v.span,
@@ -385,11 +326,9 @@ impl Cx<'_> {
         let x = q.si;
         let bad = match bound {
             Bound::Any => None,
-            Bound::Positive if !(x > 0.0) => Some("must be positive"),
-            Bound::NonNegative if !(x >= 0.0) => Some("must not be negative"),
-            Bound::Probability if !(0.0..=1.0).contains(&x) => {
-                Some("is a probability: it must lie in [0, 1]")
-            }
+            Bound::Positive if x.is_nan() || x <= 0.0 => Some("must be positive"),
+            Bound::NonNegative if x.is_nan() || x < 0.0 => Some("must not be negative"),
+            Bound::Probability if !(0.0..=1.0).contains(&x) => Some("is a probability: it must lie in [0, 1]"),
             _ => None,
         };
         if let Some(msg) = bad {
@@ -404,8 +343,8 @@ impl Cx<'_> {
         Some(x)
     }
 
-    fn to_count(&mut self, v: &V, min: u64, max: u64, what: &str) -> Option<u64> {
-        let x = self.to_q(v, Dim::NONE, Bound::Any, what)?;
+    fn read_count(&mut self, v: &V, min: u64, max: u64, what: &str) -> Option<u64> {
+        let x = self.read_q(v, Dim::NONE, Bound::Any, what)?;
         if x.fract() != 0.0 {
             self.err(Diagnostic::new(
                 Code::WrongKind,
@@ -421,27 +360,19 @@ impl Cx<'_> {
             } else {
                 format!("{what} must lie between {min} and {max}, but it is {x}")
             };
-            self.err(Diagnostic::new(
-                Code::OutOfRange,
-                v.span,
-                msg,
-                "out of range",
-            ));
+            self.err(Diagnostic::new(Code::OutOfRange, v.span, msg, "out of range"));
             return None;
         }
         Some(x as u64)
     }
 
-    fn to_point<const N: usize>(&mut self, v: &V, what: &str) -> Option<[f64; N]> {
+    fn read_point<const N: usize>(&mut self, v: &V, what: &str) -> Option<[f64; N]> {
         let Val::Tuple(items) = &v.val else {
             let shape = if N == 2 { "(x, y)" } else { "(x, y, z)" };
             self.err(Diagnostic::new(
                 Code::WrongKind,
                 v.span,
-                format!(
-                    "expected a point {shape} for {what}, found {}",
-                    v.describe()
-                ),
+                format!("expected a point {shape} for {what}, found {}", v.describe()),
                 format!("expected {shape}"),
             ));
             return None;
@@ -450,10 +381,7 @@ impl Cx<'_> {
             self.err(Diagnostic::new(
                 Code::WrongKind,
                 v.span,
-                format!(
-                    "a point for {what} has {N} coordinates, found {}",
-                    items.len()
-                ),
+                format!("a point for {what} has {N} coordinates, found {}", items.len()),
                 format!("expected {N} coordinates"),
             ));
             return None;
@@ -461,7 +389,7 @@ impl Cx<'_> {
         let mut out = [0.0; N];
         let mut ok = true;
         for (i, it) in items.iter().enumerate() {
-            match self.to_q(it, Dim::LENGTH, Bound::Any, "a coordinate") {
+            match self.read_q(it, Dim::LENGTH, Bound::Any, "a coordinate") {
                 Some(x) => out[i] = x,
                 None => ok = false,
             }
@@ -469,14 +397,14 @@ impl Cx<'_> {
         ok.then_some(out)
     }
 
-    fn to_list(&self, v: &V) -> Vec<V> {
+    fn read_list(&self, v: &V) -> Vec<V> {
         match &v.val {
             Val::List(items) => items.clone(),
             _ => vec![v.clone()],
         }
     }
 
-    fn to_symbol(&mut self, v: &V, allowed: &[&str], what: &str) -> Option<String> {
+    fn read_symbol(&mut self, v: &V, allowed: &[&str], what: &str) -> Option<String> {
         let word = match &v.val {
             Val::Path(p) if p.len() == 1 => p[0].name.clone(),
             Val::Str(s) => s.clone(),
@@ -484,11 +412,7 @@ impl Cx<'_> {
                 self.err(Diagnostic::new(
                     Code::WrongKind,
                     v.span,
-                    format!(
-                        "expected one of {} for {what}, found {}",
-                        allowed.join(", "),
-                        v.describe()
-                    ),
+                    format!("expected one of {} for {what}, found {}", allowed.join(", "), v.describe()),
                     "expected a name",
                 ));
                 return None;
@@ -529,7 +453,7 @@ impl Cx<'_> {
                     d if d == Dim::POWER => "100 mW",
                     d if d == Dim::SPEED => "20 m/s",
                     d if d == Dim::TIME => "1 s",
-                    d if d == Dim::NONE => "3 dB",
+                    d if d == Dim::NONE => "1",
                     _ => "...",
                 };
                 let ex = match cmp {
@@ -542,17 +466,10 @@ impl Cx<'_> {
         };
         let what = format!("`{name}`");
         let v = self.value(&s, &f.path.clone(), &[], cmp)?;
-        self.to_q(&v, dim, bound, &what)
+        self.read_q(&v, dim, bound, &what)
     }
 
-    fn count(
-        &mut self,
-        f: &mut Fields,
-        name: &'static str,
-        default: Option<u64>,
-        min: u64,
-        max: u64,
-    ) -> Option<u64> {
+    fn count(&mut self, f: &mut Fields, name: &'static str, default: Option<u64>, min: u64, max: u64) -> Option<u64> {
         let Some(s) = f.get(name) else {
             if default.is_none() {
                 self.missing(f, name, &min.max(1).to_string());
@@ -560,21 +477,15 @@ impl Cx<'_> {
             return default;
         };
         let v = self.value(&s, &f.path.clone(), &[], None)?;
-        self.to_count(&v, min, max, &format!("`{name}`"))
+        self.read_count(&v, min, max, &format!("`{name}`"))
     }
 
-    fn sym(
-        &mut self,
-        f: &mut Fields,
-        name: &'static str,
-        allowed: &[&str],
-        default: &str,
-    ) -> Option<String> {
+    fn sym(&mut self, f: &mut Fields, name: &'static str, allowed: &[&str], default: &str) -> Option<String> {
         let Some(s) = f.get(name) else {
             return Some(default.to_string());
         };
         let v = self.value(&s, &f.path.clone(), &[], None)?;
-        self.to_symbol(&v, allowed, &format!("`{name}`"))
+        self.read_symbol(&v, allowed, &format!("`{name}`"))
     }
 
     // ----- sections -----
@@ -589,9 +500,9 @@ impl Cx<'_> {
             Some(s) => {
                 let w = self
                     .value(&s, &path, &["x"], None)
-                    .and_then(|v| self.to_q(&v, Dim::LENGTH, Bound::Positive, "the area width"));
+                    .and_then(|v| self.read_q(&v, Dim::LENGTH, Bound::Positive, "the area width"));
                 let h = match self.modifier(&s, "x", &path) {
-                    Some(v) => self.to_q(&v, Dim::LENGTH, Bound::Positive, "the area height"),
+                    Some(v) => self.read_q(&v, Dim::LENGTH, Bound::Positive, "the area height"),
                     None => {
                         if s.modifier("x").is_none() {
                             self.err(
@@ -626,21 +537,13 @@ impl Cx<'_> {
             Some(s) => {
                 let v = self.value(&s, &path, &[], None)?;
                 match &v.val {
-                    Val::Path(_) | Val::Str(_) => self
-                        .to_symbol(&v, &["chain"], "line layout")
-                        .map(|_| Lines::Chain),
-                    _ => self
-                        .pairs(&v, n_towers, "tower")
-                        .map(|pairs| Lines::Explicit { pairs }),
+                    Val::Path(_) | Val::Str(_) => self.read_symbol(&v, &["chain"], "line layout").map(|_| Lines::Chain),
+                    _ => self.pairs(&v, n_towers, "tower").map(|pairs| Lines::Explicit { pairs }),
                 }
             }
         };
         self.finish(std::mem::replace(f, Fields::new("", f.span, vec![])));
-        Some(Corridor {
-            area_m: area?,
-            towers: towers?,
-            lines: lines?,
-        })
+        Some(Corridor { area_m: area?, towers: towers?, lines: lines? })
     }
 
     fn towers(&mut self, s: &Stmt, path: &str, seed: u64) -> Option<Towers> {
@@ -650,29 +553,21 @@ impl Cx<'_> {
                 self.err(Diagnostic::new(
                     Code::UnknownField,
                     m.keyword.span,
-                    format!(
-                        "`{}` applies only to generated towers (`towers N along [...]`)",
-                        m.keyword.name
-                    ),
+                    format!("`{}` applies only to generated towers (`towers N along [...]`)", m.keyword.name),
                     "not with an explicit list",
                 ));
             }
             let mut pts = Vec::new();
             for it in items {
-                pts.push(self.to_point::<2>(it, "a tower")?);
+                pts.push(self.read_point::<2>(it, "a tower")?);
             }
             if pts.is_empty() {
-                self.err(Diagnostic::new(
-                    Code::OutOfRange,
-                    v.span,
-                    "there must be at least one tower",
-                    "empty list",
-                ));
+                self.err(Diagnostic::new(Code::OutOfRange, v.span, "there must be at least one tower", "empty list"));
                 return None;
             }
             return Some(Towers::Explicit { positions_m: pts });
         }
-        let count = self.to_count(&v, 1, 100_000, "the tower count");
+        let count = self.read_count(&v, 1, 100_000, "the tower count");
         let Some(along) = self.modifier(s, "along", path) else {
             if s.modifier("along").is_none() {
                 self.err(
@@ -687,10 +582,10 @@ impl Cx<'_> {
             }
             return None;
         };
-        let items = self.to_list(&along);
+        let items = self.read_list(&along);
         let mut poly = Vec::new();
         for it in &items {
-            poly.push(self.to_point::<2>(it, "a polyline vertex")?);
+            poly.push(self.read_point::<2>(it, "a polyline vertex")?);
         }
         if poly.len() < 2 {
             self.err(Diagnostic::new(
@@ -702,24 +597,19 @@ impl Cx<'_> {
             return None;
         }
         let jitter = match self.modifier(s, "jitter", path) {
-            Some(j) => self.to_q(&j, Dim::LENGTH, Bound::NonNegative, "the jitter")?,
+            Some(j) => self.read_q(&j, Dim::LENGTH, Bound::NonNegative, "the jitter")?,
             None => 0.0,
         };
         let tseed = match self.modifier(s, "seed", path) {
-            Some(j) => self.to_count(&j, 0, u64::MAX, "the seed")?,
+            Some(j) => self.read_count(&j, 0, u64::MAX, "the seed")?,
             None => derive_seed(seed, 1),
         };
-        Some(Towers::Along {
-            count: count? as u32,
-            polyline_m: poly,
-            jitter_m: jitter,
-            seed: tseed,
-        })
+        Some(Towers::Along { count: count? as u32, polyline_m: poly, jitter_m: jitter, seed: tseed })
     }
 
     /// A list of 1-based pairs `(a, b)`, checked against `n`, made 0-based.
     fn pairs(&mut self, v: &V, n: Option<usize>, what: &str) -> Option<Vec<[u32; 2]>> {
-        let items = self.to_list(v);
+        let items = self.read_list(v);
         let mut out = Vec::new();
         let max = n.unwrap_or(100_000) as u64;
         for it in &items {
@@ -727,10 +617,7 @@ impl Cx<'_> {
                 self.err(Diagnostic::new(
                     Code::WrongKind,
                     it.span,
-                    format!(
-                        "expected a pair `(a, b)` of {what} numbers, found {}",
-                        it.describe()
-                    ),
+                    format!("expected a pair `(a, b)` of {what} numbers, found {}", it.describe()),
                     "expected (a, b)",
                 ));
                 return None;
@@ -744,8 +631,8 @@ impl Cx<'_> {
                 ));
                 return None;
             }
-            let a = self.to_count(&t[0], 1, max, &format!("a {what} number"))?;
-            let b = self.to_count(&t[1], 1, max, &format!("a {what} number"))?;
+            let a = self.read_count(&t[0], 1, max, &format!("a {what} number"))?;
+            let b = self.read_count(&t[1], 1, max, &format!("a {what} number"))?;
             if a == b {
                 self.err(Diagnostic::new(
                     Code::OutOfRange,
@@ -781,36 +668,26 @@ impl Cx<'_> {
             (true, false) => {
                 let s = f.get("count")?;
                 let v = self.value(&s, &path, &["near", "within", "seed"], None);
-                let count = v.and_then(|v| self.to_count(&v, 0, 100_000, "the device count"));
+                let count = v.and_then(|v| self.read_count(&v, 0, 100_000, "the device count"));
                 if let Some(nv) = self.modifier(&s, "near", &path) {
-                    self.to_symbol(&nv, &["lines"], "placement rule");
+                    self.read_symbol(&nv, &["lines"], "placement rule");
                 }
                 let within = match self.modifier(&s, "within", &path) {
-                    Some(w) => self.to_q(&w, Dim::LENGTH, Bound::NonNegative, "the lateral spread"),
+                    Some(w) => self.read_q(&w, Dim::LENGTH, Bound::NonNegative, "the lateral spread"),
                     None => Some(100.0),
                 };
                 let dseed = match self.modifier(&s, "seed", &path) {
-                    Some(j) => self.to_count(&j, 0, u64::MAX, "the seed"),
+                    Some(j) => self.read_count(&j, 0, u64::MAX, "the seed"),
                     None => Some(derive_seed(seed, 2)),
                 };
                 let height = match f.get("height") {
                     None => Some([0.0, 0.0]),
                     Some(h) => {
-                        let lo = self.value(&h, &path, &["to"], None).and_then(|v| {
-                            self.to_q(
-                                &v,
-                                Dim::LENGTH,
-                                Bound::NonNegative,
-                                "the lowest device height",
-                            )
-                        });
+                        let lo = self
+                            .value(&h, &path, &["to"], None)
+                            .and_then(|v| self.read_q(&v, Dim::LENGTH, Bound::NonNegative, "the lowest device height"));
                         let hi = match self.modifier(&h, "to", &path) {
-                            Some(v) => self.to_q(
-                                &v,
-                                Dim::LENGTH,
-                                Bound::NonNegative,
-                                "the highest device height",
-                            ),
+                            Some(v) => self.read_q(&v, Dim::LENGTH, Bound::NonNegative, "the highest device height"),
                             None => lo,
                         };
                         match (lo, hi) {
@@ -828,19 +705,14 @@ impl Cx<'_> {
                         }
                     }
                 };
-                Some(Placement::NearLines {
-                    count: count? as u32,
-                    within_m: within?,
-                    height_m: height?,
-                    seed: dseed?,
-                })
+                Some(Placement::NearLines { count: count? as u32, within_m: within?, height_m: height?, seed: dseed? })
             }
             (false, true) => {
                 let s = f.get("positions")?;
                 let v = self.value(&s, &path, &[], None)?;
                 let mut pts = Vec::new();
-                for it in self.to_list(&v) {
-                    pts.push(self.to_point::<3>(&it, "a device")?);
+                for it in self.read_list(&v) {
+                    pts.push(self.read_point::<3>(&it, "a device")?);
                 }
                 Some(Placement::Explicit { positions_m: pts })
             }
@@ -852,68 +724,47 @@ impl Cx<'_> {
             let _ = f.get("height");
         }
         self.finish(std::mem::replace(f, Fields::new("", f.span, vec![])));
-        Some(Devices {
-            placement: placement?,
-            tx_power_w: power?,
-            noise_w: noise?,
-            sinr_threshold: sinr?,
-        })
+        Some(Devices { placement: placement?, tx_power_w: power?, noise_w: noise?, sinr_threshold: sinr? })
     }
 
     fn channel(&mut self, f: &mut Fields) -> Option<Channel> {
         let path = f.path.clone();
         let mut env_name = None;
         let (mut a, mut b) = (None, None);
+        let mut env_failed = false;
         if let Some(s) = f.get("environment") {
             if let Some((name, mut ef)) = self.definition(&s, &path, DefKind::Environment) {
                 env_name = Some(name);
                 a = self.qty(&mut ef, "los_a", Dim::NONE, Bound::Positive, None, None);
                 b = self.qty(&mut ef, "los_b", Dim::NONE, Bound::Positive, None, None);
                 self.finish(ef);
+            } else {
+                env_failed = true;
             }
         }
+        if env_failed {
+            // Already reported; do not add "missing los_a" on top.
+            let _ = (
+                f.get("los_a"),
+                f.get("los_b"),
+                f.get("los_probability"),
+                f.get("nlos_attenuation"),
+                f.get("reference_gain"),
+            );
+            return None;
+        }
         let has_env = env_name.is_some();
-        let oa = self.qty(
-            f,
-            "los_a",
-            Dim::NONE,
-            Bound::Positive,
-            if has_env { a } else { None },
-            None,
-        );
-        let ob = self.qty(
-            f,
-            "los_b",
-            Dim::NONE,
-            Bound::Positive,
-            if has_env { b } else { None },
-            None,
-        );
+        let oa = self.qty(f, "los_a", Dim::NONE, Bound::Positive, if has_env { a } else { None }, None);
+        let ob = self.qty(f, "los_b", Dim::NONE, Bound::Positive, if has_env { b } else { None }, None);
         let los_probability = match f.get("los_probability") {
             None => None,
             Some(s) => {
                 let v = self.value(&s, &path, &[], None);
-                Some(v.and_then(|v| {
-                    self.to_q(&v, Dim::NONE, Bound::Probability, "the LoS probability")
-                })?)
+                Some(v.and_then(|v| self.read_q(&v, Dim::NONE, Bound::Probability, "the LoS probability"))?)
             }
         };
-        let kappa = self.qty(
-            f,
-            "nlos_attenuation",
-            Dim::NONE,
-            Bound::Probability,
-            Some(0.2),
-            None,
-        );
-        let beta = self.qty(
-            f,
-            "reference_gain",
-            Dim::NONE,
-            Bound::Positive,
-            Some(1e-6),
-            None,
-        );
+        let kappa = self.qty(f, "nlos_attenuation", Dim::NONE, Bound::Probability, Some(0.2), None);
+        let beta = self.qty(f, "reference_gain", Dim::NONE, Bound::Positive, Some(1e-6), None);
         self.finish(std::mem::replace(f, Fields::new("", f.span, vec![])));
         Some(Channel {
             environment: env_name,
@@ -943,11 +794,7 @@ impl Cx<'_> {
             self.err(Diagnostic::new(
                 Code::WrongKind,
                 v.span,
-                format!(
-                    "expected the name of a {}, found {}",
-                    kind.word(),
-                    v.describe()
-                ),
+                format!("expected the name of a {}, found {}", kind.word(), v.describe()),
                 "expected a name",
             ));
             return None;
@@ -957,9 +804,7 @@ impl Cx<'_> {
         if let Some(b) = &s.block {
             items = merge(items, block_stmts(b));
         }
-        let fpath = format!("{path}.{}", s.head.name)
-            .trim_start_matches('.')
-            .to_string();
+        let fpath = format!("{path}.{}", s.head.name).trim_start_matches('.').to_string();
         Some((path_str(p), Fields::new(fpath, def.name.span, items)))
     }
 
@@ -971,23 +816,14 @@ impl Cx<'_> {
                 self.missing(f, "model", "zeng.rotary_wing");
                 None
             }
-            Some(s) => self
-                .definition(&s, &path, DefKind::Uav)
-                .and_then(|(name, mut mf)| {
-                    let r = self.rotary_wing(&mut mf, name);
-                    self.finish(mf);
-                    r
-                }),
+            Some(s) => self.definition(&s, &path, DefKind::Uav).and_then(|(name, mut mf)| {
+                let r = self.rotary_wing(&mut mf, name);
+                self.finish(mf);
+                r
+            }),
         };
         let payload = self.qty(f, "payload", Dim::MASS, Bound::NonNegative, Some(0.0), None);
-        let circuit = self.qty(
-            f,
-            "circuit_power",
-            Dim::POWER,
-            Bound::NonNegative,
-            Some(0.0),
-            None,
-        );
+        let circuit = self.qty(f, "circuit_power", Dim::POWER, Bound::NonNegative, Some(0.0), None);
         let altitude = self.qty(f, "altitude", Dim::LENGTH, Bound::Positive, None, None);
         let speed = self.qty(f, "speed", Dim::SPEED, Bound::Positive, None, None);
         let (start, goal) = match f.get("from") {
@@ -997,11 +833,9 @@ impl Cx<'_> {
             }
             Some(s) => {
                 self.from_span = Some(s.span);
-                let a = self
-                    .value(&s, &path, &["to"], None)
-                    .and_then(|v| self.to_point::<2>(&v, "the start"));
+                let a = self.value(&s, &path, &["to"], None).and_then(|v| self.read_point::<2>(&v, "the start"));
                 let b = match self.modifier(&s, "to", &path) {
-                    Some(v) => self.to_point::<2>(&v, "the goal"),
+                    Some(v) => self.read_point::<2>(&v, "the goal"),
                     None => {
                         if s.modifier("to").is_none() {
                             self.err(Diagnostic::new(
@@ -1017,23 +851,9 @@ impl Cx<'_> {
                 (a, b)
             }
         };
-        let sep = self.qty(
-            f,
-            "separation",
-            Dim::LENGTH,
-            Bound::NonNegative,
-            None,
-            Some(Cmp::Ge),
-        );
+        let sep = self.qty(f, "separation", Dim::LENGTH, Bound::NonNegative, None, Some(Cmp::Ge));
         let antennas = self.count(f, "antennas", None, 1, 256);
-        let battery = self.qty(
-            f,
-            "battery",
-            Dim::ENERGY,
-            Bound::Positive,
-            Some(300e3),
-            None,
-        );
+        let battery = self.qty(f, "battery", Dim::ENERGY, Bound::Positive, Some(300e3), None);
         let headings = self.count(f, "headings", Some(16), 2, 360);
         self.finish(std::mem::replace(f, Fields::new("", f.span, vec![])));
         Some(Fleet {
@@ -1054,39 +874,17 @@ impl Cx<'_> {
 
     fn rotary_wing(&mut self, f: &mut Fields, name: String) -> Option<RotaryWing> {
         let weight = if f.has("mass") && !f.has("weight") {
-            self.qty(f, "mass", Dim::MASS, Bound::Positive, None, None)
-                .map(|m| m * crate::ir::STANDARD_GRAVITY)
+            self.qty(f, "mass", Dim::MASS, Bound::Positive, None, None).map(|m| m * crate::ir::STANDARD_GRAVITY)
         } else {
             self.qty(f, "weight", Dim::FORCE, Bound::Positive, None, None)
         };
         let rho = self.qty(f, "air_density", Dim::DENSITY, Bound::Positive, None, None);
         let r = self.qty(f, "rotor_radius", Dim::LENGTH, Bound::Positive, None, None);
         let a = self.qty(f, "disc_area", Dim::AREA, Bound::Positive, None, None);
-        let omega = self.qty(
-            f,
-            "blade_angular_velocity",
-            Dim::ANGULAR_VELOCITY,
-            Bound::Positive,
-            None,
-            None,
-        );
+        let omega = self.qty(f, "blade_angular_velocity", Dim::ANGULAR_VELOCITY, Bound::Positive, None, None);
         let s = self.qty(f, "solidity", Dim::NONE, Bound::Probability, None, None);
-        let sfp = self.qty(
-            f,
-            "fuselage_area",
-            Dim::AREA,
-            Bound::NonNegative,
-            None,
-            None,
-        );
-        let k = self.qty(
-            f,
-            "induced_correction",
-            Dim::NONE,
-            Bound::NonNegative,
-            None,
-            None,
-        );
+        let sfp = self.qty(f, "fuselage_area", Dim::AREA, Bound::NonNegative, None, None);
+        let k = self.qty(f, "induced_correction", Dim::NONE, Bound::NonNegative, None, None);
         let delta = self.qty(f, "profile_drag", Dim::NONE, Bound::NonNegative, None, None);
         Some(RotaryWing {
             name,
@@ -1109,12 +907,10 @@ impl Cx<'_> {
             Some(s) => {
                 let v = self.value(&s, &path, &[], None)?;
                 match &v.val {
-                    Val::Path(_) | Val::Str(_) => self
-                        .to_symbol(&v, &["chain"], "link topology")
-                        .map(|_| Links::Chain),
-                    _ => self
-                        .pairs(&v, uavs.map(|u| u as usize), "UAV")
-                        .map(|edges| Links::Explicit { edges }),
+                    Val::Path(_) | Val::Str(_) => {
+                        self.read_symbol(&v, &["chain"], "link topology").map(|_| Links::Chain)
+                    }
+                    _ => self.pairs(&v, uavs.map(|u| u as usize), "UAV").map(|edges| Links::Explicit { edges }),
                 }
             }
         };
@@ -1131,11 +927,9 @@ impl Cx<'_> {
                 let angles = v.and_then(|v| {
                     let mut out = Vec::new();
                     let mut ok = true;
-                    for a in self.to_list(&v) {
-                        match self.to_q(&a, Dim::ANGLE, Bound::Any, "a sensing direction") {
-                            Some(x) if x.abs() <= std::f64::consts::FRAC_PI_2 + 1e-12 => {
-                                out.push(x)
-                            }
+                    for a in self.read_list(&v) {
+                        match self.read_q(&a, Dim::ANGLE, Bound::Any, "a sensing direction") {
+                            Some(x) if x.abs() <= std::f64::consts::FRAC_PI_2 + 1e-12 => out.push(x),
                             Some(_) => {
                                 self.err(Diagnostic::new(
                                     Code::OutOfRange,
@@ -1151,12 +945,7 @@ impl Cx<'_> {
                     ok.then_some(out)
                 });
                 let gain = match self.modifier(&s, "gain", &path) {
-                    Some(g) => self.to_q(
-                        &g,
-                        Dim::POWER,
-                        Bound::Positive,
-                        "the beampattern gain threshold",
-                    ),
+                    Some(g) => self.read_q(&g, Dim::POWER, Bound::Positive, "the beampattern gain threshold"),
                     None => {
                         if s.modifier("gain").is_none() {
                             self.err(
@@ -1176,17 +965,8 @@ impl Cx<'_> {
             }
         };
         let rician = self.qty(f, "rician", Dim::NONE, Bound::NonNegative, Some(10.0), None);
-        let receiver = self
-            .sym(f, "receiver", &["uniform"], "uniform")
-            .map(|_| Receiver::Uniform);
-        let beta = self.qty(
-            f,
-            "reference_gain",
-            Dim::NONE,
-            Bound::Positive,
-            Some(1e-6),
-            None,
-        );
+        let receiver = self.sym(f, "receiver", &["uniform"], "uniform").map(|_| Receiver::Uniform);
+        let beta = self.qty(f, "reference_gain", Dim::NONE, Bound::Positive, Some(1e-6), None);
         let iseed = self.count(f, "seed", Some(derive_seed(seed, 3)), 0, u64::MAX);
         self.finish(std::mem::replace(f, Fields::new("", f.span, vec![])));
         let links = links?;
@@ -1227,7 +1007,7 @@ impl Cx<'_> {
                     ));
                 }
                 if let Some(v) = self.modifier(&s, "minimize", "") {
-                    self.to_symbol(&v, &["energy"], "objective");
+                    self.read_symbol(&v, &["energy"], "objective");
                 } else if s.modifier("minimize").is_none() {
                     self.err(Diagnostic::new(
                         Code::MissingField,
@@ -1239,7 +1019,7 @@ impl Cx<'_> {
                 match self.modifier(&s, "within", "") {
                     Some(v) => {
                         self.budget_span = Some(v.span);
-                        self.to_q(&v, Dim::TIME, Bound::Positive, "the mission budget")
+                        self.read_q(&v, Dim::TIME, Bound::Positive, "the mission budget")
                     }
                     None => {
                         if s.modifier("within").is_none() {
@@ -1263,9 +1043,9 @@ impl Cx<'_> {
             Some(s) => {
                 let h = self
                     .value(&s, "", &["slot"], None)
-                    .and_then(|v| self.to_q(&v, Dim::TIME, Bound::Positive, "the horizon"));
+                    .and_then(|v| self.read_q(&v, Dim::TIME, Bound::Positive, "the horizon"));
                 let slot = match self.modifier(&s, "slot", "") {
-                    Some(v) => self.to_q(&v, Dim::TIME, Bound::Positive, "the slot length"),
+                    Some(v) => self.read_q(&v, Dim::TIME, Bound::Positive, "the slot length"),
                     None => Some(1.0),
                 };
                 if let (Some(hh), Some(ss)) = (h, slot) {
@@ -1301,16 +1081,14 @@ impl Cx<'_> {
         let names: Vec<&str> = methods::method_names().collect();
         let method = match f.get("method") {
             None => Some("greedy-offline".to_string()),
-            Some(s) => self
-                .value(&s, "solver", &[], None)
-                .and_then(|v| self.method_name(&v)),
+            Some(s) => self.value(&s, "solver", &[], None).and_then(|v| self.method_name(&v)),
         };
         let compare = match f.get("compare") {
             None => method.clone().map(|m| vec![m]),
             Some(s) => self.value(&s, "solver", &[], None).and_then(|v| {
                 let mut out: Vec<String> = Vec::new();
                 let mut ok = true;
-                for it in self.to_list(&v) {
+                for it in self.read_list(&v) {
                     match self.method_name(&it) {
                         Some(m) if out.contains(&m) => {
                             self.err(Diagnostic::new(
@@ -1329,31 +1107,14 @@ impl Cx<'_> {
             }),
         };
         let lower = match f.get("lower") {
-            None => Some(LowerLayer {
-                form: "reduced".into(),
-                tolerance: 1e-8,
-                max_iterations: 200,
+            None => Some(LowerLayer { form: "reduced".into(), tolerance: 1e-8, max_iterations: 200 }),
+            Some(s) => self.section_of(&s, "solver.lower".into()).and_then(|mut lf| {
+                let form = self.sym(&mut lf, "form", methods::LOWER_FORMS, "reduced");
+                let tol = self.qty(&mut lf, "tolerance", Dim::NONE, Bound::Positive, Some(1e-8), None);
+                let it = self.count(&mut lf, "max_iterations", Some(200), 1, 100_000);
+                self.finish(lf);
+                Some(LowerLayer { form: form?, tolerance: tol?, max_iterations: it? as u32 })
             }),
-            Some(s) => self
-                .section_of(&s, "solver.lower".into())
-                .and_then(|mut lf| {
-                    let form = self.sym(&mut lf, "form", methods::LOWER_FORMS, "reduced");
-                    let tol = self.qty(
-                        &mut lf,
-                        "tolerance",
-                        Dim::NONE,
-                        Bound::Positive,
-                        Some(1e-8),
-                        None,
-                    );
-                    let it = self.count(&mut lf, "max_iterations", Some(200), 1, 100_000);
-                    self.finish(lf);
-                    Some(LowerLayer {
-                        form: form?,
-                        tolerance: tol?,
-                        max_iterations: it? as u32,
-                    })
-                }),
         };
         // Option blocks, one per method.
         let mut wanted: Vec<String> = compare.clone().unwrap_or_default();
@@ -1407,12 +1168,13 @@ impl Cx<'_> {
                     format!("unknown field `{}` in `solver`", s.head.name),
                     "unknown field",
                 );
-                let cands = ["method", "compare", "lower"]
-                    .into_iter()
-                    .chain(names.iter().copied());
+                let cands = ["method", "compare", "lower"].into_iter().chain(names.iter().copied());
                 let d = match did_you_mean(&s.head.name, cands) {
                     Some(k) => d.with_help(format!("did you mean `{k}`?")),
-                    None => d.with_help(format!("`solver` has: method, compare, lower, and an options block per method ({})", names.join(", "))),
+                    None => d.with_help(format!(
+                        "`solver` has: method, compare, lower, and an options block per method ({})",
+                        names.join(", ")
+                    )),
                 };
                 self.err(d);
             }
@@ -1420,12 +1182,7 @@ impl Cx<'_> {
         if !ok {
             return None;
         }
-        Some(Solver {
-            method: method?,
-            compare: compare?,
-            options,
-            lower: lower?,
-        })
+        Some(Solver { method: method?, compare: compare?, options, lower: lower? })
     }
 
     fn method_name(&mut self, v: &V) -> Option<String> {
@@ -1445,18 +1202,11 @@ impl Cx<'_> {
         match methods::method(&word) {
             Some(m) => Some(m.name.to_string()),
             None => {
-                let d = Diagnostic::new(
-                    Code::UnknownMethod,
-                    v.span,
-                    format!("unknown method `{word}`"),
-                    "not a method",
-                );
+                let d =
+                    Diagnostic::new(Code::UnknownMethod, v.span, format!("unknown method `{word}`"), "not a method");
                 let d = match did_you_mean(&word, methods::method_names()) {
                     Some(s) => d.with_help(format!("did you mean `{s}`?")),
-                    None => d.with_help(format!(
-                        "methods: {}",
-                        methods::method_names().collect::<Vec<_>>().join(", ")
-                    )),
+                    None => d.with_help(format!("methods: {}", methods::method_names().collect::<Vec<_>>().join(", "))),
                 };
                 self.err(d);
                 None
@@ -1470,11 +1220,7 @@ impl Cx<'_> {
         s: Option<&Stmt>,
     ) -> Option<BTreeMap<String, OptionValue>> {
         let mut f = match s {
-            None => Fields::new(
-                format!("solver.{}", spec.name),
-                Span::new(crate::source::FileId(0), 0, 0),
-                vec![],
-            ),
+            None => Fields::new(format!("solver.{}", spec.name), Span::new(crate::source::FileId(0), 0, 0), vec![]),
             Some(s) => self.section_of(s, format!("solver.{}", spec.name))?,
         };
         let mut out = BTreeMap::new();
@@ -1486,9 +1232,7 @@ impl Cx<'_> {
                     OptDefault::Float(x) => OptionValue::Float(x),
                     OptDefault::Symbol(t) => OptionValue::Text(t.to_string()),
                 }),
-                Some(st) => self
-                    .value(&st, &f.path.clone(), &[], None)
-                    .and_then(|v| self.option_value(o, &v)),
+                Some(st) => self.value(&st, &f.path.clone(), &[], None).and_then(|v| self.option_value(o, &v)),
             };
             match v {
                 Some(v) => {
@@ -1508,9 +1252,7 @@ impl Cx<'_> {
                 );
                 let d = match did_you_mean(&st.head.name, names.iter().copied()) {
                     Some(k) => d.with_help(format!("did you mean `{k}`?")),
-                    None if names.is_empty() => {
-                        d.with_help(format!("`{}` has no options", spec.name))
-                    }
+                    None if names.is_empty() => d.with_help(format!("`{}` has no options", spec.name)),
                     None => d.with_help(format!("`{}` options: {}", spec.name, names.join(", "))),
                 };
                 self.err(d);
@@ -1524,7 +1266,7 @@ impl Cx<'_> {
         let what = format!("the option `{}`", o.name);
         match o.kind {
             OptKind::Int { min, max } => {
-                let x = self.to_q(v, Dim::NONE, Bound::Any, &what)?;
+                let x = self.read_q(v, Dim::NONE, Bound::Any, &what)?;
                 if x.fract() != 0.0 || x < min as f64 || x > max as f64 {
                     self.err(Diagnostic::new(
                         Code::OutOfRange,
@@ -1536,28 +1278,19 @@ impl Cx<'_> {
                 }
                 Some(OptionValue::Int(x as i64))
             }
-            OptKind::Float { min, max } => self
-                .bounded(v, Dim::NONE, min, max, &what)
-                .map(OptionValue::Float),
-            OptKind::Quantity { dim, min, max } => self
-                .bounded(v, dim, min, max, &what)
-                .map(OptionValue::Float),
-            OptKind::Symbol(allowed) => self.to_symbol(v, allowed, &what).map(OptionValue::Text),
+            OptKind::Float { min, max } => self.bounded(v, Dim::NONE, min, max, &what).map(OptionValue::Float),
+            OptKind::Quantity { dim, min, max } => self.bounded(v, dim, min, max, &what).map(OptionValue::Float),
+            OptKind::Symbol(allowed) => self.read_symbol(v, allowed, &what).map(OptionValue::Text),
         }
     }
 
     fn bounded(&mut self, v: &V, dim: Dim, min: f64, max: f64, what: &str) -> Option<f64> {
-        let x = self.to_q(v, dim, Bound::Any, what)?;
+        let x = self.read_q(v, dim, Bound::Any, what)?;
         if x < min || x > max {
             self.err(Diagnostic::new(
                 Code::OutOfRange,
                 v.span,
-                format!(
-                    "{what} must lie in [{}, {}], but it is {}",
-                    show(min, dim),
-                    show(max, dim),
-                    show(x, dim)
-                ),
+                format!("{what} must lie in [{}, {}], but it is {}", show(min, dim), show(max, dim), show(x, dim)),
                 "out of range",
             ));
             return None;

@@ -68,10 +68,7 @@ impl V {
 }
 
 pub fn path_str(p: &[Ident]) -> String {
-    p.iter()
-        .map(|i| i.name.as_str())
-        .collect::<Vec<_>>()
-        .join(".")
+    p.iter().map(|i| i.name.as_str()).collect::<Vec<_>>().join(".")
 }
 
 /// A sweep found while elaborating.
@@ -116,11 +113,7 @@ impl Cx<'_> {
         }
         let values = self.expand_sweep(s)?;
         let first = values.first().cloned();
-        self.sweeps.push(SweepInfo {
-            key: s.span,
-            field: self.field.clone(),
-            values,
-        });
+        self.sweeps.push(SweepInfo { key: s.span, field: self.field.clone(), values });
         first
     }
 
@@ -144,22 +137,14 @@ impl Cx<'_> {
             }
         };
         if values.is_empty() {
-            self.err(Diagnostic::new(
-                Code::BadSweep,
-                s.span,
-                "this sweep has no values",
-                "empty sweep",
-            ));
+            self.err(Diagnostic::new(Code::BadSweep, s.span, "this sweep has no values", "empty sweep"));
             return None;
         }
         if values.len() > MAX_INSTANCES {
             self.err(Diagnostic::new(
                 Code::BadSweep,
                 s.span,
-                format!(
-                    "this sweep has {} values; at most {MAX_INSTANCES} are allowed",
-                    values.len()
-                ),
+                format!("this sweep has {} values; at most {MAX_INSTANCES} are allowed", values.len()),
                 "too many values",
             ));
             return None;
@@ -232,11 +217,7 @@ impl Cx<'_> {
                 ));
                 return None;
             }
-            let unit = qa
-                .written
-                .as_ref()
-                .map(|(_, u)| u.clone())
-                .filter(|u| !u.text.is_empty());
+            let unit = qa.written.as_ref().map(|(_, u)| u.clone()).filter(|u| !u.text.is_empty());
             let step_si = match &qs {
                 None => unit.as_ref().map_or(1.0, |u| u.to_si(1.0)),
                 Some(q) => {
@@ -253,27 +234,17 @@ impl Cx<'_> {
                 }
             };
             match unit {
-                Some(u) => (
-                    u.from_si(qa.si),
-                    u.from_si(qb.si),
-                    u.from_si(step_si),
-                    Some(u),
-                ),
+                Some(u) => (u.from_si(qa.si), u.from_si(qb.si), u.from_si(step_si), Some(u)),
                 None => (qa.si, qb.si, step_si, None),
             }
         };
         if !(step_v.is_finite() && step_v > 0.0) {
             let sp = step.as_ref().map_or(span, |s| s.span);
-            self.err(Diagnostic::new(
-                Code::BadSweep,
-                sp,
-                "the step of a range must be positive",
-                "bad step",
-            ));
+            self.err(Diagnostic::new(Code::BadSweep, sp, "the step of a range must be positive", "bad step"));
             return None;
         }
         let n = ((end - start) / step_v + 1e-9).floor();
-        if !(n >= 0.0) {
+        if n.is_nan() || n < 0.0 {
             self.err(Diagnostic::new(
                 Code::BadSweep,
                 span,
@@ -299,14 +270,7 @@ impl Cx<'_> {
                 Some(u) => (u.to_si(x), Some((x, u.clone()))),
                 None => (x, None),
             };
-            out.push(V {
-                val: Val::Num(Q {
-                    si,
-                    dim: qa.dim,
-                    written,
-                }),
-                span,
-            });
+            out.push(V { val: Val::Num(Q { si, dim: qa.dim, written }), span });
         }
         Some(out)
     }
@@ -325,28 +289,17 @@ impl Cx<'_> {
                     return None;
                 }
                 let Some(u) = unit else {
-                    let unit = Unit {
-                        text: String::new(),
-                        scale: Scale::Linear(1.0),
-                        dim: Dim::NONE,
-                    };
+                    let unit = Unit { text: String::new(), scale: Scale::Linear(1.0), dim: Dim::NONE };
                     return Some(V {
-                        val: Val::Num(Q {
-                            si: *number,
-                            dim: Dim::NONE,
-                            written: Some((*number, unit)),
-                        }),
+                        val: Val::Num(Q { si: *number, dim: Dim::NONE, written: Some((*number, unit)) }),
                         span,
                     });
                 };
                 let unit = match units::parse_unit(&u.name) {
                     Ok(unit) => unit,
                     Err(err) => {
-                        let s = Span::new(
-                            u.span.file,
-                            u.span.start + err.start,
-                            u.span.start + err.end.max(err.start + 1),
-                        );
+                        let s =
+                            Span::new(u.span.file, u.span.start + err.start, u.span.start + err.end.max(err.start + 1));
                         let d = match err.reason {
                             UnitErrorKind::Unknown => {
                                 let d = Diagnostic::new(
@@ -387,29 +340,16 @@ impl Cx<'_> {
                     ));
                     return None;
                 }
-                Some(V {
-                    val: Val::Num(Q {
-                        si,
-                        dim: unit.dim,
-                        written: Some((*number, unit)),
-                    }),
-                    span,
-                })
+                Some(V { val: Val::Num(Q { si, dim: unit.dim, written: Some((*number, unit)) }), span })
             }
-            ExprKind::Str(s) => Some(V {
-                val: Val::Str(s.clone()),
-                span,
-            }),
+            ExprKind::Str(s) => Some(V { val: Val::Str(s.clone()), span }),
             ExprKind::Path(p) => self.eval_path(p, span),
             ExprKind::Tuple(items) => {
                 let mut out = Vec::new();
                 for i in items {
                     out.push(self.eval_expr(i)?);
                 }
-                Some(V {
-                    val: Val::Tuple(out),
-                    span,
-                })
+                Some(V { val: Val::Tuple(out), span })
             }
             ExprKind::List(items) => {
                 let mut out = Vec::new();
@@ -420,10 +360,7 @@ impl Cx<'_> {
                         None => ok = false,
                     }
                 }
-                ok.then_some(V {
-                    val: Val::List(out),
-                    span,
-                })
+                ok.then_some(V { val: Val::List(out), span })
             }
             ExprKind::Paren(inner) => {
                 let v = self.eval_expr(inner)?;
@@ -456,10 +393,7 @@ impl Cx<'_> {
                     q.si = -q.si;
                     q.written = q.written.map(|(x, u)| (-x, u));
                 }
-                Some(V {
-                    val: Val::Num(q),
-                    span,
-                })
+                Some(V { val: Val::Num(q), span })
             }
             ExprKind::Chain { first, rest } => {
                 let mut acc = self.arith_operand(first)?;
@@ -481,22 +415,10 @@ impl Cx<'_> {
                                 ));
                                 return None;
                             }
-                            let si = if *op == Op::Add {
-                                acc.si + r.si
-                            } else {
-                                acc.si - r.si
-                            };
-                            Q {
-                                si,
-                                dim: acc.dim,
-                                written: None,
-                            }
+                            let si = if *op == Op::Add { acc.si + r.si } else { acc.si - r.si };
+                            Q { si, dim: acc.dim, written: None }
                         }
-                        Op::Mul => Q {
-                            si: acc.si * r.si,
-                            dim: acc.dim.mul(r.dim),
-                            written: None,
-                        },
+                        Op::Mul => Q { si: acc.si * r.si, dim: acc.dim.times(r.dim), written: None },
                         Op::Div => {
                             if r.si == 0.0 {
                                 self.err(Diagnostic::new(
@@ -507,27 +429,15 @@ impl Cx<'_> {
                                 ));
                                 return None;
                             }
-                            Q {
-                                si: acc.si / r.si,
-                                dim: acc.dim.div(r.dim),
-                                written: None,
-                            }
+                            Q { si: acc.si / r.si, dim: acc.dim.per(r.dim), written: None }
                         }
                     };
                     if !acc.si.is_finite() {
-                        self.err(Diagnostic::new(
-                            Code::BadNumber,
-                            span,
-                            "this arithmetic overflows",
-                            "not finite",
-                        ));
+                        self.err(Diagnostic::new(Code::BadNumber, span, "this arithmetic overflows", "not finite"));
                         return None;
                     }
                 }
-                Some(V {
-                    val: Val::Num(acc),
-                    span,
-                })
+                Some(V { val: Val::Num(acc), span })
             }
         }
     }
@@ -543,9 +453,7 @@ impl Cx<'_> {
                         "arithmetic on decibel values is ambiguous",
                         "a value in dB",
                     )
-                    .with_help(
-                        "write the result directly (`5 dB`), or use a linear unit (`W`, `mW`)",
-                    ),
+                    .with_help("write the result directly (`5 dB`), or use a linear unit (`W`, `mW`)"),
                 );
                 None
             }
@@ -565,10 +473,8 @@ impl Cx<'_> {
     fn eval_path(&mut self, p: &[Ident], span: Span) -> Option<V> {
         let module = self.module_of(span.file);
         match p {
-            [name] => {
-                if self.modules[module].lets.contains_key(&name.name) {
-                    return self.eval_let(module, &name.name, span);
-                }
+            [name] if self.modules[module].lets.contains_key(&name.name) => {
+                return self.eval_let(module, &name.name, span);
             }
             [alias, name] => {
                 if let Some(target) = self.import_target(module, &alias.name) {
@@ -579,21 +485,13 @@ impl Cx<'_> {
             }
             _ => {}
         }
-        Some(V {
-            val: Val::Path(p.to_vec()),
-            span,
-        })
+        Some(V { val: Val::Path(p.to_vec()), span })
     }
 
     fn eval_let(&mut self, module: usize, name: &str, use_span: Span) -> Option<V> {
         let key = (module, name.to_string());
         if self.let_stack.contains(&key) {
-            let chain: Vec<String> = self
-                .let_stack
-                .iter()
-                .map(|(_, n)| n.clone())
-                .chain([name.to_string()])
-                .collect();
+            let chain: Vec<String> = self.let_stack.iter().map(|(_, n)| n.clone()).chain([name.to_string()]).collect();
             self.err(Diagnostic::new(
                 Code::UnknownName,
                 use_span,

@@ -38,98 +38,30 @@ pub struct MethodSpec {
 }
 
 const fn int(name: &'static str, d: i64, min: i64, max: i64, doc: &'static str) -> OptSpec {
-    OptSpec {
-        name,
-        kind: OptKind::Int { min, max },
-        default: OptDefault::Int(d),
-        doc,
-    }
+    OptSpec { name, kind: OptKind::Int { min, max }, default: OptDefault::Int(d), doc }
 }
 const fn float(name: &'static str, d: f64, min: f64, max: f64, doc: &'static str) -> OptSpec {
-    OptSpec {
-        name,
-        kind: OptKind::Float { min, max },
-        default: OptDefault::Float(d),
-        doc,
-    }
+    OptSpec { name, kind: OptKind::Float { min, max }, default: OptDefault::Float(d), doc }
 }
-const fn qty(
-    name: &'static str,
-    dim: Dim,
-    d: f64,
-    min: f64,
-    max: f64,
-    doc: &'static str,
-) -> OptSpec {
-    OptSpec {
-        name,
-        kind: OptKind::Quantity { dim, min, max },
-        default: OptDefault::Float(d),
-        doc,
-    }
+const fn qty(name: &'static str, dim: Dim, d: f64, min: f64, max: f64, doc: &'static str) -> OptSpec {
+    OptSpec { name, kind: OptKind::Quantity { dim, min, max }, default: OptDefault::Float(d), doc }
 }
-const fn sym(
-    name: &'static str,
-    d: &'static str,
-    allowed: &'static [&'static str],
-    doc: &'static str,
-) -> OptSpec {
-    OptSpec {
-        name,
-        kind: OptKind::Symbol(allowed),
-        default: OptDefault::Symbol(d),
-        doc,
-    }
+const fn sym(name: &'static str, d: &'static str, allowed: &'static [&'static str], doc: &'static str) -> OptSpec {
+    OptSpec { name, kind: OptKind::Symbol(allowed), default: OptDefault::Symbol(d), doc }
 }
 
 const MAPPO_OPTIONS: &[OptSpec] = &[
     int("episodes", 2000, 1, 10_000_000, "training episodes"),
     int("envs", 8, 1, 4096, "environments stepped together"),
-    int(
-        "hidden",
-        256,
-        1,
-        65_536,
-        "hidden layer width (paper Table I)",
-    ),
-    float(
-        "actor_lr",
-        1e-4,
-        0.0,
-        1.0,
-        "actor learning rate (paper Table I)",
-    ),
-    float(
-        "critic_lr",
-        3e-4,
-        0.0,
-        1.0,
-        "critic learning rate (paper Table I)",
-    ),
-    float(
-        "entropy",
-        0.01,
-        0.0,
-        10.0,
-        "entropy coefficient (paper Table I)",
-    ),
-    int(
-        "minibatch",
-        256,
-        1,
-        1 << 24,
-        "minibatch size (paper Table I)",
-    ),
+    int("hidden", 256, 1, 65_536, "hidden layer width (paper Table I)"),
+    float("actor_lr", 1e-4, 0.0, 1.0, "actor learning rate (paper Table I)"),
+    float("critic_lr", 3e-4, 0.0, 1.0, "critic learning rate (paper Table I)"),
+    float("entropy", 0.01, 0.0, 10.0, "entropy coefficient (paper Table I)"),
+    int("minibatch", 256, 1, 1 << 24, "minibatch size (paper Table I)"),
     int("epochs", 5, 1, 1000, "PPO epochs per update"),
     float("clip", 0.2, 0.0, 1.0, "PPO clip ratio (paper Table I)"),
     float("gae_lambda", 0.95, 0.0, 1.0, "GAE lambda (paper Table I)"),
-    float(
-        "discount",
-        0.99,
-        0.0,
-        1.0,
-        "discount factor eta (paper Table I)",
-    ),
+    float("discount", 0.99, 0.0, 1.0, "discount factor eta (paper Table I)"),
 ];
 
 const DRL_SC_OPTIONS: &[OptSpec] = &[
@@ -144,22 +76,8 @@ const DRL_SC_OPTIONS: &[OptSpec] = &[
     float("clip", 0.2, 0.0, 1.0, "PPO clip ratio"),
     float("gae_lambda", 0.95, 0.0, 1.0, "GAE lambda"),
     float("discount", 0.99, 0.0, 1.0, "discount factor"),
-    qty(
-        "radar_power",
-        Dim::POWER,
-        2.0,
-        0.0,
-        1e4,
-        "circuit power of the separate radar (paper: 2 W)",
-    ),
-    qty(
-        "radar_mass",
-        Dim::MASS,
-        0.2,
-        0.0,
-        100.0,
-        "payload mass of the separate radar (a documented guess)",
-    ),
+    qty("radar_power", Dim::POWER, 2.0, 0.0, 1e4, "circuit power of the separate radar (paper: 2 W)"),
+    qty("radar_mass", Dim::MASS, 0.2, 0.0, 100.0, "payload mass of the separate radar (a documented guess)"),
 ];
 
 /// Every method, in a fixed order.
@@ -181,13 +99,7 @@ pub const METHODS: &[MethodSpec] = &[
         aliases: &[],
         connected: true,
         doc: "decides slot by slot, checking the ISAC links before each move (paper baseline, connected)",
-        options: &[int(
-            "headings_tried",
-            8,
-            1,
-            360,
-            "alternative headings tried when a move would break a link",
-        )],
+        options: &[int("headings_tried", 8, 1, 360, "alternative headings tried when a move would break a link")],
     },
     MethodSpec {
         name: "pso",
@@ -198,22 +110,9 @@ pub const METHODS: &[MethodSpec] = &[
             int("particles", 40, 2, 100_000, "swarm size"),
             int("iterations", 150, 1, 1_000_000, "iterations"),
             float("inertia", 0.72, 0.0, 2.0, "inertia weight"),
-            float(
-                "cognitive",
-                1.49,
-                0.0,
-                10.0,
-                "pull towards a particle's own best",
-            ),
+            float("cognitive", 1.49, 0.0, 10.0, "pull towards a particle's own best"),
             float("social", 1.49, 0.0, 10.0, "pull towards the swarm's best"),
-            qty(
-                "miss_penalty",
-                Dim::ENERGY,
-                1e5,
-                0.0,
-                1e15,
-                "fitness penalty per missed device",
-            ),
+            qty("miss_penalty", Dim::ENERGY, 1e5, 0.0, 1e15, "fitness penalty per missed device"),
         ],
     },
     MethodSpec {
@@ -228,14 +127,7 @@ pub const METHODS: &[MethodSpec] = &[
             float("mutation", 0.2, 0.0, 1.0, "mutation probability"),
             int("tournament", 3, 1, 1000, "tournament size"),
             int("elite", 2, 0, 1000, "individuals copied unchanged"),
-            qty(
-                "miss_penalty",
-                Dim::ENERGY,
-                1e5,
-                0.0,
-                1e15,
-                "fitness penalty per missed device",
-            ),
+            qty("miss_penalty", Dim::ENERGY, 1e5, 0.0, 1e15, "fitness penalty per missed device"),
         ],
     },
     MethodSpec {
@@ -260,29 +152,19 @@ pub const METHODS: &[MethodSpec] = &[
         options: &[
             qty("time_limit", Dim::TIME, 60.0, 0.0, 1e7, "solver time limit"),
             float("gap", 1e-3, 0.0, 1.0, "relative optimality gap"),
-            int(
-                "waypoints",
-                20,
-                2,
-                10_000,
-                "waypoints per UAV in the relaxation",
-            ),
+            int("waypoints", 20, 2, 10_000, "waypoints per UAV in the relaxation"),
         ],
     },
 ];
 
 /// Looks a method up by name or alias; returns its canonical spec.
 pub fn method(name: &str) -> Option<&'static MethodSpec> {
-    METHODS
-        .iter()
-        .find(|m| m.name == name || m.aliases.contains(&name))
+    METHODS.iter().find(|m| m.name == name || m.aliases.contains(&name))
 }
 
 /// All names and aliases, for "did you mean".
 pub fn method_names() -> impl Iterator<Item = &'static str> {
-    METHODS
-        .iter()
-        .flat_map(|m| std::iter::once(m.name).chain(m.aliases.iter().copied()))
+    METHODS.iter().flat_map(|m| std::iter::once(m.name).chain(m.aliases.iter().copied()))
 }
 
 /// Lower-layer forms.

@@ -28,17 +28,12 @@ pub struct Override {
 impl Override {
     /// Parses `path=value`.
     pub fn parse(s: &str) -> Result<Override, String> {
-        let (p, v) = s
-            .split_once('=')
-            .ok_or_else(|| format!("`{s}`: expected PATH=VALUE, e.g. fleet.uavs=3"))?;
+        let (p, v) = s.split_once('=').ok_or_else(|| format!("`{s}`: expected PATH=VALUE, e.g. fleet.uavs=3"))?;
         let p = p.trim();
         if p.is_empty() || p.split('.').any(|seg| seg.is_empty()) {
             return Err(format!("`{s}`: the path must be like `fleet.speed`"));
         }
-        Ok(Override {
-            path: p.to_string(),
-            value: v.trim().to_string(),
-        })
+        Ok(Override { path: p.to_string(), value: v.trim().to_string() })
     }
 }
 
@@ -65,12 +60,7 @@ pub fn compile(root: &str, loader: &dyn Loader, overrides: &[Override]) -> Compi
 }
 
 /// Compiles source text given directly (the root file need not exist).
-pub fn compile_source(
-    name: &str,
-    text: &str,
-    loader: &dyn Loader,
-    overrides: &[Override],
-) -> CompileOutput {
+pub fn compile_source(name: &str, text: &str, loader: &dyn Loader, overrides: &[Override]) -> CompileOutput {
     struct WithRoot<'a> {
         name: &'a str,
         text: &'a str,
@@ -78,18 +68,10 @@ pub fn compile_source(
     }
     impl Loader for WithRoot<'_> {
         fn load(&self, path: &str) -> Result<String, LoadError> {
-            if path == self.name {
-                Ok(self.text.to_string())
-            } else {
-                self.inner.load(path)
-            }
+            if path == self.name { Ok(self.text.to_string()) } else { self.inner.load(path) }
         }
     }
-    let wr = WithRoot {
-        name,
-        text,
-        inner: loader,
-    };
+    let wr = WithRoot { name, text, inner: loader };
     let mut c = Compiler::new(&wr);
     let root_mod = c.load(name, None, &mut Vec::new());
     c.finish(root_mod, overrides)
@@ -162,12 +144,7 @@ impl<'l> Compiler<'l> {
     }
 
     /// Loads and parses a file and, recursively, its imports.
-    fn load(
-        &mut self,
-        path: &str,
-        importer: Option<Span>,
-        stack: &mut Vec<String>,
-    ) -> Option<usize> {
+    fn load(&mut self, path: &str, importer: Option<Span>, stack: &mut Vec<String>) -> Option<usize> {
         if let Some(pos) = stack.iter().position(|p| p == path) {
             let mut chain: Vec<&str> = stack[pos..].iter().map(String::as_str).collect();
             chain.push(path);
@@ -202,11 +179,7 @@ impl<'l> Compiler<'l> {
                 return None;
             }
         };
-        let display = path
-            .strip_suffix(".dlr")
-            .filter(|_| is_std)
-            .unwrap_or(path)
-            .to_string();
+        let display = path.strip_suffix(".dlr").filter(|_| is_std).unwrap_or(path).to_string();
         let file = self.db.add(display, text, is_std);
         let (ast, pd) = syntax::parse(file, &self.db.file(file).text.clone());
         self.diags.extend(pd);
@@ -276,20 +249,19 @@ impl<'l> Compiler<'l> {
             ),
         };
         match importer {
-            Some(span) => self
-                .diags
-                .push(Diagnostic::new(code, span, msg, "imported here")),
+            Some(span) => self.diags.push(Diagnostic::new(code, span, msg, "imported here")),
             None => {
                 // The root file itself: give the diagnostic a (possibly
                 // empty) file of its own so it still has a location.
-                let (text, at) = match &e {
-                    LoadError::NotUtf8 { valid_up_to } => (String::new(), *valid_up_to),
-                    _ => (String::new(), 0),
+                let (text, at, label) = match &e {
+                    LoadError::NotUtf8 { valid_up_to, lossy } => {
+                        (lossy.clone(), *valid_up_to, "the first byte that is not UTF-8")
+                    }
+                    _ => (String::new(), 0, "this file"),
                 };
-                let _ = at;
                 let f = self.db.add(path.to_string(), text, false);
-                self.diags
-                    .push(Diagnostic::new(code, Span::new(f, 0, 0), msg, "this file"));
+                let end = self.db.file(f).text[at..].chars().next().map_or(at, |c| at + c.len_utf8());
+                self.diags.push(Diagnostic::new(code, Span::new(f, at, end), msg, label));
             }
         }
     }
@@ -306,11 +278,7 @@ impl<'l> Compiler<'l> {
                     ));
                     return;
                 };
-                let Value::Expr(Expr {
-                    kind: ExprKind::Str(p),
-                    span,
-                }) = &arg.value
-                else {
+                let Value::Expr(Expr { kind: ExprKind::Str(p), span }) = &arg.value else {
                     self.diags.push(
                         Diagnostic::new(
                             Code::WrongKind,
@@ -333,14 +301,9 @@ impl<'l> Compiler<'l> {
                     }
                 }
                 let alias = match s.modifier("as").and_then(|m| m.arg.as_ref()) {
-                    Some(Arg {
-                        value:
-                            Value::Expr(Expr {
-                                kind: ExprKind::Path(p),
-                                ..
-                            }),
-                        ..
-                    }) if p.len() == 1 => p[0].name.clone(),
+                    Some(Arg { value: Value::Expr(Expr { kind: ExprKind::Path(p), .. }), .. }) if p.len() == 1 => {
+                        p[0].name.clone()
+                    }
                     Some(a) => {
                         self.diags.push(Diagnostic::new(
                             Code::WrongKind,
@@ -352,9 +315,7 @@ impl<'l> Compiler<'l> {
                     }
                     None => {
                         let stem = p.rsplit('/').next().unwrap_or(p);
-                        stem.strip_suffix(".dlr")
-                            .unwrap_or(stem)
-                            .replace(['-', '.'], "_")
+                        stem.strip_suffix(".dlr").unwrap_or(stem).replace(['-', '.'], "_")
                     }
                 };
                 let target = if p.starts_with("std/") {
@@ -377,9 +338,7 @@ impl<'l> Compiler<'l> {
                     return;
                 }
                 if let Some(m) = self.load(&target, Some(span), stack) {
-                    module
-                        .imports
-                        .insert(alias, ImportEntry { module: m, span });
+                    module.imports.insert(alias, ImportEntry { module: m, span });
                 }
             }
             "scenario" | "uav" | "environment" => {
@@ -389,25 +348,12 @@ impl<'l> Compiler<'l> {
                     _ => DefKind::Environment,
                 };
                 let name = match &s.arg {
-                    Some(Arg {
-                        value:
-                            Value::Expr(Expr {
-                                kind: ExprKind::Path(p),
-                                ..
-                            }),
-                        ..
-                    }) if p.len() == 1 => p[0].clone(),
-                    Some(Arg {
-                        value:
-                            Value::Expr(Expr {
-                                kind: ExprKind::Str(n),
-                                span,
-                            }),
-                        ..
-                    }) => Ident {
-                        name: n.clone(),
-                        span: *span,
-                    },
+                    Some(Arg { value: Value::Expr(Expr { kind: ExprKind::Path(p), .. }), .. }) if p.len() == 1 => {
+                        p[0].clone()
+                    }
+                    Some(Arg { value: Value::Expr(Expr { kind: ExprKind::Str(n), span }), .. }) => {
+                        Ident { name: n.clone(), span: *span }
+                    }
                     _ => {
                         self.diags.push(Diagnostic::new(
                             Code::WrongKind,
@@ -427,20 +373,13 @@ impl<'l> Compiler<'l> {
                     ));
                     return;
                 }
-                let allowed: &[&str] = if kind == DefKind::Scenario {
-                    &["extends"]
-                } else {
-                    &[]
-                };
+                let allowed: &[&str] = if kind == DefKind::Scenario { &["extends"] } else { &[] };
                 for m in &s.modifiers {
                     if !allowed.contains(&m.keyword.name.as_str()) {
                         self.diags.push(Diagnostic::new(
                             Code::UnknownField,
                             m.keyword.span,
-                            format!(
-                                "`{}` has no meaning after `{}`",
-                                m.keyword.name, s.head.name
-                            ),
+                            format!("`{}` has no meaning after `{}`", m.keyword.name, s.head.name),
                             "unexpected keyword",
                         ));
                     }
@@ -460,23 +399,10 @@ impl<'l> Compiler<'l> {
                 if let Some(b) = &s.block {
                     check_block(&mut self.diags, b, kind == DefKind::Scenario);
                 }
-                module.defs.push(Def {
-                    kind,
-                    name,
-                    stmt: s,
-                });
+                module.defs.push(Def { kind, name, stmt: s });
             }
             other => {
-                let sections = [
-                    "corridor",
-                    "devices",
-                    "channel",
-                    "fleet",
-                    "isac",
-                    "objective",
-                    "horizon",
-                    "solver",
-                ];
+                let sections = ["corridor", "devices", "channel", "fleet", "isac", "objective", "horizon", "solver"];
                 let d = if sections.contains(&other) {
                     Diagnostic::new(
                         Code::Misplaced,
@@ -494,7 +420,9 @@ impl<'l> Compiler<'l> {
                     );
                     match did_you_mean(other, ["import", "scenario", "uav", "environment", "let"]) {
                         Some(s) => d.with_help(format!("did you mean `{s}`?")),
-                        None => d.with_help("a file holds `import`, `let`, `scenario`, `uav` and `environment` statements"),
+                        None => {
+                            d.with_help("a file holds `import`, `let`, `scenario`, `uav` and `environment` statements")
+                        }
                     }
                 };
                 self.diags.push(d);
@@ -513,35 +441,29 @@ impl<'l> Compiler<'l> {
         if diagnostics.iter().any(Diagnostic::is_error) {
             instances.clear();
         }
-        CompileOutput {
-            db: self.db,
-            instances,
-            diagnostics,
-        }
+        CompileOutput { db: self.db, instances, diagnostics }
     }
 
     fn compile_root(&mut self, root: usize, overrides: &[Override]) -> Vec<ScenarioIr> {
-        let scen: Vec<Def> = self.modules[root]
-            .defs
-            .iter()
-            .filter(|d| d.kind == DefKind::Scenario)
-            .cloned()
-            .collect();
+        let scen: Vec<Def> = self.modules[root].defs.iter().filter(|d| d.kind == DefKind::Scenario).cloned().collect();
         if scen.is_empty() {
             let file = self.modules[root].file;
             let len = self.db.file(file).text.len();
             self.diags.push(
-                Diagnostic::new(Code::NoScenario, Span::new(file, 0, len.min(1)), "this file defines no scenario", "no `scenario` here")
-                    .with_help("add `scenario NAME extends xie2026.baseline { ... }` after `import \"std/paper/xie2026\"`"),
+                Diagnostic::new(
+                    Code::NoScenario,
+                    Span::new(file, 0, len.min(1)),
+                    "this file defines no scenario",
+                    "no `scenario` here",
+                )
+                .with_help("add `scenario NAME extends xie2026.baseline { ... }` after `import \"std/paper/xie2026\"`"),
             );
             return vec![];
         }
         // Overrides become statements of a synthetic file each.
         let mut extra: Vec<Stmt> = Vec::new();
         for o in overrides {
-            let file = self
-                .db
-                .add(format!("--set {}", o.path), o.value.clone(), false);
+            let file = self.db.add(format!("--set {}", o.path), o.value.clone(), false);
             self.override_files.insert(file, root);
             match syntax::parse_arg(file, &o.value) {
                 Ok(arg) => {
@@ -568,29 +490,17 @@ impl<'l> Compiler<'l> {
 /// Builds `a { b { c VALUE } }` for the override path `a.b.c`.
 fn nest(file: FileId, segs: &[&str], arg: Arg) -> Stmt {
     let sp = Span::new(file, 0, 0);
-    let head = Ident {
-        name: segs[0].to_string(),
-        span: sp,
-    };
+    let head = Ident { name: segs[0].to_string(), span: sp };
     if segs.len() == 1 {
         let span = arg.span;
-        return Stmt {
-            head,
-            arg: Some(arg),
-            modifiers: vec![],
-            block: None,
-            span,
-        };
+        return Stmt { head, arg: Some(arg), modifiers: vec![], block: None, span };
     }
     let inner = nest(file, &segs[1..], arg);
     Stmt {
         head,
         arg: None,
         modifiers: vec![],
-        block: Some(Block {
-            items: vec![Item::Stmt(inner)],
-            span: sp,
-        }),
+        block: Some(Block { items: vec![Item::Stmt(inner)], span: sp }),
         span: sp,
     }
 }
@@ -651,10 +561,7 @@ fn merge(mut base: Vec<Stmt>, over: Vec<Stmt>) -> Vec<Stmt> {
                     (Some(bb), Some(sb)) if bare => {
                         let merged = merge(block_stmts(bb), block_stmts(sb));
                         let span = sb.span;
-                        b.block = Some(Block {
-                            items: merged.into_iter().map(Item::Stmt).collect(),
-                            span,
-                        });
+                        b.block = Some(Block { items: merged.into_iter().map(Item::Stmt).collect(), span });
                     }
                     _ => *b = s,
                 }
@@ -667,13 +574,7 @@ fn merge(mut base: Vec<Stmt>, over: Vec<Stmt>) -> Vec<Stmt> {
 
 // The fields `Compiler` needs beyond loading; kept apart for readability.
 impl Compiler<'_> {
-    fn find_def(
-        &mut self,
-        module: usize,
-        path: &[Ident],
-        kind: DefKind,
-        span: Span,
-    ) -> Option<(usize, Def)> {
+    fn find_def(&mut self, module: usize, path: &[Ident], kind: DefKind, span: Span) -> Option<(usize, Def)> {
         if path.len() == 2 && self.modules[module].imports.contains_key(&path[0].name) {
             self.used.insert((module, path[0].name.clone()));
         }
@@ -687,19 +588,10 @@ impl Compiler<'_> {
     }
 
     /// The merged statements of a scenario, its `extends` chain applied.
-    fn scenario_items(
-        &mut self,
-        module: usize,
-        def: &Def,
-        stack: &mut Vec<(usize, String)>,
-    ) -> Option<Vec<Stmt>> {
+    fn scenario_items(&mut self, module: usize, def: &Def, stack: &mut Vec<(usize, String)>) -> Option<Vec<Stmt>> {
         let key = (module, def.name.name.clone());
         if stack.contains(&key) {
-            let chain: Vec<String> = stack
-                .iter()
-                .map(|(_, n)| n.clone())
-                .chain([def.name.name.clone()])
-                .collect();
+            let chain: Vec<String> = stack.iter().map(|(_, n)| n.clone()).chain([def.name.name.clone()]).collect();
             self.diags.push(Diagnostic::new(
                 Code::ExtendsCycle,
                 def.name.span,
@@ -713,17 +605,12 @@ impl Compiler<'_> {
         let base = match def.stmt.modifier("extends") {
             None => Some(Vec::new()),
             Some(m) => match &m.arg {
-                Some(Arg {
-                    value:
-                        Value::Expr(Expr {
-                            kind: ExprKind::Path(p),
-                            span,
-                        }),
-                    ..
-                }) => match self.find_def(module, p, DefKind::Scenario, *span) {
-                    Some((pm, pd)) => self.scenario_items(pm, &pd, stack),
-                    None => None,
-                },
+                Some(Arg { value: Value::Expr(Expr { kind: ExprKind::Path(p), span }), .. }) => {
+                    match self.find_def(module, p, DefKind::Scenario, *span) {
+                        Some((pm, pd)) => self.scenario_items(pm, &pd, stack),
+                        None => None,
+                    }
+                }
                 _ => {
                     self.diags.push(Diagnostic::new(
                         Code::WrongKind,
@@ -762,14 +649,10 @@ impl Compiler<'_> {
         let zip = match &sweep_mode {
             None => false,
             Some(s) => match s.arg.as_ref().map(|a| &a.value) {
-                Some(Value::Expr(Expr {
-                    kind: ExprKind::Path(p),
-                    ..
-                })) if p.len() == 1 && p[0].name == "product" => false,
-                Some(Value::Expr(Expr {
-                    kind: ExprKind::Path(p),
-                    ..
-                })) if p.len() == 1 && p[0].name == "zip" => true,
+                Some(Value::Expr(Expr { kind: ExprKind::Path(p), .. })) if p.len() == 1 && p[0].name == "product" => {
+                    false
+                }
+                Some(Value::Expr(Expr { kind: ExprKind::Path(p), .. })) if p.len() == 1 && p[0].name == "zip" => true,
                 _ => {
                     self.diags.push(Diagnostic::new(
                         Code::WrongKind,
@@ -784,19 +667,13 @@ impl Compiler<'_> {
         let picks = match combinations(&sweeps, zip) {
             Ok(p) => p,
             Err(msg) => {
-                self.diags.push(Diagnostic::new(
-                    Code::BadSweep,
-                    sweeps[0].key,
-                    msg,
-                    "sweep here",
-                ));
+                self.diags.push(Diagnostic::new(Code::BadSweep, sweeps[0].key, msg, "sweep here"));
                 return vec![];
             }
         };
         let mut out = Vec::new();
         for pick in picks {
-            let map: HashMap<Span, usize> =
-                sweeps.iter().zip(&pick).map(|(s, &i)| (s.key, i)).collect();
+            let map: HashMap<Span, usize> = sweeps.iter().zip(&pick).map(|(s, &i)| (s.key, i)).collect();
             let mut cx = self.cx(Some(map), sweeps.clone());
             let ir = cx.elaborate(def, items);
             let d = std::mem::take(&mut cx.diags);
@@ -813,11 +690,7 @@ impl Compiler<'_> {
                         Val::Num(q) => (q.si, q.display()),
                         _ => (f64::NAN, format!("{:?}", v.val)),
                     };
-                    SweepPoint {
-                        parameter: f.clone(),
-                        value,
-                        display,
-                    }
+                    SweepPoint { parameter: f.clone(), value, display }
                 })
                 .collect();
             ir.instance = ir
@@ -867,12 +740,8 @@ impl Compiler<'_> {
     }
 
     fn cx(&self, pick: Option<HashMap<Span, usize>>, sweeps: Vec<SweepInfo>) -> Cx<'_> {
-        let mut file_module: HashMap<FileId, usize> = self
-            .modules
-            .iter()
-            .enumerate()
-            .map(|(i, m)| (m.file, i))
-            .collect();
+        let mut file_module: HashMap<FileId, usize> =
+            self.modules.iter().enumerate().map(|(i, m)| (m.file, i)).collect();
         for (f, m) in &self.override_files {
             file_module.insert(*f, *m);
         }
@@ -912,15 +781,10 @@ fn combinations(sweeps: &[SweepInfo], zip: bool) -> Result<Vec<Vec<usize>>, Stri
         }
         return Ok((0..n).map(|i| vec![i; sweeps.len()]).collect());
     }
-    let total = sweeps.iter().try_fold(1usize, |acc, s| {
-        acc.checked_mul(s.values.len())
-            .filter(|&t| t <= eval::MAX_INSTANCES)
-    });
+    let total =
+        sweeps.iter().try_fold(1usize, |acc, s| acc.checked_mul(s.values.len()).filter(|&t| t <= eval::MAX_INSTANCES));
     let Some(total) = total else {
-        return Err(format!(
-            "the sweeps expand to more than {} instances",
-            eval::MAX_INSTANCES
-        ));
+        return Err(format!("the sweeps expand to more than {} instances", eval::MAX_INSTANCES));
     };
     let mut out = Vec::with_capacity(total);
     for mut k in 0..total {
@@ -1002,17 +866,10 @@ fn lookup_def(
                     format!("no import is named `{}`", alias.name),
                     "unknown module",
                 );
-                return Err(
-                    match did_you_mean(
-                        &alias.name,
-                        modules[module].imports.keys().map(String::as_str),
-                    ) {
-                        Some(s) => d.with_help(format!("did you mean `{s}`?")),
-                        None => d.with_help(
-                            "import it first, e.g. `import \"std/uav/zeng2019\" as zeng`",
-                        ),
-                    },
-                );
+                return Err(match did_you_mean(&alias.name, modules[module].imports.keys().map(String::as_str)) {
+                    Some(s) => d.with_help(format!("did you mean `{s}`?")),
+                    None => d.with_help("import it first, e.g. `import \"std/uav/zeng2019\" as zeng`"),
+                });
             }
         },
         _ => {
@@ -1024,28 +881,15 @@ fn lookup_def(
             ));
         }
     };
-    if let Some(d) = modules[target]
-        .defs
-        .iter()
-        .find(|d| d.name.name == name.name && d.kind == kind)
-    {
+    if let Some(d) = modules[target].defs.iter().find(|d| d.name.name == name.name && d.kind == kind) {
         return Ok((target, d.clone()));
     }
-    let cands: Vec<&str> = modules[target]
-        .defs
-        .iter()
-        .filter(|d| d.kind == kind)
-        .map(|d| d.name.name.as_str())
-        .collect();
+    let cands: Vec<&str> =
+        modules[target].defs.iter().filter(|d| d.kind == kind).map(|d| d.name.name.as_str()).collect();
     let d = Diagnostic::new(
         Code::UnknownName,
         span,
-        format!(
-            "there is no {} named `{}` in `{}`",
-            kind.word(),
-            name.name,
-            db.file(modules[target].file).name
-        ),
+        format!("there is no {} named `{}` in `{}`", kind.word(), name.name, db.file(modules[target].file).name),
         format!("unknown {}", kind.word()),
     );
     Err(match did_you_mean(&name.name, cands.iter().copied()) {
@@ -1057,9 +901,5 @@ fn lookup_def(
 
 /// Formats an SI value with its unit for messages.
 pub(crate) fn show(si: f64, dim: Dim) -> String {
-    if dim == Dim::NONE {
-        fmt_num(si)
-    } else {
-        format!("{} {}", fmt_num(si), dim.si_unit())
-    }
+    if dim == Dim::NONE { fmt_num(si) } else { format!("{} {}", fmt_num(si), dim.si_unit()) }
 }

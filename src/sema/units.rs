@@ -21,14 +21,14 @@ impl Dim {
     pub const POWER: Dim = Dim([2, 1, -3, 0]);
     pub const ANGULAR_VELOCITY: Dim = Dim([0, 0, -1, 1]);
 
-    pub fn mul(self, o: Dim) -> Dim {
+    pub fn times(self, o: Dim) -> Dim {
         let mut r = [0i8; 4];
         for (i, x) in r.iter_mut().enumerate() {
             *x = self.0[i].saturating_add(o.0[i]);
         }
         Dim(r)
     }
-    pub fn div(self, o: Dim) -> Dim {
+    pub fn per(self, o: Dim) -> Dim {
         let mut r = [0i8; 4];
         for (i, x) in r.iter_mut().enumerate() {
             *x = self.0[i].saturating_sub(o.0[i]);
@@ -72,16 +72,8 @@ impl Dim {
                 e => den.push(format!("{}^{}", names[i], -e)),
             }
         }
-        let n = if num.is_empty() {
-            "1".to_string()
-        } else {
-            num.join("*")
-        };
-        if den.is_empty() {
-            n
-        } else {
-            format!("{}/{}", n, den.join("/"))
-        }
+        let n = if num.is_empty() { "1".to_string() } else { num.join("*") };
+        if den.is_empty() { n } else { format!("{}/{}", n, den.join("/")) }
     }
 }
 
@@ -124,11 +116,7 @@ pub struct UnitDef {
 }
 
 const fn lin(name: &'static str, f: f64, dim: Dim) -> UnitDef {
-    UnitDef {
-        name,
-        scale: Scale::Linear(f),
-        dim,
-    }
+    UnitDef { name, scale: Scale::Linear(f), dim }
 }
 
 /// Every unit the language knows.
@@ -154,28 +142,12 @@ pub const UNITS: &[UnitDef] = &[
     lin("mW", 1e-3, Dim::POWER),
     lin("uW", 1e-6, Dim::POWER),
     lin("kW", 1e3, Dim::POWER),
-    UnitDef {
-        name: "dBW",
-        scale: Scale::Decibel { offset_db: 0.0 },
-        dim: Dim::POWER,
-    },
-    UnitDef {
-        name: "dBm",
-        scale: Scale::Decibel { offset_db: -30.0 },
-        dim: Dim::POWER,
-    },
-    UnitDef {
-        name: "dB",
-        scale: Scale::Decibel { offset_db: 0.0 },
-        dim: Dim::NONE,
-    },
+    UnitDef { name: "dBW", scale: Scale::Decibel { offset_db: 0.0 }, dim: Dim::POWER },
+    UnitDef { name: "dBm", scale: Scale::Decibel { offset_db: -30.0 }, dim: Dim::POWER },
+    UnitDef { name: "dB", scale: Scale::Decibel { offset_db: 0.0 }, dim: Dim::NONE },
     lin("rad", 1.0, Dim::ANGLE),
     lin("deg", std::f64::consts::PI / 180.0, Dim::ANGLE),
-    lin(
-        "rpm",
-        2.0 * std::f64::consts::PI / 60.0,
-        Dim::ANGULAR_VELOCITY,
-    ),
+    lin("rpm", 2.0 * std::f64::consts::PI / 60.0, Dim::ANGULAR_VELOCITY),
     lin("Hz", 1.0, Dim([0, 0, -1, 0])),
 ];
 
@@ -246,13 +218,7 @@ pub fn parse_unit(text: &str) -> Result<Unit, UnitError> {
                 }
             };
         }
-        let end = start
-            + atom.len()
-            + if power != 1 {
-                1 + power.to_string().len()
-            } else {
-                0
-            };
+        let end = start + atom.len() + if power != 1 { 1 + power.to_string().len() } else { 0 };
         let def = lookup(&atom).ok_or(UnitError {
             atom: atom.clone(),
             start,
@@ -266,21 +232,16 @@ pub fn parse_unit(text: &str) -> Result<Unit, UnitError> {
                 let d = def.dim.pow(power);
                 if op == '*' {
                     factor *= f;
-                    dim = dim.mul(d);
+                    dim = dim.times(d);
                 } else {
                     factor /= f;
-                    dim = dim.div(d);
+                    dim = dim.per(d);
                 }
             }
             Scale::Decibel { .. } => {
                 single_log = Some(def);
                 if pieces > 1 || power != 1 {
-                    return Err(UnitError {
-                        atom,
-                        start,
-                        end,
-                        reason: UnitErrorKind::LogInCompound,
-                    });
+                    return Err(UnitError { atom, start, end, reason: UnitErrorKind::LogInCompound });
                 }
             }
         }
@@ -300,17 +261,9 @@ pub fn parse_unit(text: &str) -> Result<Unit, UnitError> {
                 reason: UnitErrorKind::LogInCompound,
             });
         }
-        return Ok(Unit {
-            text: text.to_string(),
-            scale: def.scale,
-            dim: def.dim,
-        });
+        return Ok(Unit { text: text.to_string(), scale: def.scale, dim: def.dim });
     }
-    Ok(Unit {
-        text: text.to_string(),
-        scale: Scale::Linear(factor),
-        dim,
-    })
+    Ok(Unit { text: text.to_string(), scale: Scale::Linear(factor), dim })
 }
 
 impl Unit {
@@ -404,14 +357,8 @@ mod tests {
 
     #[test]
     fn rejects_bad_units() {
-        assert_eq!(
-            parse_unit("furlong").unwrap_err().reason,
-            UnitErrorKind::Unknown
-        );
-        assert_eq!(
-            parse_unit("dBm/s").unwrap_err().reason,
-            UnitErrorKind::LogInCompound
-        );
+        assert_eq!(parse_unit("furlong").unwrap_err().reason, UnitErrorKind::Unknown);
+        assert_eq!(parse_unit("dBm/s").unwrap_err().reason, UnitErrorKind::LogInCompound);
         assert_eq!(suggest("meters"), Some("m"));
         assert_eq!(suggest("dbm"), Some("dBm"));
     }
@@ -419,7 +366,7 @@ mod tests {
     #[test]
     fn names_dimensions() {
         assert_eq!(Dim::SPEED.name(), "a speed");
-        assert_eq!(Dim::LENGTH.mul(Dim::LENGTH), Dim::AREA);
-        assert_eq!(Dim::POWER.mul(Dim::TIME), Dim::ENERGY);
+        assert_eq!(Dim::LENGTH.times(Dim::LENGTH), Dim::AREA);
+        assert_eq!(Dim::POWER.times(Dim::TIME), Dim::ENERGY);
     }
 }

@@ -72,11 +72,7 @@ pub struct Expr {
 #[derive(Clone, Debug, PartialEq)]
 pub enum SweepKind {
     List(Vec<Expr>),
-    Range {
-        from: Expr,
-        to: Expr,
-        step: Option<Expr>,
-    },
+    Range { from: Box<Expr>, to: Box<Expr>, step: Option<Box<Expr>> },
 }
 
 #[derive(Clone, Debug, PartialEq)]
@@ -96,7 +92,7 @@ pub struct Arg {
 #[derive(Clone, Debug, PartialEq)]
 pub enum Value {
     Expr(Expr),
-    Sweep(Sweep),
+    Sweep(Box<Sweep>),
 }
 
 impl Value {

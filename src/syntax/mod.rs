@@ -34,12 +34,7 @@ pub fn parse(file: FileId, text: &str) -> (File, Diagnostics) {
             return (File { items: vec![] }, diags);
         }
     };
-    let mut lower = Lower {
-        file,
-        text,
-        diags: &mut diags,
-        bad: 0,
-    };
+    let mut lower = Lower { file, text, diags: &mut diags, bad: 0 };
     let mut items = Vec::new();
     for pair in pairs.flatten().take(1) {
         for p in pair.into_inner() {
@@ -48,8 +43,17 @@ pub fn parse(file: FileId, text: &str) -> (File, Diagnostics) {
             }
         }
     }
-    if lower.bad > MAX_SYNTAX_ERRORS {
-        let extra = lower.bad - MAX_SYNTAX_ERRORS;
+    let bad = lower.bad;
+    // After an unclosed `{`, the statements that follow were read at the
+    // wrong depth: keep their syntax errors, drop the statements.
+    if let Some(at) = diags.items.iter().filter(|d| d.code == Code::Unclosed).map(|d| d.primary.span.start).min() {
+        items.retain(|i| match i {
+            Item::Stmt(s) => s.span.start < at,
+            Item::Let(l) => l.span.start < at,
+        });
+    }
+    if bad > MAX_SYNTAX_ERRORS {
+        let extra = bad - MAX_SYNTAX_ERRORS;
         let end = text.len();
         diags.push(Diagnostic::new(
             Code::Syntax,
@@ -66,20 +70,11 @@ pub fn parse_arg(file: FileId, text: &str) -> Result<Arg, Diagnostic> {
     if let Some(d) = check_nesting(file, text) {
         return Err(d);
     }
-    let mut pairs =
-        DlrParser::parse(Rule::set_value, text).map_err(|e| pest_error(file, text, 0, &e))?;
+    let mut pairs = DlrParser::parse(Rule::set_value, text).map_err(|e| pest_error(file, text, 0, &e))?;
     let mut diags = Diagnostics::default();
-    let mut lower = Lower {
-        file,
-        text,
-        diags: &mut diags,
-        bad: 0,
-    };
+    let mut lower = Lower { file, text, diags: &mut diags, bad: 0 };
     let top = pairs.next().expect("set_value");
-    let arg = top
-        .into_inner()
-        .find(|p| p.as_rule() == Rule::arg)
-        .expect("arg");
+    let arg = top.into_inner().find(|p| p.as_rule() == Rule::arg).expect("arg");
     Ok(lower.arg(arg))
 }
 
@@ -167,9 +162,7 @@ fn pest_error(file: FileId, text: &str, offset: usize, e: &pest::error::Error<Ru
     } + offset;
     let pos = pos.min(text.len());
     let mut expected: Vec<&str> = match &e.variant {
-        ErrorVariant::ParsingError { positives, .. } => {
-            positives.iter().filter_map(describe).collect()
-        }
+        ErrorVariant::ParsingError { positives, .. } => positives.iter().filter_map(describe).collect(),
         ErrorVariant::CustomError { .. } => vec![],
     };
     expected.sort();
@@ -181,31 +174,19 @@ fn pest_error(file: FileId, text: &str, offset: usize, e: &pest::error::Error<Ru
         format!("expected {}, found {found}", join_or(&expected))
     };
     let end = next_char_end(text, pos);
-    Diagnostic::new(
-        Code::Syntax,
-        Span::new(file, pos, end),
-        message,
-        "not expected here",
-    )
+    Diagnostic::new(Code::Syntax, Span::new(file, pos, end), message, "not expected here")
 }
 
 fn join_or(items: &[&str]) -> String {
     match items {
         [] => String::new(),
         [a] => (*a).to_string(),
-        _ => format!(
-            "{} or {}",
-            items[..items.len() - 1].join(", "),
-            items[items.len() - 1]
-        ),
+        _ => format!("{} or {}", items[..items.len() - 1].join(", "), items[items.len() - 1]),
     }
 }
 
 fn next_char_end(text: &str, pos: usize) -> usize {
-    text[pos..]
-        .chars()
-        .next()
-        .map_or(pos, |c| pos + c.len_utf8())
+    text[pos..].chars().next().map_or(pos, |c| pos + c.len_utf8())
 }
 
 fn found_at(text: &str, pos: usize) -> String {
@@ -214,11 +195,7 @@ fn found_at(text: &str, pos: usize) -> String {
         Some('\n') => "the end of the line".into(),
         Some(c) if c.is_control() => format!("the control character U+{:04X}", c as u32),
         Some(_) => {
-            let word: String = text[pos..]
-                .chars()
-                .take_while(|c| !c.is_whitespace())
-                .take(20)
-                .collect();
+            let word: String = text[pos..].chars().take_while(|c| !c.is_whitespace()).take(20).collect();
             format!("`{word}`")
         }
     }
@@ -238,10 +215,7 @@ impl Lower<'_> {
     }
 
     fn ident(&self, p: Pair<Rule>) -> Ident {
-        Ident {
-            name: p.as_str().to_string(),
-            span: self.span(&p),
-        }
+        Ident { name: p.as_str().to_string(), span: self.span(&p) }
     }
 
     fn item(&mut self, p: Pair<Rule>) -> Option<Item> {
@@ -265,12 +239,7 @@ impl Lower<'_> {
         let line = p.as_str();
         let rest = &self.text[start..];
         let d = match DlrParser::parse(Rule::strict_line_prefix, rest) {
-            Ok(_) => Diagnostic::new(
-                Code::Syntax,
-                self.span(&p),
-                "this line does not parse",
-                "here",
-            ),
+            Ok(_) => Diagnostic::new(Code::Syntax, self.span(&p), "this line does not parse", "here"),
             Err(e) => {
                 let d = pest_error(self.file, self.text, start, &e);
                 if d.primary.span.start >= self.text.len() && line.contains('{') {
@@ -281,10 +250,7 @@ impl Lower<'_> {
                         "this `{` is never closed",
                         "block opened here",
                     )
-                    .with_label(
-                        Span::new(self.file, self.text.len(), self.text.len()),
-                        "the file ends here",
-                    )
+                    .with_label(Span::new(self.file, self.text.len(), self.text.len()), "the file ends here")
                     .with_help("add the missing `}`")
                 } else {
                     d
@@ -299,11 +265,7 @@ impl Lower<'_> {
         let mut it = p.into_inner().filter(|c| c.as_rule() != Rule::kw_let);
         let name = self.ident(it.next().expect("let name"));
         let v = it.next().expect("let value");
-        Let {
-            name,
-            value: self.value(v),
-            span,
-        }
+        Let { name, value: self.value(v), span }
     }
 
     fn stmt(&mut self, p: Pair<Rule>) -> Stmt {
@@ -326,13 +288,7 @@ impl Lower<'_> {
                 _ => {}
             }
         }
-        Stmt {
-            head: head.expect("head"),
-            arg,
-            modifiers,
-            block,
-            span,
-        }
+        Stmt { head: head.expect("head"), arg, modifiers, block, span }
     }
 
     fn block(&mut self, p: Pair<Rule>) -> Block {
@@ -366,32 +322,25 @@ impl Lower<'_> {
                 _ => value = Some(self.value(c)),
             }
         }
-        Arg {
-            cmp,
-            value: value.expect("arg value"),
-            span,
-        }
+        Arg { cmp, value: value.expect("arg value"), span }
     }
 
     fn value(&mut self, p: Pair<Rule>) -> Value {
         match p.as_rule() {
             Rule::sweep => {
                 let span = self.span(&p);
-                let inner = p
-                    .into_inner()
-                    .find(|c| c.as_rule() != Rule::kw_sweep)
-                    .expect("sweep body");
+                let inner = p.into_inner().find(|c| c.as_rule() != Rule::kw_sweep).expect("sweep body");
                 let kind = match inner.as_rule() {
                     Rule::range => {
                         let mut it = inner.into_inner().filter(|c| c.as_rule() != Rule::kw_step);
-                        let from = self.expr(it.next().expect("from"));
-                        let to = self.expr(it.next().expect("to"));
-                        let step = it.next().map(|s| self.expr(s));
+                        let from = Box::new(self.expr(it.next().expect("from")));
+                        let to = Box::new(self.expr(it.next().expect("to")));
+                        let step = it.next().map(|s| Box::new(self.expr(s)));
                         SweepKind::Range { from, to, step }
                     }
                     _ => SweepKind::List(inner.into_inner().map(|e| self.expr(e)).collect()),
                 };
-                Value::Sweep(Sweep { kind, span })
+                Value::Sweep(Box::new(Sweep { kind, span }))
             }
             _ => Value::Expr(self.expr(p)),
         }
@@ -417,13 +366,7 @@ impl Lower<'_> {
                 if rest.is_empty() {
                     first
                 } else {
-                    Expr {
-                        kind: ExprKind::Chain {
-                            first: Box::new(first),
-                            rest,
-                        },
-                        span,
-                    }
+                    Expr { kind: ExprKind::Chain { first: Box::new(first), rest }, span }
                 }
             }
             Rule::unary => {
@@ -437,17 +380,7 @@ impl Lower<'_> {
                     }
                 }
                 let atom = atom.expect("atom");
-                if count == 0 {
-                    atom
-                } else {
-                    Expr {
-                        kind: ExprKind::Neg {
-                            count,
-                            expr: Box::new(atom),
-                        },
-                        span,
-                    }
-                }
+                if count == 0 { atom } else { Expr { kind: ExprKind::Neg { count, expr: Box::new(atom) }, span } }
             }
             Rule::quantity => {
                 let mut it = p.into_inner();
@@ -455,36 +388,18 @@ impl Lower<'_> {
                 let text = num.as_str().to_string();
                 let number = text.parse::<f64>().unwrap_or(f64::NAN);
                 let unit = it.next().map(|u| self.ident(u));
-                Expr {
-                    kind: ExprKind::Quantity { number, text, unit },
-                    span,
-                }
+                Expr { kind: ExprKind::Quantity { number, text, unit }, span }
             }
             Rule::string => {
                 let raw = p.into_inner().next().map(|s| s.as_str()).unwrap_or("");
-                Expr {
-                    kind: ExprKind::Str(unescape(raw)),
-                    span,
-                }
+                Expr { kind: ExprKind::Str(unescape(raw)), span }
             }
-            Rule::path => Expr {
-                kind: ExprKind::Path(p.into_inner().map(|i| self.ident(i)).collect()),
-                span,
-            },
-            Rule::tuple => Expr {
-                kind: ExprKind::Tuple(p.into_inner().map(|e| self.expr(e)).collect()),
-                span,
-            },
-            Rule::list => Expr {
-                kind: ExprKind::List(p.into_inner().map(|e| self.expr(e)).collect()),
-                span,
-            },
+            Rule::path => Expr { kind: ExprKind::Path(p.into_inner().map(|i| self.ident(i)).collect()), span },
+            Rule::tuple => Expr { kind: ExprKind::Tuple(p.into_inner().map(|e| self.expr(e)).collect()), span },
+            Rule::list => Expr { kind: ExprKind::List(p.into_inner().map(|e| self.expr(e)).collect()), span },
             Rule::paren => {
                 let inner = self.expr(p.into_inner().next().expect("paren expr"));
-                Expr {
-                    kind: ExprKind::Paren(Box::new(inner)),
-                    span,
-                }
+                Expr { kind: ExprKind::Paren(Box::new(inner)), span }
             }
             r => unreachable!("unexpected rule {r:?}"),
         }
@@ -526,9 +441,7 @@ mod tests {
         assert_eq!(s.head.name, "fleet");
         let b = s.block.as_ref().unwrap();
         assert_eq!(b.items.len(), 2);
-        let Item::Stmt(from) = &b.items[1] else {
-            panic!()
-        };
+        let Item::Stmt(from) = &b.items[1] else { panic!() };
         assert_eq!(from.modifiers[0].keyword.name, "to");
     }
 
@@ -536,11 +449,7 @@ mod tests {
     fn keywords_are_not_units() {
         let f = ok("count 30 near lines within 100 m seed 7");
         let Item::Stmt(s) = &f.items[0] else { panic!() };
-        let Value::Expr(Expr {
-            kind: ExprKind::Quantity { unit, .. },
-            ..
-        }) = &s.arg.as_ref().unwrap().value
-        else {
+        let Value::Expr(Expr { kind: ExprKind::Quantity { unit, .. }, .. }) = &s.arg.as_ref().unwrap().value else {
             panic!()
         };
         assert!(unit.is_none());
@@ -551,11 +460,7 @@ mod tests {
     fn negative_log_quantities_keep_their_sign() {
         let f = ok("noise -94 dBm");
         let Item::Stmt(s) = &f.items[0] else { panic!() };
-        let Value::Expr(Expr {
-            kind: ExprKind::Quantity { number, .. },
-            ..
-        }) = &s.arg.as_ref().unwrap().value
-        else {
+        let Value::Expr(Expr { kind: ExprKind::Quantity { number, .. }, .. }) = &s.arg.as_ref().unwrap().value else {
             panic!()
         };
         assert_eq!(*number, -94.0);
@@ -569,10 +474,7 @@ mod tests {
 
     #[test]
     fn bad_lines_are_all_reported() {
-        let (f, d) = parse(
-            FileId(0),
-            "a {\n  speed 20 m/s oops\n  ok 1\n  what ) now\n}\n",
-        );
+        let (f, d) = parse(FileId(0), "a {\n  speed 20 m/s oops\n  ok 1\n  what ) now\n}\n");
         assert_eq!(d.items.len(), 2, "{:?}", d.items);
         let Item::Stmt(s) = &f.items[0] else { panic!() };
         assert_eq!(s.block.as_ref().unwrap().items.len(), 1);
@@ -596,11 +498,7 @@ mod tests {
         let src = format!("x 1{}", " + 1".repeat(50_000));
         let f = ok(&src);
         let Item::Stmt(s) = &f.items[0] else { panic!() };
-        let Value::Expr(Expr {
-            kind: ExprKind::Chain { rest, .. },
-            ..
-        }) = &s.arg.as_ref().unwrap().value
-        else {
+        let Value::Expr(Expr { kind: ExprKind::Chain { rest, .. }, .. }) = &s.arg.as_ref().unwrap().value else {
             panic!()
         };
         assert_eq!(rest.len(), 50_000);

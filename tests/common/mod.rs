@@ -1,0 +1,47 @@
+//! Helpers shared by the integration tests.
+#![allow(clippy::disallowed_methods, dead_code)]
+
+use dlrc::source::{LoadError, Loader, decode_source};
+use std::path::{Path, PathBuf};
+
+/// Loads files relative to a directory; a few names are generated.
+pub struct DirLoader {
+    pub root: PathBuf,
+}
+
+impl Loader for DirLoader {
+    fn load(&self, path: &str) -> Result<String, LoadError> {
+        if path.ends_with("huge-file.dlr") {
+            // 10 MB of plausible source.
+            let line = "let x = 1 m // padding padding padding padding padding\n";
+            return decode_source(line.repeat(10_000_000 / line.len() + 1).into_bytes());
+        }
+        let p = self.root.join(path);
+        match std::fs::read(&p) {
+            Ok(b) => decode_source(b),
+            Err(_) => Err(LoadError::NotFound),
+        }
+    }
+}
+
+pub fn manifest_dir() -> &'static Path {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+}
+
+/// Every `.dlr` file under `dir`, sorted, relative to `dir`.
+pub fn dlr_files(dir: &Path) -> Vec<String> {
+    fn walk(base: &Path, dir: &Path, out: &mut Vec<String>) {
+        let mut entries: Vec<_> = std::fs::read_dir(dir).unwrap().map(|e| e.unwrap().path()).collect();
+        entries.sort();
+        for p in entries {
+            if p.is_dir() {
+                walk(base, &p, out);
+            } else if p.extension().is_some_and(|e| e == "dlr") {
+                out.push(p.strip_prefix(base).unwrap().to_string_lossy().replace('\\', "/"));
+            }
+        }
+    }
+    let mut out = Vec::new();
+    walk(dir, dir, &mut out);
+    out
+}

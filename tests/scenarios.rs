@@ -1,0 +1,81 @@
+//! Golden tests: every shipped scenario compiles without errors, and its IR
+//! (every instance) matches the snapshot in `tests/snapshots/`. Update with
+//! `INSTA_UPDATE=always cargo test`.
+
+mod common;
+
+use common::{DirLoader, dlr_files, manifest_dir};
+
+#[test]
+fn shipped_scenarios_compile_to_their_golden_ir() {
+    let dir = manifest_dir();
+    let files = dlr_files(&dir.join("scenarios"));
+    assert!(files.len() >= 4, "{files:?}");
+    let loader = DirLoader { root: dir.to_path_buf() };
+    for f in files {
+        let path = format!("scenarios/{f}");
+        let out = dlrc::compile(&path, &loader, &[]);
+        let rendered = dlrc::diag::render(&out.db, &out.diagnostics, false);
+        assert!(out.diagnostics.is_empty(), "{path}:\n{rendered}");
+        assert!(!out.instances.is_empty());
+        let ron = ron::ser::to_string_pretty(&out.instances, ron::ser::PrettyConfig::new().indentor("  ".to_string()))
+            .expect("serialise");
+        let name = f.trim_end_matches(".dlr").replace('/', "__");
+        insta::assert_snapshot!(name, ron);
+    }
+}
+
+#[test]
+fn paper_sweeps_expand_as_the_paper_varies_them() {
+    let dir = manifest_dir();
+    let loader = DirLoader { root: dir.to_path_buf() };
+    let t3 = dlrc::compile("scenarios/paper/table3.dlr", &loader, &[]);
+    let uavs: Vec<u32> = t3.instances.iter().map(|i| i.fleet.uavs).collect();
+    assert_eq!(uavs, [1, 2, 3, 4, 5]);
+    assert!(t3.instances.iter().all(|i| i.isac.sinr_threshold == 10f64.powf(0.8)));
+    let f3 = dlrc::compile("scenarios/paper/fig3-devices.dlr", &loader, &[]);
+    let counts: Vec<u32> = f3
+        .instances
+        .iter()
+        .map(|i| match i.devices.placement {
+            dlrc::ir::Placement::NearLines { count, .. } => count,
+            _ => 0,
+        })
+        .collect();
+    assert_eq!(counts, [10, 20, 30, 40, 50]);
+    let f4 = dlrc::compile("scenarios/paper/fig4-sinr.dlr", &loader, &[]);
+    let db: Vec<f64> =
+        f4.instances.iter().map(|i| (10.0 * i.isac.sinr_threshold.log10() * 1e6).round() / 1e6).collect();
+    assert_eq!(db, [0.0, 2.0, 4.0, 6.0, 8.0, 10.0, 12.0, 14.0]);
+    assert_eq!(f4.instances[4].instance, "isac.sinr=8dB");
+}
+
+#[test]
+fn overrides_are_checked_like_source() {
+    let dir = manifest_dir();
+    let loader = DirLoader { root: dir.to_path_buf() };
+    let set = |s: &str| dlrc::Override::parse(s).unwrap();
+    let out = dlrc::compile("scenarios/quickstart.dlr", &loader, &[set("fleet.uavs=4"), set("isac.sinr=>= 10 dB")]);
+    assert!(out.diagnostics.is_empty(), "{:?}", out.diagnostics);
+    assert_eq!(out.instances[0].fleet.uavs, 4);
+    assert!((out.instances[0].isac.sinr_threshold - 10.0).abs() < 1e-12);
+    let bad = dlrc::compile("scenarios/quickstart.dlr", &loader, &[set("fleet.speed=20 m")]);
+    assert!(bad.has_errors());
+    let text = dlrc::diag::render(&bad.db, &bad.diagnostics, false);
+    assert!(text.contains("expected a speed, found a length"), "{text}");
+    assert!(text.contains("--set fleet.speed"), "{text}");
+    let sweep = dlrc::compile("scenarios/quickstart.dlr", &loader, &[set("fleet.uavs=sweep 1..3")]);
+    assert_eq!(sweep.instances.len(), 3);
+}
+
+#[test]
+fn seeds_are_explicit_or_derived_from_the_master_seed() {
+    let dir = manifest_dir();
+    let loader = DirLoader { root: dir.to_path_buf() };
+    let set = |s: &str| dlrc::Override::parse(s).unwrap();
+    let a = dlrc::compile("scenarios/quickstart.dlr", &loader, &[]);
+    let b = dlrc::compile("scenarios/quickstart.dlr", &loader, &[set("seed=2")]);
+    // Explicit placement seeds stay; derived (ISAC) seeds follow the master seed.
+    assert_eq!(a.instances[0].devices, b.instances[0].devices);
+    assert_ne!(a.instances[0].isac.seed, b.instances[0].isac.seed);
+}
