@@ -10,6 +10,8 @@
 
 pub mod diag;
 pub mod ir;
+pub mod isac;
+pub mod model;
 pub mod sema;
 pub mod source;
 pub mod syntax;
