@@ -79,7 +79,8 @@ pub struct Corridor {
 pub enum Towers {
     /// Towers at the given ground positions.
     Explicit { positions_m: Vec<[f64; 2]> },
-    /// `count` towers evenly spaced (by arc length) along a polyline, each
+    /// `count` towers evenly spaced (by arc length) along a polyline (a
+    /// closed one, first vertex = last, gets no duplicate tower), each
     /// displaced by a uniform offset in `[-jitter, jitter]` on both axes.
     Along { count: u32, polyline_m: Vec<[f64; 2]>, jitter_m: f64, seed: u64 },
 }
@@ -88,6 +89,8 @@ pub enum Towers {
 pub enum Lines {
     /// A line between each pair of consecutive towers.
     Chain,
+    /// A chain closed into a loop (the last tower joins the first).
+    Ring,
     /// Lines between the given tower pairs (0-based).
     Explicit { pairs: Vec<[u32; 2]> },
 }

@@ -7,13 +7,21 @@
 // Diagnostics are large on purpose (labels, notes, help) and travel on the
 // cold error path only.
 #![allow(clippy::result_large_err)]
+// The numeric kernels index several arrays in step; iterator chains would
+// hide the algebra.
+#![allow(clippy::needless_range_loop)]
 
 pub mod diag;
 pub mod ir;
 pub mod isac;
 pub mod model;
+pub mod report;
+pub mod schedule;
 pub mod sema;
+pub mod sim;
+pub mod solve;
 pub mod source;
 pub mod syntax;
+pub mod verify;
 
 pub use sema::{CompileOutput, Override, compile, compile_source};

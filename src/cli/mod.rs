@@ -3,6 +3,7 @@
 #![allow(clippy::disallowed_methods, clippy::disallowed_macros)]
 
 mod io;
+mod solve;
 
 use clap::{Parser, Subcommand, ValueEnum};
 use dlrc::diag::{self, Diagnostic};
@@ -27,8 +28,54 @@ enum Emit {
     Json,
 }
 
+#[derive(Clone, Copy, ValueEnum)]
+enum IsacMethod {
+    Reduced,
+    Full,
+}
+
 #[derive(Subcommand)]
 enum Command {
+    /// Solve a scenario: every instance of its sweeps, with one method or
+    /// several; writes schedule.json, schedule.csv, report.md and
+    /// trajectory.svg per instance, verified constraint by constraint.
+    Solve {
+        file: PathBuf,
+        /// The method (default: the scenario's `solver.method`).
+        #[arg(long)]
+        method: Option<String>,
+        /// Several methods, comma-separated (default: the scenario's `compare`).
+        #[arg(long, value_delimiter = ',')]
+        methods: Vec<String>,
+        /// Output directory.
+        #[arg(long, default_value = "out")]
+        out: PathBuf,
+        /// Master seed (overrides the scenario's `seed`).
+        #[arg(long)]
+        seed: Option<u64>,
+        #[arg(long = "set", value_name = "PATH=VALUE")]
+        set: Vec<String>,
+        /// Worker threads for independent instances (results do not depend on it).
+        #[arg(long)]
+        threads: Option<usize>,
+    },
+    /// Re-check a schedule against every constraint of P1; exit 1 on any violation.
+    Verify {
+        schedule: PathBuf,
+        /// Also check that the schedule's instance is the scenario's.
+        #[arg(long)]
+        scenario: Option<PathBuf>,
+        #[arg(long = "set", value_name = "PATH=VALUE")]
+        set: Vec<String>,
+    },
+    /// Solve a JSON array of lower-layer link instances (docs/isac.md).
+    Isac {
+        file: PathBuf,
+        #[arg(long, value_enum, default_value = "reduced")]
+        method: IsacMethod,
+        #[arg(long)]
+        out: Option<PathBuf>,
+    },
     /// Check a scenario: exit 0 when valid, 1 with diagnostics otherwise.
     Check {
         file: PathBuf,
@@ -60,6 +107,18 @@ pub fn main() -> i32 {
         }
     };
     match cli.command {
+        Command::Solve { file, method, methods, out, seed, set, threads } => {
+            solve::run(&file, method, methods, &out, seed, &set, threads)
+        }
+        Command::Verify { schedule, scenario, set } => solve::verify(&schedule, scenario.as_deref(), &set),
+        Command::Isac { file, method, out } => solve::isac(
+            &file,
+            match method {
+                IsacMethod::Reduced => "reduced",
+                IsacMethod::Full => "full",
+            },
+            out.as_deref(),
+        ),
         Command::Check { file, set } => {
             let Some(out) = compile_file(&file, &set) else {
                 return 2;
@@ -116,7 +175,7 @@ pub fn main() -> i32 {
     }
 }
 
-fn compile_file(file: &std::path::Path, set: &[String]) -> Option<CompileOutput> {
+pub(crate) fn compile_file(file: &std::path::Path, set: &[String]) -> Option<CompileOutput> {
     let mut overrides = Vec::new();
     for s in set {
         match Override::parse(s) {
@@ -131,7 +190,7 @@ fn compile_file(file: &std::path::Path, set: &[String]) -> Option<CompileOutput>
     Some(dlrc::compile(&root, &io::FsLoader, &overrides))
 }
 
-fn report(out: &CompileOutput) {
+pub(crate) fn report(out: &CompileOutput) {
     let color = std::io::stderr().is_terminal() && std::env::var_os("NO_COLOR").is_none();
     let diags: Vec<Diagnostic> = out.diagnostics.clone();
     if diags.is_empty() {

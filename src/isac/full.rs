@@ -143,7 +143,7 @@ impl LowerLayer for FullSdr {
         }
         let gn2 = p.channel.map(|g| g.iter().map(|x| x.norm_sqr()).sum::<f64>()).unwrap_or(0.0);
         if has_link {
-            if !(gn2 > 0.0) {
+            if gn2.is_nan() || gn2 <= 0.0 {
                 return LinkOutcome::new(Status::Infeasible, f64::INFINITY, f64::INFINITY, p.max_power_w, 0);
             }
             scale = scale.max(p.sinr_threshold * p.noise_w / gn2);

@@ -15,6 +15,7 @@
 //! sensing covariance `Rs` that satisfy the *unrelaxed* P2, re-checked
 //! directly. docs/isac.md has the derivations.
 
+pub mod batch;
 pub mod full;
 pub mod linalg;
 pub mod reduced;

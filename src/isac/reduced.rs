@@ -14,10 +14,13 @@
 //!   max c^T y  s.t.  sum_j y_j b_j b_j^H <= I,  y >= 0.
 //! ```
 //!
-//! Everything is computed in the `m x m` Gram domain (`G = B^H B`), so the
-//! cost does not depend on `L` beyond forming `G`. The dual is solved by a
-//! barrier method with Newton steps; at the end the central-path primal
-//! `R = B Z B^H`, `Z = Q^{-1}/t` (`Q = Y^{-1} - G`) is scaled onto the
+//! Everything is computed in an orthonormal basis of `span{b_j}` (of
+//! dimension `r <= m`, from a pivoted Cholesky of the Gram matrix), so the
+//! cost does not depend on `L` beyond forming the Gram matrix, and
+//! dependent directions (`m > L`, or `g` along a sensing direction) are
+//! handled exactly. The dual is solved by a barrier method with Newton
+//! steps; at the end the central-path primal `R = S^{-1}/t`
+//! (`S = I - sum y_j beta_j beta_j^H` in that basis) is scaled onto the
 //! feasible set, so the returned minimum is achieved by a feasible design
 //! and the dual value is a certified lower bound.
 
@@ -35,17 +38,24 @@ pub struct Reduced {
     pub tolerance: f64,
     pub max_iterations: u32,
     m: usize,
+    /// Rank of the Gram matrix (dimension of span{b_j}).
+    r: usize,
     norm: [f64; MAX_M],
     c: [f64; MAX_M],
     y: [f64; MAX_M],
     y_try: [f64; MAX_M],
     scale: f64,
     g: [C; MM],
-    q: [C; MM],
-    qinv: [C; MM],
+    /// Pivoted Cholesky factor of G (m x r, rows in pivot order).
+    lg: [C; MM],
+    piv: [usize; MAX_M],
+    /// beta_j in the orthonormal basis of the span: `beta[j * r + c]`.
+    beta: [C; MM],
+    /// S = I_r - sum_j y_j beta_j beta_j^H, then its Cholesky factor.
+    s: [C; MM],
+    sinv: [C; MM],
     tmp: [C; MM],
     h: [C; MM],
-    z: [C; MM],
     hess: [f64; MM],
     grad: [f64; MAX_M],
     /// `sigma / t` of the final primal point.
@@ -54,7 +64,7 @@ pub struct Reduced {
 
 impl Default for Reduced {
     fn default() -> Self {
-        Reduced::new(1e-8, 200)
+        Reduced::new(1e-8, 300)
     }
 }
 
@@ -65,17 +75,20 @@ impl Reduced {
             tolerance,
             max_iterations,
             m: 0,
+            r: 0,
             norm: [0.0; MAX_M],
             c: [0.0; MAX_M],
             y: [0.0; MAX_M],
             y_try: [0.0; MAX_M],
             scale: 1.0,
             g: [z; MM],
-            q: [z; MM],
-            qinv: [z; MM],
+            lg: [z; MM],
+            piv: [0; MAX_M],
+            beta: [z; MM],
+            s: [z; MM],
+            sinv: [z; MM],
             tmp: [z; MM],
             h: [z; MM],
-            z: [z; MM],
             hess: [0.0; MM],
             grad: [0.0; MAX_M],
             zscale: 0.0,
@@ -87,101 +100,153 @@ impl Reduced {
         if j < p.directions { &p.steering[j * l..(j + 1) * l] } else { p.channel.unwrap_or(&[]) }
     }
 
-    /// Cholesky of `Q = diag(1/y) - G`; false when `y` is outside the domain.
-    fn factor_q(&mut self, y_try: bool) -> bool {
+    /// Pivoted Cholesky of the Gram matrix: `G[piv][piv] = L L^H` with `L`
+    /// `m x r`; sets `r` and the coordinates `beta_j` of each `bhat_j` in an
+    /// orthonormal basis of the span (`beta_{piv(i)} = conj(L[i, :])`).
+    fn factor_gram(&mut self) {
         let m = self.m;
-        let y = if y_try { &self.y_try } else { &self.y };
+        let mut a = self.g;
         for i in 0..m {
-            if y[i].is_nan() || y[i] <= 0.0 {
-                return false;
-            }
-            for j in 0..m {
-                self.q[i * m + j] = -self.g[i * m + j];
-            }
-            self.q[i * m + i] += C::new(1.0 / y[i], 0.0);
+            self.piv[i] = i;
         }
-        cholesky(&mut self.q, m)
+        let mut r = 0;
+        let tol = 1e-13;
+        for k in 0..m {
+            // pick the largest remaining diagonal
+            let (mut best, mut bv) = (k, a[self.piv[k] * m + self.piv[k]].re);
+            for i in k + 1..m {
+                let v = a[self.piv[i] * m + self.piv[i]].re;
+                if v > bv {
+                    best = i;
+                    bv = v;
+                }
+            }
+            if bv <= tol {
+                break;
+            }
+            self.piv.swap(k, best);
+            // The rows of L follow the permutation.
+            for c in 0..k {
+                self.lg.swap(k * MAX_M + c, best * MAX_M + c);
+            }
+            let pk = self.piv[k];
+            let d = bv.sqrt();
+            // column k of L: L[i][k] = a[pi][pk] / d for i >= k
+            for i in k..m {
+                let pi = self.piv[i];
+                self.lg[i * MAX_M + k] = if i == k { C::new(d, 0.0) } else { a[pi * m + pk] / d };
+            }
+            // Schur update of the remaining block
+            for i in k + 1..m {
+                let pi = self.piv[i];
+                for j in k + 1..m {
+                    let pj = self.piv[j];
+                    let u = self.lg[i * MAX_M + k] * self.lg[j * MAX_M + k].conj();
+                    a[pi * m + pj] -= u;
+                }
+            }
+            r += 1;
+        }
+        self.r = r;
+        for i in 0..m {
+            let j = self.piv[i];
+            for c in 0..r {
+                self.beta[j * MAX_M + c] = if c <= i { self.lg[i * MAX_M + c].conj() } else { C::new(0.0, 0.0) };
+            }
+        }
     }
 
-    /// The barrier function at `y` (after `factor_q`):
-    /// `t c^T y + log det(I - Y G) + sum log y = t c^T y + log det Q + 2 sum log y`.
+    /// Cholesky of `S(y) = I - sum y_j beta_j beta_j^H`; false when `y` is
+    /// outside the domain (`y <= 0` or `S` not positive definite).
+    fn factor_s(&mut self, use_try: bool) -> bool {
+        let (m, r) = (self.m, self.r);
+        let y = if use_try { &self.y_try } else { &self.y };
+        if y[..m].iter().any(|v| v.is_nan() || *v <= 0.0) {
+            return false;
+        }
+        for a in 0..r {
+            for b in 0..r {
+                let mut v = if a == b { C::new(1.0, 0.0) } else { C::new(0.0, 0.0) };
+                for j in 0..m {
+                    v -= self.beta[j * MAX_M + a] * self.beta[j * MAX_M + b].conj() * y[j];
+                }
+                self.s[a * r + b] = v;
+            }
+        }
+        cholesky(&mut self.s, r)
+    }
+
+    /// `t c^T y + log det S + sum log y` (after `factor_s` for `y`).
     fn barrier(&self, t: f64, y: &[f64; MAX_M]) -> f64 {
-        let m = self.m;
+        let (m, r) = (self.m, self.r);
         let mut f = 0.0;
-        for i in 0..m {
-            f += t * self.c[i] * y[i] + 2.0 * y[i].ln() + 2.0 * self.q[i * m + i].re.ln();
+        for (j, yj) in y.iter().enumerate().take(m) {
+            f += t * self.c[j] * yj + libm::log(*yj);
+        }
+        for a in 0..r {
+            f += 2.0 * libm::log(self.s[a * r + a].re);
         }
         f
     }
 
-    /// `H = G + G Q^{-1} G` (so `H_ij = b_i^H (I - M)^{-1} b_j`), from the factor in `q`.
+    /// `H_ij = beta_i^H S^{-1} beta_j`, from the factor in `s`.
     fn compute_h(&mut self) {
-        let m = self.m;
-        cholesky_inverse(&self.q, m, &mut self.qinv, &mut self.tmp);
-        // tmp = Q^{-1} G
+        let (m, r) = (self.m, self.r);
+        cholesky_inverse(&self.s, r, &mut self.sinv, &mut self.tmp);
         for i in 0..m {
             for j in 0..m {
-                let mut s = C::new(0.0, 0.0);
-                for k in 0..m {
-                    s += self.qinv[i * m + k] * self.g[k * m + j];
+                let mut v = C::new(0.0, 0.0);
+                for a in 0..r {
+                    let bi = self.beta[i * MAX_M + a].conj();
+                    if bi == C::new(0.0, 0.0) {
+                        continue;
+                    }
+                    let mut row = C::new(0.0, 0.0);
+                    for b in 0..r {
+                        row += self.sinv[a * r + b] * self.beta[j * MAX_M + b];
+                    }
+                    v += bi * row;
                 }
-                self.tmp[i * m + j] = s;
-            }
-        }
-        for i in 0..m {
-            for j in 0..m {
-                let mut s = self.g[i * m + j];
-                for k in 0..m {
-                    s += self.g[i * m + k] * self.tmp[k * m + j];
-                }
-                self.h[i * m + j] = s;
+                self.h[i * m + j] = v;
             }
         }
     }
 
-    /// A feasible primal `Z` (scaled) and its trace, from the current point.
+    /// The feasible primal from the current point: `R = sigma/t S^{-1}` in
+    /// the span, scaled so that every constraint holds; returns its trace.
     fn primal(&mut self, t: f64) -> f64 {
-        let m = self.m;
-        // Z = Q^{-1} / t; v_j = (G Z G)_jj
+        let (m, r) = (self.m, self.r);
         let mut sigma: f64 = 0.0;
         for j in 0..m {
-            let mut v = C::new(0.0, 0.0);
-            for a in 0..m {
-                for b in 0..m {
-                    v += self.g[j * m + a] * self.qinv[a * m + b] * self.g[b * m + j];
-                }
-            }
-            let v = v.re / t;
+            let v = self.h[j * m + j].re / t;
             sigma = sigma.max(self.c[j] / v);
         }
         self.zscale = sigma / t;
-        let mut tr = 0.0;
-        for a in 0..m {
-            for b in 0..m {
-                let zab = self.qinv[a * m + b] * (sigma / t);
-                self.z[a * m + b] = zab;
-                tr += (zab * self.g[b * m + a]).re;
-            }
-        }
-        tr
+        (0..r).map(|a| self.sinv[a * r + a].re).sum::<f64>() * self.zscale
     }
 
     fn run(&mut self) -> (Status, f64, f64, u32) {
         let m = self.m;
+        // Start well inside: sum_j y_j |beta_j|^2 = 1/2.
         for i in 0..m {
             self.y[i] = 0.5 / m as f64;
         }
-        if !self.factor_q(false) {
+        if !self.factor_s(false) {
             return (Status::NumericalTrouble, f64::NAN, f64::NAN, 0);
         }
         let mut t = 1.0;
         let mut iters = 0u32;
-        let nu = 2.0 * m as f64; // barrier parameter
+        let nu = (m + self.r) as f64; // barrier parameter
+        // The best certified bounds along the path, and where the upper one was.
+        let mut best_upper = f64::INFINITY;
+        let mut best_lower: f64 = 0.0;
+        let mut best_y = self.y;
+        let mut best_t = t;
         loop {
             // Centering by damped Newton.
-            for _ in 0..60 {
+            for _ in 0..80 {
                 if iters >= self.max_iterations {
-                    return (Status::IterationLimit, f64::NAN, f64::NAN, iters);
+                    break;
                 }
                 iters += 1;
                 self.compute_h();
@@ -192,28 +257,41 @@ impl Reduced {
                     }
                     self.hess[i * m + i] += 1.0 / (self.y[i] * self.y[i]);
                 }
+                // Newton step, scaled by diag(y) so the system is well
+                // conditioned even when some y_j are near zero.
                 let mut step = self.grad;
                 let mut hess = self.hess;
+                for i in 0..m {
+                    step[i] *= self.y[i];
+                    for j in 0..m {
+                        hess[i * m + j] *= self.y[i] * self.y[j];
+                    }
+                }
                 if !solve_spd(&mut hess, &mut step, m) {
                     return (Status::NumericalTrouble, f64::NAN, f64::NAN, iters);
+                }
+                for i in 0..m {
+                    step[i] *= self.y[i];
                 }
                 let dec: f64 = (0..m).map(|i| self.grad[i] * step[i]).sum();
                 if dec.is_nan() {
                     return (Status::NumericalTrouble, f64::NAN, f64::NAN, iters);
                 }
-                if dec < 1e-12 {
+                if dec < 1e-10 {
                     break;
                 }
-                let f0 = self.barrier(t, &self.y.clone());
+                let y0 = self.y;
+                let f0 = self.barrier(t, &y0);
                 let mut alpha = 1.0;
                 let mut accepted = false;
-                while alpha > 1e-16 {
+                while alpha > 1e-12 {
                     for i in 0..m {
                         self.y_try[i] = self.y[i] + alpha * step[i];
                     }
-                    if self.factor_q(true) {
-                        let f1 = self.barrier(t, &self.y_try.clone());
-                        if f1 >= f0 + 0.25 * alpha * dec || (f1 - f0).abs() <= 1e-14 * f0.abs() {
+                    if self.factor_s(true) {
+                        let yt = self.y_try;
+                        let f1 = self.barrier(t, &yt);
+                        if f1 >= f0 + 0.25 * alpha * dec {
                             accepted = true;
                             break;
                         }
@@ -221,26 +299,54 @@ impl Reduced {
                     alpha *= 0.5;
                 }
                 if !accepted {
-                    // No progress possible at this precision: keep the point.
-                    let _ = self.factor_q(false);
                     break;
                 }
                 self.y = self.y_try;
-                if dec < 1e-9 && alpha == 1.0 {
-                    break;
+                if dec < 1e-7 && alpha == 1.0 {
+                    // quadratic convergence: one more full step is enough
+                    continue;
                 }
             }
-            if !self.factor_q(false) {
+            if !self.factor_s(false) {
                 return (Status::NumericalTrouble, f64::NAN, f64::NAN, iters);
             }
             self.compute_h();
             let upper = self.primal(t);
             let lower: f64 = (0..m).map(|i| self.c[i] * self.y[i]).sum();
-            if upper - lower <= self.tolerance * upper.abs().max(1e-300) || nu / t <= 1e-15 * lower {
-                return (Status::Optimal, upper, lower, iters);
+            if upper < best_upper {
+                best_upper = upper;
+                best_y = self.y;
+                best_t = t;
             }
-            t *= 12.0;
+            best_lower = best_lower.max(lower);
+            let gap = best_upper - best_lower;
+            if gap <= self.tolerance * best_upper {
+                break;
+            }
+            if nu / t < 1e-3 * self.tolerance * best_lower || iters >= self.max_iterations {
+                // The central path is exhausted at this precision.
+                break;
+            }
+            t *= 10.0;
         }
+        // Restore the point of the best upper bound (for the beam).
+        self.y = best_y;
+        if !self.factor_s(false) {
+            return (Status::NumericalTrouble, f64::NAN, f64::NAN, iters);
+        }
+        self.compute_h();
+        let upper = self.primal(best_t);
+        let gap = upper - best_lower;
+        let status = if gap <= self.tolerance * upper {
+            Status::Optimal
+        } else if gap <= 1e-5 * upper {
+            Status::Inaccurate
+        } else if iters >= self.max_iterations {
+            Status::IterationLimit
+        } else {
+            Status::NumericalTrouble
+        };
+        (status, upper, best_lower, iters)
     }
 }
 
@@ -248,6 +354,7 @@ impl LowerLayer for Reduced {
     fn solve(&mut self, p: &LinkProblem) -> LinkOutcome {
         let m = p.directions + usize::from(p.channel.is_some());
         self.m = m;
+        self.r = 0;
         if m == 0 {
             self.scale = 0.0;
             return LinkOutcome::new(Status::Optimal, 0.0, 0.0, p.max_power_w, 0);
@@ -263,6 +370,7 @@ impl LowerLayer for Reduced {
             let n2: f64 = b.iter().take(l).map(|x| x.norm_sqr()).sum();
             let c = if j < p.directions { p.beampattern_threshold_w } else { p.sinr_threshold * p.noise_w };
             if !(n2 > 0.0 && n2.is_finite() && c.is_finite()) {
+                self.scale = 0.0;
                 return LinkOutcome::new(Status::Infeasible, f64::INFINITY, f64::INFINITY, p.max_power_w, 0);
             }
             self.norm[j] = n2.sqrt();
@@ -287,6 +395,7 @@ impl LowerLayer for Reduced {
             }
             self.g[i * m + i] = C::new(1.0, 0.0);
         }
+        self.factor_gram();
         let (status, upper, lower, iters) = self.run();
         LinkOutcome::new(status, upper * scale, lower * scale, p.max_power_w, iters)
     }
@@ -312,43 +421,60 @@ impl LowerLayer for Reduced {
 }
 
 impl Reduced {
-    /// `F` (`L x m`, row-major) with `F F^H = R`, the optimal total covariance
-    /// of the last solve: `F = sqrt(scale sigma / t) Bhat L^{-H}`, where
-    /// `Q = L L^H`. PSD by construction, whatever the conditioning of `Q`.
+    /// `F` (`L x r`, row-major) with `F F^H = R`, the optimal total covariance
+    /// of the last solve: `F = sqrt(scale sigma / t) U L_S^{-H}` with `U` the
+    /// orthonormal basis of the span and `S = L_S L_S^H`. PSD by construction.
     pub fn factor(&self, p: &LinkProblem) -> (Vec<C>, usize) {
         let l = p.antennas;
-        let m = self.m;
-        let mut f = vec![C::new(0.0, 0.0); l * m];
-        if self.scale == 0.0 || m == 0 {
-            return (f, m.max(1));
+        let r = self.r;
+        if self.scale == 0.0 || r == 0 {
+            return (vec![C::new(0.0, 0.0); l], 1);
         }
-        // Linv = L^{-1} by forward substitution (the factor is in `q`).
-        let mut linv = vec![C::new(0.0, 0.0); m * m];
-        for c in 0..m {
-            for i in 0..m {
-                let mut s = if i == c { C::new(1.0, 0.0) } else { C::new(0.0, 0.0) };
-                for k in 0..i {
-                    s -= self.q[i * m + k] * linv[k * m + c];
+        let inv_lower = |lm: &dyn Fn(usize, usize) -> C, n: usize| -> Vec<C> {
+            let mut inv = vec![C::new(0.0, 0.0); n * n];
+            for c in 0..n {
+                for i in 0..n {
+                    let mut s = if i == c { C::new(1.0, 0.0) } else { C::new(0.0, 0.0) };
+                    for k in 0..i {
+                        s -= lm(i, k) * inv[k * n + c];
+                    }
+                    inv[i * n + c] = s / lm(i, i).re;
                 }
-                linv[i * m + c] = s / self.q[i * m + i].re;
             }
-        }
-        let k = (self.scale * self.zscale).sqrt();
-        for a in 0..m {
-            let b = Self::vector(p, a);
-            let na = self.norm[a];
-            for c in 0..m {
-                // (L^{-H})_{a c} = conj(Linv_{c a})
-                let coef = linv[c * m + a].conj() * (k / na);
+            inv
+        };
+        // U = Bhat_J L1^{-H} (L1: the leading r x r block of the Gram factor).
+        let l1inv = inv_lower(&|i, k| self.lg[i * MAX_M + k], r);
+        let mut u = vec![C::new(0.0, 0.0); l * r];
+        for i in 0..r {
+            let j = self.piv[i];
+            let b = Self::vector(p, j);
+            let nb = self.norm[j];
+            for c in 0..r {
+                // (L1^{-H})[i][c] = conj(L1^{-1}[c][i])
+                let coef = l1inv[c * r + i].conj() / nb;
                 if coef == C::new(0.0, 0.0) {
                     continue;
                 }
-                for i in 0..l {
-                    f[i * m + c] += b[i] * coef;
+                for x in 0..l {
+                    u[x * r + c] += b[x] * coef;
                 }
             }
         }
-        (f, m)
+        // F = k U L_S^{-H}
+        let lsinv = inv_lower(&|i, k| self.s[i * r + k], r);
+        let k = (self.scale * self.zscale).sqrt();
+        let mut f = vec![C::new(0.0, 0.0); l * r];
+        for x in 0..l {
+            for c in 0..r {
+                let mut v = C::new(0.0, 0.0);
+                for a in 0..r {
+                    v += u[x * r + a] * lsinv[c * r + a].conj();
+                }
+                f[x * r + c] = v * k;
+            }
+        }
+        (f, r)
     }
 }
 

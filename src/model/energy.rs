@@ -32,8 +32,8 @@ impl Propulsion {
         let (rho, s, a, omega, r) =
             (m.air_density_kg_m3, m.solidity, m.disc_area_m2, m.blade_angular_velocity_rad_s, m.rotor_radius_m);
         Propulsion {
-            p0_w: m.profile_drag / 8.0 * rho * s * a * omega.powi(3) * r.powi(3),
-            pi_w: (1.0 + m.induced_correction) * w.powf(1.5) / (2.0 * rho * a).sqrt(),
+            p0_w: m.profile_drag / 8.0 * rho * s * a * omega * omega * omega * r * r * r,
+            pi_w: (1.0 + m.induced_correction) * w * w.sqrt() / (2.0 * rho * a).sqrt(),
             v0_m_s: (w / (2.0 * rho * a)).sqrt(),
             u_tip_m_s: omega * r,
             d0: m.fuselage_area_m2 / (s * a),
@@ -52,7 +52,7 @@ impl Propulsion {
         // sqrt(1 + V^4/(4 v0^4)) - V^2/(2 v0^2), computed without cancellation:
         // for x = ratio, sqrt(1 + x^2) - x = 1 / (sqrt(1 + x^2) + x).
         let induced = self.pi_w * (1.0 / ((1.0 + ratio * ratio).sqrt() + ratio)).sqrt();
-        let parasite = 0.5 * self.d0 * self.rho * self.solidity * self.disc_area_m2 * v.powi(3);
+        let parasite = 0.5 * self.d0 * self.rho * self.solidity * self.disc_area_m2 * v * v * v;
         blade + induced + parasite + self.circuit_w
     }
 

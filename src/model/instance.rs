@@ -57,6 +57,14 @@ impl Instance {
         let towers = realise_towers(&ir.corridor.towers, area);
         let lines: Vec<[usize; 2]> = match &ir.corridor.lines {
             Lines::Chain => (1..towers.len()).map(|i| [i - 1, i]).collect(),
+            Lines::Ring => {
+                let n = towers.len();
+                let mut l: Vec<[usize; 2]> = (1..n).map(|i| [i - 1, i]).collect();
+                if n > 2 {
+                    l.push([n - 1, 0]);
+                }
+                l
+            }
             Lines::Explicit { pairs } => pairs
                 .iter()
                 .filter(|p| (p[0] as usize) < towers.len() && (p[1] as usize) < towers.len())
@@ -170,9 +178,11 @@ pub fn realise_towers(t: &Towers, area: [f64; 2]) -> Vec<[f64; 2]> {
             let seg: Vec<f64> = polyline_m.windows(2).map(|w| len2(w[0], w[1])).collect();
             let total: f64 = seg.iter().sum();
             let mut rng = Rng::new(*seed);
+            let closed = polyline_m.len() > 2 && polyline_m.first() == polyline_m.last();
+            let gaps = if closed { n } else { n.saturating_sub(1) };
             (0..n)
                 .map(|i| {
-                    let s = if n == 1 { 0.0 } else { total * i as f64 / (n - 1) as f64 };
+                    let s = if gaps == 0 { 0.0 } else { total * i as f64 / gaps as f64 };
                     let p = point_at(polyline_m, &seg, s);
                     let j = [rng.range(-jitter_m, *jitter_m), rng.range(-jitter_m, *jitter_m)];
                     clamp_area([p[0] + j[0], p[1] + j[1]], area)

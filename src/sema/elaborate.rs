@@ -537,7 +537,9 @@ impl Cx<'_> {
             Some(s) => {
                 let v = self.value(&s, &path, &[], None)?;
                 match &v.val {
-                    Val::Path(_) | Val::Str(_) => self.read_symbol(&v, &["chain"], "line layout").map(|_| Lines::Chain),
+                    Val::Path(_) | Val::Str(_) => self
+                        .read_symbol(&v, &["chain", "ring"], "line layout")
+                        .map(|w| if w == "ring" { Lines::Ring } else { Lines::Chain }),
                     _ => self.pairs(&v, n_towers, "tower").map(|pairs| Lines::Explicit { pairs }),
                 }
             }

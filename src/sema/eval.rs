@@ -521,8 +521,8 @@ fn round_sig(x: f64) -> f64 {
     if x == 0.0 || !x.is_finite() {
         return x;
     }
-    let mag = x.abs().log10().floor() as i32;
-    let scale = 10f64.powi(11 - mag);
+    let mag = libm::log10(x.abs()).floor() as i32;
+    let scale = libm::pow(10.0, (11 - mag) as f64);
     if !scale.is_finite() || scale == 0.0 {
         return x;
     }

@@ -89,9 +89,9 @@ pub const METHODS: &[MethodSpec] = &[
         doc: "plans each UAV's device order up front, then flies it (paper baseline, disconnected)",
         options: &[sym(
             "split",
-            "contiguous",
-            &["contiguous", "nearest"],
-            "how devices are shared among UAVs: contiguous groups along the start-goal axis, or nearest route",
+            "lanes",
+            &["lanes", "nearest"],
+            "how devices are shared among UAVs: lateral lanes of the corridor, or round-robin nearest neighbour",
         )],
     },
     MethodSpec {

@@ -228,7 +228,7 @@ pub fn parse_unit(text: &str) -> Result<Unit, UnitError> {
         pieces += 1;
         match def.scale {
             Scale::Linear(f) => {
-                let f = f.powi(power as i32);
+                let f = libm::pow(f, power as f64);
                 let d = def.dim.pow(power);
                 if op == '*' {
                     factor *= f;
@@ -270,13 +270,13 @@ impl Unit {
     pub fn to_si(&self, x: f64) -> f64 {
         match self.scale {
             Scale::Linear(f) => x * f,
-            Scale::Decibel { offset_db } => 10f64.powf((x + offset_db) / 10.0),
+            Scale::Decibel { offset_db } => libm::pow(10.0, (x + offset_db) / 10.0),
         }
     }
     pub fn from_si(&self, si: f64) -> f64 {
         match self.scale {
             Scale::Linear(f) => si / f,
-            Scale::Decibel { offset_db } => 10.0 * si.log10() - offset_db,
+            Scale::Decibel { offset_db } => 10.0 * libm::log10(si) - offset_db,
         }
     }
     pub fn is_log(&self) -> bool {

@@ -1,0 +1,195 @@
+//! The JSON interface of `dlrc isac`: link instances in, results out.
+//! Parsing validates every field and names the instance and field at fault.
+
+use super::full::{Form, FullSdr};
+use super::reduced::Reduced;
+use super::{LinkProblem, LowerLayer, Status, check_beam, steering_matrix};
+use num_complex::Complex64 as C;
+use serde::Serialize;
+use serde_json::Value;
+
+/// One validated link instance.
+#[derive(Clone, Debug, PartialEq)]
+pub struct LinkInstance {
+    pub id: Value,
+    pub antennas: usize,
+    pub angles_rad: Vec<f64>,
+    pub p_max_w: f64,
+    pub sigma2_w: f64,
+    pub gamma_th_lin: f64,
+    pub gamma_w: f64,
+    /// `g = H^H f`.
+    pub g: Vec<C>,
+    pub steering: Vec<C>,
+}
+
+/// One result, as `dlrc isac` writes it.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct LinkResult {
+    pub id: Value,
+    pub status: Status,
+    pub feasible: bool,
+    pub p_min_w: Option<f64>,
+    pub p_lower_w: Option<f64>,
+    pub margin: Option<f64>,
+    pub rank1_ratio: Option<f64>,
+    pub beam_ok: bool,
+    pub iterations: u32,
+    /// Filled by the caller (the core reads no clock).
+    pub solve_us: f64,
+}
+
+fn num(v: &Value, idx: usize, field: &str) -> Result<f64, String> {
+    let x = v.as_f64().ok_or_else(|| format!("instance {idx}: `{field}` must be a number"))?;
+    if !x.is_finite() {
+        return Err(format!("instance {idx}: `{field}` is not finite"));
+    }
+    Ok(x)
+}
+
+fn field<'v>(o: &'v serde_json::Map<String, Value>, idx: usize, name: &str) -> Result<&'v Value, String> {
+    o.get(name).ok_or_else(|| format!("instance {idx}: missing field `{name}`"))
+}
+
+fn real_array(v: &Value, idx: usize, name: &str) -> Result<Vec<f64>, String> {
+    let a = v.as_array().ok_or_else(|| format!("instance {idx}: `{name}` must be an array of numbers"))?;
+    a.iter().enumerate().map(|(k, x)| num(x, idx, &format!("{name}[{k}]"))).collect()
+}
+
+fn complex_vector(v: &Value, idx: usize, name: &str, n: usize) -> Result<Vec<C>, String> {
+    let o =
+        v.as_object().ok_or_else(|| format!("instance {idx}: `{name}` must be {{\"re\": [...], \"im\": [...]}}"))?;
+    let part = |k: &str| {
+        o.get(k)
+            .ok_or_else(|| format!("instance {idx}: missing field `{name}.{k}`"))
+            .and_then(|v| real_array(v, idx, &format!("{name}.{k}")))
+    };
+    let (re, im) = (part("re")?, part("im")?);
+    if re.len() != n || im.len() != n {
+        return Err(format!("instance {idx}: `{name}` must have {n} entries (L), found {} and {}", re.len(), im.len()));
+    }
+    Ok(re.into_iter().zip(im).map(|(a, b)| C::new(a, b)).collect())
+}
+
+fn complex_matrix(v: &Value, idx: usize, name: &str, n: usize) -> Result<Vec<C>, String> {
+    let o = v
+        .as_object()
+        .ok_or_else(|| format!("instance {idx}: `{name}` must be {{\"re\": [[...]], \"im\": [[...]]}}"))?;
+    let mut parts = Vec::new();
+    for part in ["re", "im"] {
+        let key = format!("{name}.{part}");
+        let rows = o
+            .get(part)
+            .ok_or_else(|| format!("instance {idx}: missing field `{key}`"))?
+            .as_array()
+            .ok_or_else(|| format!("instance {idx}: `{key}` must be an array of rows"))?;
+        if rows.len() != n {
+            return Err(format!("instance {idx}: `{key}` must have {n} rows (L), found {}", rows.len()));
+        }
+        let mut m = Vec::with_capacity(n * n);
+        for (r, row) in rows.iter().enumerate() {
+            let vals = real_array(row, idx, &format!("{key}[{r}]"))?;
+            if vals.len() != n {
+                return Err(format!("instance {idx}: `{key}[{r}]` must have {n} entries (L), found {}", vals.len()));
+            }
+            m.extend(vals);
+        }
+        parts.push(m);
+    }
+    Ok(parts[0].iter().zip(&parts[1]).map(|(a, b)| C::new(*a, *b)).collect())
+}
+
+/// Parses the input file: a JSON array of instances (extra fields ignored).
+pub fn parse(text: &str) -> Result<Vec<Result<LinkInstance, String>>, String> {
+    let v: Value = serde_json::from_str(text).map_err(|e| format!("not valid JSON: {e}"))?;
+    let arr = v.as_array().ok_or("the input must be a JSON array of link instances")?;
+    Ok(arr.iter().enumerate().map(|(i, x)| parse_one(x, i)).collect())
+}
+
+fn parse_one(v: &Value, idx: usize) -> Result<LinkInstance, String> {
+    let o = v.as_object().ok_or_else(|| format!("instance {idx}: must be an object"))?;
+    let id = o.get("id").cloned().unwrap_or(Value::from(idx));
+    let l = field(o, idx, "L")?;
+    let l = l
+        .as_u64()
+        .filter(|&x| (1..=256).contains(&x))
+        .ok_or_else(|| format!("instance {idx}: `L` must be an integer from 1 to 256"))? as usize;
+    let angles = real_array(field(o, idx, "angles_deg")?, idx, "angles_deg")?;
+    if angles.len() > super::reduced::MAX_M - 1 {
+        return Err(format!("instance {idx}: at most {} sensing directions", super::reduced::MAX_M - 1));
+    }
+    let pos = |name: &str| -> Result<f64, String> {
+        let x = num(field(o, idx, name)?, idx, name)?;
+        if x <= 0.0 {
+            return Err(format!("instance {idx}: `{name}` must be positive"));
+        }
+        Ok(x)
+    };
+    let (p_max, sigma2, gamma, big_gamma) = (pos("p_max_w")?, pos("sigma2_w")?, pos("gamma_th_lin")?, pos("Gamma_w")?);
+    let h = complex_matrix(field(o, idx, "H")?, idx, "H", l)?;
+    let f = complex_vector(field(o, idx, "f")?, idx, "f", l)?;
+    // g_j = sum_i conj(H_ij) f_i
+    let g: Vec<C> = (0..l).map(|j| (0..l).map(|i| h[i * l + j].conj() * f[i]).sum()).collect();
+    let angles_rad: Vec<f64> = angles.iter().map(|a| a.to_radians()).collect();
+    Ok(LinkInstance {
+        id,
+        antennas: l,
+        steering: steering_matrix(l, &angles_rad),
+        angles_rad,
+        p_max_w: p_max,
+        sigma2_w: sigma2,
+        gamma_th_lin: gamma,
+        gamma_w: big_gamma,
+        g,
+    })
+}
+
+impl LinkInstance {
+    pub fn problem(&self) -> LinkProblem<'_> {
+        LinkProblem {
+            antennas: self.antennas,
+            steering: &self.steering,
+            directions: self.angles_rad.len(),
+            channel: Some(&self.g),
+            sinr_threshold: self.gamma_th_lin,
+            noise_w: self.sigma2_w,
+            beampattern_threshold_w: self.gamma_w,
+            max_power_w: self.p_max_w,
+        }
+    }
+}
+
+/// The lower layers `dlrc isac` can use.
+pub fn solver(method: &str) -> Box<dyn LowerLayer> {
+    match method {
+        "full" => Box::new(FullSdr::new(Form::MinPower, 1e-6, 200)),
+        _ => Box::new(Reduced::default()),
+    }
+}
+
+/// Solves one instance (the caller times it) and re-checks the recovered beam.
+pub fn solve(inst: &LinkInstance, lower: &mut dyn LowerLayer) -> LinkResult {
+    let p = inst.problem();
+    let o = lower.solve(&p);
+    let solved = matches!(o.status, Status::Optimal | Status::Inaccurate);
+    let (beam_ok, rank1) = if solved {
+        let beam = lower.beam(&p);
+        // Every constraint of the unrelaxed P2, the power cap included.
+        (check_beam(&p, &beam, 1e-6).ok, Some(lower.rank_one_ratio(&p)))
+    } else {
+        (false, None)
+    };
+    let fin = |x: f64| x.is_finite().then_some(x);
+    LinkResult {
+        id: inst.id.clone(),
+        status: o.status,
+        feasible: o.feasible,
+        p_min_w: fin(o.p_min_w),
+        p_lower_w: fin(o.p_lower_w),
+        margin: fin(o.margin),
+        rank1_ratio: rank1,
+        beam_ok,
+        iterations: o.iterations,
+        solve_us: 0.0,
+    }
+}

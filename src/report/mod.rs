@@ -1,0 +1,221 @@
+//! Reports: `report.md` and `trajectory.svg` for a solved instance, built
+//! as strings (the CLI writes them). The plot uses plotters' SVG backend
+//! with an embedded font, so no system font library is needed.
+
+use crate::schedule::Schedule;
+use crate::verify::Report;
+use plotters::prelude::*;
+use std::fmt::Write as _;
+
+static FONT: &[u8] = include_bytes!("../../assets/fonts/DejaVuSans.ttf");
+
+fn register_font() {
+    static ONCE: std::sync::Once = std::sync::Once::new();
+    ONCE.call_once(|| {
+        let _ = plotters::style::register_font("sans-serif", FontStyle::Normal, FONT);
+    });
+}
+
+const UAV_COLORS: [RGBColor; 8] = [
+    RGBColor(31, 119, 180),
+    RGBColor(214, 39, 40),
+    RGBColor(44, 160, 44),
+    RGBColor(148, 103, 189),
+    RGBColor(255, 127, 14),
+    RGBColor(23, 190, 207),
+    RGBColor(227, 119, 194),
+    RGBColor(140, 86, 75),
+];
+
+pub fn uav_color(m: usize) -> RGBColor {
+    UAV_COLORS[m % UAV_COLORS.len()]
+}
+
+/// Which UAV collected each device (first successful slot), if any.
+pub fn collectors(s: &Schedule) -> Vec<Option<usize>> {
+    let mut out = vec![None; s.instance.devices.len()];
+    let th = s.instance.md_sinr_threshold;
+    let mut first = vec![usize::MAX; out.len()];
+    for u in &s.uavs {
+        for r in &u.slots {
+            if let (Some(d), Some(x)) = (r.device, r.sinr) {
+                let d = d as usize;
+                if x >= th && d < out.len() && r.t < first[d] {
+                    first[d] = r.t;
+                    out[d] = Some(u.id);
+                }
+            }
+        }
+    }
+    out
+}
+
+/// The corridor, the devices coloured by collecting UAV, and every trajectory.
+pub fn trajectory_svg(s: &Schedule) -> String {
+    register_font();
+    let mut out = String::new();
+    {
+        let root = SVGBackend::with_string(&mut out, (900, 900)).into_drawing_area();
+        let _ = draw(&root, s);
+        let _ = root.present();
+    }
+    out
+}
+
+fn draw<'a>(
+    root: &DrawingArea<SVGBackend<'a>, plotters::coord::Shift>,
+    s: &Schedule,
+) -> Result<(), Box<dyn std::error::Error + 'a>> {
+    root.fill(&WHITE)?;
+    let inst = &s.instance;
+    let [w, h] = inst.area_m;
+    let title = if s.instance_name.is_empty() {
+        format!("{} - {}", s.scenario, s.method)
+    } else {
+        format!("{} [{}] - {}", s.scenario, s.instance_name, s.method)
+    };
+    let mut chart = ChartBuilder::on(root)
+        .caption(title, ("sans-serif", 22))
+        .margin(16)
+        .x_label_area_size(40)
+        .y_label_area_size(56)
+        .build_cartesian_2d(0.0..w, 0.0..h)?;
+    chart.configure_mesh().x_desc("x (m)").y_desc("y (m)").light_line_style(RGBColor(235, 235, 235)).draw()?;
+    // Lines and towers.
+    for l in &inst.lines {
+        let (a, b) = (inst.towers_m[l[0]], inst.towers_m[l[1]]);
+        chart
+            .draw_series(LineSeries::new(vec![(a[0], a[1]), (b[0], b[1])], RGBColor(150, 150, 150).stroke_width(2)))?;
+    }
+    chart
+        .draw_series(inst.towers_m.iter().map(|t| TriangleMarker::new((t[0], t[1]), 6, BLACK.filled())))?
+        .label("tower")
+        .legend(|(x, y)| TriangleMarker::new((x, y), 5, BLACK.filled()));
+    // Trajectories.
+    for u in &s.uavs {
+        let mut pts: Vec<(f64, f64)> = u.slots.iter().map(|r| (r.position_m[0], r.position_m[1])).collect();
+        pts.push((u.final_position_m[0], u.final_position_m[1]));
+        let c = uav_color(u.id);
+        chart
+            .draw_series(LineSeries::new(pts, c.stroke_width(2)))?
+            .label(format!("UAV {} ({:.1} kJ)", u.id + 1, u.energy_j / 1e3))
+            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], c.stroke_width(3)));
+    }
+    // Devices, coloured by the UAV that collected them.
+    let who = collectors(s);
+    chart.draw_series(inst.devices.iter().zip(&who).map(|(d, w)| {
+        let style = match w {
+            Some(m) => uav_color(*m).filled(),
+            None => RGBColor(120, 120, 120).stroke_width(2),
+        };
+        Circle::new((d.position_m[0], d.position_m[1]), 5, style)
+    }))?;
+    chart
+        .draw_series(std::iter::once(Circle::new((inst.start_m[0], inst.start_m[1]), 8, GREEN.filled())))?
+        .label("start")
+        .legend(|(x, y)| Circle::new((x, y), 5, GREEN.filled()));
+    chart
+        .draw_series(std::iter::once(Cross::new((inst.goal_m[0], inst.goal_m[1]), 9, RED.stroke_width(3))))?
+        .label("goal")
+        .legend(|(x, y)| Cross::new((x, y), 5, RED.stroke_width(2)));
+    chart
+        .configure_series_labels()
+        .border_style(BLACK)
+        .background_style(WHITE.mix(0.85))
+        .position(SeriesLabelPosition::UpperRight)
+        .draw()?;
+    Ok(())
+}
+
+fn kj(x: f64) -> String {
+    format!("{:.2} kJ", x / 1e3)
+}
+
+/// The markdown report of one solved instance.
+pub fn markdown(s: &Schedule, r: &Report) -> String {
+    let inst = &s.instance;
+    let sm = &s.summary;
+    let mut o = String::new();
+    let name =
+        if s.instance_name.is_empty() { s.scenario.clone() } else { format!("{} [{}]", s.scenario, s.instance_name) };
+    let _ = writeln!(o, "# {name}: {}\n", s.method);
+    let _ = writeln!(
+        o,
+        "Method `{}` ({}), seed {}.\n",
+        s.method,
+        if s.connected { "connected: inter-UAV links required" } else { "disconnected: sensing only" },
+        s.seed
+    );
+    let _ = writeln!(o, "## Scenario\n");
+    let _ = writeln!(o, "| | |\n|---|---|");
+    let _ = writeln!(o, "| area | {} m x {} m |", inst.area_m[0], inst.area_m[1]);
+    let _ = writeln!(o, "| towers, lines | {}, {} |", inst.towers_m.len(), inst.lines.len());
+    let _ = writeln!(o, "| devices | {} |", inst.devices.len());
+    let _ = writeln!(o, "| UAVs | {} at {} m, {} m/s |", inst.uavs, inst.altitude_m, inst.speed_m_s);
+    let _ = writeln!(
+        o,
+        "| start, goal | ({}, {}), ({}, {}) |",
+        inst.start_m[0], inst.start_m[1], inst.goal_m[0], inst.goal_m[1]
+    );
+    let _ = writeln!(o, "| flight, hover power | {:.2} W, {:.2} W |", inst.flight_power_w, inst.hover_power_w);
+    let _ = writeln!(o, "| MD SINR threshold | {:.2} dB |", 10.0 * inst.md_sinr_threshold.log10());
+    let _ = writeln!(o, "| inter-UAV SINR threshold | {:.2} dB |", 10.0 * inst.isac.sinr_threshold.log10());
+    let _ = writeln!(o, "| p_max, Gamma | {} W, {:.4} W |", inst.isac.max_power_w, inst.isac.beampattern_threshold_w);
+    let _ =
+        writeln!(o, "| slot, horizon, budget | {} s, {} slots, {} s |\n", s.slot_s, inst.slots, inst.mission_budget_s);
+    let _ = writeln!(o, "## Result\n");
+    let _ = writeln!(o, "| UAV | energy | arrival | devices collected |\n|---|---|---|---|");
+    let who = collectors(s);
+    for u in &s.uavs {
+        let n = who.iter().filter(|w| **w == Some(u.id)).count();
+        let arr = u.arrival_slot.map(|a| format!("{} s", a as f64 * s.slot_s)).unwrap_or_else(|| "never".into());
+        let _ = writeln!(o, "| {} | {} | {arr} | {n} |", u.id + 1, kj(u.energy_j));
+    }
+    let mt = sm.mission_time_s.map(|t| format!("{t} s")).unwrap_or_else(|| "not finished".into());
+    let _ = writeln!(
+        o,
+        "| **total** | **{}** ({:.3} x 1e5 J) | **{mt}** | **{} / {}** |\n",
+        kj(sm.total_energy_j),
+        sm.total_energy_j / 1e5,
+        sm.devices_collected,
+        sm.devices_total
+    );
+    let _ = writeln!(
+        o,
+        "Straight-line reference (every UAV flies start -> goal at V, no detour): {} in {:.1} s; this schedule uses {:.1}% more energy.\n",
+        kj(sm.straight_line_energy_j),
+        sm.straight_line_time_s,
+        100.0 * (sm.total_energy_j / sm.straight_line_energy_j - 1.0)
+    );
+    let _ = writeln!(o, "## Constraints\n");
+    let link_slots: usize = s.links.iter().map(|l| l.slots.len()).sum();
+    let worst = s.links.iter().flat_map(|l| &l.slots).map(|x| x.record.p_min_w).fold(f64::NAN, f64::max);
+    let _ = writeln!(
+        o,
+        "Sensing alone needs {:.2} mW of {} mW. Links: {} slot-links evaluated, {} infeasible, worst minimum power {:.2} mW{}.\n",
+        s.sensing.p_min_w * 1e3,
+        inst.isac.max_power_w * 1e3,
+        link_slots,
+        sm.infeasible_link_slots,
+        worst * 1e3,
+        if s.connected { "" } else { " (not required for a disconnected method)" }
+    );
+    if r.ok() {
+        let _ = writeln!(
+            o,
+            "The verifier re-checked every constraint of P1 the method claims: **all hold** ({} UAV-slots, {} link-slots).\n",
+            r.checked_slots, r.checked_links
+        );
+    } else {
+        let _ = writeln!(o, "The verifier found **{} violation(s)**:\n", r.violations.len());
+        for v in r.violations.iter().take(50) {
+            let _ = writeln!(o, "- {v}");
+        }
+        if r.violations.len() > 50 {
+            let _ = writeln!(o, "- ... and {} more", r.violations.len() - 50);
+        }
+        let _ = writeln!(o);
+    }
+    let _ = writeln!(o, "![trajectories](trajectory.svg)");
+    o
+}

@@ -1,0 +1,117 @@
+//! The upper layer: methods that decide trajectories and scheduling, run
+//! through the simulator, and are then checked by the verifier.
+
+pub mod greedy_offline;
+
+use crate::ir::ScenarioIr;
+use crate::isac::full::{Form, FullSdr};
+use crate::isac::reduced::Reduced;
+use crate::isac::{LinkOutcome, LowerLayer};
+use crate::model::Instance;
+use crate::schedule::{InstanceData, Schedule};
+use crate::sim::Sim;
+use crate::verify::{self, Report};
+
+/// A method of the upper layer.
+pub trait Method {
+    fn name(&self) -> &'static str;
+    /// Keeps the inter-UAV links (the verifier then requires them).
+    fn connected(&self) -> bool;
+    /// Drives `sim` slot by slot until it is done.
+    fn run(&mut self, sim: &mut Sim, lower: &mut dyn LowerLayer);
+}
+
+/// Why a solve could not run.
+#[derive(Clone, Debug, PartialEq)]
+pub enum SolveError {
+    /// The method exists in the language but is not built yet.
+    Unavailable(String),
+    UnknownMethod(String),
+}
+
+impl std::fmt::Display for SolveError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            SolveError::Unavailable(m) => write!(f, "the method `{m}` is not available in this build yet"),
+            SolveError::UnknownMethod(m) => write!(f, "unknown method `{m}`"),
+        }
+    }
+}
+
+/// The methods this build can run.
+pub const AVAILABLE: &[&str] = &["greedy-offline"];
+
+/// Builds the method `name` with its options from the IR.
+pub fn method(ir: &ScenarioIr, name: &str) -> Result<Box<dyn Method>, SolveError> {
+    let spec = crate::sema::methods::method(name).ok_or_else(|| SolveError::UnknownMethod(name.to_string()))?;
+    let opts = ir.solver.options.get(spec.name);
+    let opt = |k: &str| opts.and_then(|o| o.get(k));
+    match spec.name {
+        "greedy-offline" => {
+            let split = match opt("split").map(|v| v.as_str()) {
+                Some("nearest") => greedy_offline::Split::Nearest,
+                _ => greedy_offline::Split::Lanes,
+            };
+            Ok(Box::new(greedy_offline::GreedyOffline { split }))
+        }
+        other => Err(SolveError::Unavailable(other.to_string())),
+    }
+}
+
+/// The lower layer the scenario asks for.
+pub fn lower_layer(ir: &ScenarioIr) -> Box<dyn LowerLayer> {
+    let l = &ir.solver.lower;
+    match l.form.as_str() {
+        "full" => Box::new(FullSdr::from_tolerance(Form::MinPower, l.tolerance, l.max_iterations)),
+        _ => Box::new(Reduced::new(l.tolerance, l.max_iterations)),
+    }
+}
+
+/// A finished solve: the verified schedule and the verifier's report.
+#[derive(Clone, Debug)]
+pub struct Outcome {
+    pub schedule: Schedule,
+    pub report: Report,
+}
+
+/// Compiles the instance, runs `method`, records, verifies.
+pub fn solve(ir: &ScenarioIr, method_name: &str) -> Result<Outcome, SolveError> {
+    let inst = Instance::from_ir(ir);
+    let mut m = method(ir, method_name)?;
+    let mut lower = lower_layer(ir);
+    let sensing = {
+        let sim = Sim::new(&inst);
+        lower.solve(&sim.sensing_problem())
+    };
+    let mut sim = Sim::new(&inst);
+    m.run(&mut sim, lower.as_mut());
+    Ok(finish(&sim, m.name(), m.connected(), sensing))
+}
+
+/// Turns a finished simulation into a verified schedule.
+pub fn finish(sim: &Sim, name: &str, connected: bool, sensing: LinkOutcome) -> Outcome {
+    let mut schedule = Schedule::from_sim(sim, name, connected, sensing);
+    let expected = InstanceData::from_instance(sim.inst);
+    let report = verify::verify(&schedule, Some(&expected));
+    verify::stamp(&mut schedule, &report);
+    Outcome { schedule, report }
+}
+
+/// The largest horizontal distance at which `device` is collectable from
+/// flight altitude without interference, with SNR `margin` (linear) to spare.
+pub fn collection_radius(inst: &Instance, device: usize, margin: f64) -> f64 {
+    let d = &inst.devices[device];
+    let ok = |r: f64| {
+        let q = [d.position_m[0] + r, d.position_m[1], inst.altitude_m];
+        d.tx_power_w * inst.uplink.gain(q, d.position_m) / inst.md_noise_w >= inst.md_sinr_threshold * margin
+    };
+    if !ok(0.0) {
+        return 0.0;
+    }
+    let (mut lo, mut hi) = (0.0, 10_000.0);
+    for _ in 0..60 {
+        let mid = 0.5 * (lo + hi);
+        if ok(mid) { lo = mid } else { hi = mid }
+    }
+    lo
+}
