@@ -60,6 +60,23 @@ pub struct Reduced {
     grad: [f64; MAX_M],
     /// `sigma / t` of the final primal point.
     zscale: f64,
+    /// The sensing-only optimum of the last steering set (see `solve`).
+    sense: Option<SenseCache>,
+    /// The last solve was answered from `sense`.
+    from_cache: bool,
+}
+
+/// The optimum of the sensing-only problem, kept to answer link problems
+/// whose SINR constraint it already meets.
+#[derive(Clone, Debug)]
+struct SenseCache {
+    antennas: usize,
+    steering: Vec<C>,
+    threshold: f64,
+    outcome: LinkOutcome,
+    /// `F` with `F F^H = R_sense`, `L x r`.
+    factor: Vec<C>,
+    r: usize,
 }
 
 impl Default for Reduced {
@@ -92,6 +109,8 @@ impl Reduced {
             hess: [0.0; MM],
             grad: [0.0; MAX_M],
             zscale: 0.0,
+            sense: None,
+            from_cache: false,
         }
     }
 
@@ -327,7 +346,7 @@ impl Reduced {
                 // The central path is exhausted at this precision.
                 break;
             }
-            t *= 10.0;
+            t *= 30.0;
         }
         // Restore the point of the best upper bound (for the beam).
         self.y = best_y;
@@ -351,7 +370,88 @@ impl Reduced {
 }
 
 impl LowerLayer for Reduced {
+    /// Exact shortcut first: if the optimum of the sensing-only problem
+    /// (computed once per steering set and cached) already meets the SINR
+    /// row, it is optimal for the link problem too (adding a constraint that
+    /// holds cannot lower the minimum). Otherwise the full reduced solve.
     fn solve(&mut self, p: &LinkProblem) -> LinkOutcome {
+        self.from_cache = false;
+        if let Some(g) = p.channel {
+            if p.directions > 0 {
+                let hit = self.sense.as_ref().is_some_and(|c| {
+                    c.antennas == p.antennas
+                        && c.threshold == p.beampattern_threshold_w
+                        && c.steering.as_slice() == &p.steering[..p.directions * p.antennas]
+                });
+                if !hit {
+                    self.cache_sensing(p);
+                }
+                if let Some(c) = &self.sense {
+                    if matches!(c.outcome.status, Status::Optimal) {
+                        let l = p.antennas;
+                        let mut v = 0.0;
+                        for col in 0..c.r {
+                            let mut s = C::new(0.0, 0.0);
+                            for i in 0..l {
+                                s += c.factor[i * c.r + col].conj() * g[i];
+                            }
+                            v += s.norm_sqr();
+                        }
+                        if v >= p.sinr_threshold * p.noise_w * (1.0 + 1e-9) {
+                            self.from_cache = true;
+                            return LinkOutcome::new(
+                                c.outcome.status,
+                                c.outcome.p_min_w,
+                                c.outcome.p_lower_w,
+                                p.max_power_w,
+                                0,
+                            );
+                        }
+                    }
+                }
+            }
+        }
+        self.solve_direct(p)
+    }
+
+    fn beam(&self, p: &LinkProblem) -> Beam {
+        let (f, r) = self.factor(p);
+        recover(p, &f, r, None)
+    }
+
+    fn rank_one_ratio(&self, p: &LinkProblem) -> f64 {
+        let (f, r) = self.factor(p);
+        let l = p.antennas;
+        // The nonzero eigenvalues of F F^H are those of F^H F (r x r).
+        let mut ff = vec![C::new(0.0, 0.0); r * r];
+        for a in 0..r {
+            for b in 0..r {
+                ff[a * r + b] = (0..l).map(|i| f[i * r + a].conj() * f[i * r + b]).sum();
+            }
+        }
+        let tr: f64 = (0..r).map(|a| ff[a * r + a].re).sum();
+        if tr <= 0.0 { 1.0 } else { super::linalg::lambda_max(&ff, r) / tr }
+    }
+}
+
+impl Reduced {
+    fn cache_sensing(&mut self, p: &LinkProblem) {
+        let sp = LinkProblem { channel: None, ..*p };
+        let outcome = self.solve_direct(&sp);
+        let (factor, r) = self.factor(&sp);
+        self.sense = Some(SenseCache {
+            antennas: p.antennas,
+            steering: p.steering[..p.directions * p.antennas].to_vec(),
+            threshold: p.beampattern_threshold_w,
+            outcome,
+            factor,
+            r,
+        });
+    }
+
+    /// The reduced solve without the shortcut.
+    pub fn solve_direct(&mut self, p: &LinkProblem) -> LinkOutcome {
+        self.from_cache = false;
         let m = p.directions + usize::from(p.channel.is_some());
         self.m = m;
         self.r = 0;
@@ -399,25 +499,6 @@ impl LowerLayer for Reduced {
         let (status, upper, lower, iters) = self.run();
         LinkOutcome::new(status, upper * scale, lower * scale, p.max_power_w, iters)
     }
-
-    fn beam(&self, p: &LinkProblem) -> Beam {
-        let (f, r) = self.factor(p);
-        recover(p, &f, r, None)
-    }
-
-    fn rank_one_ratio(&self, p: &LinkProblem) -> f64 {
-        let (f, r) = self.factor(p);
-        let l = p.antennas;
-        // The nonzero eigenvalues of F F^H are those of F^H F (r x r).
-        let mut ff = vec![C::new(0.0, 0.0); r * r];
-        for a in 0..r {
-            for b in 0..r {
-                ff[a * r + b] = (0..l).map(|i| f[i * r + a].conj() * f[i * r + b]).sum();
-            }
-        }
-        let tr: f64 = (0..r).map(|a| ff[a * r + a].re).sum();
-        if tr <= 0.0 { 1.0 } else { super::linalg::lambda_max(&ff, r) / tr }
-    }
 }
 
 impl Reduced {
@@ -425,6 +506,9 @@ impl Reduced {
     /// of the last solve: `F = sqrt(scale sigma / t) U L_S^{-H}` with `U` the
     /// orthonormal basis of the span and `S = L_S L_S^H`. PSD by construction.
     pub fn factor(&self, p: &LinkProblem) -> (Vec<C>, usize) {
+        if let (true, Some(c)) = (self.from_cache, &self.sense) {
+            return (c.factor.clone(), c.r);
+        }
         let l = p.antennas;
         let r = self.r;
         if self.scale == 0.0 || r == 0 {
