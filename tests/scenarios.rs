@@ -2,6 +2,8 @@
 //! (every instance) matches the snapshot in `tests/snapshots/`. Update with
 //! `INSTA_UPDATE=always cargo test`.
 
+#![allow(clippy::disallowed_methods)]
+
 mod common;
 
 use common::{DirLoader, dlr_files, manifest_dir};
@@ -78,4 +80,19 @@ fn seeds_are_explicit_or_derived_from_the_master_seed() {
     // Explicit placement seeds stay; derived (ISAC) seeds follow the master seed.
     assert_eq!(a.instances[0].devices, b.instances[0].devices);
     assert_ne!(a.instances[0].isac.seed, b.instances[0].isac.seed);
+}
+
+/// The README's examples compile, so the README stays true.
+#[test]
+fn readme_scenarios_compile() {
+    let text = std::fs::read_to_string(manifest_dir().join("README.md")).unwrap();
+    let blocks: Vec<&str> = text.split("```").skip(1).step_by(2).filter(|b| b.contains("scenario ")).collect();
+    assert!(blocks.len() >= 2);
+    let loader = DirLoader { root: manifest_dir().to_path_buf() };
+    for b in blocks {
+        let src = b.trim_start_matches(|c: char| c.is_alphanumeric());
+        let out = dlrc::compile_source("scenarios/readme.dlr", src, &loader, &[]);
+        let rendered = dlrc::diag::render(&out.db, &out.diagnostics, false);
+        assert!(!out.has_errors(), "{rendered}");
+    }
 }
