@@ -47,6 +47,9 @@ enum Command {
         /// Several methods, comma-separated (default: the scenario's `compare`).
         #[arg(long, value_delimiter = ',')]
         methods: Vec<String>,
+        /// Run the methods of the scenario's `solver { compare [...] }`.
+        #[arg(long, conflicts_with_all = ["method", "methods"])]
+        compare: bool,
         /// Output directory.
         #[arg(long, default_value = "out")]
         out: PathBuf,
@@ -107,8 +110,8 @@ pub fn main() -> i32 {
         }
     };
     match cli.command {
-        Command::Solve { file, method, methods, out, seed, set, threads } => {
-            solve::run(&file, method, methods, &out, seed, &set, threads)
+        Command::Solve { file, method, methods, compare, out, seed, set, threads } => {
+            solve::run(solve::SolveArgs { file, method, methods, compare, out, seed, set, threads })
         }
         Command::Verify { schedule, scenario, set } => solve::verify(&schedule, scenario.as_deref(), &set),
         Command::Isac { file, method, out } => solve::isac(

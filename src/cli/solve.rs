@@ -15,15 +15,21 @@ struct Job {
     dir: PathBuf,
 }
 
-pub fn run(
-    file: &Path,
-    method: Option<String>,
-    methods: Vec<String>,
-    out: &Path,
-    seed: Option<u64>,
-    set: &[String],
-    threads: Option<usize>,
-) -> i32 {
+/// The arguments of `dlrc solve`.
+pub struct SolveArgs {
+    pub file: PathBuf,
+    pub method: Option<String>,
+    pub methods: Vec<String>,
+    pub compare: bool,
+    pub out: PathBuf,
+    pub seed: Option<u64>,
+    pub set: Vec<String>,
+    pub threads: Option<usize>,
+}
+
+pub fn run(args: SolveArgs) -> i32 {
+    let SolveArgs { file, method, methods, compare, out, seed, set, threads } = args;
+    let (file, out) = (file.as_path(), out.as_path());
     let mut set = set.to_vec();
     if let Some(s) = seed {
         set.push(format!("seed={s}"));
@@ -37,6 +43,13 @@ pub fn run(
     for ir in &res.instances {
         let list: Vec<String> = if let Some(m) = &method {
             vec![m.clone()]
+        } else if compare {
+            let (ok, later): (Vec<String>, Vec<String>) =
+                ir.solver.compare.iter().cloned().partition(|m| dlrc::solve::AVAILABLE.contains(&m.as_str()));
+            if !later.is_empty() && std::ptr::eq(ir, &res.instances[0]) {
+                eprintln!("note: skipping {} (not available in this build yet)", later.join(", "));
+            }
+            ok
         } else if !methods.is_empty() {
             methods.clone()
         } else {
@@ -55,7 +68,7 @@ pub fn run(
             if !inst_dir.is_empty() {
                 dir = dir.join(inst_dir);
             }
-            if list_len(&method, &methods) > 1 {
+            if method.is_none() && (compare || methods.len() > 1) {
                 dir = dir.join(spec.name);
             }
             jobs.push(Job { ir: ir.clone(), method: spec.name.to_string(), dir });
@@ -89,6 +102,7 @@ pub fn run(
     });
     bar.finish_and_clear();
     let mut code = 0;
+    let mut rows: Vec<dlrc::report::Row> = Vec::new();
     for (j, r) in jobs.iter().zip(results) {
         let label = if j.ir.instance.is_empty() {
             j.ir.scenario.clone()
@@ -124,17 +138,32 @@ pub fn run(
                 if !o.report.ok() {
                     code = code.max(3);
                 }
+                rows.push(dlrc::report::Row::from_schedule(&o.schedule, &o.report));
             }
         }
     }
     if jobs.len() > 1 {
-        eprintln!("{} runs in {:.2} s", jobs.len(), started.elapsed().as_secs_f64());
+        let scenario = jobs.first().map(|j| j.ir.scenario.clone()).unwrap_or_default();
+        let dir = out.join(&scenario);
+        let files = [
+            ("comparison.md", dlrc::report::comparison_markdown(&scenario, &rows)),
+            ("comparison.csv", dlrc::report::comparison_csv(&rows)),
+            ("comparison.svg", dlrc::report::comparison_svg(&scenario, &rows)),
+        ];
+        for (name, text) in files {
+            if let Err(e) = write_atomic(&dir.join(name), text.as_bytes()) {
+                eprintln!("error: cannot write {}: {e}", dir.join(name).display());
+                return 1;
+            }
+        }
+        eprintln!(
+            "{} runs in {:.2} s; comparison in {}",
+            jobs.len(),
+            started.elapsed().as_secs_f64(),
+            dir.join("comparison.md").display()
+        );
     }
     code
-}
-
-fn list_len(method: &Option<String>, methods: &[String]) -> usize {
-    if method.is_some() { 1 } else { methods.len() }
 }
 
 fn write_outputs(dir: &Path, o: &Outcome) -> std::io::Result<()> {

@@ -219,3 +219,149 @@ pub fn markdown(s: &Schedule, r: &Report) -> String {
     let _ = writeln!(o, "![trajectories](trajectory.svg)");
     o
 }
+
+/// One line of a comparison: a method on an instance.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Row {
+    pub instance: String,
+    pub method: String,
+    pub connected: bool,
+    pub energy_j: f64,
+    pub mission_time_s: Option<f64>,
+    pub devices_collected: usize,
+    pub devices_total: usize,
+    pub violations: usize,
+    pub straight_line_j: f64,
+}
+
+impl Row {
+    pub fn from_schedule(s: &Schedule, r: &Report) -> Row {
+        Row {
+            instance: if s.instance_name.is_empty() { s.scenario.clone() } else { s.instance_name.clone() },
+            method: s.method.clone(),
+            connected: s.connected,
+            energy_j: s.summary.total_energy_j,
+            mission_time_s: s.summary.mission_time_s,
+            devices_collected: s.summary.devices_collected,
+            devices_total: s.summary.devices_total,
+            violations: r.violations.len(),
+            straight_line_j: s.summary.straight_line_energy_j,
+        }
+    }
+}
+
+/// The comparison table as markdown (energy in J and in 1e5 J like the paper).
+pub fn comparison_markdown(scenario: &str, rows: &[Row]) -> String {
+    let mut o = String::new();
+    let _ = writeln!(o, "# {scenario}: method comparison\n");
+    let _ = writeln!(
+        o,
+        "| instance | method | links | energy (J) | energy (x1e5 J) | mission time (s) | devices | constraints | straight line (x1e5 J) |"
+    );
+    let _ = writeln!(o, "|---|---|---|---|---|---|---|---|---|");
+    for r in rows {
+        let t = r.mission_time_s.map(|t| format!("{t}")).unwrap_or_else(|| "unfinished".into());
+        let c = if r.violations == 0 { "all hold".to_string() } else { format!("{} violations", r.violations) };
+        let _ = writeln!(
+            o,
+            "| {} | {} | {} | {:.0} | {:.3} | {t} | {}/{} | {c} | {:.3} |",
+            r.instance,
+            r.method,
+            if r.connected { "connected" } else { "disconnected" },
+            r.energy_j,
+            r.energy_j / 1e5,
+            r.devices_collected,
+            r.devices_total,
+            r.straight_line_j / 1e5
+        );
+    }
+    let _ = writeln!(o, "\n![energy per method per instance](comparison.svg)");
+    o
+}
+
+/// The comparison table as CSV.
+pub fn comparison_csv(rows: &[Row]) -> String {
+    let mut o = String::from(
+        "instance,method,connected,energy_j,energy_1e5_j,mission_time_s,devices_collected,devices_total,violations,straight_line_j\n",
+    );
+    for r in rows {
+        let t = r.mission_time_s.map(|t| t.to_string()).unwrap_or_default();
+        let _ = writeln!(
+            o,
+            "{},{},{},{},{},{t},{},{},{},{}",
+            r.instance,
+            r.method,
+            r.connected,
+            r.energy_j,
+            r.energy_j / 1e5,
+            r.devices_collected,
+            r.devices_total,
+            r.violations,
+            r.straight_line_j
+        );
+    }
+    o
+}
+
+/// A grouped bar chart: energy (1e5 J) per method per instance.
+pub fn comparison_svg(scenario: &str, rows: &[Row]) -> String {
+    register_font();
+    let mut instances: Vec<&str> = Vec::new();
+    let mut methods: Vec<&str> = Vec::new();
+    for r in rows {
+        if !instances.contains(&r.instance.as_str()) {
+            instances.push(&r.instance);
+        }
+        if !methods.contains(&r.method.as_str()) {
+            methods.push(&r.method);
+        }
+    }
+    let ymax = rows.iter().map(|r| r.energy_j / 1e5).fold(0.0, f64::max) * 1.15 + 1e-9;
+    let mut out = String::new();
+    {
+        let root = SVGBackend::with_string(&mut out, (1000, 560)).into_drawing_area();
+        let _ =
+            (|| -> Result<(), Box<dyn std::error::Error + '_>> {
+                root.fill(&WHITE)?;
+                let n = instances.len() as f64;
+                let mut chart = ChartBuilder::on(&root)
+                    .caption(format!("{scenario}: total energy per method"), ("sans-serif", 22))
+                    .margin(16)
+                    .x_label_area_size(50)
+                    .y_label_area_size(60)
+                    .build_cartesian_2d(0.0..n, 0.0..ymax)?;
+                chart.configure_mesh().disable_x_mesh().x_labels(0).y_desc("energy (x1e5 J)").draw()?;
+                // Instance names above each group of bars.
+                chart.draw_series(instances.iter().enumerate().map(|(i, name)| {
+                    Text::new(name.to_string(), (i as f64 + 0.12, ymax * 0.96), ("sans-serif", 13))
+                }))?;
+                let k = methods.len().max(1) as f64;
+                for (mi, m) in methods.iter().enumerate() {
+                    let c = uav_color(mi);
+                    let bars: Vec<Rectangle<(f64, f64)>> = rows
+                        .iter()
+                        .filter(|r| r.method == *m)
+                        .filter_map(|r| {
+                            let i = instances.iter().position(|x| *x == r.instance)? as f64;
+                            let x0 = i + 0.1 + 0.8 * mi as f64 / k;
+                            let x1 = x0 + 0.8 / k * 0.9;
+                            Some(Rectangle::new([(x0, 0.0), (x1, r.energy_j / 1e5)], c.filled()))
+                        })
+                        .collect();
+                    chart
+                        .draw_series(bars)?
+                        .label(m.to_string())
+                        .legend(move |(x, y)| Rectangle::new([(x, y - 5), (x + 14, y + 5)], c.filled()));
+                }
+                chart
+                    .configure_series_labels()
+                    .border_style(BLACK)
+                    .background_style(WHITE.mix(0.85))
+                    .position(SeriesLabelPosition::UpperLeft)
+                    .draw()?;
+                root.present()?;
+                Ok(())
+            })();
+    }
+    out
+}

@@ -44,7 +44,7 @@ impl Method for GreedyOffline {
         let inst = sim.inst;
         let radius: Vec<f64> = (0..inst.devices.len()).map(|i| collection_radius(inst, i, 1.0)).collect();
         let plan = plan(inst, self.split, &radius);
-        fly(sim, lower, &plan, &radius);
+        fly(sim, lower, &plan, &radius, None);
     }
 }
 
@@ -165,8 +165,10 @@ fn aim_point(p: [f64; 2], c: [f64; 2], r: f64, anchor: [f64; 2]) -> [f64; 2] {
     [c[0] + (q[0] - c[0]) * r / d, c[1] + (q[1] - c[1]) * r / d]
 }
 
-/// Flies the plan slot by slot through the simulator.
-pub fn fly(sim: &mut Sim, lower: &mut dyn LowerLayer, plan: &[Vec<usize>], radius: &[f64]) {
+/// Flies the plan slot by slot through the simulator. With `pass`, each
+/// device's pass point (inside its collection disk) is the aim instead of
+/// the greedy aim point.
+pub fn fly(sim: &mut Sim, lower: &mut dyn LowerLayer, plan: &[Vec<usize>], radius: &[f64], pass: Option<&[[f64; 2]]>) {
     let inst = sim.inst;
     let m = inst.uavs;
     let mut queue: Vec<std::collections::VecDeque<usize>> = plan.iter().map(|p| p.iter().copied().collect()).collect();
@@ -208,7 +210,10 @@ pub fn fly(sim: &mut Sim, lower: &mut dyn LowerLayer, plan: &[Vec<usize>], radiu
                     let c = ground(inst, i);
                     let anchor = queue[u].get(1).map(|&j| ground(inst, j)).unwrap_or(inst.goal_m);
                     let r = AIM * radius[i];
-                    if dist(here, c) <= r {
+                    let aim = pass.map(|p| p[i]);
+                    if let Some(p) = aim.filter(|p| dist(here, *p) > inst.step_m()) {
+                        sim.towards(u, p)
+                    } else if dist(here, c) <= r || aim.is_some() {
                         // In range but not collected (interference): close in.
                         stuck[u] += 1;
                         if stuck[u] > 30 || dist(here, c) < inst.step_m() {

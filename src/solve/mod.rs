@@ -1,7 +1,11 @@
 //! The upper layer: methods that decide trajectories and scheduling, run
 //! through the simulator, and are then checked by the verifier.
 
+pub mod ga;
 pub mod greedy_offline;
+pub mod greedy_online;
+pub mod offline;
+pub mod pso;
 
 use crate::ir::ScenarioIr;
 use crate::isac::full::{Form, FullSdr};
@@ -39,13 +43,16 @@ impl std::fmt::Display for SolveError {
 }
 
 /// The methods this build can run.
-pub const AVAILABLE: &[&str] = &["greedy-offline"];
+pub const AVAILABLE: &[&str] = &["greedy-offline", "greedy-online", "pso", "ga"];
 
 /// Builds the method `name` with its options from the IR.
 pub fn method(ir: &ScenarioIr, name: &str) -> Result<Box<dyn Method>, SolveError> {
     let spec = crate::sema::methods::method(name).ok_or_else(|| SolveError::UnknownMethod(name.to_string()))?;
     let opts = ir.solver.options.get(spec.name);
     let opt = |k: &str| opts.and_then(|o| o.get(k));
+    // Options are filled with their defaults by the compiler; the fallback
+    // here only serves IR written by hand.
+    let num = |k: &str, d: f64| opt(k).map(|v| v.as_f64()).filter(|x| x.is_finite()).unwrap_or(d);
     match spec.name {
         "greedy-offline" => {
             let split = match opt("split").map(|v| v.as_str()) {
@@ -54,6 +61,26 @@ pub fn method(ir: &ScenarioIr, name: &str) -> Result<Box<dyn Method>, SolveError
             };
             Ok(Box::new(greedy_offline::GreedyOffline { split }))
         }
+        "greedy-online" => {
+            Ok(Box::new(greedy_online::GreedyOnline { headings_tried: num("headings_tried", 8.0) as usize }))
+        }
+        "pso" => Ok(Box::new(pso::Pso {
+            particles: num("particles", 40.0) as usize,
+            iterations: num("iterations", 150.0) as usize,
+            inertia: num("inertia", 0.72),
+            cognitive: num("cognitive", 1.49),
+            social: num("social", 1.49),
+            miss_penalty: num("miss_penalty", 1e5),
+        })),
+        "ga" => Ok(Box::new(ga::Ga {
+            population: num("population", 60.0) as usize,
+            generations: num("generations", 150.0) as usize,
+            crossover: num("crossover", 0.9),
+            mutation: num("mutation", 0.2),
+            tournament: num("tournament", 3.0) as usize,
+            elite: num("elite", 2.0) as usize,
+            miss_penalty: num("miss_penalty", 1e5),
+        })),
         other => Err(SolveError::Unavailable(other.to_string())),
     }
 }

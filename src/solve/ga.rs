@@ -1,0 +1,204 @@
+//! GA-offline (the paper's genetic baseline, disconnected).
+//!
+//! A chromosome is a permutation of the devices with `M-1` cut points that
+//! split it into the UAVs' routes, plus a pass angle and radius fraction
+//! per device. Order crossover (OX) on the permutation, cut points and pass
+//! genes from either parent, mutation by swap or segment reversal, a cut
+//! shift and pass-point noise; tournament selection and elitism. Fitness is
+//! the simulated energy plus penalties; individual 0 starts at the
+//! Greedy-offline plan, the others at random.
+
+use super::Method;
+use super::offline::{Plan, Problem};
+use super::pso::History;
+use crate::isac::LowerLayer;
+use crate::model::rng::{Rng, mix};
+use crate::sim::Sim;
+use std::f64::consts::TAU;
+
+#[derive(Clone, Debug)]
+pub struct Ga {
+    pub population: usize,
+    pub generations: usize,
+    pub crossover: f64,
+    pub mutation: f64,
+    pub tournament: usize,
+    pub elite: usize,
+    pub miss_penalty: f64,
+}
+
+#[derive(Clone, Debug)]
+struct Chrom {
+    perm: Vec<usize>,
+    cuts: Vec<usize>,
+    angle: Vec<f64>,
+    rho: Vec<f64>,
+}
+
+impl Chrom {
+    fn plan(&self, m: usize) -> Plan {
+        let mut routes = Vec::with_capacity(m);
+        let mut start = 0;
+        for u in 0..m {
+            let end = if u + 1 < m { self.cuts[u] } else { self.perm.len() };
+            routes.push(self.perm[start..end.max(start)].to_vec());
+            start = end.max(start);
+        }
+        Plan { routes, angle: self.angle.clone(), rho: self.rho.clone() }
+    }
+
+    fn from_plan(p: &Plan) -> Chrom {
+        let perm: Vec<usize> = p.routes.iter().flatten().copied().collect();
+        let mut cuts = Vec::new();
+        let mut acc = 0;
+        for r in &p.routes[..p.routes.len().saturating_sub(1)] {
+            acc += r.len();
+            cuts.push(acc);
+        }
+        Chrom { perm, cuts, angle: p.angle.clone(), rho: p.rho.clone() }
+    }
+
+    fn random(n: usize, m: usize, rng: &mut Rng) -> Chrom {
+        let mut perm: Vec<usize> = (0..n).collect();
+        for i in (1..n).rev() {
+            let j = (rng.uniform() * (i + 1) as f64) as usize;
+            perm.swap(i, j.min(i));
+        }
+        let mut cuts: Vec<usize> =
+            (0..m.saturating_sub(1)).map(|_| (rng.uniform() * (n + 1) as f64) as usize).collect();
+        cuts.iter_mut().for_each(|c| *c = (*c).min(n));
+        cuts.sort_unstable();
+        Chrom {
+            perm,
+            cuts,
+            angle: (0..n).map(|_| rng.range(0.0, TAU)).collect(),
+            rho: (0..n).map(|_| rng.uniform()).collect(),
+        }
+    }
+}
+
+/// Order crossover: a slice of `a` in place, the rest in `b`'s order.
+fn ox(a: &[usize], b: &[usize], rng: &mut Rng) -> Vec<usize> {
+    let n = a.len();
+    if n < 2 {
+        return a.to_vec();
+    }
+    let mut i = (rng.uniform() * n as f64) as usize % n;
+    let mut j = (rng.uniform() * n as f64) as usize % n;
+    if i > j {
+        std::mem::swap(&mut i, &mut j);
+    }
+    let mut child = vec![usize::MAX; n];
+    let mut used = vec![false; n];
+    for k in i..=j {
+        child[k] = a[k];
+        used[a[k]] = true;
+    }
+    let mut pos = (j + 1) % n;
+    for k in 0..n {
+        let g = b[(j + 1 + k) % n];
+        if !used[g] {
+            child[pos] = g;
+            used[g] = true;
+            pos = (pos + 1) % n;
+        }
+    }
+    child
+}
+
+impl Ga {
+    pub fn optimize(&self, prob: &Problem) -> (Plan, History) {
+        let inst = prob.inst;
+        let (n, m) = (inst.devices.len(), inst.uavs);
+        if n == 0 {
+            return (prob.seed_plan(), vec![prob.fitness(&prob.seed_plan())]);
+        }
+        let mut rng = Rng::new(mix(inst.seed, 0x4741));
+        let mut pop: Vec<Chrom> = (0..self.population)
+            .map(|k| if k == 0 { Chrom::from_plan(&prob.seed_plan()) } else { Chrom::random(n, m, &mut rng) })
+            .collect();
+        let mut fit = prob.fitness_all(&pop.iter().map(|c| c.plan(m)).collect::<Vec<_>>());
+        let mut history = vec![fit.iter().copied().fold(f64::INFINITY, f64::min)];
+        for _ in 0..self.generations {
+            let mut idx: Vec<usize> = (0..pop.len()).collect();
+            idx.sort_by(|&a, &b| fit[a].total_cmp(&fit[b]).then(a.cmp(&b)));
+            let mut next: Vec<Chrom> = idx.iter().take(self.elite.min(pop.len())).map(|&i| pop[i].clone()).collect();
+            let pick = |rng: &mut Rng| {
+                let mut best = (rng.uniform() * pop.len() as f64) as usize % pop.len();
+                for _ in 1..self.tournament {
+                    let c = (rng.uniform() * pop.len() as f64) as usize % pop.len();
+                    if fit[c] < fit[best] {
+                        best = c;
+                    }
+                }
+                best
+            };
+            while next.len() < self.population {
+                let (a, b) = (pick(&mut rng), pick(&mut rng));
+                let mut child = pop[a].clone();
+                if rng.uniform() < self.crossover {
+                    child.perm = ox(&pop[a].perm, &pop[b].perm, &mut rng);
+                    for (k, c) in child.cuts.iter_mut().enumerate() {
+                        if rng.uniform() < 0.5 {
+                            *c = pop[b].cuts[k];
+                        }
+                    }
+                    child.cuts.sort_unstable();
+                    for i in 0..n {
+                        if rng.uniform() < 0.5 {
+                            child.angle[i] = pop[b].angle[i];
+                            child.rho[i] = pop[b].rho[i];
+                        }
+                    }
+                }
+                if rng.uniform() < self.mutation {
+                    let i = (rng.uniform() * n as f64) as usize % n;
+                    let j = (rng.uniform() * n as f64) as usize % n;
+                    if rng.uniform() < 0.5 {
+                        child.perm.swap(i, j);
+                    } else {
+                        let (lo, hi) = (i.min(j), i.max(j));
+                        child.perm[lo..=hi].reverse();
+                    }
+                }
+                if rng.uniform() < self.mutation && !child.cuts.is_empty() {
+                    let k = (rng.uniform() * child.cuts.len() as f64) as usize % child.cuts.len();
+                    let shift = (rng.uniform() * 7.0) as i64 - 3;
+                    child.cuts[k] = (child.cuts[k] as i64 + shift).clamp(0, n as i64) as usize;
+                    child.cuts.sort_unstable();
+                }
+                if rng.uniform() < self.mutation {
+                    for i in 0..n {
+                        if rng.uniform() < 0.2 {
+                            let (a, b) = rng.normal_pair();
+                            child.angle[i] = (child.angle[i] + 0.5 * a).rem_euclid(TAU);
+                            child.rho[i] = (child.rho[i] + 0.2 * b).clamp(0.0, 1.0);
+                        }
+                    }
+                }
+                next.push(child);
+            }
+            pop = next;
+            fit = prob.fitness_all(&pop.iter().map(|c| c.plan(m)).collect::<Vec<_>>());
+            let best = fit.iter().copied().fold(f64::INFINITY, f64::min);
+            history.push(best.min(*history.last().unwrap_or(&f64::INFINITY)));
+        }
+        let (bi, _) =
+            fit.iter().enumerate().fold((0, f64::INFINITY), |(bi, bf), (i, &f)| if f < bf { (i, f) } else { (bi, bf) });
+        (pop[bi].plan(m), history)
+    }
+}
+
+impl Method for Ga {
+    fn name(&self) -> &'static str {
+        "ga"
+    }
+    fn connected(&self) -> bool {
+        false
+    }
+    fn run(&mut self, sim: &mut Sim, _lower: &mut dyn LowerLayer) {
+        let prob = Problem::new(sim.inst, self.miss_penalty);
+        let (best, _) = self.optimize(&prob);
+        prob.fly(sim, &best);
+    }
+}

@@ -1,0 +1,99 @@
+//! What PSO-offline and GA-offline share: the plan they search over (which
+//! UAV serves which device, in which order, and where it passes each
+//! device inside its collection disk), its fitness by simulation, and the
+//! heuristic seed individual.
+
+use super::collection_radius;
+use super::greedy_offline::{self, Split};
+use crate::isac::reduced::Reduced;
+use crate::model::Instance;
+use crate::sim::Sim;
+use rayon::prelude::*;
+
+/// Share of the collection radius inside which pass points lie.
+pub const PASS: f64 = 0.8;
+
+/// A complete offline plan.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Plan {
+    /// Per UAV, the devices in visiting order.
+    pub routes: Vec<Vec<usize>>,
+    /// Per device (by id), where its UAV passes: `c + rho * 0.8 r (cos th, sin th)`.
+    pub angle: Vec<f64>,
+    pub rho: Vec<f64>,
+}
+
+/// The data a fitness evaluation needs, computed once.
+pub struct Problem<'a> {
+    pub inst: &'a Instance,
+    pub radius: Vec<f64>,
+    pub miss_penalty: f64,
+}
+
+impl<'a> Problem<'a> {
+    pub fn new(inst: &'a Instance, miss_penalty: f64) -> Self {
+        let radius = (0..inst.devices.len()).map(|i| collection_radius(inst, i, 1.0)).collect();
+        Problem { inst, radius, miss_penalty }
+    }
+
+    pub fn pass_points(&self, plan: &Plan) -> Vec<[f64; 2]> {
+        self.inst
+            .devices
+            .iter()
+            .enumerate()
+            .map(|(i, d)| {
+                let r = plan.rho[i].clamp(0.0, 1.0) * PASS * self.radius[i];
+                [d.position_m[0] + r * libm::cos(plan.angle[i]), d.position_m[1] + r * libm::sin(plan.angle[i])]
+            })
+            .collect()
+    }
+
+    /// Flies `plan` in `sim` (links off: the offline methods are disconnected).
+    pub fn fly(&self, sim: &mut Sim, plan: &Plan) {
+        let pass = self.pass_points(plan);
+        let mut lower = Reduced::default();
+        greedy_offline::fly(sim, &mut lower, &plan.routes, &self.radius, Some(&pass));
+    }
+
+    /// Simulated energy plus penalties: each missed device, each UAV that
+    /// never lands, and each second beyond the budget.
+    pub fn fitness(&self, plan: &Plan) -> f64 {
+        let mut sim = Sim::new(self.inst);
+        sim.record = false;
+        sim.evaluate_links = false;
+        self.fly(&mut sim, plan);
+        let energy: f64 = sim.energy_j.iter().sum();
+        let missed = sim.collected.iter().filter(|c| !**c).count() as f64;
+        let unfinished = sim.arrival.iter().filter(|a| a.is_none()).count() as f64;
+        let mission = sim.arrival.iter().flatten().max().copied().unwrap_or(self.inst.slots) as f64 * self.inst.slot_s;
+        let late = (mission - self.inst.mission_budget_s).max(0.0);
+        energy + self.miss_penalty * (missed + unfinished) + self.miss_penalty * 0.01 * late
+    }
+
+    /// Fitness of many plans, in parallel; the order of the results is the
+    /// order of the plans, whatever the number of threads.
+    pub fn fitness_all(&self, plans: &[Plan]) -> Vec<f64> {
+        plans.par_iter().map(|p| self.fitness(p)).collect()
+    }
+
+    /// The heuristic individual: Greedy-offline's lanes and order, passing
+    /// each device on the side facing the start-goal line.
+    pub fn seed_plan(&self) -> Plan {
+        let inst = self.inst;
+        let routes = greedy_offline::plan(inst, Split::Lanes, &self.radius);
+        let (s, g) = (inst.start_m, inst.goal_m);
+        let axis = [g[0] - s[0], g[1] - s[1]];
+        let l2 = (axis[0] * axis[0] + axis[1] * axis[1]).max(1e-12);
+        let angle = inst
+            .devices
+            .iter()
+            .map(|d| {
+                let p = [d.position_m[0], d.position_m[1]];
+                let t = ((p[0] - s[0]) * axis[0] + (p[1] - s[1]) * axis[1]) / l2;
+                let foot = [s[0] + t * axis[0], s[1] + t * axis[1]];
+                libm::atan2(foot[1] - p[1], foot[0] - p[0])
+            })
+            .collect();
+        Plan { routes, angle, rho: vec![1.0; inst.devices.len()] }
+    }
+}

@@ -1,0 +1,150 @@
+//! PSO-offline (the paper's particle-swarm baseline, disconnected).
+//!
+//! A particle is `3N` numbers for `N` devices: a random key per device in
+//! `[0, M)` (its integer part picks the UAV, the key orders the UAV's
+//! route), and a pass angle and radius fraction per device. Fitness is the
+//! simulated energy plus penalties (`offline::Problem::fitness`). The swarm
+//! is global-best PSO with inertia and velocity clamping; particle 0 starts
+//! at the Greedy-offline plan, the others at random.
+
+use super::Method;
+use super::offline::{Plan, Problem};
+use crate::isac::LowerLayer;
+use crate::model::rng::{Rng, mix};
+use crate::sim::Sim;
+use std::f64::consts::TAU;
+
+#[derive(Clone, Debug)]
+pub struct Pso {
+    pub particles: usize,
+    pub iterations: usize,
+    pub inertia: f64,
+    pub cognitive: f64,
+    pub social: f64,
+    pub miss_penalty: f64,
+}
+
+/// Best fitness after each iteration (index 0: the initial swarm).
+pub type History = Vec<f64>;
+
+fn decode(x: &[f64], n: usize, m: usize) -> Plan {
+    let mut order: Vec<usize> = (0..n).collect();
+    order.sort_by(|&a, &b| x[a].total_cmp(&x[b]).then(a.cmp(&b)));
+    let mut routes = vec![Vec::new(); m];
+    for i in order {
+        let u = (x[i].max(0.0) as usize).min(m - 1);
+        routes[u].push(i);
+    }
+    Plan { routes, angle: x[n..2 * n].to_vec(), rho: x[2 * n..3 * n].to_vec() }
+}
+
+fn encode(p: &Plan, n: usize) -> Vec<f64> {
+    let mut x = vec![0.0; 3 * n];
+    for (u, r) in p.routes.iter().enumerate() {
+        for (k, &i) in r.iter().enumerate() {
+            x[i] = u as f64 + (k as f64 + 0.5) / (r.len() as f64 + 1.0);
+        }
+    }
+    x[n..2 * n].copy_from_slice(&p.angle);
+    x[2 * n..3 * n].copy_from_slice(&p.rho);
+    x
+}
+
+impl Pso {
+    /// Runs the swarm; returns the best plan and the best-so-far history.
+    pub fn optimize(&self, prob: &Problem) -> (Plan, History) {
+        let inst = prob.inst;
+        let (n, m) = (inst.devices.len(), inst.uavs);
+        if n == 0 {
+            return (prob.seed_plan(), vec![prob.fitness(&prob.seed_plan())]);
+        }
+        let d = 3 * n;
+        let lo: Vec<f64> = vec![0.0; d];
+        let hi: Vec<f64> = (0..d)
+            .map(|k| {
+                if k < n {
+                    m as f64 - 1e-9
+                } else if k < 2 * n {
+                    TAU
+                } else {
+                    1.0
+                }
+            })
+            .collect();
+        let vmax: Vec<f64> = (0..d).map(|k| 0.2 * (hi[k] - lo[k])).collect();
+        let mut rng = Rng::new(mix(inst.seed, 0x0050_534f));
+        let mut xs: Vec<Vec<f64>> =
+            (0..self.particles)
+                .map(|p| {
+                    if p == 0 {
+                        encode(&prob.seed_plan(), n)
+                    } else {
+                        (0..d).map(|k| rng.range(lo[k], hi[k])).collect()
+                    }
+                })
+                .collect();
+        let mut vs: Vec<Vec<f64>> =
+            (0..self.particles).map(|_| (0..d).map(|k| rng.range(-vmax[k], vmax[k]) * 0.1).collect()).collect();
+        let plans: Vec<Plan> = xs.iter().map(|x| decode(x, n, m)).collect();
+        let mut fit = prob.fitness_all(&plans);
+        let mut pbest = xs.clone();
+        let mut pfit = fit.clone();
+        let (mut gi, _) = argmin(&pfit);
+        let mut gbest = pbest[gi].clone();
+        let mut gfit = pfit[gi];
+        let mut history = vec![gfit];
+        for _ in 0..self.iterations {
+            for p in 0..self.particles {
+                for k in 0..d {
+                    let (r1, r2) = (rng.uniform(), rng.uniform());
+                    let v = self.inertia * vs[p][k]
+                        + self.cognitive * r1 * (pbest[p][k] - xs[p][k])
+                        + self.social * r2 * (gbest[k] - xs[p][k]);
+                    vs[p][k] = v.clamp(-vmax[k], vmax[k]);
+                    let mut x = xs[p][k] + vs[p][k];
+                    if (n..2 * n).contains(&k) {
+                        x = x.rem_euclid(TAU);
+                    } else if x < lo[k] || x > hi[k] {
+                        x = x.clamp(lo[k], hi[k]);
+                        vs[p][k] *= -0.5;
+                    }
+                    xs[p][k] = x;
+                }
+            }
+            let plans: Vec<Plan> = xs.iter().map(|x| decode(x, n, m)).collect();
+            fit = prob.fitness_all(&plans);
+            for p in 0..self.particles {
+                if fit[p] < pfit[p] {
+                    pfit[p] = fit[p];
+                    pbest[p] = xs[p].clone();
+                }
+            }
+            let (i, f) = argmin(&pfit);
+            if f < gfit {
+                gi = i;
+                gfit = f;
+                gbest = pbest[gi].clone();
+            }
+            history.push(gfit);
+        }
+        (decode(&gbest, n, m), history)
+    }
+}
+
+fn argmin(v: &[f64]) -> (usize, f64) {
+    v.iter().enumerate().fold((0, f64::INFINITY), |(bi, bf), (i, &f)| if f < bf { (i, f) } else { (bi, bf) })
+}
+
+impl Method for Pso {
+    fn name(&self) -> &'static str {
+        "pso"
+    }
+    fn connected(&self) -> bool {
+        false
+    }
+    fn run(&mut self, sim: &mut Sim, _lower: &mut dyn LowerLayer) {
+        let prob = Problem::new(sim.inst, self.miss_penalty);
+        let (best, _) = self.optimize(&prob);
+        prob.fly(sim, &best);
+    }
+}

@@ -1,0 +1,106 @@
+//! The non-learning baselines: golden quickstart schedules per method,
+//! verifier acceptance on every shipped scenario, PSO and GA improving on
+//! their initial population, and thread-count independence.
+
+mod common;
+
+use common::{DirLoader, manifest_dir};
+use dlrc::ir::{OptionValue, ScenarioIr};
+use dlrc::model::Instance;
+use dlrc::solve::offline::Problem;
+
+fn compile(path: &str) -> Vec<ScenarioIr> {
+    let loader = DirLoader { root: manifest_dir().to_path_buf() };
+    let out = dlrc::compile(path, &loader, &[]);
+    assert!(!out.has_errors(), "{:?}", out.diagnostics);
+    out.instances
+}
+
+/// Smaller swarms for the tests (the defaults are in docs/defaults.md).
+fn small(mut ir: ScenarioIr) -> ScenarioIr {
+    let o = &mut ir.solver.options;
+    let pso = o.entry("pso".into()).or_default();
+    pso.insert("particles".into(), OptionValue::Int(10));
+    pso.insert("iterations".into(), OptionValue::Int(12));
+    let ga = o.entry("ga".into()).or_default();
+    ga.insert("population".into(), OptionValue::Int(12));
+    ga.insert("generations".into(), OptionValue::Int(12));
+    ir
+}
+
+#[test]
+fn golden_quickstart_schedules_per_method() {
+    let ir = &compile("scenarios/quickstart.dlr")[0];
+    for m in ["greedy-online", "pso", "ga"] {
+        let o = dlrc::solve::solve(ir, m).unwrap();
+        assert!(o.report.ok(), "{m}: {:#?}", o.report.violations);
+        assert_eq!(o.schedule.connected, m == "greedy-online");
+        insta::assert_snapshot!(format!("quickstart.{m}.schedule"), o.schedule.to_json());
+    }
+}
+
+#[test]
+fn every_method_verifies_on_every_shipped_scenario() {
+    for f in [
+        "scenarios/quickstart.dlr",
+        "scenarios/paper/table3.dlr",
+        "scenarios/paper/fig3-devices.dlr",
+        "scenarios/paper/fig4-sinr.dlr",
+    ] {
+        for ir in compile(f) {
+            let ir = small(ir);
+            for m in ["greedy-offline", "greedy-online", "pso", "ga"] {
+                let o = dlrc::solve::solve(&ir, m).unwrap();
+                // The verifier's verdict is what the schedule says.
+                assert_eq!(o.schedule.summary.constraints_ok, o.report.ok());
+                // One UAV cannot serve both arms of the paper's ring within
+                // the 5-minute budget with every method; two or more must.
+                if ir.fleet.uavs > 1 || f.contains("quickstart") {
+                    assert!(o.report.ok(), "{f} [{}] {m}: {:#?}", ir.instance, o.report.violations);
+                }
+            }
+        }
+    }
+}
+
+#[test]
+fn pso_and_ga_improve_on_their_initial_population() {
+    let ir = compile("scenarios/paper/table3.dlr").into_iter().find(|i| i.fleet.uavs == 2).unwrap();
+    let inst = Instance::from_ir(&ir);
+    let prob = Problem::new(&inst, 1e5);
+    let pso = dlrc::solve::pso::Pso {
+        particles: 12,
+        iterations: 25,
+        inertia: 0.72,
+        cognitive: 1.49,
+        social: 1.49,
+        miss_penalty: 1e5,
+    };
+    let (_, h) = pso.optimize(&prob);
+    assert!(h.windows(2).all(|w| w[1] <= w[0]), "best-so-far must not rise");
+    assert!(h.last().unwrap() < &h[0], "PSO did not improve: {h:?}");
+    let ga = dlrc::solve::ga::Ga {
+        population: 14,
+        generations: 25,
+        crossover: 0.9,
+        mutation: 0.2,
+        tournament: 3,
+        elite: 2,
+        miss_penalty: 1e5,
+    };
+    let (_, h) = ga.optimize(&prob);
+    assert!(h.windows(2).all(|w| w[1] <= w[0]));
+    assert!(h.last().unwrap() < &h[0], "GA did not improve: {h:?}");
+}
+
+#[test]
+fn results_do_not_depend_on_the_number_of_threads() {
+    let ir = small(compile("scenarios/quickstart.dlr").remove(0));
+    let run = |threads: usize, m: &str| {
+        let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+        pool.install(|| dlrc::solve::solve(&ir, m).unwrap().schedule.to_json())
+    };
+    for m in ["pso", "ga"] {
+        assert_eq!(run(1, m), run(2, m), "{m}");
+    }
+}
