@@ -320,7 +320,7 @@ impl<'a> Sim<'a> {
     pub fn towards(&self, m: usize, target: [f64; 2]) -> Action {
         let p = self.pos[m];
         let (dx, dy) = (target[0] - p[0], target[1] - p[1]);
-        let d = dx.hypot(dy);
+        let d = libm::hypot(dx, dy);
         if d <= 1e-9 {
             return Action::HOVER;
         }

@@ -53,7 +53,7 @@ fn ground(inst: &Instance, i: usize) -> [f64; 2] {
 }
 
 fn dist(a: [f64; 2], b: [f64; 2]) -> f64 {
-    (a[0] - b[0]).hypot(a[1] - b[1])
+    libm::hypot(a[0] - b[0], a[1] - b[1])
 }
 
 /// Each UAV's devices, in visiting order.

@@ -27,7 +27,7 @@ fn ground(sim: &Sim, i: usize) -> [f64; 2] {
 }
 
 fn dist(a: [f64; 2], b: [f64; 2]) -> f64 {
-    (a[0] - b[0]).hypot(a[1] - b[1])
+    libm::hypot(a[0] - b[0], a[1] - b[1])
 }
 
 impl Method for GreedyOnline {
