@@ -419,42 +419,29 @@ pub fn verify(s: &Schedule, expected: Option<&InstanceData>) -> Report {
                         ),
                     );
                 }
-                match rec {
-                    None => r.add(
-                        Kind::LinkRecord,
-                        Some(a),
-                        Some(t),
-                        format!("no record for link UAV {} -> UAV {}", a + 1, b + 1),
+            }
+            // The recorded outcome must be the recomputed one (and, for a
+            // connected method, be there at all).
+            match rec {
+                None if s.connected => r.add(
+                    Kind::LinkRecord,
+                    Some(a),
+                    Some(t),
+                    format!("no record for link UAV {} -> UAV {}", a + 1, b + 1),
+                ),
+                Some(x) if x.record.feasible != o.feasible => r.add(
+                    Kind::LinkRecord,
+                    Some(a),
+                    Some(t),
+                    format!(
+                        "link UAV {} -> UAV {} recorded feasible = {}, recomputed {}",
+                        a + 1,
+                        b + 1,
+                        x.record.feasible,
+                        o.feasible
                     ),
-                    Some(x) if x.record.feasible != o.feasible => r.add(
-                        Kind::LinkRecord,
-                        Some(a),
-                        Some(t),
-                        format!(
-                            "link UAV {} -> UAV {} recorded feasible = {}, recomputed {}",
-                            a + 1,
-                            b + 1,
-                            x.record.feasible,
-                            o.feasible
-                        ),
-                    ),
-                    _ => {}
-                }
-            } else if let Some(x) = rec {
-                if x.record.feasible != o.feasible {
-                    r.add(
-                        Kind::LinkRecord,
-                        Some(a),
-                        Some(t),
-                        format!(
-                            "link UAV {} -> UAV {} recorded feasible = {}, recomputed {}",
-                            a + 1,
-                            b + 1,
-                            x.record.feasible,
-                            o.feasible
-                        ),
-                    );
-                }
+                ),
+                _ => {}
             }
         }
     }

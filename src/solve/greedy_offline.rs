@@ -11,7 +11,7 @@
 //! it collects in passing; if interference keeps a device from being
 //! collected it closes in on the device itself.
 
-use super::{Method, collection_radius};
+use super::{Method, collection_radius, dist, ground};
 use crate::isac::LowerLayer;
 use crate::model::Instance;
 use crate::sim::{Action, Sim};
@@ -46,14 +46,6 @@ impl Method for GreedyOffline {
         let plan = plan(inst, self.split, &radius);
         fly(sim, lower, &plan, &radius, None);
     }
-}
-
-fn ground(inst: &Instance, i: usize) -> [f64; 2] {
-    [inst.devices[i].position_m[0], inst.devices[i].position_m[1]]
-}
-
-fn dist(a: [f64; 2], b: [f64; 2]) -> f64 {
-    libm::hypot(a[0] - b[0], a[1] - b[1])
 }
 
 /// Each UAV's devices, in visiting order.

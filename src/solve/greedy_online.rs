@@ -8,7 +8,7 @@
 //! layer; when a move would break a link, the UAV tries other headings and
 //! otherwise hovers.
 
-use super::{Method, collection_radius};
+use super::{Method, collection_radius, dist, ground};
 use crate::isac::{LinkProblem, LowerLayer};
 use crate::model::dist2;
 use crate::sim::{Action, Sim};
@@ -20,15 +20,6 @@ pub struct GreedyOnline {
 }
 
 const AIM: f64 = 0.8;
-
-fn ground(sim: &Sim, i: usize) -> [f64; 2] {
-    let p = sim.inst.devices[i].position_m;
-    [p[0], p[1]]
-}
-
-fn dist(a: [f64; 2], b: [f64; 2]) -> f64 {
-    libm::hypot(a[0] - b[0], a[1] - b[1])
-}
 
 impl Method for GreedyOnline {
     fn name(&self) -> &'static str {
@@ -66,14 +57,14 @@ impl Method for GreedyOnline {
                     // nearest uncollected device no other UAV targets
                     target[u] = (0..inst.devices.len())
                         .filter(|&i| !sim.collected[i] && !target.contains(&Some(i)))
-                        .map(|i| (i, (dist(here, ground(sim, i)) - AIM * radius[i]).max(0.0)))
+                        .map(|i| (i, (dist(here, ground(inst, i)) - AIM * radius[i]).max(0.0)))
                         .min_by(|a, b| a.1.total_cmp(&b.1).then(a.0.cmp(&b.0)))
                         .map(|(i, _)| i);
                 }
                 actions[u] = match target[u] {
                     None => sim.towards(u, inst.goal_m),
                     Some(i) => {
-                        let c = ground(sim, i);
+                        let c = ground(inst, i);
                         let r = AIM * radius[i];
                         let d = dist(here, c);
                         if d <= r {

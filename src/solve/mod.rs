@@ -142,3 +142,14 @@ pub fn collection_radius(inst: &Instance, device: usize, margin: f64) -> f64 {
     }
     lo
 }
+
+/// Ground position of device `i`.
+pub(crate) fn ground(inst: &Instance, i: usize) -> [f64; 2] {
+    let p = inst.devices[i].position_m;
+    [p[0], p[1]]
+}
+
+/// Horizontal distance.
+pub(crate) fn dist(a: [f64; 2], b: [f64; 2]) -> f64 {
+    libm::hypot(a[0] - b[0], a[1] - b[1])
+}
