@@ -96,3 +96,36 @@ fn readme_scenarios_compile() {
         assert!(!out.has_errors(), "{rendered}");
     }
 }
+
+#[test]
+fn relative_imports_bring_definitions_and_constants() {
+    use dlrc::source::MemoryLoader;
+    let lib = "uav heavy { weight 30 N, air_density 1.225 kg/m^3, rotor_radius 0.4 m, disc_area 0.503 m^2\n\
+               blade_angular_velocity 300 rad/s, solidity 0.05, fuselage_area 0.0151 m^2, induced_correction 0.1, profile_drag 0.012 }\n\
+               let cruise = 15 m/s\n";
+    let main = "import \"std/paper/xie2026\"\nimport \"../lib/fleet\" as mine\n\
+                scenario s extends xie2026.baseline { fleet { model mine.heavy, speed mine.cruise } }\n";
+    let loader = MemoryLoader::default().with("lib/fleet.dlr", lib);
+    let out = dlrc::compile_source("work/s.dlr", main, &loader, &[]);
+    assert!(!out.has_errors(), "{}", dlrc::diag::render(&out.db, &out.diagnostics, false));
+    assert_eq!(out.instances[0].fleet.model.weight_n, 30.0);
+    assert_eq!(out.instances[0].fleet.speed_m_s, 15.0);
+}
+
+#[test]
+fn pathological_depths_are_diagnostics_not_crashes() {
+    use dlrc::source::MemoryLoader;
+    let mut lets = String::from("import \"std/paper/xie2026\"\nlet c0 = 80 m\n");
+    for i in 1..5000 {
+        lets.push_str(&format!("let c{i} = c{} + 0 m\n", i - 1));
+    }
+    lets.push_str("scenario s extends xie2026.baseline { fleet { altitude c4999 } }\n");
+    let out = dlrc::compile_source("deep.dlr", &lets, &MemoryLoader::default(), &[]);
+    assert!(out.diagnostics.iter().any(|d| d.code == dlrc::diag::Code::TooDeep));
+    let mut chain = String::from("import \"std/paper/xie2026\"\nscenario s0 extends xie2026.baseline { }\n");
+    for i in 1..500 {
+        chain.push_str(&format!("scenario s{i} extends s{} {{ }}\n", i - 1));
+    }
+    let out = dlrc::compile_source("chain.dlr", &chain, &MemoryLoader::default(), &[]);
+    assert!(out.diagnostics.iter().any(|d| d.code == dlrc::diag::Code::TooDeep));
+}

@@ -79,6 +79,9 @@ pub struct SweepInfo {
     pub values: Vec<V>,
 }
 
+/// Deepest chain of constants defined through constants.
+pub const MAX_LET_DEPTH: usize = 128;
+
 /// Most values one sweep (or one scenario) may expand to.
 pub const MAX_INSTANCES: usize = 10_000;
 
@@ -497,6 +500,15 @@ impl Cx<'_> {
                 use_span,
                 format!("the constant `{name}` is defined in terms of itself"),
                 format!("cycle: {}", chain.join(" -> ")),
+            ));
+            return None;
+        }
+        if self.let_stack.len() >= MAX_LET_DEPTH {
+            self.err(Diagnostic::new(
+                Code::TooDeep,
+                use_span,
+                format!("constants refer to constants more than {MAX_LET_DEPTH} deep"),
+                "too deep",
             ));
             return None;
         }

@@ -163,6 +163,11 @@ impl<'l> Compiler<'l> {
         if let Some(&m) = self.by_path.get(path) {
             return Some(m);
         }
+        if stack.len() >= 64 {
+            let span = importer.unwrap_or(Span::new(FileId(0), 0, 0));
+            self.diags.push(Diagnostic::new(Code::TooDeep, span, "imports nest more than 64 files deep", "too deep"));
+            return None;
+        }
         let is_std = path.starts_with("std/");
         let text = if is_std {
             match source::stdlib(path) {
@@ -597,6 +602,15 @@ impl Compiler<'_> {
                 def.name.span,
                 "scenarios extend each other in a cycle",
                 format!("cycle: {}", chain.join(" -> ")),
+            ));
+            return None;
+        }
+        if stack.len() >= 64 {
+            self.diags.push(Diagnostic::new(
+                Code::TooDeep,
+                def.name.span,
+                "scenarios extend scenarios more than 64 deep",
+                "too deep",
             ));
             return None;
         }
