@@ -68,6 +68,8 @@ fn pso_and_ga_improve_on_their_initial_population() {
     let ir = compile("scenarios/paper/table3.dlr").into_iter().find(|i| i.fleet.uavs == 2).unwrap();
     let inst = Instance::from_ir(&ir);
     let prob = Problem::new(&inst, 1e5);
+    let seen = std::sync::Arc::new(std::sync::Mutex::new(Vec::new()));
+    let s2 = seen.clone();
     let pso = dlrc::solve::pso::Pso {
         particles: 12,
         iterations: 25,
@@ -75,8 +77,12 @@ fn pso_and_ga_improve_on_their_initial_population() {
         cognitive: 1.49,
         social: 1.49,
         miss_penalty: 1e5,
+        progress: Some(std::sync::Arc::new(move |f| s2.lock().unwrap().push(f))),
     };
     let (_, h) = pso.optimize(&prob);
+    let seen = seen.lock().unwrap().clone();
+    assert_eq!(seen.len(), 25, "one progress report per iteration");
+    assert!(seen.windows(2).all(|w| w[1] > w[0]) && *seen.last().unwrap() <= 1.0);
     assert!(h.windows(2).all(|w| w[1] <= w[0]), "best-so-far must not rise");
     assert!(h.last().unwrap() < &h[0], "PSO did not improve: {h:?}");
     let ga = dlrc::solve::ga::Ga {
@@ -87,6 +93,7 @@ fn pso_and_ga_improve_on_their_initial_population() {
         tournament: 3,
         elite: 2,
         miss_penalty: 1e5,
+        progress: None,
     };
     let (_, h) = ga.optimize(&prob);
     assert!(h.windows(2).all(|w| w[1] <= w[0]));

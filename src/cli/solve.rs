@@ -81,21 +81,34 @@ pub fn run(args: SolveArgs) -> i32 {
             return 2;
         }
     };
-    let bar = indicatif::ProgressBar::new(jobs.len() as u64);
+    // One bar over all runs: each run owns 1000 ticks and reports its
+    // fraction done (PSO and GA per iteration, the others when finished).
+    let bar = indicatif::ProgressBar::new(1000 * jobs.len() as u64);
     bar.set_style(
-        indicatif::ProgressStyle::with_template("{bar:30} {pos}/{len} {msg}")
+        indicatif::ProgressStyle::with_template("{bar:30} {percent:>3}% {elapsed_precise} {msg}")
             .unwrap_or(indicatif::ProgressStyle::default_bar()),
     );
-    if jobs.len() < 2 {
-        bar.set_draw_target(indicatif::ProgressDrawTarget::hidden());
-    }
+    bar.set_message(format!("{} run{}", jobs.len(), if jobs.len() == 1 { "" } else { "s" }));
+    let done: Vec<std::sync::Arc<std::sync::atomic::AtomicU64>> =
+        (0..jobs.len()).map(|_| std::sync::Arc::new(std::sync::atomic::AtomicU64::new(0))).collect();
     let started = Instant::now();
     let results: Vec<Result<(Outcome, f64), SolveError>> = pool.install(|| {
         jobs.par_iter()
-            .map(|j| {
+            .zip(&done)
+            .map(|(j, d)| {
                 let t = Instant::now();
-                let r = solve::solve(&j.ir, &j.method).map(|o| (o, t.elapsed().as_secs_f64()));
-                bar.inc(1);
+                let (b, d2) = (bar.clone(), d.clone());
+                let report: solve::Progress = std::sync::Arc::new(move |f: f64| {
+                    let ticks = (f.clamp(0.0, 1.0) * 1000.0) as u64;
+                    let before = d2.fetch_max(ticks, std::sync::atomic::Ordering::Relaxed);
+                    if ticks > before {
+                        b.inc(ticks - before);
+                    }
+                });
+                report(0.0);
+                let r = solve::solve_with_progress(&j.ir, &j.method, Some(report.clone()))
+                    .map(|o| (o, t.elapsed().as_secs_f64()));
+                report(1.0);
                 r
             })
             .collect()

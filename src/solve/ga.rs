@@ -16,7 +16,7 @@ use crate::model::rng::{Rng, mix};
 use crate::sim::Sim;
 use std::f64::consts::TAU;
 
-#[derive(Clone, Debug)]
+#[derive(Clone)]
 pub struct Ga {
     pub population: usize,
     pub generations: usize,
@@ -25,6 +25,8 @@ pub struct Ga {
     pub tournament: usize,
     pub elite: usize,
     pub miss_penalty: f64,
+    /// Called with the fraction done after each iteration.
+    pub progress: Option<super::Progress>,
 }
 
 #[derive(Clone, Debug)]
@@ -182,6 +184,9 @@ impl Ga {
             fit = prob.fitness_all(&pop.iter().map(|c| c.plan(m)).collect::<Vec<_>>());
             let best = fit.iter().copied().fold(f64::INFINITY, f64::min);
             history.push(best.min(*history.last().unwrap_or(&f64::INFINITY)));
+            if let Some(p) = &self.progress {
+                p(history.len() as f64 / (self.generations + 1) as f64);
+            }
         }
         let (bi, _) =
             fit.iter().enumerate().fold((0, f64::INFINITY), |(bi, bf), (i, &f)| if f < bf { (i, f) } else { (bi, bf) });
@@ -195,6 +200,9 @@ impl Method for Ga {
     }
     fn connected(&self) -> bool {
         false
+    }
+    fn set_progress(&mut self, progress: super::Progress) {
+        self.progress = Some(progress);
     }
     fn run(&mut self, sim: &mut Sim, _lower: &mut dyn LowerLayer) {
         let prob = Problem::new(sim.inst, self.miss_penalty);

@@ -23,7 +23,12 @@ pub trait Method {
     fn connected(&self) -> bool;
     /// Drives `sim` slot by slot until it is done.
     fn run(&mut self, sim: &mut Sim, lower: &mut dyn LowerLayer);
+    /// Long-running methods report the fraction of their work done here.
+    fn set_progress(&mut self, _progress: Progress) {}
 }
+
+/// A progress callback: the fraction done, in `[0, 1]`.
+pub type Progress = std::sync::Arc<dyn Fn(f64) + Send + Sync>;
 
 /// Why a solve could not run.
 #[derive(Clone, Debug, PartialEq)]
@@ -71,6 +76,7 @@ pub fn method(ir: &ScenarioIr, name: &str) -> Result<Box<dyn Method>, SolveError
             cognitive: num("cognitive", 1.49),
             social: num("social", 1.49),
             miss_penalty: num("miss_penalty", 1e5),
+            progress: None,
         })),
         "ga" => Ok(Box::new(ga::Ga {
             population: num("population", 60.0) as usize,
@@ -80,6 +86,7 @@ pub fn method(ir: &ScenarioIr, name: &str) -> Result<Box<dyn Method>, SolveError
             tournament: num("tournament", 3.0) as usize,
             elite: num("elite", 2.0) as usize,
             miss_penalty: num("miss_penalty", 1e5),
+            progress: None,
         })),
         other => Err(SolveError::Unavailable(other.to_string())),
     }
@@ -103,8 +110,20 @@ pub struct Outcome {
 
 /// Compiles the instance, runs `method`, records, verifies.
 pub fn solve(ir: &ScenarioIr, method_name: &str) -> Result<Outcome, SolveError> {
+    solve_with_progress(ir, method_name, None)
+}
+
+/// [`solve`], reporting progress to `progress`.
+pub fn solve_with_progress(
+    ir: &ScenarioIr,
+    method_name: &str,
+    progress: Option<Progress>,
+) -> Result<Outcome, SolveError> {
     let inst = Instance::from_ir(ir);
     let mut m = method(ir, method_name)?;
+    if let Some(p) = progress {
+        m.set_progress(p);
+    }
     let mut lower = lower_layer(ir);
     let sensing = {
         let sim = Sim::new(&inst);

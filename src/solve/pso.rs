@@ -14,7 +14,7 @@ use crate::model::rng::{Rng, mix};
 use crate::sim::Sim;
 use std::f64::consts::TAU;
 
-#[derive(Clone, Debug)]
+#[derive(Clone)]
 pub struct Pso {
     pub particles: usize,
     pub iterations: usize,
@@ -22,6 +22,8 @@ pub struct Pso {
     pub cognitive: f64,
     pub social: f64,
     pub miss_penalty: f64,
+    /// Called with the fraction done after each iteration.
+    pub progress: Option<super::Progress>,
 }
 
 /// Best fitness after each iteration (index 0: the initial swarm).
@@ -126,6 +128,9 @@ impl Pso {
                 gbest = pbest[gi].clone();
             }
             history.push(gfit);
+            if let Some(p) = &self.progress {
+                p(history.len() as f64 / (self.iterations + 1) as f64);
+            }
         }
         (decode(&gbest, n, m), history)
     }
@@ -141,6 +146,9 @@ impl Method for Pso {
     }
     fn connected(&self) -> bool {
         false
+    }
+    fn set_progress(&mut self, progress: super::Progress) {
+        self.progress = Some(progress);
     }
     fn run(&mut self, sim: &mut Sim, _lower: &mut dyn LowerLayer) {
         let prob = Problem::new(sim.inst, self.miss_penalty);
