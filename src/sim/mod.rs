@@ -348,8 +348,11 @@ impl<'a> Sim<'a> {
     pub fn separate(&self, actions: &mut [Action]) {
         let inst = self.inst;
         let dmin2 = inst.safe_distance_m * inst.safe_distance_m;
-        let mut next: Vec<[f64; 3]> = Vec::with_capacity(actions.len());
-        for m in 0..actions.len() {
+        // At most 64 UAVs (checked by the compiler): no allocation.
+        let mut buf = [[0.0f64; 3]; 64];
+        let mut count = 0;
+        for m in 0..actions.len().min(64) {
+            let next = &buf[..count];
             let ok = |p: [f64; 3], next: &[[f64; 3]]| {
                 in_station(inst, p)
                     || next
@@ -358,7 +361,7 @@ impl<'a> Sim<'a> {
                         .all(|(k, q)| !self.active(k) || in_station(inst, *q) || dist2(p, *q) >= dmin2)
             };
             let mut a = actions[m];
-            if self.active(m) && !ok(self.next_position(m, &a), &next) {
+            if self.active(m) && !ok(self.next_position(m, &a), next) {
                 let base = a.heading_rad;
                 let mut found = false;
                 for k in 1..=6 {
@@ -368,7 +371,7 @@ impl<'a> Sim<'a> {
                             speed_m_s: inst.speed_m_s,
                             ..a
                         };
-                        if ok(self.next_position(m, &cand), &next) {
+                        if ok(self.next_position(m, &cand), next) {
                             a = cand;
                             found = true;
                             break;
@@ -383,7 +386,8 @@ impl<'a> Sim<'a> {
                 }
                 actions[m] = a;
             }
-            next.push(self.next_position(m, &actions[m]));
+            buf[count] = self.next_position(m, &actions[m]);
+            count += 1;
         }
     }
 }
