@@ -350,9 +350,8 @@ impl<'a> Sim<'a> {
         let dmin2 = inst.safe_distance_m * inst.safe_distance_m;
         // At most 64 UAVs (checked by the compiler): no allocation.
         let mut buf = [[0.0f64; 3]; 64];
-        let mut count = 0;
         for m in 0..actions.len().min(64) {
-            let next = &buf[..count];
+            let next = &buf[..m];
             let ok = |p: [f64; 3], next: &[[f64; 3]]| {
                 in_station(inst, p)
                     || next
@@ -386,8 +385,7 @@ impl<'a> Sim<'a> {
                 }
                 actions[m] = a;
             }
-            buf[count] = self.next_position(m, &actions[m]);
-            count += 1;
+            buf[m] = self.next_position(m, &actions[m]);
         }
     }
 }
