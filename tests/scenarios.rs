@@ -129,3 +129,19 @@ fn pathological_depths_are_diagnostics_not_crashes() {
     let out = dlrc::compile_source("chain.dlr", &chain, &MemoryLoader::default(), &[]);
     assert!(out.diagnostics.iter().any(|d| d.code == dlrc::diag::Code::TooDeep));
 }
+
+#[test]
+fn a_bare_block_overrides_fields_of_an_inherited_definition() {
+    let dir = manifest_dir();
+    let loader = DirLoader { root: dir.to_path_buf() };
+    let set = |s: &str| dlrc::Override::parse(s).unwrap();
+    let out = dlrc::compile("scenarios/quickstart.dlr", &loader, &[set("fleet.model.weight=25 N")]);
+    assert!(!out.has_errors(), "{}", dlrc::diag::render(&out.db, &out.diagnostics, false));
+    assert_eq!(out.instances[0].fleet.model.weight_n, 25.0);
+    assert_eq!(out.instances[0].fleet.model.rotor_radius_m, 0.4);
+    let src =
+        "import \"std/paper/xie2026\"\nscenario s extends xie2026.baseline { fleet { model { profile_drag 0.02 } } }\n";
+    let out = dlrc::compile_source("s.dlr", src, &loader, &[]);
+    assert!(!out.has_errors(), "{}", dlrc::diag::render(&out.db, &out.diagnostics, false));
+    assert_eq!(out.instances[0].fleet.model.profile_drag, 0.02);
+}

@@ -555,7 +555,9 @@ fn block_stmts(b: &Block) -> Vec<Stmt> {
 }
 
 /// Merges `over` into `base`: a statement replaces the one with the same
-/// head, except that a bare block (`fleet { ... }`) merges field by field.
+/// head, except that a bare block (`fleet { ... }`) merges field by field,
+/// and a bare block over a reference (`model { weight 25 N }` over
+/// `model zeng.rotary_wing`) overrides the definition's fields.
 fn merge(mut base: Vec<Stmt>, over: Vec<Stmt>) -> Vec<Stmt> {
     for s in over {
         match base.iter().position(|b| b.head.name == s.head.name) {
@@ -568,6 +570,9 @@ fn merge(mut base: Vec<Stmt>, over: Vec<Stmt>) -> Vec<Stmt> {
                         let span = sb.span;
                         b.block = Some(Block { items: merged.into_iter().map(Item::Stmt).collect(), span });
                     }
+                    // `model { weight 25 N }` over `model zeng.rotary_wing`:
+                    // the block overrides fields of the referenced definition.
+                    (None, Some(_)) if bare && b.arg.is_some() => b.block = s.block,
                     _ => *b = s,
                 }
             }
