@@ -70,6 +70,15 @@ fn bench(c: &mut Criterion) {
                 full.solve(&problem(l, &steer, &gs[k]))
             })
         });
+        let mut span = FullSdr::new(Form::MinPower, 1e-6, 200);
+        span.span = true;
+        let mut k = 0;
+        group.bench_function(format!("span SDR (Clarabel, r x r) L={l}"), |b| {
+            b.iter(|| {
+                k = (k + 1) % gs.len();
+                span.solve(&problem(l, &steer, &gs[k]))
+            })
+        });
         group.sample_size(100);
     }
     group.finish();

@@ -77,6 +77,15 @@ proptest! {
         prop_assert!(matches!(of.status, Status::Optimal | Status::Inaccurate), "full: {:?}", of.status);
         let rel = (of.p_min_w - or.p_min_w).abs() / or.p_min_w;
         prop_assert!(rel <= 1e-6, "p_min full {} reduced {} (rel {rel:e})", of.p_min_w, or.p_min_w);
+        // The span SDR (r x r on Clarabel) agrees too.
+        let mut span = FullSdr::new(Form::MinPower, 1e-7, 200);
+        span.span = true;
+        let os = span.solve(&p);
+        let rel = (os.p_min_w - or.p_min_w).abs() / or.p_min_w;
+        prop_assert!(rel <= 1e-6, "p_min span {} reduced {} (rel {rel:e})", os.p_min_w, or.p_min_w);
+        if os.feasible && cap > 1.05 {
+            prop_assert!(check_beam(&p, &span.beam(&p), 1e-5).ok);
+        }
         // certified bounds
         prop_assert!(or.p_lower_w <= or.p_min_w * (1.0 + 1e-12));
         prop_assert!(or.p_min_w - or.p_lower_w <= 1e-7 * or.p_min_w);
@@ -181,7 +190,7 @@ fn isac_command_solves_and_reports_bad_input() {
     let input = dir.join("in.json");
     std::fs::write(&input, inst.to_string()).unwrap();
     let run = |args: &[&str]| Command::new(env!("CARGO_BIN_EXE_dlrc")).args(args).output().unwrap();
-    for method in ["reduced", "full"] {
+    for method in ["reduced", "span", "full"] {
         let out = dir.join(format!("{method}.json"));
         let o = run(&["isac", input.to_str().unwrap(), "--method", method, "--out", out.to_str().unwrap()]);
         assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));

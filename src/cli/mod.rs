@@ -30,7 +30,11 @@ enum Emit {
 
 #[derive(Clone, Copy, ValueEnum)]
 enum IsacMethod {
+    /// The exact reduced dual (default).
     Reduced,
+    /// The SDR on Clarabel restricted to span{a_k, g}.
+    Span,
+    /// The full L x L SDR on Clarabel.
     Full,
 }
 
@@ -118,6 +122,7 @@ pub fn main() -> i32 {
             &file,
             match method {
                 IsacMethod::Reduced => "reduced",
+                IsacMethod::Span => "span",
                 IsacMethod::Full => "full",
             },
             out.as_deref(),

@@ -163,6 +163,11 @@ impl LinkInstance {
 pub fn solver(method: &str) -> Box<dyn LowerLayer> {
     match method {
         "full" => Box::new(FullSdr::new(Form::MinPower, 1e-6, 200)),
+        "span" => {
+            let mut f = FullSdr::new(Form::MinPower, 1e-6, 200);
+            f.span = true;
+            Box::new(f)
+        }
         _ => Box::new(Reduced::default()),
     }
 }

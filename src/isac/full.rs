@@ -29,6 +29,10 @@ pub enum Form {
 #[derive(Clone, Debug)]
 pub struct FullSdr {
     pub form: Form,
+    /// Solve the same SDR restricted to `span{a_1..a_K, g}` (`r x r`
+    /// matrices, `r <= K+1`), then lift: exact, since an optimum lies in
+    /// the span (docs/isac.md, section 3).
+    pub span: bool,
     pub tolerance: f64,
     pub max_iterations: u32,
     last_rc: Vec<C>,
@@ -41,7 +45,7 @@ impl FullSdr {
     /// unique) and reports "almost solved"; [`FullSdr::from_tolerance`]
     /// clamps a scenario's tolerance accordingly.
     pub fn new(form: Form, tolerance: f64, max_iterations: u32) -> Self {
-        FullSdr { form, tolerance, max_iterations, last_rc: Vec::new(), last_rs: Vec::new() }
+        FullSdr { form, span: false, tolerance, max_iterations, last_rc: Vec::new(), last_rs: Vec::new() }
     }
     pub fn from_tolerance(form: Form, tolerance: f64, max_iterations: u32) -> Self {
         FullSdr::new(form, tolerance.max(1e-6), max_iterations)
@@ -126,8 +130,108 @@ impl Layout {
     }
 }
 
+/// An orthonormal basis (`L x r`, row-major) of the span of `vs` by modified
+/// Gram-Schmidt with a relative rank tolerance.
+fn span_basis(vs: &[&[C]], l: usize) -> (Vec<C>, usize) {
+    let mut cols: Vec<Vec<C>> = Vec::new();
+    let scale = vs.iter().map(|v| v.iter().map(|x| x.norm_sqr()).sum::<f64>().sqrt()).fold(0.0, f64::max);
+    for v in vs {
+        let mut w: Vec<C> = v.to_vec();
+        for _ in 0..2 {
+            for c in &cols {
+                let d: C = c.iter().zip(&w).map(|(a, b)| a.conj() * b).sum();
+                for (wi, ci) in w.iter_mut().zip(c) {
+                    *wi -= ci * d;
+                }
+            }
+        }
+        let n = w.iter().map(|x| x.norm_sqr()).sum::<f64>().sqrt();
+        let vn = v.iter().map(|x| x.norm_sqr()).sum::<f64>().sqrt();
+        if n > 1e-10 * vn.max(1e-300) && n > 1e-14 * scale {
+            cols.push(w.iter().map(|x| x / n).collect());
+        }
+    }
+    let r = cols.len();
+    let mut u = vec![C::new(0.0, 0.0); l * r];
+    for (c, col) in cols.iter().enumerate() {
+        for i in 0..l {
+            u[i * r + c] = col[i];
+        }
+    }
+    (u, r)
+}
+
+impl FullSdr {
+    /// The span form: project onto `U`, solve the `r x r` SDR, lift back.
+    fn solve_span(&mut self, p: &LinkProblem) -> LinkOutcome {
+        let l = p.antennas;
+        let mut vs: Vec<&[C]> = (0..p.directions).map(|k| &p.steering[k * l..(k + 1) * l]).collect();
+        if let Some(g) = p.channel {
+            vs.push(g);
+        }
+        let (u, r) = span_basis(&vs, l);
+        let proj = |v: &[C]| -> Vec<C> { (0..r).map(|c| (0..l).map(|i| u[i * r + c].conj() * v[i]).sum()).collect() };
+        let steer: Vec<C> = (0..p.directions).flat_map(|k| proj(&p.steering[k * l..(k + 1) * l])).collect();
+        let g = p.channel.map(proj);
+        let pp = LinkProblem { antennas: r.max(1), steering: &steer, channel: g.as_deref(), ..*p };
+        let o = if r == 0 {
+            LinkOutcome::new(Status::Optimal, 0.0, 0.0, p.max_power_w, 0)
+        } else {
+            self.solve_embedded(&pp)
+        };
+        // Lift X (r x r) to U X U^H (L x L).
+        let lift = |x: &[C]| -> Vec<C> {
+            let mut out = vec![C::new(0.0, 0.0); l * l];
+            if x.len() < r * r {
+                return out;
+            }
+            for i in 0..l {
+                for j in 0..l {
+                    let mut v = C::new(0.0, 0.0);
+                    for a in 0..r {
+                        for b in 0..r {
+                            v += u[i * r + a] * x[a * r + b] * u[j * r + b].conj();
+                        }
+                    }
+                    out[i * l + j] = v;
+                }
+            }
+            out
+        };
+        self.last_rc = lift(&self.last_rc);
+        self.last_rs = lift(&self.last_rs);
+        o
+    }
+}
+
 impl LowerLayer for FullSdr {
     fn solve(&mut self, p: &LinkProblem) -> LinkOutcome {
+        if self.span { self.solve_span(p) } else { self.solve_embedded(p) }
+    }
+
+    fn beam(&self, p: &LinkProblem) -> Beam {
+        let l = p.antennas;
+        // An interior-point solution sits in the cones only up to its
+        // residuals: clip the (tiny) negative eigenvalues of both parts.
+        let f = psd_factor(&self.last_rc, l);
+        let fs = psd_factor(&self.last_rs, l);
+        let mut rs = vec![C::new(0.0, 0.0); l * l];
+        for i in 0..l {
+            for j in 0..l {
+                rs[i * l + j] = (0..l).map(|c| fs[i * l + c] * fs[j * l + c].conj()).sum();
+            }
+        }
+        recover(p, &f, l, Some(&rs))
+    }
+
+    fn rank_one_ratio(&self, p: &LinkProblem) -> f64 {
+        rank_one_ratio(&self.last_rc, p.antennas)
+    }
+}
+
+impl FullSdr {
+    /// The SDR in the real embedding, as stated (`L x L` matrices).
+    fn solve_embedded(&mut self, p: &LinkProblem) -> LinkOutcome {
         let l = p.antennas;
         let lay = Layout { l };
         let nb = lay.n();
@@ -288,25 +392,6 @@ impl LowerLayer for FullSdr {
             }
             _ => LinkOutcome::new(status, f64::NAN, f64::NAN, p.max_power_w, iters),
         }
-    }
-
-    fn beam(&self, p: &LinkProblem) -> Beam {
-        let l = p.antennas;
-        // An interior-point solution sits in the cones only up to its
-        // residuals: clip the (tiny) negative eigenvalues of both parts.
-        let f = psd_factor(&self.last_rc, l);
-        let fs = psd_factor(&self.last_rs, l);
-        let mut rs = vec![C::new(0.0, 0.0); l * l];
-        for i in 0..l {
-            for j in 0..l {
-                rs[i * l + j] = (0..l).map(|c| fs[i * l + c] * fs[j * l + c].conj()).sum();
-            }
-        }
-        recover(p, &f, l, Some(&rs))
-    }
-
-    fn rank_one_ratio(&self, p: &LinkProblem) -> f64 {
-        rank_one_ratio(&self.last_rc, p.antennas)
     }
 }
 

@@ -9,7 +9,9 @@
 //! - [`full::FullSdr`]: the semidefinite relaxation of P2.1 over `L x L`
 //!   Hermitian `Rc`, `Rs`, on Clarabel (the reference);
 //! - [`reduced::Reduced`]: the exact reduced form, a `K+1`-variable dual
-//!   solved by a dedicated barrier method (microseconds, no allocation).
+//!   solved by a dedicated barrier method (microseconds, no allocation);
+//! - [`full::FullSdr`] with `span`: the same SDR restricted to
+//!   `span{a_1..a_K, g}` on Clarabel (`r x r`, about a millisecond).
 //!
 //! [`recover`] turns either solution into a rank-one beam `w` and a
 //! sensing covariance `Rs` that satisfy the *unrelaxed* P2, re-checked

@@ -168,4 +168,4 @@ pub fn method_names() -> impl Iterator<Item = &'static str> {
 }
 
 /// Lower-layer forms.
-pub const LOWER_FORMS: &[&str] = &["reduced", "full"];
+pub const LOWER_FORMS: &[&str] = &["reduced", "span", "full"];

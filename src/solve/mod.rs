@@ -97,6 +97,11 @@ pub fn lower_layer(ir: &ScenarioIr) -> Box<dyn LowerLayer> {
     let l = &ir.solver.lower;
     match l.form.as_str() {
         "full" => Box::new(FullSdr::from_tolerance(Form::MinPower, l.tolerance, l.max_iterations)),
+        "span" => {
+            let mut f = FullSdr::from_tolerance(Form::MinPower, l.tolerance, l.max_iterations);
+            f.span = true;
+            Box::new(f)
+        }
         _ => Box::new(Reduced::new(l.tolerance, l.max_iterations)),
     }
 }
