@@ -23,6 +23,14 @@ pub struct Plan {
     pub rho: Vec<f64>,
 }
 
+/// Optimises a plan for `sim`'s instance with `optimize`, then flies the
+/// best plan in `sim` (what PSO and GA do in `Method::run`).
+pub fn fly_best(sim: &mut Sim, miss_penalty: f64, optimize: impl FnOnce(&Problem) -> Plan) {
+    let prob = Problem::new(sim.inst, miss_penalty);
+    let best = optimize(&prob);
+    prob.fly(sim, &best);
+}
+
 /// The data a fitness evaluation needs, computed once.
 pub struct Problem<'a> {
     pub inst: &'a Instance,

@@ -151,8 +151,6 @@ impl Method for Pso {
         self.progress = Some(progress);
     }
     fn run(&mut self, sim: &mut Sim, _lower: &mut dyn LowerLayer) {
-        let prob = Problem::new(sim.inst, self.miss_penalty);
-        let (best, _) = self.optimize(&prob);
-        prob.fly(sim, &best);
+        super::offline::fly_best(sim, self.miss_penalty, |p| self.optimize(p).0);
     }
 }
