@@ -11,7 +11,7 @@
 //! it collects in passing; if interference keeps a device from being
 //! collected it closes in on the device itself.
 
-use super::{Method, collection_radius, dist, ground};
+use super::{AIM, Method, collection_radius, dist, ground};
 use crate::isac::LowerLayer;
 use crate::model::Instance;
 use crate::sim::{Action, Sim};
@@ -29,9 +29,6 @@ pub enum Split {
 pub struct GreedyOffline {
     pub split: Split,
 }
-
-/// Share of the collection radius aimed at (the rest absorbs the 20 m step).
-const AIM: f64 = 0.8;
 
 impl Method for GreedyOffline {
     fn name(&self) -> &'static str {

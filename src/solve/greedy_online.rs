@@ -8,7 +8,7 @@
 //! layer; when a move would break a link, the UAV tries other headings and
 //! otherwise hovers.
 
-use super::{Method, collection_radius, dist, ground};
+use super::{AIM, Method, collection_radius, dist, ground};
 use crate::isac::{LinkProblem, LowerLayer};
 use crate::model::dist2;
 use crate::sim::{Action, Sim};
@@ -18,8 +18,6 @@ use num_complex::Complex64 as C;
 pub struct GreedyOnline {
     pub headings_tried: usize,
 }
-
-const AIM: f64 = 0.8;
 
 impl Method for GreedyOnline {
     fn name(&self) -> &'static str {

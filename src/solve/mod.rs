@@ -167,6 +167,10 @@ pub fn collection_radius(inst: &Instance, device: usize, margin: f64) -> f64 {
     lo
 }
 
+/// Share of a device's interference-free collection radius that the
+/// planners aim inside (the rest absorbs the `V tau` step).
+pub const AIM: f64 = 0.8;
+
 /// Ground position of device `i`.
 pub(crate) fn ground(inst: &Instance, i: usize) -> [f64; 2] {
     let p = inst.devices[i].position_m;

@@ -10,8 +10,8 @@ use crate::model::Instance;
 use crate::sim::Sim;
 use rayon::prelude::*;
 
-/// Share of the collection radius inside which pass points lie.
-pub const PASS: f64 = 0.8;
+/// Pass points lie inside the aimed share of the collection radius.
+use super::AIM as PASS;
 
 /// A complete offline plan.
 #[derive(Clone, Debug, PartialEq)]
