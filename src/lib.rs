@@ -14,6 +14,7 @@
 pub mod diag;
 pub mod ir;
 pub mod isac;
+pub mod limits;
 pub mod model;
 pub mod report;
 pub mod schedule;

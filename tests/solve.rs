@@ -134,12 +134,19 @@ fn verifier_names_each_injected_violation() {
     assert!(mutated(|s| s.summary.devices_collected += 1).contains(&Kind::Summary));
     // (d, e, f): sensing cannot fit in the power budget
     assert!(mutated(|s| s.instance.isac.max_power_w = 0.05).contains(&Kind::Sensing));
-    // (d, e, f, i): a connected schedule whose links fail (SINR 60 dB)
+    // (d, e, f, i): a connected method's schedule whose links fail (SINR 60 dB)
     let k = mutated(|s| {
+        s.method = "greedy-online".into();
         s.connected = true;
         s.instance.isac.sinr_threshold = 1e6;
     });
     assert!(k.contains(&Kind::Link), "{k:?}");
+    // The links required come from the catalogue, not the schedule's flag.
+    let k = mutated(|s| {
+        s.connected = true;
+        s.instance.isac.sinr_threshold = 1e6;
+    });
+    assert!(!k.contains(&Kind::Link) && k.contains(&Kind::Summary), "{k:?}");
     // horizon
     assert!(mutated(|s| s.instance.slots = 50).contains(&Kind::Horizon));
     // a recorded SINR that the model does not give

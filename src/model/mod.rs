@@ -5,6 +5,7 @@
 
 pub mod channel;
 pub mod energy;
+pub mod geometry;
 pub mod instance;
 pub mod rng;
 

@@ -569,7 +569,7 @@ impl Cx<'_> {
             }
             return Some(Towers::Explicit { positions_m: pts });
         }
-        let count = self.read_count(&v, 1, 100_000, "the tower count");
+        let count = self.read_count(&v, 1, crate::limits::MAX_TOWERS as u64, "the tower count");
         let Some(along) = self.modifier(s, "along", path) else {
             if s.modifier("along").is_none() {
                 self.err(
@@ -670,7 +670,8 @@ impl Cx<'_> {
             (true, false) => {
                 let s = f.get("count")?;
                 let v = self.value(&s, &path, &["near", "within", "seed"], None);
-                let count = v.and_then(|v| self.read_count(&v, 0, 100_000, "the device count"));
+                let count =
+                    v.and_then(|v| self.read_count(&v, 0, crate::limits::MAX_DEVICES as u64, "the device count"));
                 if let Some(nv) = self.modifier(&s, "near", &path) {
                     self.read_symbol(&nv, &["lines"], "placement rule");
                 }
@@ -812,7 +813,7 @@ impl Cx<'_> {
 
     fn fleet(&mut self, f: &mut Fields) -> Option<Fleet> {
         let path = f.path.clone();
-        let uavs = self.count(f, "uavs", None, 1, 64);
+        let uavs = self.count(f, "uavs", None, 1, crate::limits::MAX_UAVS as u64);
         let model = match f.get("model") {
             None => {
                 self.missing(f, "model", "zeng.rotary_wing");
@@ -854,7 +855,7 @@ impl Cx<'_> {
             }
         };
         let sep = self.qty(f, "separation", Dim::LENGTH, Bound::NonNegative, None, Some(Cmp::Ge));
-        let antennas = self.count(f, "antennas", None, 1, 256);
+        let antennas = self.count(f, "antennas", None, 1, crate::limits::MAX_ANTENNAS as u64);
         let battery = self.qty(f, "battery", Dim::ENERGY, Bound::Positive, Some(300e3), None);
         let headings = self.count(f, "headings", Some(16), 2, 360);
         self.finish(std::mem::replace(f, Fields::new("", f.span, vec![])));

@@ -9,7 +9,9 @@
 //! consumes energy only while active. `step` does not allocate.
 
 use crate::isac::{LinkOutcome, LinkProblem, LowerLayer, steering_matrix};
+use crate::limits::MAX_UAVS;
 use crate::model::channel::sinr;
+use crate::model::geometry::{Zones, closest_unexempt, in_area};
 use crate::model::{Instance, dist2};
 use num_complex::Complex64 as C;
 
@@ -255,11 +257,11 @@ impl<'a> Sim<'a> {
                 self.collected[i as usize] = true;
             }
         }
-        // Separation (g), over UAVs away from the shared start and goal.
+        // Separation (g) at the slot start, over pairs not both in a station zone.
         self.min_separation_m = f64::INFINITY;
         for a in 0..m_count {
             for b in a + 1..m_count {
-                if self.active(a) && self.active(b) && !self.in_station(a) && !self.in_station(b) {
+                if self.active(a) && self.active(b) && !(self.in_station(a) && self.in_station(b)) {
                     self.min_separation_m = self.min_separation_m.min(dist2(self.pos[a], self.pos[b]).sqrt());
                 }
             }
@@ -342,53 +344,115 @@ impl<'a> Sim<'a> {
         p
     }
 
-    /// Adjusts the moves so that no two UAVs end the slot closer than the
-    /// safe distance (outside the station zones): later UAVs turn by up to
-    /// +-90 degrees in 15-degree steps, or hover.
+    /// The zones where (g) is exempt for a pair that is in them together.
+    pub fn zones(&self) -> Zones {
+        let inst = self.inst;
+        Zones { start: inst.start3(), goal: inst.goal3(), radius: inst.safe_distance_m }
+    }
+
+    /// Whether UAV `m` may fly to `end` this slot, given where the others'
+    /// moves end (`others[k]`; `None` for a UAV that is not flying): the
+    /// move stays in the area and keeps the safe distance from every other
+    /// UAV along the whole slot (segment against segment), except while
+    /// both are in the take-off or landing zone. The verifier checks the
+    /// same two constraints.
+    pub fn safe_move(&self, m: usize, end: [f64; 3], others: &[Option<[f64; 3]>]) -> bool {
+        let inst = self.inst;
+        if !in_area(end, inst.area_m, 1e-9) {
+            return false;
+        }
+        let z = self.zones();
+        let d = inst.safe_distance_m * (1.0 - 1e-9);
+        others.iter().enumerate().all(|(k, e)| match e {
+            Some(e) if k != m => closest_unexempt(self.pos[m], end, self.pos[k], *e, &z).is_none_or(|x| x >= d),
+            _ => true,
+        })
+    }
+
+    /// Adjusts the moves so that they keep the area and the safe distance
+    /// (see [`Sim::safe_move`]): UAVs are taken in order, each checked
+    /// against the moves already fixed and the current positions of the
+    /// rest; a move that fails turns by up to +-90 degrees in 15-degree
+    /// steps, or hovers. Hovering is always safe against moves fixed this
+    /// way, so the result is safe whenever the current positions are;
+    /// [`Sim::enforce_safety`] then runs as the final gate.
     pub fn separate(&self, actions: &mut [Action]) {
         let inst = self.inst;
-        let dmin2 = inst.safe_distance_m * inst.safe_distance_m;
-        // At most 64 UAVs (checked by the compiler): no allocation.
-        let mut buf = [[0.0f64; 3]; 64];
-        for m in 0..actions.len().min(64) {
-            let next = &buf[..m];
-            let ok = |p: [f64; 3], next: &[[f64; 3]]| {
-                in_station(inst, p)
-                    || next
-                        .iter()
-                        .enumerate()
-                        .all(|(k, q)| !self.active(k) || in_station(inst, *q) || dist2(p, *q) >= dmin2)
-            };
+        let n = actions.len().min(MAX_UAVS);
+        // At most MAX_UAVS UAVs (checked by the compiler): no allocation.
+        let mut ends = [None; MAX_UAVS];
+        for k in 0..n {
+            ends[k] = self.active(k).then_some(self.pos[k]);
+        }
+        for m in 0..n {
+            if !self.active(m) {
+                continue;
+            }
             let mut a = actions[m];
-            if self.active(m) && !ok(self.next_position(m, &a), next) {
+            if !self.safe_move(m, self.next_position(m, &a), &ends[..n]) {
                 let base = a.heading_rad;
-                let mut found = false;
-                for k in 1..=6 {
+                let mut found = None;
+                'turns: for k in 1..=TURN_STEPS {
                     for sgn in [1.0, -1.0] {
                         let cand = Action {
-                            heading_rad: base + sgn * k as f64 * 15f64.to_radians(),
+                            heading_rad: base + sgn * k as f64 * TURN_STEP_RAD,
                             speed_m_s: inst.speed_m_s,
                             ..a
                         };
-                        if ok(self.next_position(m, &cand), next) {
-                            a = cand;
-                            found = true;
-                            break;
+                        if self.safe_move(m, self.next_position(m, &cand), &ends[..n]) {
+                            found = Some(cand);
+                            break 'turns;
                         }
                     }
-                    if found {
-                        break;
-                    }
                 }
-                if !found {
-                    a = Action { device: a.device, ..Action::HOVER };
-                }
+                a = found.unwrap_or(Action { device: a.device, ..Action::HOVER });
                 actions[m] = a;
             }
-            buf[m] = self.next_position(m, &actions[m]);
+            ends[m] = Some(self.next_position(m, &actions[m]));
+        }
+        self.enforce_safety(actions);
+    }
+
+    /// The final gate before [`Sim::step`]: while some move leaves the area
+    /// or brings two UAVs closer than the safe distance, the offending UAV
+    /// that moves (the later one of a pair) hovers instead. Ends after at
+    /// most one pass per UAV, since hovering everywhere keeps the current,
+    /// safe positions. Methods that change moves after [`Sim::separate`]
+    /// call this so they never emit a move the check rejects.
+    pub fn enforce_safety(&self, actions: &mut [Action]) {
+        let n = actions.len().min(MAX_UAVS);
+        let mut ends = [None; MAX_UAVS];
+        for k in 0..n {
+            ends[k] = self.active(k).then(|| self.next_position(k, &actions[k]));
+        }
+        for _ in 0..=n {
+            let mut changed = false;
+            for m in (0..n).rev() {
+                let Some(end) = ends[m] else { continue };
+                if end == self.pos[m] {
+                    continue;
+                }
+                let ok = self.safe_move(m, end, &ends[..n]);
+                // A pair where both move: the later one yields; where only
+                // this one moves, it yields.
+                if !ok {
+                    actions[m] = Action { device: actions[m].device, ..Action::HOVER };
+                    ends[m] = Some(self.pos[m]);
+                    changed = true;
+                }
+            }
+            if !changed {
+                return;
+            }
         }
     }
 }
+
+/// Turns `Sim::separate` tries on each side before hovering, and their step:
+/// 15 degrees keeps a turn within the planners' 0.8-radius aim margin
+/// after one slot, and six of them reach +-90 degrees (never backwards).
+const TURN_STEPS: usize = 6;
+const TURN_STEP_RAD: f64 = std::f64::consts::PI / 12.0;
 
 /// Within the safe distance of the start or the goal.
 pub fn in_station(inst: &Instance, p: [f64; 3]) -> bool {

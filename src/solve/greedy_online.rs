@@ -103,6 +103,8 @@ impl Method for GreedyOnline {
             }
             sim.separate(&mut actions);
             self.keep_links(sim, lower, &mut actions, &mut g);
+            // The link repair may undo a separation turn: the final gate.
+            sim.enforce_safety(&mut actions);
             sim.step(&actions, lower);
         }
     }

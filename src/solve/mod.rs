@@ -143,7 +143,7 @@ pub fn solve_with_progress(
 pub fn finish(sim: &Sim, name: &str, connected: bool, sensing: LinkOutcome) -> Outcome {
     let mut schedule = Schedule::from_sim(sim, name, connected, sensing);
     let expected = InstanceData::from_instance(sim.inst);
-    let report = verify::verify(&schedule, Some(&expected));
+    let report = verify::verify_unstamped(&schedule, Some(&expected));
     verify::stamp(&mut schedule, &report);
     Outcome { schedule, report }
 }

@@ -1,0 +1,27 @@
+//! Sizes every stage can take, in one place. The compiler rejects a
+//! scenario beyond them (with a diagnostic), the simulator and the lower
+//! layer size their fixed buffers from them, and the verifier refuses a
+//! schedule file beyond them before allocating anything, so a number that
+//! `dlrc check` accepts is a number every later stage can compute with.
+
+/// UAVs per fleet (`Sim::separate` keeps per-UAV state on the stack).
+pub const MAX_UAVS: usize = 64;
+/// Antennas of the ULA (`L`).
+pub const MAX_ANTENNAS: usize = 256;
+/// Antennas the full `L x L` SDR on Clarabel can take: its KKT system holds
+/// dense blocks of `(2L)(2L+1)/2` squared entries (L = 64: about 0.5 GB;
+/// L = 128: 23 GB measured). The `reduced` and `span` forms take any `L`.
+pub const MAX_FULL_SDR_ANTENNAS: usize = 64;
+/// Sensing directions (`K`); the reduced solver's workspace holds `K + 1`
+/// constraints.
+pub const MAX_SENSE_DIRECTIONS: usize = 16;
+/// Monitoring devices.
+pub const MAX_DEVICES: usize = 100_000;
+/// Towers of a corridor.
+pub const MAX_TOWERS: usize = 100_000;
+/// Slots of the horizon (`T / tau`).
+pub const MAX_SLOTS: usize = 1_000_000;
+/// Worker threads of `dlrc solve`.
+pub const MAX_THREADS: usize = 256;
+/// Diagnostics rendered for one command; the rest are counted.
+pub const MAX_SHOWN_DIAGNOSTICS: usize = 100;
