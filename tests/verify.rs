@@ -82,7 +82,8 @@ fn separation_exempts_only_pairs_both_in_a_zone() {
 
 #[test]
 fn every_recorded_number_is_compared() {
-    let cases: Vec<(&str, Box<dyn Fn(&mut Schedule)>, Kind)> = vec![
+    type Edit = Box<dyn Fn(&mut Schedule)>;
+    let cases: Vec<(&str, Edit, Kind)> = vec![
         ("link distance +100 m", Box::new(|s| s.links[0].slots[5].distance_m += 100.0), Kind::LinkRecord),
         ("halved p_min", Box::new(|s| s.links[0].slots[5].record.p_min_w *= 0.5), Kind::LinkRecord),
         ("margin", Box::new(|s| s.links[0].slots[5].record.margin += 0.01), Kind::LinkRecord),
