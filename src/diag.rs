@@ -252,7 +252,20 @@ pub fn line_col(text: &str, offset: usize) -> (usize, usize) {
 pub fn render(db: &SourceDb, diags: &[Diagnostic], color: bool) -> String {
     use ariadne::{Config, Label as ALabel, Report, ReportKind};
     let mut out = String::new();
-    for d in diags {
+    let shown = &diags[..diags.len().min(MAX_SHOWN_DIAGNOSTICS)];
+    // One source cache for all reports: building it costs a pass over
+    // each file, so it is built once, not once per diagnostic.
+    let mut names: Vec<(String, String)> = Vec::new();
+    for d in shown {
+        for sp in std::iter::once(d.primary.span).chain(d.secondary.iter().map(|l| l.span)) {
+            let f = db.file(sp.file);
+            if !names.iter().any(|(n, _)| n == &f.name) {
+                names.push((f.name.clone(), f.text.clone()));
+            }
+        }
+    }
+    let mut cache = ariadne::sources(names);
+    for d in shown {
         let file = db.file(d.primary.span.file);
         let name = file.name.clone();
         let kind = match d.severity() {
@@ -269,12 +282,19 @@ pub fn render(db: &SourceDb, diags: &[Diagnostic], color: bool) -> String {
         };
         let (ps, pe) = clamp(d.primary.span);
         let (line, col) = line_col(text, d.primary.span.start);
+        // A very long source line would be printed whole: say it briefly.
+        let at = floor_char(text, d.primary.span.start.min(text.len()));
+        let line_len = text[at..].find('\n').unwrap_or(text.len() - at) + text[..at].rfind('\n').map_or(at, |b| at - b);
+        if line_len > MAX_RENDERED_LINE {
+            out.push_str(&render_short(db, d));
+            out.push('\n');
+            continue;
+        }
         let mut report = Report::build(kind, (name.clone(), ps..pe))
             .with_config(Config::default().with_color(color).with_index_type(ariadne::IndexType::Char))
             .with_code(d.code.as_str())
             .with_message(format!("{} ({}:{}:{})", d.message, name, line, col))
             .with_label(ALabel::new((name.clone(), ps..pe)).with_message(&d.primary.message));
-        let mut cache_files = vec![(name.clone(), text.clone())];
         for l in &d.secondary {
             let f = db.file(l.span.file);
             let t = &f.text;
@@ -282,9 +302,6 @@ pub fn render(db: &SourceDb, diags: &[Diagnostic], color: bool) -> String {
             let e = floor_char(t, l.span.end.min(t.len())).max(s);
             let (s, e) = (to_chars(t, s), to_chars(t, e));
             report = report.with_label(ALabel::new((f.name.clone(), s..e)).with_message(&l.message));
-            if !cache_files.iter().any(|(n, _)| n == &f.name) {
-                cache_files.push((f.name.clone(), t.clone()));
-            }
         }
         for n in &d.notes {
             report = report.with_note(n);
@@ -293,15 +310,32 @@ pub fn render(db: &SourceDb, diags: &[Diagnostic], color: bool) -> String {
             report = report.with_help(h);
         }
         let mut buf = Vec::new();
-        let cache = ariadne::sources(cache_files);
-        if report.finish().write(cache, &mut buf).is_err() {
+        if report.finish().write(&mut cache, &mut buf).is_err() {
             let _ = writeln!(out, "{}[{}]: {} ({}:{}:{})", sev_word(d), d.code.as_str(), d.message, name, line, col);
             continue;
         }
         out.push_str(&String::from_utf8_lossy(&buf));
     }
+    let rest = &diags[shown.len()..];
+    if !rest.is_empty() {
+        let errors = rest.iter().filter(|d| d.is_error()).count();
+        let _ = writeln!(
+            out,
+            "... and {} more not shown ({errors} error{}, {} warning{})",
+            rest.len(),
+            if errors == 1 { "" } else { "s" },
+            rest.len() - errors,
+            if rest.len() - errors == 1 { "" } else { "s" }
+        );
+    }
     out
 }
+
+/// Diagnostics rendered in full by [`render`]; the rest are counted.
+pub const MAX_SHOWN_DIAGNOSTICS: usize = crate::limits::MAX_SHOWN_DIAGNOSTICS;
+/// Source lines longer than this are not printed: the diagnostic is given
+/// in its one-line form.
+pub const MAX_RENDERED_LINE: usize = 2000;
 
 fn sev_word(d: &Diagnostic) -> &'static str {
     match d.severity() {

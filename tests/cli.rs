@@ -34,8 +34,8 @@ fn check_rejects_bad_input_with_located_diagnostics() {
     assert!(err.contains("tests/diagnostics/wrong-dimension.dlr:3:17"), "{err}");
     assert!(err.contains("did you mean `20 m/s`?"), "{err}");
     let (code, _, err) = dlrc(&["check", "no/such/file.dlr"]);
-    assert_eq!(code, 1);
-    assert!(err.contains("cannot find `no/such/file.dlr`"), "{err}");
+    assert_eq!(code, 2);
+    assert!(err.contains("error: cannot read no/such/file.dlr: no such file"), "{err}");
 }
 
 #[test]

@@ -2,6 +2,8 @@
 //! and prints. Everything else is the pure library.
 #![allow(clippy::disallowed_methods, clippy::disallowed_macros)]
 
+#[macro_use]
+mod term;
 mod io;
 mod solve;
 
@@ -11,11 +13,37 @@ use dlrc::{CompileOutput, Override};
 use std::io::IsTerminal;
 use std::path::PathBuf;
 
+/// The exit codes, the same for every command (also in the README).
+pub const EXIT_OK: i32 = 0;
+/// The input is invalid: a scenario with errors, a JSON or schedule file
+/// that is malformed, or a schedule that violates a constraint (`verify`).
+pub const EXIT_INVALID: i32 = 1;
+/// The command could not run as asked: a bad command line, a file that
+/// cannot be read, an unknown or unavailable method, an output that cannot
+/// be written (files, standard output or error).
+pub const EXIT_CANNOT_RUN: i32 = 2;
+/// `solve` finished, but a schedule violates a constraint.
+pub const EXIT_VIOLATIONS: i32 = 3;
+/// Interrupted (SIGINT); what was completed is said on standard error.
+pub const EXIT_INTERRUPTED: i32 = 130;
+
+const EXIT_CODES: &str = "Exit codes (every command):
+  0    success
+  1    invalid input: scenario errors, a malformed JSON or schedule file,
+       or (verify) a schedule that violates a constraint
+  2    cannot run: bad command line, unreadable input file, unknown or
+       unavailable method, output that cannot be written
+  3    solve finished, but a schedule violates a constraint
+  130  interrupted (Ctrl-C); completed runs are kept and listed";
+
+const SET_HELP: &str = "Override a scenario value with source syntax and units: `fleet.uavs=4`, `isac.sinr=>= 10 dB`, `fleet.uavs=sweep 1..3`";
+
 #[derive(Parser)]
 #[command(
     name = "dlrc",
     version,
-    about = "Scenario compiler and optimizer for UAV data collection along power-line corridors under ISAC QoS"
+    about = "Scenario compiler and optimizer for UAV data collection along power-line corridors under ISAC QoS",
+    after_help = EXIT_CODES
 )]
 struct Cli {
     #[command(subcommand)]
@@ -43,13 +71,16 @@ enum Command {
     /// Solve a scenario: every instance of its sweeps, with one method or
     /// several; writes schedule.json, schedule.csv, report.md and
     /// trajectory.svg per instance, verified constraint by constraint.
+    #[command(after_help = EXIT_CODES)]
     Solve {
+        /// The scenario (`.dlr`).
+        #[arg(value_name = "FILE")]
         file: PathBuf,
         /// The method (default: the scenario's `solver.method`).
         #[arg(long)]
         method: Option<String>,
-        /// Several methods, comma-separated (default: the scenario's `compare`).
-        #[arg(long, value_delimiter = ',')]
+        /// Several methods, comma-separated, each once.
+        #[arg(long, value_delimiter = ',', conflicts_with = "method")]
         methods: Vec<String>,
         /// Run the methods of the scenario's `solver { compare [...] }`.
         #[arg(long, conflicts_with_all = ["method", "methods"])]
@@ -60,23 +91,29 @@ enum Command {
         /// Master seed (overrides the scenario's `seed`).
         #[arg(long)]
         seed: Option<u64>,
-        #[arg(long = "set", value_name = "PATH=VALUE")]
+        #[arg(long = "set", value_name = "PATH=VALUE", help = SET_HELP)]
         set: Vec<String>,
-        /// Worker threads for independent instances (results do not depend on it).
-        #[arg(long)]
-        threads: Option<usize>,
+        /// Worker threads for independent instances, 1 to 256 (results do not depend on it).
+        #[arg(long, value_parser = clap::value_parser!(u16).range(1..=dlrc::limits::MAX_THREADS as i64))]
+        threads: Option<u16>,
     },
     /// Re-check a schedule against every constraint of P1; exit 1 on any violation.
+    #[command(after_help = EXIT_CODES)]
     Verify {
+        /// The schedule (`schedule.json` written by `dlrc solve`).
+        #[arg(value_name = "SCHEDULE")]
         schedule: PathBuf,
         /// Also check that the schedule's instance is the scenario's.
-        #[arg(long)]
+        #[arg(long, value_name = "FILE")]
         scenario: Option<PathBuf>,
-        #[arg(long = "set", value_name = "PATH=VALUE")]
+        #[arg(long = "set", value_name = "PATH=VALUE", help = SET_HELP)]
         set: Vec<String>,
     },
     /// Solve a JSON array of lower-layer link instances (docs/isac.md).
+    #[command(after_help = EXIT_CODES)]
     Isac {
+        /// The link instances (a JSON array).
+        #[arg(value_name = "FILE")]
         file: PathBuf,
         #[arg(long, value_enum, default_value = "reduced")]
         method: IsacMethod,
@@ -84,39 +121,63 @@ enum Command {
         out: Option<PathBuf>,
     },
     /// Check a scenario: exit 0 when valid, 1 with diagnostics otherwise.
+    #[command(after_help = EXIT_CODES)]
     Check {
+        /// The scenario (`.dlr`).
+        #[arg(value_name = "FILE")]
         file: PathBuf,
-        /// Override a value: `--set fleet.uavs=4` (units checked as in source).
-        #[arg(long = "set", value_name = "PATH=VALUE")]
+        #[arg(long = "set", value_name = "PATH=VALUE", help = SET_HELP)]
         set: Vec<String>,
     },
     /// Compile a scenario to its elaborated IR (every instance of its sweeps).
+    #[command(after_help = EXIT_CODES)]
     Compile {
+        /// The scenario (`.dlr`).
+        #[arg(value_name = "FILE")]
         file: PathBuf,
         #[arg(long, value_enum, default_value = "ron")]
         emit: Emit,
         /// Write here instead of standard output.
         #[arg(long)]
         out: Option<PathBuf>,
-        #[arg(long = "set", value_name = "PATH=VALUE")]
+        #[arg(long = "set", value_name = "PATH=VALUE", help = SET_HELP)]
         set: Vec<String>,
     },
 }
 
 /// Runs the CLI; returns the process exit code.
 pub fn main() -> i32 {
+    let code = run();
+    // Output that could not be written is a failure, whatever the command did.
+    if term::failed() { EXIT_CANNOT_RUN } else { code }
+}
+
+fn run() -> i32 {
     let cli = match Cli::try_parse() {
         Ok(c) => c,
         Err(e) => {
-            let code = if e.use_stderr() { 2 } else { 0 };
-            let _ = e.print();
+            let code = if e.use_stderr() { EXIT_CANNOT_RUN } else { EXIT_OK };
+            let text =
+                if std::io::stderr().is_terminal() { e.render().ansi().to_string() } else { e.render().to_string() };
+            if e.use_stderr() {
+                term::err(&text)
+            } else {
+                term::out(&text)
+            }
             return code;
         }
     };
     match cli.command {
-        Command::Solve { file, method, methods, compare, out, seed, set, threads } => {
-            solve::run(solve::SolveArgs { file, method, methods, compare, out, seed, set, threads })
-        }
+        Command::Solve { file, method, methods, compare, out, seed, set, threads } => solve::run(solve::SolveArgs {
+            file,
+            method,
+            methods,
+            compare,
+            out,
+            seed,
+            set,
+            threads: threads.map(usize::from),
+        }),
         Command::Verify { schedule, scenario, set } => solve::verify(&schedule, scenario.as_deref(), &set),
         Command::Isac { file, method, out } => solve::isac(
             &file,
@@ -128,29 +189,31 @@ pub fn main() -> i32 {
             out.as_deref(),
         ),
         Command::Check { file, set } => {
-            let Some(out) = compile_file(&file, &set) else {
-                return 2;
+            let out = match compile_file(&file, &set) {
+                Ok(o) => o,
+                Err(code) => return code,
             };
             report(&out);
             if out.has_errors() {
-                1
+                EXIT_INVALID
             } else {
-                eprintln!(
+                errln!(
                     "ok: {} ({} instance{})",
                     file.display(),
                     out.instances.len(),
                     if out.instances.len() == 1 { "" } else { "s" }
                 );
-                0
+                EXIT_OK
             }
         }
         Command::Compile { file, emit, out, set } => {
-            let Some(res) = compile_file(&file, &set) else {
-                return 2;
+            let res = match compile_file(&file, &set) {
+                Ok(o) => o,
+                Err(code) => return code,
             };
             report(&res);
             if res.has_errors() {
-                return 1;
+                return EXIT_INVALID;
             }
             let text = match emit {
                 Emit::Ron => {
@@ -162,20 +225,20 @@ pub fn main() -> i32 {
             let text = match text {
                 Ok(t) => t + "\n",
                 Err(e) => {
-                    eprintln!("error: cannot serialise the IR: {e}");
-                    return 1;
+                    errln!("error: cannot serialise the IR: {e}");
+                    return EXIT_CANNOT_RUN;
                 }
             };
             match out {
                 None => {
-                    print!("{text}");
-                    0
+                    term::out(&text);
+                    EXIT_OK
                 }
                 Some(p) => match io::write_atomic(&p, text.as_bytes()) {
-                    Ok(()) => 0,
+                    Ok(()) => EXIT_OK,
                     Err(e) => {
-                        eprintln!("error: cannot write {}: {e}", p.display());
-                        1
+                        errln!("error: cannot write {}: {e}", p.display());
+                        EXIT_CANNOT_RUN
                     }
                 },
             }
@@ -183,19 +246,27 @@ pub fn main() -> i32 {
     }
 }
 
-pub(crate) fn compile_file(file: &std::path::Path, set: &[String]) -> Option<CompileOutput> {
+/// Compiles `file` with the overrides; `Err` is the exit code after the
+/// message (an unreadable file or a malformed `--set`).
+pub(crate) fn compile_file(file: &std::path::Path, set: &[String]) -> Result<CompileOutput, i32> {
     let mut overrides = Vec::new();
     for s in set {
         match Override::parse(s) {
             Ok(o) => overrides.push(o),
             Err(e) => {
-                eprintln!("error: --set {e}");
-                return None;
+                errln!("error: --set {e}");
+                return Err(EXIT_CANNOT_RUN);
             }
         }
     }
+    // The scenario itself must be readable: say so plainly (imports that
+    // cannot be read are diagnostics at the `import` line).
+    if let Err(e) = io::read_bounded(file, dlrc::source::MAX_SOURCE_BYTES) {
+        errln!("error: cannot read {}: {e}", file.display());
+        return Err(EXIT_CANNOT_RUN);
+    }
     let root = io::path_key(file);
-    Some(dlrc::compile(&root, &io::FsLoader, &overrides))
+    Ok(dlrc::compile(&root, &io::FsLoader, &overrides))
 }
 
 pub(crate) fn report(out: &CompileOutput) {
@@ -204,11 +275,11 @@ pub(crate) fn report(out: &CompileOutput) {
     if diags.is_empty() {
         return;
     }
-    eprint!("{}", diag::render(&out.db, &diags, color));
+    term::err(&diag::render(&out.db, &diags, color));
     let errors = diags.iter().filter(|d| d.is_error()).count();
     let warnings = diags.len() - errors;
     if errors > 0 {
-        eprintln!("{errors} error{}, {warnings} warning{}", plural(errors), plural(warnings));
+        errln!("{errors} error{}, {warnings} warning{}", plural(errors), plural(warnings));
     }
 }
 

@@ -1,13 +1,23 @@
 //! `dlrc solve`, `dlrc verify` and `dlrc isac`.
+//!
+//! `solve` streams: each run is written and printed as it finishes (in
+//! completion order; the files and the comparison do not depend on it), a
+//! write error is reported without stopping the other runs, and Ctrl-C
+//! stops starting new runs, lets the ones in progress finish and be
+//! written, and says what was completed.
 
-use super::io::write_atomic;
-use super::{compile_file, report};
+use super::io::{read_text, write_atomic, write_dir_atomic};
+use super::term;
+use super::{EXIT_CANNOT_RUN, EXIT_INTERRUPTED, EXIT_INVALID, EXIT_OK, EXIT_VIOLATIONS, compile_file, report};
 use dlrc::ir::ScenarioIr;
 use dlrc::schedule::{InstanceData, Schedule};
 use dlrc::solve::{self, Outcome, SolveError};
 use rayon::prelude::*;
+use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
-use std::time::Instant;
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+use std::sync::{Arc, mpsc};
+use std::time::{Duration, Instant};
 
 struct Job {
     ir: ScenarioIr,
@@ -27,135 +37,205 @@ pub struct SolveArgs {
     pub threads: Option<usize>,
 }
 
+/// Set by Ctrl-C: no new run starts.
+static STOP: AtomicBool = AtomicBool::new(false);
+
+/// How often a plain progress line is printed when standard error is not a
+/// terminal (there is no bar then).
+const PROGRESS_EVERY: Duration = Duration::from_secs(10);
+
+fn install_interrupt() {
+    let _ = ctrlc::set_handler(|| {
+        if STOP.swap(true, Ordering::SeqCst) {
+            // A second Ctrl-C: stop at once (temporaries are removed by the
+            // next run).
+            term::err("interrupted again: stopping now\n");
+            std::process::exit(EXIT_INTERRUPTED);
+        }
+        term::err("interrupted: finishing and writing the runs in progress (Ctrl-C again stops at once)\n");
+    });
+}
+
+/// The methods to run for one instance, canonical and each once.
+fn method_list(ir: &ScenarioIr, args: &SolveArgs, first: bool) -> Result<Vec<&'static str>, String> {
+    let names: Vec<String> = if let Some(m) = &args.method {
+        vec![m.clone()]
+    } else if args.compare {
+        let (ok, later): (Vec<String>, Vec<String>) =
+            ir.solver.compare.iter().cloned().partition(|m| dlrc::solve::AVAILABLE.contains(&m.as_str()));
+        if !later.is_empty() && first {
+            errln!("note: skipping {} (not available in this build yet)", later.join(", "));
+        }
+        ok
+    } else if !args.methods.is_empty() {
+        args.methods.clone()
+    } else {
+        vec![ir.solver.method.clone()]
+    };
+    let mut out: Vec<&'static str> = Vec::new();
+    for m in names {
+        let Some(spec) = dlrc::sema::methods::method(m.trim()) else {
+            return Err(format!(
+                "unknown method `{m}`; methods: {}",
+                dlrc::sema::methods::method_names().collect::<Vec<_>>().join(", ")
+            ));
+        };
+        if out.contains(&spec.name) {
+            return Err(format!("`{}` is listed twice in --methods (aliases included)", spec.name));
+        }
+        out.push(spec.name);
+    }
+    Ok(out)
+}
+
 pub fn run(args: SolveArgs) -> i32 {
-    let SolveArgs { file, method, methods, compare, out, seed, set, threads } = args;
-    let (file, out) = (file.as_path(), out.as_path());
-    let mut set = set.to_vec();
-    if let Some(s) = seed {
+    let (file, out) = (args.file.as_path(), args.out.as_path());
+    let mut set = args.set.to_vec();
+    if let Some(s) = args.seed {
         set.push(format!("seed={s}"));
     }
-    let Some(res) = compile_file(file, &set) else { return 2 };
+    let res = match compile_file(file, &set) {
+        Ok(r) => r,
+        Err(code) => return code,
+    };
     report(&res);
     if res.has_errors() {
-        return 1;
+        return EXIT_INVALID;
     }
     let mut jobs = Vec::new();
-    for ir in &res.instances {
-        let list: Vec<String> = if let Some(m) = &method {
-            vec![m.clone()]
-        } else if compare {
-            let (ok, later): (Vec<String>, Vec<String>) =
-                ir.solver.compare.iter().cloned().partition(|m| dlrc::solve::AVAILABLE.contains(&m.as_str()));
-            if !later.is_empty() && std::ptr::eq(ir, &res.instances[0]) {
-                eprintln!("note: skipping {} (not available in this build yet)", later.join(", "));
+    for (k, ir) in res.instances.iter().enumerate() {
+        let list = match method_list(ir, &args, k == 0) {
+            Ok(l) => l,
+            Err(e) => {
+                errln!("error: {e}");
+                return EXIT_CANNOT_RUN;
             }
-            ok
-        } else if !methods.is_empty() {
-            methods.clone()
-        } else {
-            vec![ir.solver.method.clone()]
         };
         for m in list {
-            let Some(spec) = dlrc::sema::methods::method(&m) else {
-                eprintln!(
-                    "error: unknown method `{m}`; methods: {}",
-                    dlrc::sema::methods::method_names().collect::<Vec<_>>().join(", ")
-                );
-                return 2;
-            };
             let mut dir = out.join(&ir.scenario);
             let inst_dir = ir.instance_dir();
             if !inst_dir.is_empty() {
                 dir = dir.join(inst_dir);
             }
-            if method.is_none() && (compare || methods.len() > 1) {
-                dir = dir.join(spec.name);
+            if args.method.is_none() && (args.compare || args.methods.len() > 1) {
+                dir = dir.join(m);
             }
-            jobs.push(Job { ir: ir.clone(), method: spec.name.to_string(), dir });
+            jobs.push(Job { ir: ir.clone(), method: m.to_string(), dir });
         }
     }
-    let pool = match rayon::ThreadPoolBuilder::new().num_threads(threads.unwrap_or(0)).build() {
+    let pool = match rayon::ThreadPoolBuilder::new().num_threads(args.threads.unwrap_or(0)).build() {
         Ok(p) => p,
         Err(e) => {
-            eprintln!("error: cannot start worker threads: {e}");
-            return 2;
+            errln!("error: cannot start worker threads: {e}");
+            return EXIT_CANNOT_RUN;
         }
     };
+    install_interrupt();
+    let terminal = std::io::stderr().is_terminal();
     // One bar over all runs: each run owns 1000 ticks and reports its
     // fraction done (PSO and GA per iteration, the others when finished).
-    let bar = indicatif::ProgressBar::new(1000 * jobs.len() as u64);
+    let bar =
+        if terminal { indicatif::ProgressBar::new(1000 * jobs.len() as u64) } else { indicatif::ProgressBar::hidden() };
     bar.set_style(
         indicatif::ProgressStyle::with_template("{bar:30} {percent:>3}% {elapsed_precise} {msg}")
             .unwrap_or(indicatif::ProgressStyle::default_bar()),
     );
     bar.set_message(format!("{} run{}", jobs.len(), if jobs.len() == 1 { "" } else { "s" }));
-    let done: Vec<std::sync::Arc<std::sync::atomic::AtomicU64>> =
-        (0..jobs.len()).map(|_| std::sync::Arc::new(std::sync::atomic::AtomicU64::new(0))).collect();
     let started = Instant::now();
-    let results: Vec<Result<(Outcome, f64), SolveError>> = pool.install(|| {
-        jobs.par_iter()
-            .zip(&done)
-            .map(|(j, d)| {
-                let t = Instant::now();
-                let (b, d2) = (bar.clone(), d.clone());
-                let report: solve::Progress = std::sync::Arc::new(move |f: f64| {
-                    let ticks = (f.clamp(0.0, 1.0) * 1000.0) as u64;
-                    let before = d2.fetch_max(ticks, std::sync::atomic::Ordering::Relaxed);
-                    if ticks > before {
-                        b.inc(ticks - before);
+    let (tx, rx) = mpsc::channel::<(usize, Result<(Outcome, f64), SolveError>)>();
+    let mut code = EXIT_OK;
+    let mut rows: Vec<Option<dlrc::report::Row>> = vec![None; jobs.len()];
+    let mut finished = 0usize;
+    let mut written = 0usize;
+    std::thread::scope(|sc| {
+        let (jobs, bar) = (&jobs, &bar);
+        let pool = &pool;
+        sc.spawn(move || {
+            pool.install(|| {
+                jobs.par_iter().enumerate().for_each_with(tx, |tx, (i, j)| {
+                    if STOP.load(Ordering::SeqCst) {
+                        return;
                     }
+                    let t = Instant::now();
+                    let done = Arc::new(AtomicU64::new(0));
+                    let b = bar.clone();
+                    let report: solve::Progress = Arc::new(move |f: f64| {
+                        let ticks = (f.clamp(0.0, 1.0) * 1000.0) as u64;
+                        let before = done.fetch_max(ticks, Ordering::Relaxed);
+                        if ticks > before {
+                            b.inc(ticks - before);
+                        }
+                    });
+                    report(0.0);
+                    let r = solve::solve_with_progress(&j.ir, &j.method, Some(report.clone()))
+                        .map(|o| (o, t.elapsed().as_secs_f64()));
+                    report(1.0);
+                    let _ = tx.send((i, r));
                 });
-                report(0.0);
-                let r = solve::solve_with_progress(&j.ir, &j.method, Some(report.clone()))
-                    .map(|o| (o, t.elapsed().as_secs_f64()));
-                report(1.0);
-                r
-            })
-            .collect()
-    });
-    bar.finish_and_clear();
-    let mut code = 0;
-    let mut rows: Vec<dlrc::report::Row> = Vec::new();
-    for (j, r) in jobs.iter().zip(results) {
-        let label = if j.ir.instance.is_empty() {
-            j.ir.scenario.clone()
-        } else {
-            format!("{} [{}]", j.ir.scenario, j.ir.instance)
-        };
-        match r {
-            Err(e) => {
-                eprintln!("{label} {}: {e}", j.method);
-                code = code.max(2);
-            }
-            Ok((o, secs)) => {
-                if let Err(e) = write_outputs(&j.dir, &o) {
-                    eprintln!("error: cannot write {}: {e}", j.dir.display());
-                    return 1;
+            });
+        });
+        let mut last_note = Instant::now();
+        loop {
+            let (i, r) = match rx.recv_timeout(Duration::from_millis(500)) {
+                Ok(x) => x,
+                Err(mpsc::RecvTimeoutError::Timeout) => {
+                    if !terminal && last_note.elapsed() >= PROGRESS_EVERY {
+                        last_note = Instant::now();
+                        errln!(
+                            "progress: {finished}/{} runs done, {:.0} s",
+                            jobs.len(),
+                            started.elapsed().as_secs_f64()
+                        );
+                    }
+                    continue;
                 }
-                let sm = &o.schedule.summary;
-                let time = sm.mission_time_s.map(|t| format!("{t} s")).unwrap_or_else(|| "unfinished".into());
-                let verdict = if o.report.ok() {
-                    "all constraints hold".to_string()
-                } else {
-                    format!("{} VIOLATIONS", o.report.violations.len())
-                };
-                println!(
-                    "{label} {}: {:.3}e5 J, {time}, {}/{} devices, {verdict} ({:.2} s) -> {}",
-                    j.method,
-                    sm.total_energy_j / 1e5,
-                    sm.devices_collected,
-                    sm.devices_total,
-                    secs,
-                    j.dir.display()
-                );
-                if !o.report.ok() {
-                    code = code.max(3);
+                Err(mpsc::RecvTimeoutError::Disconnected) => break,
+            };
+            finished += 1;
+            let j = &jobs[i];
+            let label = if j.ir.instance.is_empty() {
+                j.ir.scenario.clone()
+            } else {
+                format!("{} [{}]", j.ir.scenario, j.ir.instance)
+            };
+            let line = match r {
+                Err(e) => {
+                    code = code.max(EXIT_CANNOT_RUN);
+                    format!("{label} {}: {e}", j.method)
                 }
-                rows.push(dlrc::report::Row::from_schedule(&o.schedule, &o.report));
+                Ok((o, secs)) => match write_outputs(&j.dir, &o) {
+                    Err(e) => {
+                        code = code.max(EXIT_CANNOT_RUN);
+                        format!("{label} {}: solved, but cannot write {}: {e}", j.method, j.dir.display())
+                    }
+                    Ok(()) => {
+                        written += 1;
+                        if !o.report.ok() {
+                            code = code.max(EXIT_VIOLATIONS);
+                        }
+                        rows[i] = Some(dlrc::report::Row::from_schedule(&o.schedule, &o.report));
+                        result_line(&label, &j.method, &o, secs, &j.dir)
+                    }
+                },
+            };
+            if terminal {
+                bar.println(&line);
+            } else {
+                outln!("{line}");
             }
         }
+    });
+    bar.finish_and_clear();
+    if STOP.load(Ordering::SeqCst) && finished < jobs.len() {
+        errln!(
+            "interrupted: {finished} of {} runs completed ({written} written); {} not started; no comparison written",
+            jobs.len(),
+            jobs.len() - finished
+        );
+        return EXIT_INTERRUPTED;
     }
     if jobs.len() > 1 {
+        let rows: Vec<dlrc::report::Row> = rows.into_iter().flatten().collect();
         let scenario = jobs.first().map(|j| j.ir.scenario.clone()).unwrap_or_default();
         let dir = out.join(&scenario);
         let files = [
@@ -165,11 +245,11 @@ pub fn run(args: SolveArgs) -> i32 {
         ];
         for (name, text) in files {
             if let Err(e) = write_atomic(&dir.join(name), text.as_bytes()) {
-                eprintln!("error: cannot write {}: {e}", dir.join(name).display());
-                return 1;
+                errln!("error: cannot write {}: {e}", dir.join(name).display());
+                code = code.max(EXIT_CANNOT_RUN);
             }
         }
-        eprintln!(
+        errln!(
             "{} runs in {:.2} s; comparison in {}",
             jobs.len(),
             started.elapsed().as_secs_f64(),
@@ -179,95 +259,140 @@ pub fn run(args: SolveArgs) -> i32 {
     code
 }
 
+fn result_line(label: &str, method: &str, o: &Outcome, secs: f64, dir: &Path) -> String {
+    let sm = &o.schedule.summary;
+    let time = sm.mission_time_s.map(|t| format!("{t} s")).unwrap_or_else(|| "unfinished".into());
+    let verdict = if o.report.ok() {
+        "all constraints hold".to_string()
+    } else {
+        format!("{} VIOLATIONS", o.report.violations.len())
+    };
+    format!(
+        "{label} {method}: {:.3}e5 J, {time}, {}/{} devices, {verdict} ({secs:.2} s) -> {}",
+        sm.total_energy_j / 1e5,
+        sm.devices_collected,
+        sm.devices_total,
+        dir.display()
+    )
+}
+
+/// An instance's four files, as one directory written atomically.
 fn write_outputs(dir: &Path, o: &Outcome) -> std::io::Result<()> {
-    write_atomic(&dir.join("schedule.json"), o.schedule.to_json().as_bytes())?;
-    write_atomic(&dir.join("schedule.csv"), o.schedule.to_csv().as_bytes())?;
-    write_atomic(&dir.join("report.md"), dlrc::report::markdown(&o.schedule, &o.report).as_bytes())?;
-    write_atomic(&dir.join("trajectory.svg"), dlrc::report::trajectory_svg(&o.schedule).as_bytes())?;
-    Ok(())
+    let json = o.schedule.to_json();
+    let csv = o.schedule.to_csv();
+    let md = dlrc::report::markdown(&o.schedule, &o.report);
+    let svg = dlrc::report::trajectory_svg(&o.schedule);
+    write_dir_atomic(
+        dir,
+        &[
+            ("schedule.json", json.as_bytes()),
+            ("schedule.csv", csv.as_bytes()),
+            ("report.md", md.as_bytes()),
+            ("trajectory.svg", svg.as_bytes()),
+        ],
+    )
 }
 
 pub fn verify(path: &Path, scenario: Option<&Path>, set: &[String]) -> i32 {
-    let text = match std::fs::read_to_string(path) {
+    let text = match read_text(path) {
         Ok(t) => t,
         Err(e) => {
-            eprintln!("error: cannot read {}: {e}", path.display());
-            return 2;
+            errln!("error: {e}");
+            return EXIT_CANNOT_RUN;
         }
     };
     let sched: Schedule = match serde_json::from_str(&text) {
         Ok(s) => s,
         Err(e) => {
-            eprintln!("error: {} is not a dlrc schedule: {e}", path.display());
-            return 2;
+            outln!("violation: format: {} is not a dlrc schedule: {e}", path.display());
+            outln!("1 violation(s)");
+            return EXIT_INVALID;
         }
     };
     let expected = match scenario {
         None => None,
         Some(f) => {
-            let Some(res) = compile_file(f, set) else { return 2 };
+            let res = match compile_file(f, set) {
+                Ok(r) => r,
+                Err(code) => return code,
+            };
             report(&res);
             if res.has_errors() {
-                return 1;
+                return EXIT_INVALID;
             }
             let Some(ir) =
                 res.instances.iter().find(|i| i.scenario == sched.scenario && i.instance == sched.instance_name)
             else {
-                eprintln!(
+                errln!(
                     "error: {} has no instance `{}` of scenario `{}`",
                     f.display(),
                     sched.instance_name,
                     sched.scenario
                 );
-                return 1;
+                return EXIT_INVALID;
             };
             Some(InstanceData::from_instance(&dlrc::model::Instance::from_ir(ir)))
         }
     };
     let r = dlrc::verify::verify(&sched, expected.as_ref());
     for v in &r.violations {
-        println!("violation: {v}");
+        outln!("violation: {v}");
     }
     if r.ok() {
-        println!(
-            "ok: {} ({}) satisfies every constraint: {} UAV-slots, {} link-slots checked; energy {:.1} J",
+        let kind = if r.links_required { "a connected method" } else { "a disconnected method" };
+        outln!(
+            "ok: {} ({}, {kind}) satisfies every constraint required of it: {} UAV-slots, {} link-slots checked; energy {:.1} J",
             path.display(),
             sched.method,
             r.checked_slots,
             r.checked_links,
             r.recomputed_energy_j
         );
-        0
+        if !r.not_required.is_empty() {
+            outln!(
+                "not required of {}: {} ({} of {} link-slots infeasible)",
+                sched.method,
+                r.not_required.join("; "),
+                r.infeasible_link_slots,
+                r.checked_links
+            );
+        }
+        EXIT_OK
     } else {
-        println!("{} violation(s)", r.violations.len());
-        1
+        outln!("{} violation(s)", r.violations.len());
+        EXIT_INVALID
     }
 }
 
 pub fn isac(path: &Path, method: &str, out: Option<&Path>) -> i32 {
-    let text = match std::fs::read_to_string(path) {
+    let text = match read_text(path) {
         Ok(t) => t,
         Err(e) => {
-            eprintln!("error: cannot read {}: {e}", path.display());
-            return 2;
+            errln!("error: {e}");
+            return EXIT_CANNOT_RUN;
         }
     };
     let parsed = match dlrc::isac::batch::parse(&text) {
         Ok(p) => p,
         Err(e) => {
-            eprintln!("error: {}: {e}", path.display());
-            return 1;
+            errln!("error: {}: {e}", path.display());
+            return EXIT_INVALID;
         }
     };
     let mut bad = false;
     for p in &parsed {
         if let Err(e) = p {
-            eprintln!("error: {}: {e}", path.display());
+            errln!("error: {}: {e}", path.display());
             bad = true;
+        } else if let Ok(inst) = p {
+            if let Err(e) = dlrc::isac::batch::fits(inst, method) {
+                errln!("error: {}: {e}", path.display());
+                bad = true;
+            }
         }
     }
     if bad {
-        return 1;
+        return EXIT_INVALID;
     }
     let mut lower = dlrc::isac::batch::solver(method);
     let mut results = Vec::new();
@@ -280,20 +405,20 @@ pub fn isac(path: &Path, method: &str, out: Option<&Path>) -> i32 {
     let json = match serde_json::to_string_pretty(&results) {
         Ok(j) => j + "\n",
         Err(e) => {
-            eprintln!("error: {e}");
-            return 1;
+            errln!("error: {e}");
+            return EXIT_CANNOT_RUN;
         }
     };
     match out {
         None => {
-            print!("{json}");
-            0
+            term::out(&json);
+            EXIT_OK
         }
         Some(p) => match write_atomic(p, json.as_bytes()) {
-            Ok(()) => 0,
+            Ok(()) => EXIT_OK,
             Err(e) => {
-                eprintln!("error: cannot write {}: {e}", p.display());
-                1
+                errln!("error: cannot write {}: {e}", p.display());
+                EXIT_CANNOT_RUN
             }
         },
     }

@@ -110,13 +110,13 @@ fn parse_one(v: &Value, idx: usize) -> Result<LinkInstance, String> {
     let o = v.as_object().ok_or_else(|| format!("instance {idx}: must be an object"))?;
     let id = o.get("id").cloned().unwrap_or(Value::from(idx));
     let l = field(o, idx, "L")?;
-    let l = l
-        .as_u64()
-        .filter(|&x| (1..=256).contains(&x))
-        .ok_or_else(|| format!("instance {idx}: `L` must be an integer from 1 to 256"))? as usize;
+    let l =
+        l.as_u64().filter(|&x| (1..=crate::limits::MAX_ANTENNAS as u64).contains(&x)).ok_or_else(|| {
+            format!("instance {idx}: `L` must be an integer from 1 to {}", crate::limits::MAX_ANTENNAS)
+        })? as usize;
     let angles = real_array(field(o, idx, "angles_deg")?, idx, "angles_deg")?;
-    if angles.len() > super::reduced::MAX_M - 1 {
-        return Err(format!("instance {idx}: at most {} sensing directions", super::reduced::MAX_M - 1));
+    if angles.len() > crate::limits::MAX_SENSE_DIRECTIONS {
+        return Err(format!("instance {idx}: at most {} sensing directions", crate::limits::MAX_SENSE_DIRECTIONS));
     }
     let pos = |name: &str| -> Result<f64, String> {
         let x = num(field(o, idx, name)?, idx, name)?;
@@ -157,6 +157,22 @@ impl LinkInstance {
             max_power_w: self.p_max_w,
         }
     }
+}
+
+/// Whether `method` can take `inst` before anything is allocated: the full
+/// `L x L` SDR's KKT system grows as `L^4` (23 GB at L = 128), so it takes
+/// at most [`crate::limits::MAX_FULL_SDR_ANTENNAS`] antennas; the reduced
+/// and span forms give the same minimum for any `L`.
+pub fn fits(inst: &LinkInstance, method: &str) -> Result<(), String> {
+    let max = crate::limits::MAX_FULL_SDR_ANTENNAS;
+    if method == "full" && inst.antennas > max {
+        return Err(format!(
+            "instance {}: L = {} is more than the full SDR takes (at most {max} antennas: its memory grows as L^4); \
+             use --method span or --method reduced, which give the same minimum",
+            inst.id, inst.antennas
+        ));
+    }
+    Ok(())
 }
 
 /// The lower layers `dlrc isac` can use.

@@ -29,7 +29,7 @@ use super::{Beam, LinkOutcome, LinkProblem, LowerLayer, Status, recover};
 use num_complex::Complex64 as C;
 
 /// Most constraints (sensing directions + 1).
-pub const MAX_M: usize = 17;
+pub const MAX_M: usize = crate::limits::MAX_SENSE_DIRECTIONS + 1;
 const MM: usize = MAX_M * MAX_M;
 
 /// The reduced solver with its workspace; reuse one per thread.

@@ -138,7 +138,6 @@ fn describe(rule: &Rule) -> Option<&'static str> {
         Rule::string => "a string",
         Rule::path | Rule::ident | Rule::head => "a name",
         Rule::expr | Rule::product | Rule::unary | Rule::paren => "a value",
-        Rule::tuple => "a tuple `(a, b)`",
         Rule::list => "a list `[a, b]`",
         Rule::sweep => "`sweep`",
         Rule::range => "a range `a..b`",
@@ -395,11 +394,19 @@ impl Lower<'_> {
                 Expr { kind: ExprKind::Str(unescape(raw)), span }
             }
             Rule::path => Expr { kind: ExprKind::Path(p.into_inner().map(|i| self.ident(i)).collect()), span },
-            Rule::tuple => Expr { kind: ExprKind::Tuple(p.into_inner().map(|e| self.expr(e)).collect()), span },
             Rule::list => Expr { kind: ExprKind::List(p.into_inner().map(|e| self.expr(e)).collect()), span },
             Rule::paren => {
-                let inner = self.expr(p.into_inner().next().expect("paren expr"));
-                Expr { kind: ExprKind::Paren(Box::new(inner)), span }
+                let mut it = p.into_inner();
+                let first = self.expr(it.next().expect("paren expr"));
+                match it.next() {
+                    // `(a, b, ...)`: a tuple.
+                    Some(tail) => {
+                        let mut items = vec![first];
+                        items.extend(tail.into_inner().map(|e| self.expr(e)));
+                        Expr { kind: ExprKind::Tuple(items), span }
+                    }
+                    None => Expr { kind: ExprKind::Paren(Box::new(first)), span },
+                }
             }
             r => unreachable!("unexpected rule {r:?}"),
         }
