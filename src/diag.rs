@@ -93,7 +93,7 @@ pub enum Code {
     // W: warnings
     /// An import whose names are never used.
     UnusedImport,
-    /// A start or goal outside the corridor area.
+    /// A start or goal outside the corridor area (every schedule would leave it).
     OutsideArea,
     /// A sweep over a value nobody uses.
     UnusedSweep,
@@ -131,7 +131,7 @@ impl Code {
             BadSweep => "E0404",
             BadOverride => "E0405",
             UnusedImport => "W0001",
-            OutsideArea => "W0002",
+            OutsideArea => "E0406",
             UnusedSweep => "W0003",
             NoEffect => "W0004",
         }

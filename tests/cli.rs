@@ -40,9 +40,9 @@ fn check_rejects_bad_input_with_located_diagnostics() {
 
 #[test]
 fn warnings_do_not_fail_check() {
-    let (code, _, err) = dlrc(&["check", "tests/diagnostics/start-outside-area.dlr"]);
+    let (code, _, err) = dlrc(&["check", "tests/diagnostics/unused-sweep.dlr"]);
     assert_eq!(code, 0, "{err}");
-    assert!(err.contains("W0002"), "{err}");
+    assert!(err.contains("W0003"), "{err}");
 }
 
 #[test]

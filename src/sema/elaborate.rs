@@ -45,6 +45,31 @@ enum Bound {
     Probability,
 }
 
+/// The largest magnitude (SI) a physical quantity of `dim` may have: far
+/// beyond any UAV mission, and small enough that squares and products in
+/// the model stay finite (docs/defaults.md).
+fn physical_max(dim: Dim) -> Option<f64> {
+    Some(match dim {
+        Dim::LENGTH => 1e7,
+        Dim::SPEED => 1e4,
+        Dim::TIME => 1e9,
+        Dim::MASS => 1e6,
+        Dim::AREA => 1e6,
+        Dim::DENSITY => 1e4,
+        Dim::FORCE => 1e7,
+        Dim::ENERGY => 1e15,
+        Dim::POWER => 1e9,
+        Dim::ANGLE => 1e3,
+        Dim::ANGULAR_VELOCITY => 1e6,
+        Dim::NONE => 1e15,
+        _ => return None,
+    })
+}
+
+/// The smallest non-zero magnitude a physical quantity may have (1e-30 W
+/// is -270 dBm).
+const MIN_MAGNITUDE: f64 = 1e-30;
+
 /// Derives an independent stream seed from the master seed.
 fn derive_seed(master: u64, stream: u64) -> u64 {
     let mut z = master ^ stream.wrapping_mul(0x9E37_79B9_7F4A_7C15);
@@ -95,12 +120,30 @@ impl Cx<'_> {
             let span = self.from_span.unwrap_or(def.name.span);
             let which = if !inside(fleet.start_m) { "start" } else { "goal" };
             let p = if which == "start" { fleet.start_m } else { fleet.goal_m };
-            self.err(Diagnostic::new(
-                Code::OutsideArea,
-                span,
-                format!("the {which} ({} m, {} m) is outside the corridor area {} m x {} m", p[0], p[1], w, h),
-                format!("{which} outside the area"),
-            ));
+            self.err(
+                Diagnostic::new(
+                    Code::OutsideArea,
+                    span,
+                    format!("the {which} ({} m, {} m) is outside the corridor area {} m x {} m", p[0], p[1], w, h),
+                    format!("{which} outside the area"),
+                )
+                .with_help("every position of a schedule must lie in the area: move the point or enlarge the area"),
+            );
+        }
+        let max_full = crate::limits::MAX_FULL_SDR_ANTENNAS;
+        if solver.lower.form == "full" && fleet.antennas as usize > max_full {
+            self.err(
+                Diagnostic::new(
+                    Code::OutOfRange,
+                    def.name.span,
+                    format!(
+                        "the full L x L SDR takes at most {max_full} antennas, and this fleet has {} (its memory grows as L^4)",
+                        fleet.antennas
+                    ),
+                    "lower { form full } with too many antennas",
+                )
+                .with_help("use `lower { form span }` or the default `reduced`: both give the same minimum for any L"),
+            );
         }
         if objective.mission_budget_s > objective.horizon_s {
             let span = self.budget_span.unwrap_or(def.name.span);
@@ -340,11 +383,60 @@ impl Cx<'_> {
             ));
             return None;
         }
+        // Physical quantities stay where the model computes in floating
+        // point (squares, ratios and dB of them finite and non-zero).
+        let counts = dim == Dim::NONE && matches!(bound, Bound::Any);
+        if let Some(max) = physical_max(dim).filter(|_| !counts) {
+            let tiny = x != 0.0 && x.abs() < MIN_MAGNITUDE;
+            if !x.is_finite() || x.abs() > max || tiny {
+                self.err(
+                    Diagnostic::new(
+                        Code::OutOfRange,
+                        v.span,
+                        format!(
+                            "{what} is {}, outside what the model can compute with ({MIN_MAGNITUDE:e} to {max:e} {} in size)",
+                            if x.abs() >= 1e9 || tiny { format!("{x:e} {}", dim.si_unit()) } else { q.display() },
+                            dim.si_unit()
+                        ),
+                        "out of range",
+                    )
+                    .with_help("limits per dimension are listed in docs/defaults.md"),
+                );
+                return None;
+            }
+        }
         Some(x)
     }
 
     fn read_count(&mut self, v: &V, min: u64, max: u64, what: &str) -> Option<u64> {
         let x = self.read_q(v, Dim::NONE, Bound::Any, what)?;
+        // Integers are exact: a plain literal is read from its digits, not
+        // through f64 (which merges seeds above 2^53 and clamps 2^64).
+        let text = self.db.file(v.span.file).text.get(v.span.start..v.span.end).map(str::trim);
+        if let Some(t) = text.filter(|t| !t.is_empty() && t.bytes().all(|b| b.is_ascii_digit())) {
+            let n = t.parse::<u64>().ok().filter(|n| (min..=max).contains(n));
+            if n.is_none() {
+                self.err(Diagnostic::new(
+                    Code::OutOfRange,
+                    v.span,
+                    format!("{what} must lie between {min} and {max}, but it is {t}"),
+                    "out of range",
+                ));
+            }
+            return n;
+        }
+        if x.abs() >= 9_007_199_254_740_992.0 {
+            self.err(
+                Diagnostic::new(
+                    Code::OutOfRange,
+                    v.span,
+                    format!("{what} is too large to be computed exactly ({x}); write the whole number out"),
+                    "not exact",
+                )
+                .with_help("integers above 2^53 must be written as plain digits"),
+            );
+            return None;
+        }
         if x.fract() != 0.0 {
             self.err(Diagnostic::new(
                 Code::WrongKind,
@@ -930,7 +1022,21 @@ impl Cx<'_> {
                 let angles = v.and_then(|v| {
                     let mut out = Vec::new();
                     let mut ok = true;
-                    for a in self.read_list(&v) {
+                    let list = self.read_list(&v);
+                    let max = crate::limits::MAX_SENSE_DIRECTIONS;
+                    if list.len() > max {
+                        self.err(
+                            Diagnostic::new(
+                                Code::OutOfRange,
+                                v.span,
+                                format!("{} sensing directions; the lower layer takes at most {max}", list.len()),
+                                "too many directions",
+                            )
+                            .with_help("merge nearby directions, or sense fewer of them"),
+                        );
+                        ok = false;
+                    }
+                    for a in list {
                         match self.read_q(&a, Dim::ANGLE, Bound::Any, "a sensing direction") {
                             Some(x) if x.abs() <= std::f64::consts::FRAC_PI_2 + 1e-12 => out.push(x),
                             Some(_) => {

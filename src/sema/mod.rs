@@ -470,10 +470,28 @@ impl<'l> Compiler<'l> {
         for o in overrides {
             let file = self.db.add(format!("--set {}", o.path), o.value.clone(), false);
             self.override_files.insert(file, root);
-            match syntax::parse_arg(file, &o.value) {
-                Ok(arg) => {
-                    let segs: Vec<&str> = o.path.split('.').collect();
-                    extra.push(nest(file, &segs, arg));
+            match syntax::parse_override(file, &o.value) {
+                Ok((arg, modifiers)) => {
+                    let mut segs: Vec<&str> = o.path.split('.').collect();
+                    let mut modifiers = modifiers;
+                    let mut arg = arg;
+                    // `devices.count.within=200 m` names one modifier.
+                    if segs.len() >= 2 && syntax::is_keyword(segs[segs.len() - 1]) {
+                        let kw = segs.pop().unwrap_or_default();
+                        if arg.is_some() && modifiers.is_empty() {
+                            let keyword = Ident { name: kw.to_string(), span: Span::new(file, 0, 0) };
+                            modifiers.push(Modifier { keyword, arg: arg.take() });
+                        } else {
+                            self.diags.push(Diagnostic::new(
+                                Code::BadOverride,
+                                Span::new(file, 0, o.value.len()),
+                                format!("`--set {}` names the modifier `{kw}`: give just its value", o.path),
+                                "expected one value",
+                            ));
+                            continue;
+                        }
+                    }
+                    extra.push(nest(file, &segs, arg, modifiers));
                 }
                 Err(d) => self.diags.push(d),
             }
@@ -484,7 +502,7 @@ impl<'l> Compiler<'l> {
                 continue;
             };
             for s in &extra {
-                items = merge(items, vec![s.clone()]);
+                items = merge_override(items, s.clone());
             }
             out.extend(self.expand(def, &items));
         }
@@ -492,15 +510,15 @@ impl<'l> Compiler<'l> {
     }
 }
 
-/// Builds `a { b { c VALUE } }` for the override path `a.b.c`.
-fn nest(file: FileId, segs: &[&str], arg: Arg) -> Stmt {
+/// Builds `a { b { c VALUE MODIFIERS } }` for the override path `a.b.c`.
+fn nest(file: FileId, segs: &[&str], arg: Option<Arg>, modifiers: Vec<Modifier>) -> Stmt {
     let sp = Span::new(file, 0, 0);
     let head = Ident { name: segs[0].to_string(), span: sp };
     if segs.len() == 1 {
-        let span = arg.span;
-        return Stmt { head, arg: Some(arg), modifiers: vec![], block: None, span };
+        let span = arg.as_ref().map_or(sp, |a| a.span);
+        return Stmt { head, arg, modifiers, block: None, span };
     }
-    let inner = nest(file, &segs[1..], arg);
+    let inner = nest(file, &segs[1..], arg, modifiers);
     Stmt {
         head,
         arg: None,
@@ -508,6 +526,53 @@ fn nest(file: FileId, segs: &[&str], arg: Arg) -> Stmt {
         block: Some(Block { items: vec![Item::Stmt(inner)], span: sp }),
         span: sp,
     }
+}
+
+/// Merges a `--set` override into `base`. It changes exactly what it
+/// names: the argument when it gives one, and each modifier it gives; the
+/// statement's other modifiers (`within`, `seed`, ...) are kept. Blocks
+/// merge field by field, as in [`merge`].
+fn merge_override(mut base: Vec<Stmt>, over: Stmt) -> Vec<Stmt> {
+    match base.iter().position(|b| b.head.name == over.head.name) {
+        None => base.push(over),
+        Some(i) => {
+            let b = &mut base[i];
+            match (&b.block, over.block) {
+                (Some(bb), Some(ob)) if over.arg.is_none() && over.modifiers.is_empty() => {
+                    let mut items = block_stmts(bb);
+                    for s in block_stmts(&ob) {
+                        items = merge_override(items, s);
+                    }
+                    b.block = Some(Block { items: items.into_iter().map(Item::Stmt).collect(), span: ob.span });
+                }
+                (None, Some(ob)) if over.arg.is_none() && over.modifiers.is_empty() && b.arg.is_some() => {
+                    b.block = Some(ob);
+                }
+                (_, Some(ob)) => {
+                    *b = Stmt {
+                        head: over.head,
+                        arg: over.arg,
+                        modifiers: over.modifiers,
+                        block: Some(ob),
+                        span: over.span,
+                    };
+                }
+                (_, None) => {
+                    if let Some(a) = over.arg {
+                        b.arg = Some(a);
+                        b.span = over.span;
+                    }
+                    for m in over.modifiers {
+                        match b.modifiers.iter().position(|x| x.keyword.name == m.keyword.name) {
+                            Some(k) => b.modifiers[k] = m,
+                            None => b.modifiers.push(m),
+                        }
+                    }
+                }
+            }
+        }
+    }
+    base
 }
 
 /// Reports duplicate fields and misplaced `let`s in a block, recursively.

@@ -65,8 +65,9 @@ pub fn parse(file: FileId, text: &str) -> (File, Diagnostics) {
     (File { items }, diags)
 }
 
-/// Parses the value of a `--set path=VALUE` override.
-pub fn parse_arg(file: FileId, text: &str) -> Result<Arg, Diagnostic> {
+/// Parses the value of a `--set path=VALUE` override: an argument, its
+/// modifiers, or both.
+pub fn parse_override(file: FileId, text: &str) -> Result<(Option<Arg>, Vec<Modifier>), Diagnostic> {
     if let Some(d) = check_nesting(file, text) {
         return Err(d);
     }
@@ -74,8 +75,34 @@ pub fn parse_arg(file: FileId, text: &str) -> Result<Arg, Diagnostic> {
     let mut diags = Diagnostics::default();
     let mut lower = Lower { file, text, diags: &mut diags, bad: 0 };
     let top = pairs.next().expect("set_value");
-    let arg = top.into_inner().find(|p| p.as_rule() == Rule::arg).expect("arg");
-    Ok(lower.arg(arg))
+    let mut arg = None;
+    let mut modifiers = Vec::new();
+    for p in top.into_inner() {
+        match p.as_rule() {
+            Rule::arg => arg = Some(lower.arg(p)),
+            Rule::modifier => {
+                let mut it = p.into_inner();
+                let keyword = lower.ident(it.next().expect("keyword"));
+                let a = it.next().map(|a| lower.arg(a));
+                modifiers.push(Modifier { keyword, arg: a });
+            }
+            _ => {}
+        }
+    }
+    if arg.is_none() && modifiers.is_empty() {
+        return Err(Diagnostic::new(
+            Code::Syntax,
+            Span::new(file, 0, text.len()),
+            "the override gives no value",
+            "empty",
+        ));
+    }
+    Ok((arg, modifiers))
+}
+
+/// Whether `word` is a modifier keyword (`within`, `seed`, `gain`, ...).
+pub fn is_keyword(word: &str) -> bool {
+    DlrParser::parse(Rule::keyword, word).is_ok_and(|mut p| p.next().is_some_and(|k| k.as_str() == word))
 }
 
 fn check_nesting(file: FileId, text: &str) -> Option<Diagnostic> {

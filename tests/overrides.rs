@@ -1,0 +1,65 @@
+//! `--set` changes exactly what it names: the other modifiers of the
+//! statement (and so the derived seeds) stay, and compound statements
+//! (`along`, `gain`, `within`) can be overridden whole or by modifier.
+#![allow(clippy::disallowed_methods)]
+
+mod common;
+
+use common::{DirLoader, manifest_dir};
+use dlrc::Override;
+use dlrc::ir::{Placement, ScenarioIr, Towers};
+
+fn compile(sets: &[&str]) -> Result<ScenarioIr, String> {
+    let loader = DirLoader { root: manifest_dir().to_path_buf() };
+    let o: Vec<Override> = sets.iter().map(|s| Override::parse(s).unwrap()).collect();
+    let out = dlrc::compile("scenarios/paper/table3.dlr", &loader, &o);
+    if out.has_errors() {
+        return Err(format!("{:?}", out.diagnostics));
+    }
+    Ok(out.instances[0].clone())
+}
+
+fn near_lines(ir: &ScenarioIr) -> (u32, f64, u64) {
+    match &ir.devices.placement {
+        Placement::NearLines { count, within_m, seed, .. } => (*count, *within_m, *seed),
+        other => panic!("{other:?}"),
+    }
+}
+
+#[test]
+fn a_count_override_keeps_within_and_the_seed() {
+    let base = near_lines(&compile(&[]).unwrap());
+    let (count, within, seed) = near_lines(&compile(&["devices.count=40"]).unwrap());
+    assert_eq!((count, within, seed), (40, base.1, base.2));
+}
+
+#[test]
+fn modifiers_can_be_overridden_alone_or_by_path() {
+    let base = near_lines(&compile(&[]).unwrap());
+    for set in ["devices.count=within 200 m", "devices.count.within=200 m"] {
+        let got = near_lines(&compile(&[set]).unwrap());
+        assert_eq!(got, (base.0, 200.0, base.2), "{set}");
+    }
+    let got = near_lines(&compile(&["devices.count=35 seed 9"]).unwrap());
+    assert_eq!(got, (35, base.1, 9));
+}
+
+#[test]
+fn compound_statements_can_be_overridden() {
+    let ir = compile(&["isac.sense=[0 deg] gain >= -3 dBW"]).unwrap();
+    assert_eq!(ir.isac.sense_angles_rad, vec![0.0]);
+    assert!((ir.isac.beampattern_threshold_w - 10f64.powf(-0.3)).abs() < 1e-12);
+    let ir = compile(&["objective.within=400 s"]).unwrap();
+    assert_eq!(ir.objective.mission_budget_s, 400.0);
+    let ir = compile(&["corridor.towers=12 along [(250 m, 2250 m), (2250 m, 250 m)] jitter 5 m"]).unwrap();
+    match ir.corridor.towers {
+        Towers::Along { count, jitter_m, .. } => assert_eq!((count, jitter_m), (12, 5.0)),
+        other => panic!("{other:?}"),
+    }
+}
+
+#[test]
+fn a_bad_override_says_why() {
+    let e = compile(&["devices.count.within=200 m seed 3"]).unwrap_err();
+    assert!(e.contains("give just its value"), "{e}");
+}
