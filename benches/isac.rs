@@ -5,7 +5,7 @@
 use criterion::{Criterion, criterion_group, criterion_main};
 use dlrc::isac::full::{Form, FullSdr};
 use dlrc::isac::reduced::Reduced;
-use dlrc::isac::{LinkProblem, LowerLayer, steering_matrix};
+use dlrc::isac::{LinkProblem, LowerLayer, check_beam, steering_matrix};
 use dlrc::model::channel::LinkChannel;
 use num_complex::Complex64 as C;
 
@@ -80,6 +80,24 @@ fn bench(c: &mut Criterion) {
             })
         });
         group.sample_size(100);
+    }
+    {
+        // L = 128: the solve and the independent check of its beam (the
+        // check works in the r x r span, not on the 128 x 128 matrix).
+        let l = 128;
+        let (steer, gs) = instances(l, true);
+        let mut red = Reduced::default();
+        let mut k = 0;
+        group.bench_function("reduced L=128, SINR active", |b| {
+            b.iter(|| {
+                k = (k + 1) % gs.len();
+                red.solve(&problem(l, &steer, &gs[k]))
+            })
+        });
+        let p = problem(l, &steer, &gs[3]);
+        red.solve(&p);
+        let beam = red.beam(&p);
+        group.bench_function("check_beam L=128", |b| b.iter(|| check_beam(&p, &beam, 1e-6)));
     }
     group.finish();
 }

@@ -1,7 +1,11 @@
-//! Solves random link instances with the full SDR (Clarabel) and the exact
-//! reduced form and prints the largest disagreement in p_min.
+//! Solves random link instances with the Clarabel forms (span and full
+//! SDR) and the exact reduced form, and counts what certification
+//! promises: every `p_min` is achieved by a design that passes
+//! `check_beam`, no `p_min` falls below the reduced form's certified lower
+//! bound, no `p_lower` rises above the reduced optimum, and feasibility
+//! labels differ only where a form says `inaccurate`.
 //!
-//!     cargo run --release --example isac_agreement -- 200
+//!     cargo run --release --example isac_agreement -- 480
 #![allow(clippy::disallowed_macros)]
 
 use dlrc::isac::full::{Form, FullSdr};
@@ -10,12 +14,23 @@ use dlrc::isac::{LinkProblem, LowerLayer, Status, check_beam, steering_matrix};
 use dlrc::model::rng::Rng;
 use num_complex::Complex64 as C;
 
+#[derive(Default)]
+struct Tally {
+    worst_above: f64,
+    below_bound: usize,
+    lower_above: usize,
+    beams_bad: usize,
+    labels_differ: usize,
+    labels_differ_unflagged: usize,
+    inaccurate: usize,
+}
+
 fn main() {
     let n: usize = std::env::args().nth(1).and_then(|s| s.parse().ok()).unwrap_or(100);
     let mut rng = Rng::new(2026);
-    let (mut worst, mut worst_case) = (0.0f64, String::new());
-    let (mut feas_disagree, mut beams_bad, mut inaccurate) = (0, 0, 0);
-    for case in 0..n {
+    let mut tallies = [("span", Tally::default()), ("full", Tally::default())];
+    let mut reduced_bad = 0;
+    for _ in 0..n {
         let l = 4 + (rng.uniform() * 13.0) as usize;
         let k = [1usize, 3, 5][(rng.uniform() * 3.0) as usize % 3];
         let angles: Vec<f64> = (0..k).map(|_| rng.range(-60.0, 60.0).to_radians()).collect();
@@ -34,28 +49,55 @@ fn main() {
         };
         let mut red = Reduced::default();
         let base = red.solve(&p);
-        p.max_power_w = base.p_min_w * rng.range(0.8, 1.2);
+        // Caps on both sides of the optimum, some within 1e-6 of it.
+        let offsets = [-0.2, -1e-6, 1e-6, 0.2];
+        p.max_power_w = base.p_min_w * (1.0 + offsets[(rng.uniform() * 4.0) as usize % 4]);
         let or = red.solve(&p);
-        let mut full = FullSdr::new(Form::MinPower, 1e-7, 200);
-        let of = full.solve(&p);
-        if of.status == Status::Inaccurate {
-            inaccurate += 1;
-        }
-        let rel = (of.p_min_w - or.p_min_w).abs() / or.p_min_w;
-        if rel > worst {
-            worst = rel;
-            worst_case = format!("case {case}: L={l} K={k}, full {:.12e} reduced {:.12e}", of.p_min_w, or.p_min_w);
-        }
-        if of.feasible != or.feasible {
-            feas_disagree += 1;
-        }
         if or.feasible && !check_beam(&p, &red.beam(&p), 1e-7).ok {
-            beams_bad += 1;
+            reduced_bad += 1;
+        }
+        for (name, t) in tallies.iter_mut() {
+            let mut f = FullSdr::new(Form::MinPower, 1e-7, 200);
+            f.span = *name == "span";
+            let o = f.solve(&p);
+            if o.status == Status::Inaccurate {
+                t.inaccurate += 1;
+            }
+            if !matches!(o.status, Status::Optimal | Status::Inaccurate) {
+                continue;
+            }
+            t.worst_above = t.worst_above.max((o.p_min_w - or.p_min_w) / or.p_min_w);
+            if o.p_min_w < or.p_lower_w * (1.0 - 1e-12) {
+                t.below_bound += 1;
+            }
+            if o.p_lower_w > or.p_min_w * (1.0 + 1e-12) {
+                t.lower_above += 1;
+            }
+            let at_min = LinkProblem { max_power_w: o.p_min_w * (1.0 + 1e-9), ..p };
+            if !check_beam(&at_min, &f.beam(&p), 1e-9).ok {
+                t.beams_bad += 1;
+            }
+            if o.feasible != or.feasible {
+                t.labels_differ += 1;
+                if o.status != Status::Inaccurate {
+                    t.labels_differ_unflagged += 1;
+                }
+            }
         }
     }
-    println!("{n} instances (L = 4..16, K = 1, 3, 5, p_max within 20% of p_min)");
-    println!("largest relative disagreement in p_min: {worst:.3e} ({worst_case})");
-    println!("feasibility labels that differ (within solver tolerance of the boundary): {feas_disagree}");
-    println!("full SDR 'almost solved' (reported as inaccurate): {inaccurate}");
-    println!("recovered reduced beams failing a constraint: {beams_bad}");
+    println!("{n} instances (L = 4..16, K = 1, 3, 5; p_max at -20 %, -1e-6, +1e-6 or +20 % of p_min)");
+    println!("reduced: recovered beams failing a constraint: {reduced_bad}");
+    for (name, t) in &tallies {
+        println!(
+            "{name}: p_min at most {:.2e} above the optimum; below a certified bound: {}; p_lower above the optimum: {}; \
+             designs failing check_beam at p_min: {}; labels differing from reduced: {} ({} not flagged inaccurate); inaccurate: {}",
+            t.worst_above,
+            t.below_bound,
+            t.lower_above,
+            t.beams_bad,
+            t.labels_differ,
+            t.labels_differ_unflagged,
+            t.inaccurate
+        );
+    }
 }

@@ -75,14 +75,21 @@ proptest! {
         let mut full = FullSdr::new(Form::MinPower, 1e-7, 200);
         let of = full.solve(&p);
         prop_assert!(matches!(of.status, Status::Optimal | Status::Inaccurate), "full: {:?}", of.status);
-        let rel = (of.p_min_w - or.p_min_w).abs() / or.p_min_w;
-        prop_assert!(rel <= 1e-6, "p_min full {} reduced {} (rel {rel:e})", of.p_min_w, or.p_min_w);
+        // The Clarabel forms are certified: p_min is the power of a feasible
+        // design (so never below the reduced form's lower bound), within
+        // Clarabel's accuracy of the optimum.
+        let rel = (of.p_min_w - or.p_min_w) / or.p_min_w;
+        prop_assert!(of.p_min_w >= or.p_lower_w * (1.0 - 1e-12), "full p_min {} below {}", of.p_min_w, or.p_lower_w);
+        prop_assert!(rel <= 1e-5, "p_min full {} reduced {} (rel {rel:e})", of.p_min_w, or.p_min_w);
+        prop_assert!(of.p_lower_w <= or.p_min_w * (1.0 + 1e-9), "full p_lower {} above {}", of.p_lower_w, or.p_min_w);
         // The span SDR (r x r on Clarabel) agrees too.
         let mut span = FullSdr::new(Form::MinPower, 1e-7, 200);
         span.span = true;
         let os = span.solve(&p);
-        let rel = (os.p_min_w - or.p_min_w).abs() / or.p_min_w;
-        prop_assert!(rel <= 1e-6, "p_min span {} reduced {} (rel {rel:e})", os.p_min_w, or.p_min_w);
+        let rel = (os.p_min_w - or.p_min_w) / or.p_min_w;
+        prop_assert!(os.p_min_w >= or.p_lower_w * (1.0 - 1e-12), "span p_min {} below {}", os.p_min_w, or.p_lower_w);
+        prop_assert!(rel <= 1e-5, "p_min span {} reduced {} (rel {rel:e})", os.p_min_w, or.p_min_w);
+        prop_assert!(os.p_lower_w <= or.p_min_w * (1.0 + 1e-9), "span p_lower {} above {}", os.p_lower_w, or.p_min_w);
         if os.feasible && cap > 1.05 {
             prop_assert!(check_beam(&p, &span.beam(&p), 1e-5).ok);
         }

@@ -123,6 +123,10 @@ fn parse_one(v: &Value, idx: usize) -> Result<LinkInstance, String> {
         if x <= 0.0 {
             return Err(format!("instance {idx}: `{name}` must be positive"));
         }
+        // The same magnitudes the compiler accepts for physical quantities.
+        if !(1e-30..=1e30).contains(&x) {
+            return Err(format!("instance {idx}: `{name}` is {x:e}, outside 1e-30 to 1e30, where the solvers compute"));
+        }
         Ok(x)
     };
     let (p_max, sigma2, gamma, big_gamma) = (pos("p_max_w")?, pos("sigma2_w")?, pos("gamma_th_lin")?, pos("Gamma_w")?);

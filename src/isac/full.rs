@@ -9,7 +9,8 @@
 //! by `|a|^2 = L`, the SINR row by `|g|^2`), which removes the twelve orders
 //! of magnitude between noise and thresholds.
 
-use super::{Beam, LinkOutcome, LinkProblem, LowerLayer, Status, psd_factor, rank_one_ratio, recover};
+use super::certify::{Relaxed, certify, project, project_matrix};
+use super::{Beam, LinkOutcome, LinkProblem, LowerLayer, Status, rank_one_ratio, span_basis};
 use clarabel::algebra::CscMatrix;
 use clarabel::solver::{
     DefaultSettingsBuilder, DefaultSolver, IPSolver, NonnegativeConeT, PSDTriangleConeT, SolverStatus, SupportedConeT,
@@ -35,8 +36,22 @@ pub struct FullSdr {
     pub span: bool,
     pub tolerance: f64,
     pub max_iterations: u32,
+    /// The relaxed `Rc` of the last solve, in span coordinates (`r x r`).
     last_rc: Vec<C>,
-    last_rs: Vec<C>,
+    last_r: usize,
+    /// The certified design of the last solve (see [`super::certify`]).
+    last_beam: Beam,
+}
+
+/// What Clarabel returned, before certification.
+struct Raw {
+    status: Status,
+    iterations: u32,
+    /// `Rc` and `Rs` (`n x n` for the problem solved, in watts).
+    rc: Vec<C>,
+    rs: Option<Vec<C>>,
+    /// Multipliers `lambda_1..lambda_K`, `nu` in the units of the dual.
+    duals: Vec<f64>,
 }
 
 impl FullSdr {
@@ -45,14 +60,22 @@ impl FullSdr {
     /// unique) and reports "almost solved"; [`FullSdr::from_tolerance`]
     /// clamps a scenario's tolerance accordingly.
     pub fn new(form: Form, tolerance: f64, max_iterations: u32) -> Self {
-        FullSdr { form, span: false, tolerance, max_iterations, last_rc: Vec::new(), last_rs: Vec::new() }
+        FullSdr {
+            form,
+            span: false,
+            tolerance,
+            max_iterations,
+            last_rc: Vec::new(),
+            last_r: 0,
+            last_beam: Beam { w: Vec::new(), rs: Vec::new() },
+        }
     }
     pub fn from_tolerance(form: Form, tolerance: f64, max_iterations: u32) -> Self {
         FullSdr::new(form, tolerance.max(1e-6), max_iterations)
     }
-    /// `Rs` of the last solve.
+    /// `Rs` of the last solve's certified design (`L x L`).
     pub fn sensing_covariance(&self) -> &[C] {
-        &self.last_rs
+        &self.last_beam.rs
     }
 }
 
@@ -130,108 +153,74 @@ impl Layout {
     }
 }
 
-/// An orthonormal basis (`L x r`, row-major) of the span of `vs` by modified
-/// Gram-Schmidt with a relative rank tolerance.
-fn span_basis(vs: &[&[C]], l: usize) -> (Vec<C>, usize) {
-    let mut cols: Vec<Vec<C>> = Vec::new();
-    let scale = vs.iter().map(|v| v.iter().map(|x| x.norm_sqr()).sum::<f64>().sqrt()).fold(0.0, f64::max);
-    for v in vs {
-        let mut w: Vec<C> = v.to_vec();
-        for _ in 0..2 {
-            for c in &cols {
-                let d: C = c.iter().zip(&w).map(|(a, b)| a.conj() * b).sum();
-                for (wi, ci) in w.iter_mut().zip(c) {
-                    *wi -= ci * d;
-                }
-            }
-        }
-        let n = w.iter().map(|x| x.norm_sqr()).sum::<f64>().sqrt();
-        let vn = v.iter().map(|x| x.norm_sqr()).sum::<f64>().sqrt();
-        if n > 1e-10 * vn.max(1e-300) && n > 1e-14 * scale {
-            cols.push(w.iter().map(|x| x / n).collect());
-        }
-    }
-    let r = cols.len();
-    let mut u = vec![C::new(0.0, 0.0); l * r];
-    for (c, col) in cols.iter().enumerate() {
-        for i in 0..l {
-            u[i * r + c] = col[i];
-        }
-    }
-    (u, r)
-}
-
 impl FullSdr {
-    /// The span form: project onto `U`, solve the `r x r` SDR, lift back.
-    fn solve_span(&mut self, p: &LinkProblem) -> LinkOutcome {
+    /// Solves the relaxation (in the span when `span` is set, else as
+    /// stated), then certifies it: every form returns a minimum achieved by
+    /// a design that passes `check_beam` and a proven lower bound.
+    fn solve_certified(&mut self, p: &LinkProblem) -> LinkOutcome {
         let l = p.antennas;
         let mut vs: Vec<&[C]> = (0..p.directions).map(|k| &p.steering[k * l..(k + 1) * l]).collect();
         if let Some(g) = p.channel {
             vs.push(g);
         }
         let (u, r) = span_basis(&vs, l);
-        let proj = |v: &[C]| -> Vec<C> { (0..r).map(|c| (0..l).map(|i| u[i * r + c].conj() * v[i]).sum()).collect() };
-        let steer: Vec<C> = (0..p.directions).flat_map(|k| proj(&p.steering[k * l..(k + 1) * l])).collect();
-        let g = p.channel.map(proj);
-        let pp = LinkProblem { antennas: r.max(1), steering: &steer, channel: g.as_deref(), ..*p };
-        let o = if r == 0 {
-            LinkOutcome::new(Status::Optimal, 0.0, 0.0, p.max_power_w, 0)
-        } else {
+        let zero = Beam { w: vec![C::new(0.0, 0.0); l], rs: vec![C::new(0.0, 0.0); l * l] };
+        self.last_r = r;
+        self.last_rc = vec![C::new(0.0, 0.0); r * r];
+        self.last_beam = zero;
+        if r == 0 {
+            return LinkOutcome::new(Status::Optimal, 0.0, 0.0, p.max_power_w, 0);
+        }
+        let raw = if self.span {
+            let steer: Vec<C> =
+                (0..p.directions).flat_map(|k| project(&u, r, &p.steering[k * l..(k + 1) * l])).collect();
+            let g = p.channel.map(|g| project(&u, r, g));
+            let pp = LinkProblem { antennas: r, steering: &steer, channel: g.as_deref(), ..*p };
             self.solve_embedded(&pp)
-        };
-        // Lift X (r x r) to U X U^H (L x L).
-        let lift = |x: &[C]| -> Vec<C> {
-            let mut out = vec![C::new(0.0, 0.0); l * l];
-            if x.len() < r * r {
-                return out;
+        } else {
+            let mut raw = self.solve_embedded(p);
+            // Projecting onto the span keeps every constraint and never
+            // raises the power.
+            if raw.rc.len() == l * l {
+                raw.rc = project_matrix(&u, r, &raw.rc, l);
+                raw.rs = raw.rs.filter(|x| x.len() == l * l).map(|x| project_matrix(&u, r, &x, l));
             }
-            for i in 0..l {
-                for j in 0..l {
-                    let mut v = C::new(0.0, 0.0);
-                    for a in 0..r {
-                        for b in 0..r {
-                            v += u[i * r + a] * x[a * r + b] * u[j * r + b].conj();
-                        }
-                    }
-                    out[i * l + j] = v;
-                }
-            }
-            out
+            raw
         };
-        self.last_rc = lift(&self.last_rc);
-        self.last_rs = lift(&self.last_rs);
+        if !matches!(raw.status, Status::Optimal | Status::Inaccurate) || raw.rc.len() != r * r {
+            return LinkOutcome::new(raw.status, f64::NAN, f64::NAN, p.max_power_w, raw.iterations);
+        }
+        let relaxed = Relaxed {
+            rc: &raw.rc,
+            rs: raw.rs.as_deref(),
+            duals: &raw.duals,
+            status: raw.status,
+            iterations: raw.iterations,
+        };
+        let (o, beam) = certify(p, &u, r, relaxed);
+        self.last_rc = raw.rc;
+        self.last_beam = beam;
         o
     }
 }
 
 impl LowerLayer for FullSdr {
     fn solve(&mut self, p: &LinkProblem) -> LinkOutcome {
-        if self.span { self.solve_span(p) } else { self.solve_embedded(p) }
+        self.solve_certified(p)
     }
 
-    fn beam(&self, p: &LinkProblem) -> Beam {
-        let l = p.antennas;
-        // An interior-point solution sits in the cones only up to its
-        // residuals: clip the (tiny) negative eigenvalues of both parts.
-        let f = psd_factor(&self.last_rc, l);
-        let fs = psd_factor(&self.last_rs, l);
-        let mut rs = vec![C::new(0.0, 0.0); l * l];
-        for i in 0..l {
-            for j in 0..l {
-                rs[i * l + j] = (0..l).map(|c| fs[i * l + c] * fs[j * l + c].conj()).sum();
-            }
-        }
-        recover(p, &f, l, Some(&rs))
+    fn beam(&self, _p: &LinkProblem) -> Beam {
+        self.last_beam.clone()
     }
 
-    fn rank_one_ratio(&self, p: &LinkProblem) -> f64 {
-        rank_one_ratio(&self.last_rc, p.antennas)
+    fn rank_one_ratio(&self, _p: &LinkProblem) -> f64 {
+        rank_one_ratio(&self.last_rc, self.last_r)
     }
 }
 
 impl FullSdr {
     /// The SDR in the real embedding, as stated (`L x L` matrices).
-    fn solve_embedded(&mut self, p: &LinkProblem) -> LinkOutcome {
+    fn solve_embedded(&mut self, p: &LinkProblem) -> Raw {
         let l = p.antennas;
         let lay = Layout { l };
         let nb = lay.n();
@@ -246,16 +235,26 @@ impl FullSdr {
             scale = scale.max(p.beampattern_threshold_w / n2);
         }
         let gn2 = p.channel.map(|g| g.iter().map(|x| x.norm_sqr()).sum::<f64>()).unwrap_or(0.0);
+        let fail = |status: Status| Raw { status, iterations: 0, rc: Vec::new(), rs: None, duals: Vec::new() };
         if has_link {
             if gn2.is_nan() || gn2 <= 0.0 {
-                return LinkOutcome::new(Status::Infeasible, f64::INFINITY, f64::INFINITY, p.max_power_w, 0);
+                return fail(Status::Infeasible);
             }
             scale = scale.max(p.sinr_threshold * p.noise_w / gn2);
         }
-        if !(scale > 0.0 && scale.is_finite()) {
-            self.last_rc = vec![C::new(0.0, 0.0); l * l];
-            self.last_rs = self.last_rc.clone();
-            return LinkOutcome::new(Status::Optimal, 0.0, 0.0, p.max_power_w, 0);
+        if !scale.is_finite() {
+            // A requirement beyond floating point: no power meets it.
+            return fail(Status::Infeasible);
+        }
+        if scale <= 0.0 {
+            let z = vec![C::new(0.0, 0.0); l * l];
+            return Raw {
+                status: Status::Optimal,
+                iterations: 0,
+                rc: z.clone(),
+                rs: has_link.then_some(z),
+                duals: vec![],
+            };
         }
         // Variables: [Rc block | Rs block]; Rs is present only with a link
         // (without one, Rc alone is the sensing covariance).
@@ -353,11 +352,11 @@ impl FullSdr {
             .build()
         {
             Ok(s) => s,
-            Err(_) => return LinkOutcome::new(Status::NumericalTrouble, f64::NAN, f64::NAN, p.max_power_w, 0),
+            Err(_) => return fail(Status::NumericalTrouble),
         };
         let mut solver = match DefaultSolver::new(&pm, &q, &a, &rhs, &cones, settings) {
             Ok(s) => s,
-            Err(_) => return LinkOutcome::new(Status::NumericalTrouble, f64::NAN, f64::NAN, p.max_power_w, 0),
+            Err(_) => return fail(Status::NumericalTrouble),
         };
         solver.solve();
         let sol = &solver.solution;
@@ -380,18 +379,13 @@ impl FullSdr {
                 *v *= scale;
             }
         }
-        let trace: f64 = (0..l).map(|i| rc[i * l + i].re + rs[i * l + i].re).sum();
-        self.last_rc = rc;
-        self.last_rs = rs;
-        match (self.form, status) {
-            (Form::MinPower, Status::Optimal | Status::Inaccurate) => {
-                LinkOutcome::new(status, sol.obj_val * scale, sol.obj_val_dual * scale, p.max_power_w, iters)
-            }
-            (Form::Feasibility, Status::Optimal | Status::Inaccurate) => {
-                LinkOutcome::new(status, trace, f64::NAN, p.max_power_w, iters)
-            }
-            _ => LinkOutcome::new(status, f64::NAN, f64::NAN, p.max_power_w, iters),
+        // Multipliers of the beampattern rows and the SINR row, in the
+        // units of the unscaled dual (module docs of `certify`).
+        let mut duals: Vec<f64> = (0..p.directions).map(|k| sol.z.get(k).copied().unwrap_or(0.0) / norms[k]).collect();
+        if has_link {
+            duals.push(sol.z.get(p.directions).copied().unwrap_or(0.0) / gn2);
         }
+        Raw { status, iterations: iters, rc, rs: has_link.then_some(rs), duals }
     }
 }
 

@@ -18,6 +18,7 @@
 //! directly. docs/isac.md has the derivations.
 
 pub mod batch;
+pub mod certify;
 pub mod full;
 pub mod linalg;
 pub mod reduced;
@@ -203,7 +204,7 @@ pub fn check_beam(p: &LinkProblem, b: &Beam, rel_tol: f64) -> BeamCheck {
         gw.norm_sqr() / (quad(g, &b.rs, l).max(0.0) + p.noise_w)
     });
     let tr = rs_tr.abs().max(power * 1e-3).max(f64::MIN_POSITIVE);
-    let rs_psd = hermitian_eigenvalues(&b.rs, l).first().is_none_or(|&e| e >= -1e-9 * tr);
+    let rs_psd = min_eigenvalue_bound(p, &b.rs).is_none_or(|e| e >= -1e-9 * tr);
     let bp_ok = p.directions == 0 || min_bp >= p.beampattern_threshold_w * (1.0 - rel_tol);
     let sinr_ok = sinr.is_none_or(|s| s >= p.sinr_threshold * (1.0 - rel_tol));
     let power_ok = power <= p.max_power_w * (1.0 + rel_tol);
@@ -214,6 +215,78 @@ pub fn check_beam(p: &LinkProblem, b: &Beam, rel_tol: f64) -> BeamCheck {
         rs_psd,
         ok: bp_ok && sinr_ok && power_ok && rs_psd,
     }
+}
+
+/// A lower bound on the smallest eigenvalue of the Hermitian `rs`
+/// (`None` for an empty matrix). Every form returns designs in
+/// `span{a_1..a_K, g}` (dimension `r <= K + 1`), so with `U` an orthonormal
+/// basis of the span, `S = U^H Rs U` and `E = Rs - U S U^H`, Weyl's
+/// inequality gives `lambda_min(Rs) >= min(lambda_min(S), 0) - |E|_F`: an
+/// `r x r` eigenproblem and an `O(L^2 r)` residual instead of an `L x L`
+/// eigendecomposition (6.8 ms at L = 128). A design outside the span has a
+/// large residual and is checked in full.
+pub fn min_eigenvalue_bound(p: &LinkProblem, rs: &[C]) -> Option<f64> {
+    let l = p.antennas;
+    if l == 0 {
+        return None;
+    }
+    let mut vs: Vec<&[C]> = (0..p.directions).map(|k| &p.steering[k * l..(k + 1) * l]).collect();
+    if let Some(g) = p.channel {
+        vs.push(g);
+    }
+    let (u, r) = span_basis(&vs, l);
+    if r < l {
+        let sm = certify::project_matrix(&u, r, rs, l);
+        let mut e2 = 0.0;
+        let mut ur = vec![C::new(0.0, 0.0); r];
+        for i in 0..l {
+            for (b, x) in ur.iter_mut().enumerate() {
+                *x = (0..r).map(|a| u[i * r + a] * sm[a * r + b]).sum();
+            }
+            for j in 0..l {
+                let v: C = (0..r).map(|b| ur[b] * u[j * r + b].conj()).sum();
+                e2 += (rs[i * l + j] - v).norm_sqr();
+            }
+        }
+        let scale: f64 = rs.iter().map(|x| x.norm_sqr()).sum::<f64>().sqrt();
+        let e = e2.sqrt();
+        if e <= 1e-9 * scale.max(f64::MIN_POSITIVE) {
+            let lo = hermitian_eigenvalues(&sm, r).first().copied().unwrap_or(0.0).min(0.0);
+            return Some(lo - e);
+        }
+    }
+    hermitian_eigenvalues(rs, l).first().copied()
+}
+
+/// An orthonormal basis (`L x r`, row-major) of the span of `vs`, by
+/// modified Gram-Schmidt (twice) with a relative rank tolerance.
+pub fn span_basis(vs: &[&[C]], l: usize) -> (Vec<C>, usize) {
+    let mut cols: Vec<Vec<C>> = Vec::new();
+    let scale = vs.iter().map(|v| v.iter().map(|x| x.norm_sqr()).sum::<f64>().sqrt()).fold(0.0, f64::max);
+    for v in vs {
+        let mut w: Vec<C> = v.to_vec();
+        for _ in 0..2 {
+            for c in &cols {
+                let d: C = c.iter().zip(&w).map(|(a, b)| a.conj() * b).sum();
+                for (wi, ci) in w.iter_mut().zip(c) {
+                    *wi -= ci * d;
+                }
+            }
+        }
+        let n = w.iter().map(|x| x.norm_sqr()).sum::<f64>().sqrt();
+        let vn = v.iter().map(|x| x.norm_sqr()).sum::<f64>().sqrt();
+        if n > 1e-10 * vn.max(1e-300) && n > 1e-14 * scale {
+            cols.push(w.iter().map(|x| x / n).collect());
+        }
+    }
+    let r = cols.len();
+    let mut u = vec![C::new(0.0, 0.0); l * r];
+    for (c, col) in cols.iter().enumerate() {
+        for i in 0..l {
+            u[i * r + c] = col[i];
+        }
+    }
+    (u, r)
 }
 
 /// `lambda_max(Rc) / tr(Rc)`: 1 when the relaxed solution is already rank one.

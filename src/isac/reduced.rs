@@ -49,6 +49,8 @@ pub struct Reduced {
     /// Pivoted Cholesky factor of G (m x r, rows in pivot order).
     lg: [C; MM],
     piv: [usize; MAX_M],
+    /// Problem vector of each kept constraint (parallel ones are merged).
+    map: [usize; MAX_M],
     /// beta_j in the orthonormal basis of the span: `beta[j * r + c]`.
     beta: [C; MM],
     /// S = I_r - sum_j y_j beta_j beta_j^H, then its Cholesky factor.
@@ -101,6 +103,7 @@ impl Reduced {
             g: [z; MM],
             lg: [z; MM],
             piv: [0; MAX_M],
+            map: [0; MAX_M],
             beta: [z; MM],
             s: [z; MM],
             sinv: [z; MM],
@@ -261,7 +264,10 @@ impl Reduced {
         let mut best_lower: f64 = 0.0;
         let mut best_y = self.y;
         let mut best_t = t;
-        loop {
+        // When Newton breaks down (a degenerate optimum: more active
+        // constraints than the span can separate, so S -> 0), the best
+        // certified pair found so far is still returned, labelled by its gap.
+        'path: loop {
             // Centering by damped Newton.
             for _ in 0..80 {
                 if iters >= self.max_iterations {
@@ -287,14 +293,14 @@ impl Reduced {
                     }
                 }
                 if !solve_spd(&mut hess, &mut step, m) {
-                    return (Status::NumericalTrouble, f64::NAN, f64::NAN, iters);
+                    break 'path;
                 }
                 for i in 0..m {
                     step[i] *= self.y[i];
                 }
                 let dec: f64 = (0..m).map(|i| self.grad[i] * step[i]).sum();
                 if dec.is_nan() {
-                    return (Status::NumericalTrouble, f64::NAN, f64::NAN, iters);
+                    break 'path;
                 }
                 if dec < 1e-10 {
                     break;
@@ -327,7 +333,7 @@ impl Reduced {
                 }
             }
             if !self.factor_s(false) {
-                return (Status::NumericalTrouble, f64::NAN, f64::NAN, iters);
+                break 'path;
             }
             self.compute_h();
             let upper = self.primal(t);
@@ -347,6 +353,9 @@ impl Reduced {
                 break;
             }
             t *= 30.0;
+        }
+        if !best_upper.is_finite() {
+            return (Status::NumericalTrouble, f64::NAN, f64::NAN, iters);
         }
         // Restore the point of the best upper bound (for the beam).
         self.y = best_y;
@@ -463,8 +472,13 @@ impl Reduced {
             return LinkOutcome::new(Status::NumericalTrouble, f64::NAN, f64::NAN, p.max_power_w, 0);
         }
         let l = p.antennas;
-        // Normalise b_j to unit norm; c_j follows.
+        // Normalise b_j to unit norm; c_j follows. Parallel vectors (the
+        // same direction twice, any direction when L = 1, g along a
+        // sensing direction) are one constraint with the larger
+        // requirement: merging them is exact and keeps the dual's Newton
+        // systems non-singular.
         let mut scale: f64 = 0.0;
+        let mut kept = 0;
         for j in 0..m {
             let b = Self::vector(p, j);
             let n2: f64 = b.iter().take(l).map(|x| x.norm_sqr()).sum();
@@ -473,13 +487,34 @@ impl Reduced {
                 self.scale = 0.0;
                 return LinkOutcome::new(Status::Infeasible, f64::INFINITY, f64::INFINITY, p.max_power_w, 0);
             }
-            self.norm[j] = n2.sqrt();
-            self.c[j] = c / n2;
-            scale = scale.max(self.c[j]);
+            let n = n2.sqrt();
+            let cj = c / n2;
+            let twin = (0..kept).find(|&k| {
+                let bk = Self::vector(p, self.map[k]);
+                let s: C = bk.iter().zip(b).take(l).map(|(x, y)| x.conj() * y).sum();
+                s.norm() >= (1.0 - 1e-12) * self.norm[k] * n
+            });
+            match twin {
+                Some(k) => self.c[k] = self.c[k].max(cj),
+                None => {
+                    self.map[kept] = j;
+                    self.norm[kept] = n;
+                    self.c[kept] = cj;
+                    kept += 1;
+                }
+            }
+            scale = scale.max(cj);
         }
+        let m = kept;
+        self.m = m;
         if scale <= 0.0 {
             self.scale = 0.0;
             return LinkOutcome::new(Status::Optimal, 0.0, 0.0, p.max_power_w, 0);
+        }
+        if !scale.is_finite() {
+            // A requirement beyond floating point: no power can meet it.
+            self.scale = 0.0;
+            return LinkOutcome::new(Status::Infeasible, f64::INFINITY, f64::INFINITY, p.max_power_w, 0);
         }
         // Measure power in units of the largest single-constraint cost.
         for j in 0..m {
@@ -487,9 +522,9 @@ impl Reduced {
         }
         self.scale = scale;
         for i in 0..m {
-            let bi = Self::vector(p, i);
+            let bi = Self::vector(p, self.map[i]);
             for j in 0..m {
-                let bj = Self::vector(p, j);
+                let bj = Self::vector(p, self.map[j]);
                 let s: C = bi.iter().zip(bj).take(l).map(|(x, y)| x.conj() * y).sum();
                 self.g[i * m + j] = s / (self.norm[i] * self.norm[j]);
             }
@@ -532,7 +567,7 @@ impl Reduced {
         let mut u = vec![C::new(0.0, 0.0); l * r];
         for i in 0..r {
             let j = self.piv[i];
-            let b = Self::vector(p, j);
+            let b = Self::vector(p, self.map[j]);
             let nb = self.norm[j];
             for c in 0..r {
                 // (L1^{-H})[i][c] = conj(L1^{-1}[c][i])
