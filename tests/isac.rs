@@ -2,6 +2,8 @@
 //! feasibility is `p_min <= p_max`, and recovered rank-one beams meet the
 //! unrelaxed P2; plus hand-checkable cases and the `dlrc isac` command.
 #![allow(clippy::disallowed_methods)]
+// The Clarabel forms are compared here: built with the `sdp` feature only.
+#![cfg(feature = "sdp")]
 
 mod common;
 

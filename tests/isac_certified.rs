@@ -3,6 +3,8 @@
 //! and a cap between the two is `inaccurate`, never a wrong label. The
 //! reduced form is the reference.
 #![allow(clippy::disallowed_methods)]
+// The Clarabel forms are compared here: built with the `sdp` feature only.
+#![cfg(feature = "sdp")]
 
 use dlrc::isac::full::{Form, FullSdr};
 use dlrc::isac::reduced::Reduced;

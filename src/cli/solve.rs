@@ -394,7 +394,13 @@ pub fn isac(path: &Path, method: &str, out: Option<&Path>) -> i32 {
     if bad {
         return EXIT_INVALID;
     }
-    let mut lower = dlrc::isac::batch::solver(method);
+    let mut lower = match dlrc::isac::batch::solver(method) {
+        Ok(l) => l,
+        Err(e) => {
+            errln!("error: {e}");
+            return EXIT_CANNOT_RUN;
+        }
+    };
     let mut results = Vec::new();
     for inst in parsed.into_iter().flatten() {
         let t = Instant::now();

@@ -1,6 +1,7 @@
 //! The JSON interface of `dlrc isac`: link instances in, results out.
 //! Parsing validates every field and names the instance and field at fault.
 
+#[cfg(feature = "sdp")]
 use super::full::{Form, FullSdr};
 use super::reduced::Reduced;
 use super::{LinkProblem, LowerLayer, Status, check_beam, steering_matrix};
@@ -179,16 +180,24 @@ pub fn fits(inst: &LinkInstance, method: &str) -> Result<(), String> {
     Ok(())
 }
 
-/// The lower layers `dlrc isac` can use.
-pub fn solver(method: &str) -> Box<dyn LowerLayer> {
+/// The lower layers `dlrc isac` can use (`span` and `full` need the `sdp`
+/// feature).
+pub fn solver(method: &str) -> Result<Box<dyn LowerLayer>, String> {
     match method {
-        "full" => Box::new(FullSdr::new(Form::MinPower, 1e-6, 200)),
+        "reduced" => Ok(Box::new(Reduced::default())),
+        #[cfg(feature = "sdp")]
+        "full" => Ok(Box::new(FullSdr::new(Form::MinPower, 1e-6, 200))),
+        #[cfg(feature = "sdp")]
         "span" => {
             let mut f = FullSdr::new(Form::MinPower, 1e-6, 200);
             f.span = true;
-            Box::new(f)
+            Ok(Box::new(f))
         }
-        _ => Box::new(Reduced::default()),
+        #[cfg(not(feature = "sdp"))]
+        "full" | "span" => {
+            Err(format!("the `{method}` form needs the `sdp` feature (Clarabel); this build has only `reduced`"))
+        }
+        other => Err(format!("unknown lower-layer form `{other}`")),
     }
 }
 

@@ -19,6 +19,7 @@
 
 pub mod batch;
 pub mod certify;
+#[cfg(feature = "sdp")]
 pub mod full;
 pub mod linalg;
 pub mod reduced;

@@ -1219,6 +1219,17 @@ impl Cx<'_> {
             None => Some(LowerLayer { form: "reduced".into(), tolerance: 1e-8, max_iterations: 200 }),
             Some(s) => self.section_of(&s, "solver.lower".into()).and_then(|mut lf| {
                 let form = self.sym(&mut lf, "form", methods::LOWER_FORMS, "reduced");
+                if !cfg!(feature = "sdp") && form.as_deref().is_some_and(|f| f != "reduced") {
+                    self.err(
+                        Diagnostic::new(
+                            Code::UnknownMethod,
+                            lf.span,
+                            "the `span` and `full` forms need the `sdp` feature, which this build lacks",
+                            "not in this build",
+                        )
+                        .with_help("rebuild with default features (Clarabel and OpenBLAS), or use `form reduced`"),
+                    );
+                }
                 let tol = self.qty(&mut lf, "tolerance", Dim::NONE, Bound::Positive, Some(1e-8), None);
                 let it = self.count(&mut lf, "max_iterations", Some(200), 1, 100_000);
                 self.finish(lf);

@@ -8,6 +8,7 @@ pub mod offline;
 pub mod pso;
 
 use crate::ir::ScenarioIr;
+#[cfg(feature = "sdp")]
 use crate::isac::full::{Form, FullSdr};
 use crate::isac::reduced::Reduced;
 use crate::isac::{LinkOutcome, LowerLayer};
@@ -92,11 +93,15 @@ pub fn method(ir: &ScenarioIr, name: &str) -> Result<Box<dyn Method>, SolveError
     }
 }
 
-/// The lower layer the scenario asks for.
+/// The lower layer the scenario asks for. The compiler refuses `span` and
+/// `full` in a build without the `sdp` feature, so the fallback to the
+/// exact reduced form only serves IR written by hand.
 pub fn lower_layer(ir: &ScenarioIr) -> Box<dyn LowerLayer> {
     let l = &ir.solver.lower;
     match l.form.as_str() {
+        #[cfg(feature = "sdp")]
         "full" => Box::new(FullSdr::from_tolerance(Form::MinPower, l.tolerance, l.max_iterations)),
+        #[cfg(feature = "sdp")]
         "span" => {
             let mut f = FullSdr::from_tolerance(Form::MinPower, l.tolerance, l.max_iterations);
             f.span = true;
