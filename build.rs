@@ -44,11 +44,7 @@ fn main() {
     ] {
         dirs.push(PathBuf::from(d));
     }
-    let names: &[&str] = if os == "macos" {
-        &["libopenblas.dylib"]
-    } else {
-        &["libopenblas.so"]
-    };
+    let names: &[&str] = if os == "macos" { &["libopenblas.dylib"] } else { &["libopenblas.so"] };
     let found = dirs.iter().find(|d| names.iter().any(|n| Path::new(d).join(n).exists()));
     match found {
         Some(d) => println!("cargo:rustc-link-search=native={}", d.display()),
