@@ -23,6 +23,11 @@ fn every_bad_input_has_its_expected_diagnostic() {
     settings.set_prepend_module_to_snapshot(false);
     settings.set_omit_expression(true);
     for case in cases {
+        // Cases about the Clarabel forms hold only with the `sdp` feature.
+        let text = std::fs::read_to_string(dir.join(&case)).unwrap_or_default();
+        if text.starts_with("// needs: sdp") && !cfg!(feature = "sdp") {
+            continue;
+        }
         let (rendered, n) = render_case(&dir, &case);
         assert!(n > 0, "{case}: no diagnostic at all");
         let name = case.trim_end_matches(".dlr").to_string();

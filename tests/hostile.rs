@@ -274,3 +274,47 @@ fn pathological_sources_finish_and_diagnostics_are_capped() {
     assert!(err.matches("error[").count() <= dlrc::limits::MAX_SHOWN_DIAGNOSTICS + 1);
     let _ = std::fs::remove_dir_all(&d);
 }
+
+#[test]
+fn the_full_form_refuses_sizes_it_cannot_take_before_allocating() {
+    if !cfg!(feature = "sdp") {
+        return;
+    }
+    let d = scratch("bigl");
+    let l = 128;
+    let row = format!("[{}]", vec!["1e-6"; l].join(","));
+    let zero = format!("[{}]", vec!["0"; l].join(","));
+    let h_re = format!("[{}]", vec![row.as_str(); l].join(","));
+    let h_im = format!("[{}]", vec![zero.as_str(); l].join(","));
+    let f = format!("[{}]", vec!["0.0884"; l].join(","));
+    let json = format!(
+        r#"[{{"L": {l}, "angles_deg": [0], "p_max_w": 0.1, "sigma2_w": 1e-12, "gamma_th_lin": 6.3, "Gamma_w": 0.4,
+             "H": {{"re": {h_re}, "im": {h_im}}}, "f": {{"re": {f}, "im": {zero}}}}}]"#
+    );
+    let file = d.join("big.json");
+    std::fs::write(&file, json).unwrap();
+    let (code, _, err) = dlrc(&["isac", file.to_str().unwrap(), "--method", "full"]);
+    assert_eq!(code, 1, "{err}");
+    assert!(err.contains("at most 64 antennas") && err.contains("--method span"), "{err}");
+    let (code, out, err) = dlrc(&["isac", file.to_str().unwrap(), "--method", "span"]);
+    assert_eq!(code, 0, "{err}");
+    assert!(out.contains("\"beam_ok\": true"), "{out}");
+    let _ = std::fs::remove_dir_all(&d);
+}
+
+#[test]
+fn help_describes_every_argument() {
+    for cmd in ["solve", "check", "compile", "verify", "isac"] {
+        let (code, out, _) = dlrc(&[cmd, "--help"]);
+        assert_eq!(code, 0);
+        assert!(out.contains("Exit codes (every command):"), "{cmd}: {out}");
+        let described = ["The scenario (`.dlr`)", "The schedule (", "The link instances"];
+        assert!(described.iter().any(|d| out.contains(d)), "{cmd}: the input argument is undescribed\n{out}");
+        if cmd != "isac" {
+            assert!(
+                out.contains("Override a scenario value") || cmd == "verify" && out.contains("--scenario"),
+                "{cmd}"
+            );
+        }
+    }
+}

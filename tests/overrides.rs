@@ -63,3 +63,14 @@ fn a_bad_override_says_why() {
     let e = compile(&["devices.count.within=200 m seed 3"]).unwrap_err();
     assert!(e.contains("give just its value"), "{e}");
 }
+
+#[test]
+fn seeds_are_exact_integers() {
+    let a = compile(&["seed=9007199254740993"]).unwrap();
+    let b = compile(&["seed=9007199254740992"]).unwrap();
+    assert_eq!(a.seed, 9_007_199_254_740_993);
+    assert_ne!(a.seed, b.seed);
+    let max = compile(&["seed=18446744073709551615"]).unwrap();
+    assert_eq!(max.seed, u64::MAX);
+    assert!(compile(&["seed=18446744073709551616"]).is_err());
+}

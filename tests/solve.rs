@@ -212,3 +212,31 @@ fn cli_solve_writes_every_file_and_verify_accepts_it() {
     }
     let _ = std::fs::remove_dir_all(&out);
 }
+
+#[test]
+fn planners_keep_the_area_and_the_safe_distance_along_every_slot() {
+    // Every shipped scenario, the heuristics that keep no link as well as the
+    // connected one, and a link threshold no link can meet (35 dB), where
+    // Greedy-online's link repair used to undo its separation turns.
+    use dlrc::verify::Kind;
+    let mut runs = Vec::new();
+    for f in ["scenarios/paper/table3.dlr", "scenarios/paper/fig3-devices.dlr", "scenarios/paper/fig4-sinr.dlr"] {
+        for ir in compile(f) {
+            runs.push((f.to_string(), ir));
+        }
+    }
+    let loader = DirLoader { root: manifest_dir().to_path_buf() };
+    let hard =
+        dlrc::compile("scenarios/paper/table3.dlr", &loader, &[dlrc::Override::parse("isac.sinr=>= 35 dB").unwrap()]);
+    for ir in hard.instances {
+        runs.push(("table3 at 35 dB".into(), ir));
+    }
+    for (f, ir) in runs {
+        for m in ["greedy-offline", "greedy-online"] {
+            let o = dlrc::solve::solve(&ir, m).unwrap();
+            let bad: Vec<_> =
+                o.report.violations.iter().filter(|v| matches!(v.kind, Kind::Area | Kind::SafeDistance)).collect();
+            assert!(bad.is_empty(), "{f} [{}] {m}: {bad:#?}", ir.instance);
+        }
+    }
+}

@@ -117,6 +117,7 @@ enum Command {
         file: PathBuf,
         #[arg(long, value_enum, default_value = "reduced")]
         method: IsacMethod,
+        /// Write the results here instead of standard output.
         #[arg(long)]
         out: Option<PathBuf>,
     },
