@@ -2,6 +2,8 @@
 //! rendered diagnostics compared with `tests/diagnostics/NAME.snap` beside
 //! it. Update the expectations with `INSTA_UPDATE=always cargo test`.
 
+#![allow(clippy::disallowed_methods)]
+
 mod common;
 
 use common::{DirLoader, dlr_files, manifest_dir};
