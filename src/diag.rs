@@ -97,6 +97,8 @@ pub enum Code {
     OutsideArea,
     /// A sweep over a value nobody uses.
     UnusedSweep,
+    /// A method this build cannot run (a Cargo feature, or reserved).
+    MethodNotBuilt,
     /// A setting that has no effect.
     NoEffect,
 }
@@ -134,6 +136,7 @@ impl Code {
             OutsideArea => "E0406",
             UnusedSweep => "W0003",
             NoEffect => "W0004",
+            MethodNotBuilt => "W0005",
         }
     }
     pub fn severity(self) -> Severity {

@@ -241,10 +241,34 @@ impl OptionValue {
     }
 }
 
+/// The form of the lower layer (docs/isac.md).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum LowerForm {
+    /// The exact reduced dual (no system library).
+    Reduced,
+    /// The SDR restricted to the span, on Clarabel (feature `sdp`).
+    Span,
+    /// The full `L x L` SDR on Clarabel (feature `sdp`).
+    Full,
+}
+
+impl LowerForm {
+    pub fn name(self) -> &'static str {
+        match self {
+            LowerForm::Reduced => "reduced",
+            LowerForm::Span => "span",
+            LowerForm::Full => "full",
+        }
+    }
+    pub fn from_name(s: &str) -> Option<LowerForm> {
+        [LowerForm::Reduced, LowerForm::Span, LowerForm::Full].into_iter().find(|f| f.name() == s)
+    }
+}
+
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct LowerLayer {
-    /// `reduced` (the exact small form) or `full` (the L x L SDR).
-    pub form: String,
+    pub form: LowerForm,
     pub tolerance: f64,
     pub max_iterations: u32,
 }

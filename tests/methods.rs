@@ -111,3 +111,41 @@ fn results_do_not_depend_on_the_number_of_threads() {
         assert_eq!(run(1, m), run(2, m), "{m}");
     }
 }
+
+#[test]
+fn searches_return_their_history_and_the_report_plots_it() {
+    let ir = small(compile("scenarios/quickstart.dlr")[0].clone());
+    for (m, steps) in [("pso", 12), ("ga", 12)] {
+        let o = dlrc::solve::solve(&ir, m).unwrap();
+        assert_eq!(o.method.status, dlrc::solve::RunStatus::IterationLimit);
+        let h = &o.method.history[0];
+        assert_eq!(h.points.len(), steps + 1, "{m}: initial population plus one point per step");
+        assert!(h.points.windows(2).all(|w| w[1][1] <= w[0][1]), "{m}: best-so-far never rises");
+        let svg = dlrc::report::convergence_svg("t", &o.method).expect("a plot");
+        assert!(svg.contains("<svg") && svg.contains(&h.name), "{m}");
+        let md = dlrc::report::markdown(&o.schedule, &o.report, &o.method);
+        assert!(md.contains("convergence.svg") && md.contains("iteration budget"), "{m}");
+    }
+    let o = dlrc::solve::solve(&ir, "greedy-offline").unwrap();
+    assert!(dlrc::report::convergence_svg("t", &o.method).is_none());
+}
+
+#[test]
+fn the_registry_builds_what_it_lists_and_explains_the_rest() {
+    use dlrc::solve::registry::{METHODS, method};
+    let ir = &compile("scenarios/quickstart.dlr")[0];
+    for spec in METHODS {
+        match dlrc::solve::method(ir, spec.name) {
+            Ok(m) => {
+                assert!(spec.available());
+                assert_eq!(m.name(), spec.name);
+                assert_eq!(m.connected(), spec.connected);
+            }
+            Err(e) => {
+                assert!(!spec.available());
+                assert!(e.to_string().contains(spec.name), "{e}");
+            }
+        }
+    }
+    assert_eq!(method("drl-sdr").map(|s| s.name), Some("mappo"));
+}

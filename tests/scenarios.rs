@@ -18,7 +18,10 @@ fn shipped_scenarios_compile_to_their_golden_ir() {
         let path = format!("scenarios/{f}");
         let out = dlrc::compile(&path, &loader, &[]);
         let rendered = dlrc::diag::render(&out.db, &out.diagnostics, false);
-        assert!(out.diagnostics.is_empty(), "{path}:\n{rendered}");
+        // The paper scenarios list the paper's whole comparison; the
+        // methods this build lacks are the only warning allowed (W0005).
+        let others = out.diagnostics.iter().filter(|d| d.code != dlrc::diag::Code::MethodNotBuilt).count();
+        assert_eq!(others, 0, "{path}:\n{rendered}");
         assert!(!out.instances.is_empty());
         let ron = ron::ser::to_string_pretty(&out.instances, ron::ser::PrettyConfig::new().indentor("  ".to_string()))
             .expect("serialise");

@@ -152,8 +152,9 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
 /// a full disk leaves only a temporary, which the next run removes). When
 /// `dir` already holds other entries too (say, per-method directories of
 /// an earlier comparison), they are kept and the new files are renamed in
-/// one by one.
-pub fn write_dir_atomic(dir: &Path, files: &[(&str, &[u8])]) -> std::io::Result<()> {
+/// one by one. `owned` names the files an earlier write of this kind may
+/// have left (replaced with the directory even when this write lacks them).
+pub fn write_dir_atomic(dir: &Path, files: &[(&str, &[u8])], owned: &[&str]) -> std::io::Result<()> {
     let parent = dir.parent().filter(|d| !d.as_os_str().is_empty()).unwrap_or(Path::new("."));
     std::fs::create_dir_all(parent)?;
     let name = dir.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_else(|| "out".into());
@@ -179,7 +180,7 @@ pub fn write_dir_atomic(dir: &Path, files: &[(&str, &[u8])]) -> std::io::Result<
         if !dir.exists() {
             return std::fs::rename(&stage, dir);
         }
-        let ours = |n: &str| files.iter().any(|(f, _)| *f == n);
+        let ours = |n: &str| files.iter().any(|(f, _)| *f == n) || owned.contains(&n);
         let only_ours = std::fs::read_dir(dir)?.flatten().all(|e| ours(&e.file_name().to_string_lossy()));
         if only_ours {
             let old = temp_name(parent, &name, "old");

@@ -61,10 +61,17 @@ fn method_list(ir: &ScenarioIr, args: &SolveArgs, first: bool) -> Result<Vec<&'s
     let names: Vec<String> = if let Some(m) = &args.method {
         vec![m.clone()]
     } else if args.compare {
-        let (ok, later): (Vec<String>, Vec<String>) =
-            ir.solver.compare.iter().cloned().partition(|m| dlrc::solve::AVAILABLE.contains(&m.as_str()));
-        if !later.is_empty() && first {
-            errln!("note: skipping {} (not available in this build yet)", later.join(", "));
+        let (ok, later): (Vec<String>, Vec<String>) = ir
+            .solver
+            .compare
+            .iter()
+            .cloned()
+            .partition(|m| dlrc::solve::registry::method(m).is_some_and(|s| s.available()));
+        if first {
+            for m in &later {
+                let why = dlrc::solve::registry::method(m).and_then(|s| s.unavailable_reason()).unwrap_or_default();
+                errln!("note: skipping {m}: {why}");
+            }
         }
         ok
     } else if !args.methods.is_empty() {
@@ -276,21 +283,27 @@ fn result_line(label: &str, method: &str, o: &Outcome, secs: f64, dir: &Path) ->
     )
 }
 
-/// An instance's four files, as one directory written atomically.
+/// An instance's files, as one directory written atomically: the schedule
+/// (JSON and CSV), the report, the trajectory plot, and the convergence
+/// plot when the method recorded curves (PSO, GA).
 fn write_outputs(dir: &Path, o: &Outcome) -> std::io::Result<()> {
     let json = o.schedule.to_json();
     let csv = o.schedule.to_csv();
-    let md = dlrc::report::markdown(&o.schedule, &o.report);
+    let md = dlrc::report::markdown(&o.schedule, &o.report, &o.method);
     let svg = dlrc::report::trajectory_svg(&o.schedule);
-    write_dir_atomic(
-        dir,
-        &[
-            ("schedule.json", json.as_bytes()),
-            ("schedule.csv", csv.as_bytes()),
-            ("report.md", md.as_bytes()),
-            ("trajectory.svg", svg.as_bytes()),
-        ],
-    )
+    let title = format!("{}: {}", o.schedule.scenario, o.schedule.method);
+    let conv = dlrc::report::convergence_svg(&title, &o.method);
+    let mut files: Vec<(&str, &[u8])> = vec![
+        ("schedule.json", json.as_bytes()),
+        ("schedule.csv", csv.as_bytes()),
+        ("report.md", md.as_bytes()),
+        ("trajectory.svg", svg.as_bytes()),
+    ];
+    if let Some(c) = &conv {
+        files.push(("convergence.svg", c.as_bytes()));
+    }
+    let owned = ["schedule.json", "schedule.csv", "report.md", "trajectory.svg", "convergence.svg"];
+    write_dir_atomic(dir, &files, &owned)
 }
 
 pub fn verify(path: &Path, scenario: Option<&Path>, set: &[String]) -> i32 {

@@ -81,9 +81,15 @@ struct SenseCache {
     r: usize,
 }
 
+/// The default relative gap of the reduced solve (`solver.lower.tolerance`).
+pub const DEFAULT_TOLERANCE: f64 = 1e-8;
+/// The default Newton-step budget (`solver.lower.max_iterations`).
+pub const DEFAULT_MAX_ITERATIONS: u32 = 200;
+
 impl Default for Reduced {
+    /// The scenario defaults of `solver.lower` (one default per option).
     fn default() -> Self {
-        Reduced::new(1e-8, 300)
+        Reduced::new(DEFAULT_TOLERANCE, DEFAULT_MAX_ITERATIONS)
     }
 }
 

@@ -3,6 +3,7 @@
 //! with an embedded font, so no system font library is needed.
 
 use crate::schedule::Schedule;
+use crate::solve::{MethodReport, RunStatus, Series};
 use crate::verify::Report;
 use plotters::prelude::*;
 use std::fmt::Write as _;
@@ -131,8 +132,9 @@ fn kj(x: f64) -> String {
     format!("{:.2} kJ", x / 1e3)
 }
 
-/// The markdown report of one solved instance.
-pub fn markdown(s: &Schedule, r: &Report) -> String {
+/// The markdown report of one solved instance; `m` is the method's own
+/// report (status, histories, bounds).
+pub fn markdown(s: &Schedule, r: &Report, m: &MethodReport) -> String {
     let inst = &s.instance;
     let sm = &s.summary;
     let mut o = String::new();
@@ -216,8 +218,92 @@ pub fn markdown(s: &Schedule, r: &Report) -> String {
         }
         let _ = writeln!(o);
     }
+    let _ = writeln!(o, "## Method\n");
+    let status = match &m.status {
+        RunStatus::Finished => "ran to its end".to_string(),
+        RunStatus::IterationLimit => "ended by its iteration budget".to_string(),
+        RunStatus::TimeLimit => "ended by its time limit".to_string(),
+        RunStatus::GaveUp(why) => format!("gave up: {why}"),
+    };
+    let _ = writeln!(o, "The method {status}.");
+    for b in &m.bounds {
+        let _ = writeln!(o, "- {}: {} {}", b.name, b.value, b.unit);
+    }
+    for n in &m.notes {
+        let _ = writeln!(o, "- {n}");
+    }
+    for h in &m.history {
+        if let (Some(first), Some(last)) = (h.points.first(), h.points.last()) {
+            let _ = writeln!(
+                o,
+                "- {}: from {:.1} to {:.1} over {} {}s",
+                h.name,
+                first[1],
+                last[1],
+                h.points.len().saturating_sub(1),
+                h.x_label
+            );
+        }
+    }
+    let _ = writeln!(o);
+    if !m.history.is_empty() {
+        let _ = writeln!(o, "![convergence](convergence.svg)\n");
+    }
     let _ = writeln!(o, "![trajectories](trajectory.svg)");
     o
+}
+
+/// The method's recorded curves (e.g. PSO's and GA's best fitness per
+/// iteration), one panel; `None` when it recorded none.
+pub fn convergence_svg(title: &str, m: &MethodReport) -> Option<String> {
+    let series: Vec<&Series> = m.history.iter().filter(|h| h.points.len() > 1).collect();
+    if series.is_empty() {
+        return None;
+    }
+    register_font();
+    let xmax = series.iter().flat_map(|h| h.points.iter().map(|p| p[0])).fold(1.0, f64::max);
+    let ys = || series.iter().flat_map(|h| h.points.iter().map(|p| p[1])).filter(|y| y.is_finite());
+    let (ymin, ymax) = (ys().fold(f64::INFINITY, f64::min), ys().fold(f64::NEG_INFINITY, f64::max));
+    if !(ymin.is_finite() && ymax.is_finite()) {
+        return None;
+    }
+    let pad = ((ymax - ymin) * 0.08).max(ymax.abs() * 1e-6).max(1e-9);
+    let mut out = String::new();
+    {
+        let root = SVGBackend::with_string(&mut out, (900, 480)).into_drawing_area();
+        let _ = (|| -> Result<(), Box<dyn std::error::Error + '_>> {
+            root.fill(&WHITE)?;
+            let mut chart = ChartBuilder::on(&root)
+                .caption(title, ("sans-serif", 22))
+                .margin(16)
+                .x_label_area_size(50)
+                .y_label_area_size(90)
+                .build_cartesian_2d(0.0..xmax, (ymin - pad)..(ymax + pad))?;
+            chart
+                .configure_mesh()
+                .x_desc(series[0].x_label.as_str())
+                .y_desc(series[0].y_label.as_str())
+                .label_style(("sans-serif", 15))
+                .draw()?;
+            for (k, h) in series.iter().enumerate() {
+                let c = uav_color(k);
+                chart
+                    .draw_series(LineSeries::new(h.points.iter().map(|p| (p[0], p[1])), c.stroke_width(2)))?
+                    .label(h.name.as_str())
+                    .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], c.stroke_width(2)));
+            }
+            chart
+                .configure_series_labels()
+                .border_style(BLACK)
+                .background_style(WHITE.mix(0.85))
+                .label_font(("sans-serif", 15))
+                .position(SeriesLabelPosition::UpperRight)
+                .draw()?;
+            root.present()?;
+            Ok(())
+        })();
+    }
+    Some(out)
 }
 
 /// One line of a comparison: a method on an instance.

@@ -131,7 +131,7 @@ impl Cx<'_> {
             );
         }
         let max_full = crate::limits::MAX_FULL_SDR_ANTENNAS;
-        if solver.lower.form == "full" && fleet.antennas as usize > max_full {
+        if solver.lower.form == LowerForm::Full && fleet.antennas as usize > max_full {
             self.err(
                 Diagnostic::new(
                     Code::OutOfRange,
@@ -1216,7 +1216,11 @@ impl Cx<'_> {
             }),
         };
         let lower = match f.get("lower") {
-            None => Some(LowerLayer { form: "reduced".into(), tolerance: 1e-8, max_iterations: 200 }),
+            None => Some(LowerLayer {
+                form: LowerForm::Reduced,
+                tolerance: crate::isac::reduced::DEFAULT_TOLERANCE,
+                max_iterations: crate::isac::reduced::DEFAULT_MAX_ITERATIONS,
+            }),
             Some(s) => self.section_of(&s, "solver.lower".into()).and_then(|mut lf| {
                 let form = self.sym(&mut lf, "form", methods::LOWER_FORMS, "reduced");
                 if !cfg!(feature = "sdp") && form.as_deref().is_some_and(|f| f != "reduced") {
@@ -1230,9 +1234,23 @@ impl Cx<'_> {
                         .with_help("rebuild with default features (Clarabel and OpenBLAS), or use `form reduced`"),
                     );
                 }
-                let tol = self.qty(&mut lf, "tolerance", Dim::NONE, Bound::Positive, Some(1e-8), None);
-                let it = self.count(&mut lf, "max_iterations", Some(200), 1, 100_000);
+                let tol = self.qty(
+                    &mut lf,
+                    "tolerance",
+                    Dim::NONE,
+                    Bound::Positive,
+                    Some(crate::isac::reduced::DEFAULT_TOLERANCE),
+                    None,
+                );
+                let it = self.count(
+                    &mut lf,
+                    "max_iterations",
+                    Some(crate::isac::reduced::DEFAULT_MAX_ITERATIONS as u64),
+                    1,
+                    100_000,
+                );
                 self.finish(lf);
+                let form = form.and_then(|f| LowerForm::from_name(&f));
                 Some(LowerLayer { form: form?, tolerance: tol?, max_iterations: it? as u32 })
             }),
         };
@@ -1320,7 +1338,17 @@ impl Cx<'_> {
             }
         };
         match methods::method(&word) {
-            Some(m) => Some(m.name.to_string()),
+            Some(m) => {
+                if let Some(why) = m.unavailable_reason() {
+                    self.err(Diagnostic::new(
+                        Code::MethodNotBuilt,
+                        v.span,
+                        format!("`{}` cannot run in this build: {why}", m.name),
+                        "not in this build",
+                    ));
+                }
+                Some(m.name.to_string())
+            }
             None => {
                 let d =
                     Diagnostic::new(Code::UnknownMethod, v.span, format!("unknown method `{word}`"), "not a method");

@@ -7,7 +7,11 @@
 //! dimensions and ranges, fill defaults) -> sweep expansion.
 
 pub mod eval;
-pub mod methods;
+/// The method catalogue the language checks against: the solve layer's
+/// registry (names, options, defaults, whether a method is built).
+pub mod methods {
+    pub use crate::solve::registry::*;
+}
 pub mod units;
 
 use crate::diag::{Code, Diagnostic, Diagnostics, Span, did_you_mean};

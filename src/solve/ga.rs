@@ -8,9 +8,10 @@
 //! the simulated energy plus penalties; individual 0 starts at the
 //! Greedy-offline plan, the others at random.
 
-use super::Method;
 use super::offline::{Plan, Problem};
 use super::pso::History;
+use super::registry::Options;
+use super::{Method, MethodReport};
 use crate::isac::LowerLayer;
 use crate::model::rng::{Rng, mix};
 use crate::sim::Sim;
@@ -204,7 +205,27 @@ impl Method for Ga {
     fn set_progress(&mut self, progress: super::Progress) {
         self.progress = Some(progress);
     }
-    fn run(&mut self, sim: &mut Sim, _lower: &mut dyn LowerLayer) {
-        super::offline::fly_best(sim, self.miss_penalty, |p| self.optimize(p).0);
+    fn run(&mut self, sim: &mut Sim, lower: &mut dyn LowerLayer) -> MethodReport {
+        let mut history = Vec::new();
+        super::offline::fly_best(sim, lower, self.miss_penalty, |p| {
+            let (plan, h) = self.optimize(p);
+            history = h;
+            plan
+        });
+        super::offline::search_report("best fitness per generation", "generation", &history)
     }
+}
+
+/// Builds GA from its options (the registry's entry).
+pub fn build(o: &Options) -> Box<dyn Method> {
+    Box::new(Ga {
+        population: o.int("population").max(2),
+        generations: o.int("generations"),
+        crossover: o.num("crossover"),
+        mutation: o.num("mutation"),
+        tournament: o.int("tournament").max(1),
+        elite: o.int("elite"),
+        miss_penalty: o.num("miss_penalty"),
+        progress: None,
+    })
 }

@@ -8,7 +8,8 @@
 //! layer; when a move would break a link, the UAV tries other headings and
 //! otherwise hovers.
 
-use super::{AIM, Method, collection_radius, dist, ground};
+use super::registry::Options;
+use super::{AIM, Method, MethodReport, collection_radius, dist, ground};
 use crate::isac::{LinkProblem, LowerLayer};
 use crate::model::dist2;
 use crate::sim::{Action, Sim};
@@ -26,7 +27,7 @@ impl Method for GreedyOnline {
     fn connected(&self) -> bool {
         true
     }
-    fn run(&mut self, sim: &mut Sim, lower: &mut dyn LowerLayer) {
+    fn run(&mut self, sim: &mut Sim, lower: &mut dyn LowerLayer) -> MethodReport {
         let inst = sim.inst;
         let m = inst.uavs;
         let radius: Vec<f64> = (0..inst.devices.len()).map(|i| collection_radius(inst, i, 1.0)).collect();
@@ -67,7 +68,7 @@ impl Method for GreedyOnline {
                         let d = dist(here, c);
                         if d <= r {
                             stuck[u] += 1;
-                            if stuck[u] > 20 {
+                            if stuck[u] > GIVE_UP_SLOTS {
                                 target[u] = None;
                             }
                             if d < inst.step_m() { Action::HOVER } else { sim.towards(u, c) }
@@ -107,8 +108,20 @@ impl Method for GreedyOnline {
             sim.enforce_safety(&mut actions);
             sim.step(&actions, lower);
         }
+        MethodReport::finished()
     }
 }
+
+/// Builds Greedy-online from its options (the registry's entry).
+pub fn build(o: &Options) -> Box<dyn Method> {
+    Box::new(GreedyOnline { headings_tried: o.int("headings_tried").max(1) })
+}
+
+/// Slots inside a target's aimed disk without collecting it before the
+/// target is dropped for another: 20 s at 1 s slots. Online targeting
+/// re-plans every slot, so it gives up sooner than the offline flyer's
+/// `plan::STUCK_SLOTS`.
+pub const GIVE_UP_SLOTS: usize = 20;
 
 impl GreedyOnline {
     /// Whether every chain link holds at the positions after `actions`.

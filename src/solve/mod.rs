@@ -5,7 +5,9 @@ pub mod ga;
 pub mod greedy_offline;
 pub mod greedy_online;
 pub mod offline;
+pub mod plan;
 pub mod pso;
+pub mod registry;
 
 use crate::ir::ScenarioIr;
 #[cfg(feature = "sdp")]
@@ -16,16 +18,64 @@ use crate::model::Instance;
 use crate::schedule::{InstanceData, Schedule};
 use crate::sim::Sim;
 use crate::verify::{self, Report};
+use serde::Serialize;
 
 /// A method of the upper layer.
 pub trait Method {
     fn name(&self) -> &'static str;
     /// Keeps the inter-UAV links (the verifier then requires them).
     fn connected(&self) -> bool;
-    /// Drives `sim` slot by slot until it is done.
-    fn run(&mut self, sim: &mut Sim, lower: &mut dyn LowerLayer);
+    /// Drives `sim` slot by slot until it is done, with `lower` for every
+    /// link; says how it ended and what it learnt on the way.
+    fn run(&mut self, sim: &mut Sim, lower: &mut dyn LowerLayer) -> MethodReport;
     /// Long-running methods report the fraction of their work done here.
     fn set_progress(&mut self, _progress: Progress) {}
+}
+
+/// How a method's run ended (the schedule's verdict is the verifier's).
+#[derive(Clone, Debug, PartialEq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum RunStatus {
+    /// The method ran to its own end.
+    Finished,
+    /// Its iteration budget ended the search (PSO, GA).
+    IterationLimit,
+    /// Its time limit ended the search.
+    TimeLimit,
+    /// It stopped early for a stated reason.
+    GaveUp(String),
+}
+
+/// One curve a method records (e.g. best fitness per iteration).
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Series {
+    pub name: String,
+    pub x_label: String,
+    pub y_label: String,
+    pub points: Vec<[f64; 2]>,
+}
+
+/// A bound a method proves or reports (e.g. a MIP's dual bound).
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct NamedBound {
+    pub name: String,
+    pub value: f64,
+    pub unit: String,
+}
+
+/// What a method returns besides the schedule it flew.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct MethodReport {
+    pub status: RunStatus,
+    pub history: Vec<Series>,
+    pub bounds: Vec<NamedBound>,
+    pub notes: Vec<String>,
+}
+
+impl MethodReport {
+    pub fn finished() -> Self {
+        MethodReport { status: RunStatus::Finished, history: Vec::new(), bounds: Vec::new(), notes: Vec::new() }
+    }
 }
 
 /// A progress callback: the fraction done, in `[0, 1]`.
@@ -34,62 +84,30 @@ pub type Progress = std::sync::Arc<dyn Fn(f64) + Send + Sync>;
 /// Why a solve could not run.
 #[derive(Clone, Debug, PartialEq)]
 pub enum SolveError {
-    /// The method exists in the language but is not built yet.
-    Unavailable(String),
+    /// The method exists in the language but not in this build: its name
+    /// and why (a Cargo feature, or not implemented yet).
+    Unavailable(String, String),
     UnknownMethod(String),
 }
 
 impl std::fmt::Display for SolveError {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         match self {
-            SolveError::Unavailable(m) => write!(f, "the method `{m}` is not available in this build yet"),
+            SolveError::Unavailable(m, why) => write!(f, "`{m}` cannot run in this build: {why}"),
             SolveError::UnknownMethod(m) => write!(f, "unknown method `{m}`"),
         }
     }
 }
 
-/// The methods this build can run.
-pub const AVAILABLE: &[&str] = &["greedy-offline", "greedy-online", "pso", "ga"];
-
-/// Builds the method `name` with its options from the IR.
+/// Builds the method `name` with its options from the IR (defaults from
+/// the registry).
 pub fn method(ir: &ScenarioIr, name: &str) -> Result<Box<dyn Method>, SolveError> {
-    let spec = crate::sema::methods::method(name).ok_or_else(|| SolveError::UnknownMethod(name.to_string()))?;
-    let opts = ir.solver.options.get(spec.name);
-    let opt = |k: &str| opts.and_then(|o| o.get(k));
-    // Options are filled with their defaults by the compiler; the fallback
-    // here only serves IR written by hand.
-    let num = |k: &str, d: f64| opt(k).map(|v| v.as_f64()).filter(|x| x.is_finite()).unwrap_or(d);
-    match spec.name {
-        "greedy-offline" => {
-            let split = match opt("split").map(|v| v.as_str()) {
-                Some("nearest") => greedy_offline::Split::Nearest,
-                _ => greedy_offline::Split::Lanes,
-            };
-            Ok(Box::new(greedy_offline::GreedyOffline { split }))
+    let spec = registry::method(name).ok_or_else(|| SolveError::UnknownMethod(name.to_string()))?;
+    match spec.build {
+        registry::Build::Ready(build) => {
+            Ok(build(&registry::Options { spec, values: ir.solver.options.get(spec.name) }))
         }
-        "greedy-online" => {
-            Ok(Box::new(greedy_online::GreedyOnline { headings_tried: num("headings_tried", 8.0) as usize }))
-        }
-        "pso" => Ok(Box::new(pso::Pso {
-            particles: num("particles", 40.0) as usize,
-            iterations: num("iterations", 150.0) as usize,
-            inertia: num("inertia", 0.72),
-            cognitive: num("cognitive", 1.49),
-            social: num("social", 1.49),
-            miss_penalty: num("miss_penalty", 1e5),
-            progress: None,
-        })),
-        "ga" => Ok(Box::new(ga::Ga {
-            population: num("population", 60.0) as usize,
-            generations: num("generations", 150.0) as usize,
-            crossover: num("crossover", 0.9),
-            mutation: num("mutation", 0.2),
-            tournament: num("tournament", 3.0) as usize,
-            elite: num("elite", 2.0) as usize,
-            miss_penalty: num("miss_penalty", 1e5),
-            progress: None,
-        })),
-        other => Err(SolveError::Unavailable(other.to_string())),
+        _ => Err(SolveError::Unavailable(spec.name.to_string(), spec.unavailable_reason().unwrap_or_default())),
     }
 }
 
@@ -97,25 +115,30 @@ pub fn method(ir: &ScenarioIr, name: &str) -> Result<Box<dyn Method>, SolveError
 /// `full` in a build without the `sdp` feature, so the fallback to the
 /// exact reduced form only serves IR written by hand.
 pub fn lower_layer(ir: &ScenarioIr) -> Box<dyn LowerLayer> {
+    use crate::ir::LowerForm;
     let l = &ir.solver.lower;
-    match l.form.as_str() {
+    match l.form {
         #[cfg(feature = "sdp")]
-        "full" => Box::new(FullSdr::from_tolerance(Form::MinPower, l.tolerance, l.max_iterations)),
+        LowerForm::Full => Box::new(FullSdr::from_tolerance(Form::MinPower, l.tolerance, l.max_iterations)),
         #[cfg(feature = "sdp")]
-        "span" => {
+        LowerForm::Span => {
             let mut f = FullSdr::from_tolerance(Form::MinPower, l.tolerance, l.max_iterations);
             f.span = true;
             Box::new(f)
         }
-        _ => Box::new(Reduced::new(l.tolerance, l.max_iterations)),
+        #[cfg(not(feature = "sdp"))]
+        LowerForm::Full | LowerForm::Span => Box::new(Reduced::new(l.tolerance, l.max_iterations)),
+        LowerForm::Reduced => Box::new(Reduced::new(l.tolerance, l.max_iterations)),
     }
 }
 
-/// A finished solve: the verified schedule and the verifier's report.
+/// A finished solve: the verified schedule, the verifier's report and the
+/// method's own report.
 #[derive(Clone, Debug)]
 pub struct Outcome {
     pub schedule: Schedule,
     pub report: Report,
+    pub method: MethodReport,
 }
 
 /// Compiles the instance, runs `method`, records, verifies.
@@ -140,18 +163,23 @@ pub fn solve_with_progress(
         lower.solve(&sim.sensing_problem())
     };
     let mut sim = Sim::new(&inst);
-    m.run(&mut sim, lower.as_mut());
-    Ok(finish(&sim, m.name(), m.connected(), sensing))
+    let method = m.run(&mut sim, lower.as_mut());
+    Ok(finish(&sim, m.name(), m.connected(), sensing, method))
 }
 
 /// Turns a finished simulation into a verified schedule.
-pub fn finish(sim: &Sim, name: &str, connected: bool, sensing: LinkOutcome) -> Outcome {
+pub fn finish(sim: &Sim, name: &str, connected: bool, sensing: LinkOutcome, method: MethodReport) -> Outcome {
     let mut schedule = Schedule::from_sim(sim, name, connected, sensing);
     let expected = InstanceData::from_instance(sim.inst);
     let report = verify::verify_unstamped(&schedule, Some(&expected));
     verify::stamp(&mut schedule, &report);
-    Outcome { schedule, report }
+    Outcome { schedule, report, method }
 }
+
+/// The search cap of [`collection_radius`]: 10 km, far beyond any uplink
+/// of the readings (159 m in the suburban case); a device collectable
+/// further away is given this radius.
+pub const MAX_COLLECTION_RADIUS_M: f64 = 10_000.0;
 
 /// The largest horizontal distance at which `device` is collectable from
 /// flight altitude without interference, with SNR `margin` (linear) to spare.
@@ -164,7 +192,7 @@ pub fn collection_radius(inst: &Instance, device: usize, margin: f64) -> f64 {
     if !ok(0.0) {
         return 0.0;
     }
-    let (mut lo, mut hi) = (0.0, 10_000.0);
+    let (mut lo, mut hi) = (0.0, MAX_COLLECTION_RADIUS_M);
     for _ in 0..60 {
         let mid = 0.5 * (lo + hi);
         if ok(mid) { lo = mid } else { hi = mid }

@@ -5,6 +5,8 @@
 
 use super::collection_radius;
 use super::greedy_offline::{self, Split};
+pub use super::plan::Plan;
+use crate::isac::LowerLayer;
 use crate::isac::reduced::Reduced;
 use crate::model::Instance;
 use crate::sim::Sim;
@@ -13,22 +15,13 @@ use rayon::prelude::*;
 /// Pass points lie inside the aimed share of the collection radius.
 use super::AIM as PASS;
 
-/// A complete offline plan.
-#[derive(Clone, Debug, PartialEq)]
-pub struct Plan {
-    /// Per UAV, the devices in visiting order.
-    pub routes: Vec<Vec<usize>>,
-    /// Per device (by id), where its UAV passes: `c + rho * 0.8 r (cos th, sin th)`.
-    pub angle: Vec<f64>,
-    pub rho: Vec<f64>,
-}
-
 /// Optimises a plan for `sim`'s instance with `optimize`, then flies the
-/// best plan in `sim` (what PSO and GA do in `Method::run`).
-pub fn fly_best(sim: &mut Sim, miss_penalty: f64, optimize: impl FnOnce(&Problem) -> Plan) {
+/// best plan in `sim` with the scenario's lower layer (what PSO and GA do
+/// in `Method::run`).
+pub fn fly_best(sim: &mut Sim, lower: &mut dyn LowerLayer, miss_penalty: f64, optimize: impl FnOnce(&Problem) -> Plan) {
     let prob = Problem::new(sim.inst, miss_penalty);
     let best = optimize(&prob);
-    prob.fly(sim, &best);
+    prob.fly(sim, lower, &best);
 }
 
 /// The data a fitness evaluation needs, computed once.
@@ -56,11 +49,11 @@ impl<'a> Problem<'a> {
             .collect()
     }
 
-    /// Flies `plan` in `sim` (links off: the offline methods are disconnected).
-    pub fn fly(&self, sim: &mut Sim, plan: &Plan) {
+    /// Flies `plan` in `sim`; `lower` evaluates the links the simulation
+    /// records (the offline methods do not keep them).
+    pub fn fly(&self, sim: &mut Sim, lower: &mut dyn LowerLayer, plan: &Plan) {
         let pass = self.pass_points(plan);
-        let mut lower = Reduced::default();
-        greedy_offline::fly(sim, &mut lower, &plan.routes, &self.radius, Some(&pass));
+        super::plan::fly(sim, lower, &plan.routes, &self.radius, Some(&pass));
     }
 
     /// Simulated energy plus penalties: each missed device, each UAV that
@@ -68,8 +61,9 @@ impl<'a> Problem<'a> {
     pub fn fitness(&self, plan: &Plan) -> f64 {
         let mut sim = Sim::new(self.inst);
         sim.record = false;
+        // Fitness ignores the links, so no lower-layer solve runs here.
         sim.evaluate_links = false;
-        self.fly(&mut sim, plan);
+        self.fly(&mut sim, &mut Reduced::default(), plan);
         let energy: f64 = sim.energy_j.iter().sum();
         let missed = sim.collected.iter().filter(|c| !**c).count() as f64;
         let unfinished = sim.arrival.iter().filter(|a| a.is_none()).count() as f64;
@@ -103,5 +97,21 @@ impl<'a> Problem<'a> {
             })
             .collect();
         Plan { routes, angle, rho: vec![1.0; inst.devices.len()] }
+    }
+}
+
+/// The method report of a search: its best-so-far curve, ended by the
+/// iteration budget.
+pub fn search_report(name: &str, x_label: &str, history: &[f64]) -> super::MethodReport {
+    super::MethodReport {
+        status: super::RunStatus::IterationLimit,
+        history: vec![super::Series {
+            name: name.to_string(),
+            x_label: x_label.to_string(),
+            y_label: "fitness (J + penalties)".to_string(),
+            points: history.iter().enumerate().map(|(k, &f)| [k as f64, f]).collect(),
+        }],
+        bounds: Vec::new(),
+        notes: Vec::new(),
     }
 }

@@ -7,8 +7,9 @@
 //! is global-best PSO with inertia and velocity clamping; particle 0 starts
 //! at the Greedy-offline plan, the others at random.
 
-use super::Method;
 use super::offline::{Plan, Problem};
+use super::registry::Options;
+use super::{Method, MethodReport};
 use crate::isac::LowerLayer;
 use crate::model::rng::{Rng, mix};
 use crate::sim::Sim;
@@ -150,7 +151,26 @@ impl Method for Pso {
     fn set_progress(&mut self, progress: super::Progress) {
         self.progress = Some(progress);
     }
-    fn run(&mut self, sim: &mut Sim, _lower: &mut dyn LowerLayer) {
-        super::offline::fly_best(sim, self.miss_penalty, |p| self.optimize(p).0);
+    fn run(&mut self, sim: &mut Sim, lower: &mut dyn LowerLayer) -> MethodReport {
+        let mut history = Vec::new();
+        super::offline::fly_best(sim, lower, self.miss_penalty, |p| {
+            let (plan, h) = self.optimize(p);
+            history = h;
+            plan
+        });
+        super::offline::search_report("best fitness per iteration", "iteration", &history)
     }
+}
+
+/// Builds PSO from its options (the registry's entry).
+pub fn build(o: &Options) -> Box<dyn Method> {
+    Box::new(Pso {
+        particles: o.int("particles").max(2),
+        iterations: o.int("iterations"),
+        inertia: o.num("inertia"),
+        cognitive: o.num("cognitive"),
+        social: o.num("social"),
+        miss_penalty: o.num("miss_penalty"),
+        progress: None,
+    })
 }

@@ -1,7 +1,16 @@
-//! The upper-layer methods a scenario may name, and their options with the
-//! documented defaults (docs/defaults.md lists the same table).
+//! The method registry: every upper-layer method a scenario may name, with
+//! its options and their documented defaults (docs/defaults.md lists the
+//! same table), whether it keeps the links, and how to build it. The
+//! compiler checks scenarios against it (`sema::methods` re-exports it),
+//! `dlrc solve` builds from it, and the verifier takes from it which
+//! constraints a method must meet. Adding a method is its own file (with a
+//! `build` function) plus one entry here; a backend behind a Cargo feature
+//! registers as `Build::Feature` when it is not built.
 
-use super::units::Dim;
+use super::Method;
+use crate::ir::OptionValue;
+use crate::sema::units::Dim;
+use std::collections::BTreeMap;
 
 /// The kind and range of an option value.
 #[derive(Clone, Copy, Debug)]
@@ -35,6 +44,79 @@ pub struct MethodSpec {
     pub connected: bool,
     pub doc: &'static str,
     pub options: &'static [OptSpec],
+    pub build: Build,
+}
+
+/// How a method comes to be in this build.
+#[derive(Clone, Copy)]
+pub enum Build {
+    /// Built: constructs the method from the scenario's options.
+    Ready(fn(&Options) -> Box<dyn Method>),
+    /// Provided by a Cargo feature this build lacks.
+    Feature(&'static str),
+    /// A name the language reserves for a method not written yet.
+    Reserved,
+}
+
+impl std::fmt::Debug for Build {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Build::Ready(_) => write!(f, "Ready"),
+            Build::Feature(x) => write!(f, "Feature({x})"),
+            Build::Reserved => write!(f, "Reserved"),
+        }
+    }
+}
+
+impl MethodSpec {
+    /// Whether this build can run the method.
+    pub fn available(&self) -> bool {
+        matches!(self.build, Build::Ready(_))
+    }
+    /// Why the method cannot run here, if it cannot.
+    pub fn unavailable_reason(&self) -> Option<String> {
+        match self.build {
+            Build::Ready(_) => None,
+            Build::Feature(f) => {
+                Some(format!("`{}` needs the `{f}` feature; rebuild with `--features {f}`", self.name))
+            }
+            Build::Reserved => Some(format!("`{}` is reserved: it is not implemented in this version", self.name)),
+        }
+    }
+    fn spec(&self, name: &str) -> Option<&'static OptSpec> {
+        self.options.iter().find(|o| o.name == name)
+    }
+}
+
+/// A method's options as the scenario gives them, every value falling back
+/// to the registry's default, so each option has exactly one default.
+pub struct Options<'a> {
+    pub spec: &'static MethodSpec,
+    pub values: Option<&'a BTreeMap<String, OptionValue>>,
+}
+
+impl Options<'_> {
+    /// A numeric option (integer, float or quantity, SI).
+    pub fn num(&self, name: &str) -> f64 {
+        let given = self.values.and_then(|v| v.get(name)).map(|v| v.as_f64()).filter(|x| x.is_finite());
+        given.unwrap_or_else(|| match self.spec.spec(name).map(|o| o.default) {
+            Some(OptDefault::Int(i)) => i as f64,
+            Some(OptDefault::Float(f)) => f,
+            _ => f64::NAN,
+        })
+    }
+    /// An integer option, at least 0.
+    pub fn int(&self, name: &str) -> usize {
+        self.num(name).max(0.0) as usize
+    }
+    /// A symbol option.
+    pub fn sym(&self, name: &str) -> &str {
+        let given = self.values.and_then(|v| v.get(name)).map(|v| v.as_str()).filter(|s| !s.is_empty());
+        given.unwrap_or_else(|| match self.spec.spec(name).map(|o| o.default) {
+            Some(OptDefault::Symbol(s)) => s,
+            _ => "",
+        })
+    }
 }
 
 const fn int(name: &'static str, d: i64, min: i64, max: i64, doc: &'static str) -> OptSpec {
@@ -93,6 +175,7 @@ pub const METHODS: &[MethodSpec] = &[
             &["lanes", "nearest"],
             "how devices are shared among UAVs: lateral lanes of the corridor, or round-robin nearest neighbour",
         )],
+        build: Build::Ready(super::greedy_offline::build),
     },
     MethodSpec {
         name: "greedy-online",
@@ -100,6 +183,7 @@ pub const METHODS: &[MethodSpec] = &[
         connected: true,
         doc: "decides slot by slot, checking the ISAC links before each move (paper baseline, connected)",
         options: &[int("headings_tried", 8, 1, 360, "alternative headings tried when a move would break a link")],
+        build: Build::Ready(super::greedy_online::build),
     },
     MethodSpec {
         name: "pso",
@@ -114,6 +198,7 @@ pub const METHODS: &[MethodSpec] = &[
             float("social", 1.49, 0.0, 10.0, "pull towards the swarm's best"),
             qty("miss_penalty", Dim::ENERGY, 1e5, 0.0, 1e15, "fitness penalty per missed device"),
         ],
+        build: Build::Ready(super::pso::build),
     },
     MethodSpec {
         name: "ga",
@@ -129,6 +214,7 @@ pub const METHODS: &[MethodSpec] = &[
             int("elite", 2, 0, 1000, "individuals copied unchanged"),
             qty("miss_penalty", Dim::ENERGY, 1e5, 0.0, 1e15, "fitness penalty per missed device"),
         ],
+        build: Build::Ready(super::ga::build),
     },
     MethodSpec {
         name: "mappo",
@@ -136,6 +222,7 @@ pub const METHODS: &[MethodSpec] = &[
         connected: true,
         doc: "MAPPO upper layer with the SDR lower layer (the paper's DRL-SDR)",
         options: MAPPO_OPTIONS,
+        build: Build::Reserved,
     },
     MethodSpec {
         name: "drl-sc",
@@ -143,6 +230,7 @@ pub const METHODS: &[MethodSpec] = &[
         connected: true,
         doc: "MAPPO with a separate radar: extra payload and circuit power (paper baseline)",
         options: DRL_SC_OPTIONS,
+        build: Build::Reserved,
     },
     MethodSpec {
         name: "milp",
@@ -154,12 +242,18 @@ pub const METHODS: &[MethodSpec] = &[
             float("gap", 1e-3, 0.0, 1.0, "relative optimality gap"),
             int("waypoints", 20, 2, 10_000, "waypoints per UAV in the relaxation"),
         ],
+        build: Build::Reserved,
     },
 ];
 
 /// Looks a method up by name or alias; returns its canonical spec.
 pub fn method(name: &str) -> Option<&'static MethodSpec> {
     METHODS.iter().find(|m| m.name == name || m.aliases.contains(&name))
+}
+
+/// The methods this build can run, in registry order.
+pub fn available() -> impl Iterator<Item = &'static MethodSpec> {
+    METHODS.iter().filter(|m| m.available())
 }
 
 /// All names and aliases, for "did you mean".

@@ -1,0 +1,117 @@
+//! The plan every offline method produces and the flyer they share: per
+//! UAV an ordered list of devices (and, optionally, a pass point per
+//! device inside its collection disk), flown slot by slot through the
+//! simulator, collecting each device as soon as its uplink works and
+//! finishing at the goal. Greedy-offline, PSO and GA (and the MILP's route
+//! model, when it exists) fly their plans through [`fly`].
+
+use super::{AIM, dist, ground};
+use crate::isac::LowerLayer;
+use crate::sim::{Action, Sim};
+
+/// A complete offline plan.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Plan {
+    /// Per UAV, the devices in visiting order.
+    pub routes: Vec<Vec<usize>>,
+    /// Per device (by id), where its UAV passes: `c + rho * 0.8 r (cos th, sin th)`.
+    pub angle: Vec<f64>,
+    pub rho: Vec<f64>,
+}
+
+/// Slots a UAV spends inside a device's aimed disk without collecting it
+/// (interference from the other UAVs' devices) before it gives the device
+/// up: 30 s at the paper's 1 s slots, long enough for the interferers to
+/// move on at 20 m/s (600 m), short enough not to burn the budget.
+pub const STUCK_SLOTS: usize = 30;
+
+/// The point to head for: towards `anchor` (the next device or the goal)
+/// straight through device `i`'s disk of radius `r` when the segment
+/// crosses it, otherwise the disk point closest to the segment.
+fn aim_point(p: [f64; 2], c: [f64; 2], r: f64, anchor: [f64; 2]) -> [f64; 2] {
+    let (dx, dy) = (anchor[0] - p[0], anchor[1] - p[1]);
+    let l2 = dx * dx + dy * dy;
+    let t = if l2 > 0.0 { (((c[0] - p[0]) * dx + (c[1] - p[1]) * dy) / l2).clamp(0.0, 1.0) } else { 0.0 };
+    let q = [p[0] + t * dx, p[1] + t * dy];
+    let d = dist(q, c);
+    if d <= r {
+        // The segment passes through the disk: go to where it enters it
+        // no further than the closest point (collection happens on the way).
+        return q;
+    }
+    [c[0] + (q[0] - c[0]) * r / d, c[1] + (q[1] - c[1]) * r / d]
+}
+
+/// Flies the plan slot by slot through the simulator. With `pass`, each
+/// device's pass point (inside its collection disk) is the aim instead of
+/// the greedy aim point.
+pub fn fly(sim: &mut Sim, lower: &mut dyn LowerLayer, plan: &[Vec<usize>], radius: &[f64], pass: Option<&[[f64; 2]]>) {
+    let inst = sim.inst;
+    let m = inst.uavs;
+    let mut queue: Vec<std::collections::VecDeque<usize>> = plan.iter().map(|p| p.iter().copied().collect()).collect();
+    let mut stuck = vec![0usize; m];
+    let budget_slots = (inst.mission_budget_s / inst.slot_s).floor() as usize;
+    let mut actions = vec![Action::HOVER; m];
+    let mut sched = vec![None; m];
+    while !sim.done() {
+        let t = sim.t;
+        for u in 0..m {
+            if !sim.active(u) {
+                actions[u] = Action::HOVER;
+                sched[u] = None;
+                continue;
+            }
+            let here = [sim.pos[u][0], sim.pos[u][1]];
+            // Drop collected targets; abandon the rest when time runs out.
+            while queue[u].front().is_some_and(|&i| sim.collected[i]) {
+                queue[u].pop_front();
+                stuck[u] = 0;
+            }
+            let to_goal = (dist(here, inst.goal_m) / inst.step_m()).ceil() as usize;
+            let limit = budget_slots.min(inst.slots);
+            if t + to_goal + 1 >= limit {
+                queue[u].clear();
+            }
+            // Schedule the best collectable device of this UAV's own list.
+            sched[u] = queue[u]
+                .iter()
+                .copied()
+                .filter(|&i| !sim.collected[i])
+                .map(|i| (i, sim.uplink_sinr(u, i as u32, &[])))
+                .filter(|&(_, s)| s >= inst.md_sinr_threshold)
+                .max_by(|a, b| a.1.total_cmp(&b.1).then(b.0.cmp(&a.0)))
+                .map(|(i, _)| i as u32);
+            actions[u] = match queue[u].front().copied() {
+                None => sim.towards(u, inst.goal_m),
+                Some(i) => {
+                    let c = ground(inst, i);
+                    let anchor = queue[u].get(1).map(|&j| ground(inst, j)).unwrap_or(inst.goal_m);
+                    let r = AIM * radius[i];
+                    let aim = pass.map(|p| p[i]);
+                    if let Some(p) = aim.filter(|p| dist(here, *p) > inst.step_m()) {
+                        sim.towards(u, p)
+                    } else if dist(here, c) <= r || aim.is_some() {
+                        // In range but not collected (interference): close in.
+                        stuck[u] += 1;
+                        if stuck[u] > STUCK_SLOTS || dist(here, c) < inst.step_m() {
+                            if stuck[u] > STUCK_SLOTS {
+                                queue[u].pop_front();
+                            }
+                            Action::HOVER
+                        } else {
+                            sim.towards(u, c)
+                        }
+                    } else {
+                        sim.towards(u, aim_point(here, c, r, anchor))
+                    }
+                }
+            };
+        }
+        sim.resolve_schedule(&mut sched);
+        for u in 0..m {
+            actions[u].device = sched[u];
+        }
+        sim.separate(&mut actions);
+        sim.step(&actions, lower);
+    }
+}
