@@ -1,4 +1,4 @@
-//! The schedule file, `dlrc-schedule/1` (docs/schedule.md): a method's
+//! The schedule file, `dlrc-schedule/2` (docs/schedule.md): a method's
 //! trajectories and scheduling, self-contained (it carries the instance
 //! data needed to re-check it) and versioned.
 
@@ -7,7 +7,7 @@ use crate::model::{Device, Instance};
 use crate::sim::Sim;
 use serde::{Deserialize, Serialize};
 
-pub const SCHEDULE_FORMAT: &str = "dlrc-schedule/1";
+pub const SCHEDULE_FORMAT: &str = "dlrc-schedule/2";
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Schedule {
@@ -15,6 +15,8 @@ pub struct Schedule {
     pub scenario: String,
     /// The sweep instance (`fleet.uavs=3`), empty without sweeps.
     pub instance_name: String,
+    /// The swept values of the instance, as numbers (empty without sweeps).
+    pub sweep: Vec<crate::ir::SweepPoint>,
     pub method: String,
     /// Whether the method keeps the inter-UAV links (the verifier then
     /// requires every link in every slot).
@@ -118,21 +120,18 @@ pub struct LinkRow {
 pub struct LinkRecord {
     pub status: Status,
     pub feasible: bool,
-    /// Minimum total transmit power (W).
-    pub p_min_w: f64,
-    /// `(p_max - p_min) / p_max`.
-    pub margin: f64,
+    /// Minimum total transmit power (W); `null` when the lower layer gave
+    /// no number (an infeasible or failed solve).
+    pub p_min_w: Option<f64>,
+    /// `(p_max - p_min) / p_max`; `null` with `p_min_w`.
+    pub margin: Option<f64>,
 }
 
 impl From<LinkOutcome> for LinkRecord {
     fn from(o: LinkOutcome) -> Self {
-        LinkRecord { status: o.status, feasible: o.feasible, p_min_w: finite(o.p_min_w), margin: finite(o.margin) }
+        let fin = |x: f64| x.is_finite().then_some(x);
+        LinkRecord { status: o.status, feasible: o.feasible, p_min_w: fin(o.p_min_w), margin: fin(o.margin) }
     }
-}
-
-/// JSON has no NaN or infinity: such values are written as -1 (documented).
-fn finite(x: f64) -> f64 {
-    if x.is_finite() { x } else { -1.0 }
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -243,6 +242,7 @@ impl Schedule {
             format: SCHEDULE_FORMAT.to_string(),
             scenario: inst.scenario.clone(),
             instance_name: inst.instance.clone(),
+            sweep: inst.sweep.clone(),
             method: method.to_string(),
             connected,
             seed: inst.seed,
@@ -266,33 +266,59 @@ impl Schedule {
         }
     }
 
-    /// The per-slot rows as CSV (one row per UAV per slot).
+    /// The per-slot rows as CSV (one row per UAV per slot; empty cells for
+    /// no device and no SINR).
     pub fn to_csv(&self) -> String {
-        let mut out = String::from("uav,t,x_m,y_m,z_m,heading_rad,speed_m_s,device,sinr,sinr_db,energy_j\n");
+        #[derive(Serialize)]
+        struct Row {
+            uav: usize,
+            t: usize,
+            x_m: f64,
+            y_m: f64,
+            z_m: f64,
+            heading_rad: f64,
+            speed_m_s: f64,
+            device: Option<u32>,
+            sinr: Option<f64>,
+            sinr_db: Option<f64>,
+            energy_j: f64,
+        }
+        let mut w = csv::Writer::from_writer(Vec::new());
         for u in &self.uavs {
             for r in &u.slots {
-                let dev = r.device.map(|d| d.to_string()).unwrap_or_default();
-                let (s, sdb) = match r.sinr {
-                    Some(s) => (format!("{s}"), format!("{}", 10.0 * s.log10())),
-                    None => (String::new(), String::new()),
+                let row = Row {
+                    uav: u.id,
+                    t: r.t,
+                    x_m: r.position_m[0],
+                    y_m: r.position_m[1],
+                    z_m: r.position_m[2],
+                    heading_rad: r.heading_rad,
+                    speed_m_s: r.speed_m_s,
+                    device: r.device,
+                    sinr: r.sinr,
+                    sinr_db: r.sinr.map(|s| 10.0 * s.log10()),
+                    energy_j: r.energy_j,
                 };
-                out.push_str(&format!(
-                    "{},{},{},{},{},{},{},{},{},{},{}\n",
-                    u.id,
-                    r.t,
-                    r.position_m[0],
-                    r.position_m[1],
-                    r.position_m[2],
-                    r.heading_rad,
-                    r.speed_m_s,
-                    dev,
-                    s,
-                    sdb,
-                    r.energy_j
-                ));
+                // Writing plain numbers to memory cannot fail.
+                let _ = w.serialize(row);
             }
         }
-        out
+        if self.uavs.iter().all(|u| u.slots.is_empty()) {
+            let _ = w.write_record([
+                "uav",
+                "t",
+                "x_m",
+                "y_m",
+                "z_m",
+                "heading_rad",
+                "speed_m_s",
+                "device",
+                "sinr",
+                "sinr_db",
+                "energy_j",
+            ]);
+        }
+        String::from_utf8(w.into_inner().unwrap_or_default()).unwrap_or_default()
     }
 
     /// JSON text (two-space indent, trailing newline): byte-identical for

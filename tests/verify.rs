@@ -85,9 +85,19 @@ fn every_recorded_number_is_compared() {
     type Edit = Box<dyn Fn(&mut Schedule)>;
     let cases: Vec<(&str, Edit, Kind)> = vec![
         ("link distance +100 m", Box::new(|s| s.links[0].slots[5].distance_m += 100.0), Kind::LinkRecord),
-        ("halved p_min", Box::new(|s| s.links[0].slots[5].record.p_min_w *= 0.5), Kind::LinkRecord),
-        ("margin", Box::new(|s| s.links[0].slots[5].record.margin += 0.01), Kind::LinkRecord),
-        ("sensing p_min", Box::new(|s| s.sensing.p_min_w *= 1.1), Kind::LinkRecord),
+        (
+            "halved p_min",
+            Box::new(|s| s.links[0].slots[5].record.p_min_w = s.links[0].slots[5].record.p_min_w.map(|x| x * 0.5)),
+            Kind::LinkRecord,
+        ),
+        ("a missing p_min", Box::new(|s| s.links[0].slots[5].record.p_min_w = None), Kind::LinkRecord),
+        (
+            "margin",
+            Box::new(|s| s.links[0].slots[5].record.margin = s.links[0].slots[5].record.margin.map(|x| x + 0.01)),
+            Kind::LinkRecord,
+        ),
+        ("sensing p_min", Box::new(|s| s.sensing.p_min_w = s.sensing.p_min_w.map(|x| x * 1.1)), Kind::LinkRecord),
+        ("an old format", Box::new(|s| s.format = "dlrc-schedule/1".into()), Kind::Format),
         ("infeasible link-slots", Box::new(|s| s.summary.infeasible_link_slots += 1), Kind::Summary),
         ("straight-line energy", Box::new(|s| s.summary.straight_line_energy_j += 1.0), Kind::Summary),
         ("straight-line time", Box::new(|s| s.summary.straight_line_time_s += 1.0), Kind::Summary),

@@ -22,6 +22,8 @@ pub struct Device {
 pub struct Instance {
     pub scenario: String,
     pub instance: String,
+    /// The swept values that define this instance (empty without sweeps).
+    pub sweep: Vec<crate::ir::SweepPoint>,
     pub seed: u64,
     pub area_m: [f64; 2],
     pub towers_m: Vec<[f64; 2]>,
@@ -86,6 +88,7 @@ impl Instance {
         Instance {
             scenario: ir.scenario.clone(),
             instance: ir.instance.clone(),
+            sweep: ir.sweep.clone(),
             seed: ir.seed,
             area_m: area,
             towers_m: towers,

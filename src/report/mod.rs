@@ -191,11 +191,11 @@ pub fn markdown(s: &Schedule, r: &Report, m: &MethodReport) -> String {
     );
     let _ = writeln!(o, "## Constraints\n");
     let link_slots: usize = s.links.iter().map(|l| l.slots.len()).sum();
-    let worst = s.links.iter().flat_map(|l| &l.slots).map(|x| x.record.p_min_w).fold(f64::NAN, f64::max);
+    let worst = s.links.iter().flat_map(|l| &l.slots).filter_map(|x| x.record.p_min_w).fold(f64::NAN, f64::max);
     let _ = writeln!(
         o,
         "Sensing alone needs {:.2} mW of {} mW. Links: {} slot-links evaluated, {} infeasible, worst minimum power {:.2} mW{}.\n",
-        s.sensing.p_min_w * 1e3,
+        s.sensing.p_min_w.unwrap_or(f64::NAN) * 1e3,
         inst.isac.max_power_w * 1e3,
         link_slots,
         sm.infeasible_link_slots,
@@ -310,6 +310,8 @@ pub fn convergence_svg(title: &str, m: &MethodReport) -> Option<String> {
 #[derive(Clone, Debug, PartialEq)]
 pub struct Row {
     pub instance: String,
+    /// The swept values of the instance.
+    pub sweep: Vec<crate::ir::SweepPoint>,
     pub method: String,
     pub connected: bool,
     pub energy_j: f64,
@@ -324,6 +326,7 @@ impl Row {
     pub fn from_schedule(s: &Schedule, r: &Report) -> Row {
         Row {
             instance: if s.instance_name.is_empty() { s.scenario.clone() } else { s.instance_name.clone() },
+            sweep: s.sweep.clone(),
             method: s.method.clone(),
             connected: s.connected,
             energy_j: s.summary.total_energy_j,
@@ -367,26 +370,64 @@ pub fn comparison_markdown(scenario: &str, rows: &[Row]) -> String {
 
 /// The comparison table as CSV.
 pub fn comparison_csv(rows: &[Row]) -> String {
-    let mut o = String::from(
-        "instance,method,connected,energy_j,energy_1e5_j,mission_time_s,devices_collected,devices_total,violations,straight_line_j\n",
-    );
+    // One numeric column per swept parameter, in the unit it was written in
+    // (`isac.sinr [dB]`), so a product sweep is a plain table to plot from.
+    let mut params: Vec<(String, String)> = Vec::new();
     for r in rows {
-        let t = r.mission_time_s.map(|t| t.to_string()).unwrap_or_default();
-        let _ = writeln!(
-            o,
-            "{},{},{},{},{},{t},{},{},{},{}",
-            r.instance,
-            r.method,
-            r.connected,
-            r.energy_j,
-            r.energy_j / 1e5,
-            r.devices_collected,
-            r.devices_total,
-            r.violations,
-            r.straight_line_j
-        );
+        for p in &r.sweep {
+            if !params.iter().any(|(n, _)| *n == p.parameter) {
+                params.push((p.parameter.clone(), written_number(p).1));
+            }
+        }
     }
-    o
+    let mut w = csv::Writer::from_writer(Vec::new());
+    let mut header: Vec<String> = vec!["instance".into()];
+    header.extend(params.iter().map(|(n, u)| if u.is_empty() { n.clone() } else { format!("{n} [{u}]") }));
+    header.extend(
+        [
+            "method",
+            "connected",
+            "energy_j",
+            "energy_1e5_j",
+            "mission_time_s",
+            "devices_collected",
+            "devices_total",
+            "violations",
+            "straight_line_j",
+        ]
+        .map(String::from),
+    );
+    let _ = w.write_record(&header);
+    for r in rows {
+        let mut rec: Vec<String> = vec![r.instance.clone()];
+        for (n, _) in &params {
+            let v = r.sweep.iter().find(|p| p.parameter == *n).map(|p| written_number(p).0.to_string());
+            rec.push(v.unwrap_or_default());
+        }
+        rec.extend([
+            r.method.clone(),
+            r.connected.to_string(),
+            r.energy_j.to_string(),
+            (r.energy_j / 1e5).to_string(),
+            r.mission_time_s.map(|t| t.to_string()).unwrap_or_default(),
+            r.devices_collected.to_string(),
+            r.devices_total.to_string(),
+            r.violations.to_string(),
+            r.straight_line_j.to_string(),
+        ]);
+        let _ = w.write_record(&rec);
+    }
+    String::from_utf8(w.into_inner().unwrap_or_default()).unwrap_or_default()
+}
+
+/// A swept value as written: the number and its unit (`8 dB` -> (8, dB)),
+/// or the SI value without a unit when the written form is not a number.
+pub fn written_number(p: &crate::ir::SweepPoint) -> (f64, String) {
+    let mut it = p.display.split_whitespace();
+    match it.next().and_then(|x| x.parse::<f64>().ok()) {
+        Some(x) => (x, it.collect::<Vec<_>>().join(" ")),
+        None => (p.value, String::new()),
+    }
 }
 
 /// A grouped bar chart: energy (1e5 J) per method per instance.

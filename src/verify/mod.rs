@@ -696,7 +696,7 @@ mod isac {
     }
 
     /// The recorded minimum power and margin against the recomputed ones
-    /// (`-1` stands for a number the lower layer could not give).
+    /// (`null` stands for a number the lower layer could not give).
     fn compare_record(
         x: &crate::schedule::LinkRecord,
         o: &crate::isac::LinkOutcome,
@@ -705,15 +705,16 @@ mod isac {
         name: &str,
         r: &mut Report,
     ) {
-        let close = |rec: f64, want: f64, scale: f64| {
-            if want.is_finite() { (rec - want).abs() <= LINK_REL * scale.max(want.abs()) } else { rec == -1.0 }
+        let close = |rec: Option<f64>, want: f64, scale: f64| match rec {
+            Some(x) => want.is_finite() && (x - want).abs() <= LINK_REL * scale.max(want.abs()),
+            None => !want.is_finite(),
         };
         if !close(x.p_min_w, o.p_min_w, 0.0) {
             r.add(
                 Kind::LinkRecord,
                 uav,
                 slot,
-                format!("{name}: minimum power recorded as {} W, recomputed {} W", x.p_min_w, o.p_min_w),
+                format!("{name}: minimum power recorded as {:?} W, recomputed {} W", x.p_min_w, o.p_min_w),
             );
         }
         if !close(x.margin, o.margin, 1.0) {
@@ -721,7 +722,7 @@ mod isac {
                 Kind::LinkRecord,
                 uav,
                 slot,
-                format!("{name}: margin recorded as {}, recomputed {}", x.margin, o.margin),
+                format!("{name}: margin recorded as {:?}, recomputed {}", x.margin, o.margin),
             );
         }
     }

@@ -109,7 +109,7 @@ pub(super) fn validate(s: &Schedule) -> Vec<String> {
             ));
         }
         for (j, x) in l.slots.iter().enumerate() {
-            let nums = [x.distance_m, x.record.p_min_w, x.record.margin];
+            let nums = [x.distance_m, x.record.p_min_w.unwrap_or(0.0), x.record.margin.unwrap_or(0.0)];
             if !nums.iter().all(|v| v.is_finite()) {
                 out.push(format!("`links[{k}].slots[{j}]` has a number that is not finite"));
             }
