@@ -12,7 +12,11 @@ pub mod eval;
 pub mod methods {
     pub use crate::solve::registry::*;
 }
+mod merge;
+mod sweeps;
 pub mod units;
+
+use merge::{block_stmts, check_block, merge, merge_override, nest};
 
 use crate::diag::{Code, Diagnostic, Diagnostics, Span, did_you_mean};
 use crate::ir::*;
@@ -514,143 +518,6 @@ impl<'l> Compiler<'l> {
     }
 }
 
-/// Builds `a { b { c VALUE MODIFIERS } }` for the override path `a.b.c`.
-fn nest(file: FileId, segs: &[&str], arg: Option<Arg>, modifiers: Vec<Modifier>) -> Stmt {
-    let sp = Span::new(file, 0, 0);
-    let head = Ident { name: segs[0].to_string(), span: sp };
-    if segs.len() == 1 {
-        let span = arg.as_ref().map_or(sp, |a| a.span);
-        return Stmt { head, arg, modifiers, block: None, span };
-    }
-    let inner = nest(file, &segs[1..], arg, modifiers);
-    Stmt {
-        head,
-        arg: None,
-        modifiers: vec![],
-        block: Some(Block { items: vec![Item::Stmt(inner)], span: sp }),
-        span: sp,
-    }
-}
-
-/// Merges a `--set` override into `base`. It changes exactly what it
-/// names: the argument when it gives one, and each modifier it gives; the
-/// statement's other modifiers (`within`, `seed`, ...) are kept. Blocks
-/// merge field by field, as in [`merge`].
-fn merge_override(mut base: Vec<Stmt>, over: Stmt) -> Vec<Stmt> {
-    match base.iter().position(|b| b.head.name == over.head.name) {
-        None => base.push(over),
-        Some(i) => {
-            let b = &mut base[i];
-            match (&b.block, over.block) {
-                (Some(bb), Some(ob)) if over.arg.is_none() && over.modifiers.is_empty() => {
-                    let mut items = block_stmts(bb);
-                    for s in block_stmts(&ob) {
-                        items = merge_override(items, s);
-                    }
-                    b.block = Some(Block { items: items.into_iter().map(Item::Stmt).collect(), span: ob.span });
-                }
-                (None, Some(ob)) if over.arg.is_none() && over.modifiers.is_empty() && b.arg.is_some() => {
-                    b.block = Some(ob);
-                }
-                (_, Some(ob)) => {
-                    *b = Stmt {
-                        head: over.head,
-                        arg: over.arg,
-                        modifiers: over.modifiers,
-                        block: Some(ob),
-                        span: over.span,
-                    };
-                }
-                (_, None) => {
-                    if let Some(a) = over.arg {
-                        b.arg = Some(a);
-                        b.span = over.span;
-                    }
-                    for m in over.modifiers {
-                        match b.modifiers.iter().position(|x| x.keyword.name == m.keyword.name) {
-                            Some(k) => b.modifiers[k] = m,
-                            None => b.modifiers.push(m),
-                        }
-                    }
-                }
-            }
-        }
-    }
-    base
-}
-
-/// Reports duplicate fields and misplaced `let`s in a block, recursively.
-fn check_block(diags: &mut Diagnostics, b: &Block, scenario_level: bool) {
-    let mut seen: BTreeMap<&str, Span> = BTreeMap::new();
-    for item in &b.items {
-        match item {
-            Item::Let(l) => diags.push(Diagnostic::new(
-                Code::Misplaced,
-                l.span,
-                "`let` is only allowed at the top level of a file",
-                "move this `let` out of the block",
-            )),
-            Item::Stmt(s) => {
-                if let Some(first) = seen.get(s.head.name.as_str()) {
-                    diags.push(
-                        Diagnostic::new(
-                            Code::DuplicateField,
-                            s.head.span,
-                            format!("`{}` is given twice", s.head.name),
-                            "given again here",
-                        )
-                        .with_label(*first, "first given here"),
-                    );
-                } else {
-                    seen.insert(&s.head.name, s.head.span);
-                }
-                if let Some(inner) = &s.block {
-                    check_block(diags, inner, false);
-                }
-            }
-        }
-    }
-    let _ = scenario_level;
-}
-
-fn block_stmts(b: &Block) -> Vec<Stmt> {
-    b.items
-        .iter()
-        .filter_map(|i| match i {
-            Item::Stmt(s) => Some(s.clone()),
-            Item::Let(_) => None,
-        })
-        .collect()
-}
-
-/// Merges `over` into `base`: a statement replaces the one with the same
-/// head, except that a bare block (`fleet { ... }`) merges field by field,
-/// and a bare block over a reference (`model { weight 25 N }` over
-/// `model zeng.rotary_wing`) overrides the definition's fields.
-fn merge(mut base: Vec<Stmt>, over: Vec<Stmt>) -> Vec<Stmt> {
-    for s in over {
-        match base.iter().position(|b| b.head.name == s.head.name) {
-            Some(i) => {
-                let b = &mut base[i];
-                let bare = s.arg.is_none() && s.modifiers.is_empty();
-                match (&b.block, &s.block) {
-                    (Some(bb), Some(sb)) if bare => {
-                        let merged = merge(block_stmts(bb), block_stmts(sb));
-                        let span = sb.span;
-                        b.block = Some(Block { items: merged.into_iter().map(Item::Stmt).collect(), span });
-                    }
-                    // `model { weight 25 N }` over `model zeng.rotary_wing`:
-                    // the block overrides fields of the referenced definition.
-                    (None, Some(_)) if bare && b.arg.is_some() => b.block = s.block,
-                    _ => *b = s,
-                }
-            }
-            None => base.push(s),
-        }
-    }
-    base
-}
-
 // The fields `Compiler` needs beyond loading; kept apart for readability.
 impl Compiler<'_> {
     fn find_def(&mut self, module: usize, path: &[Ident], kind: DefKind, span: Span) -> Option<(usize, Def)> {
@@ -714,119 +581,6 @@ impl Compiler<'_> {
         Some(merge(base?, own))
     }
 
-    /// Elaborates once to find the sweeps, then once per instance.
-    fn expand(&mut self, def: &Def, items: &[Stmt]) -> Vec<ScenarioIr> {
-        let sweep_mode = items.iter().find(|s| s.head.name == "sweeps").cloned();
-        let (first, sweeps) = {
-            let mut cx = self.cx(None, Vec::new());
-            let ir = cx.elaborate(def, items);
-            let sweeps = std::mem::take(&mut cx.sweeps);
-            let d = std::mem::take(&mut cx.diags);
-            self.used.extend(std::mem::take(&mut cx.used));
-            self.diags.extend(d);
-            (ir, sweeps)
-        };
-        self.unused_sweeps(&sweeps);
-        let Some(first) = first else { return vec![] };
-        if self.diags.has_errors() {
-            return vec![];
-        }
-        if sweeps.is_empty() {
-            return vec![first];
-        }
-        let zip = match &sweep_mode {
-            None => false,
-            Some(s) => match s.arg.as_ref().map(|a| &a.value) {
-                Some(Value::Expr(Expr { kind: ExprKind::Path(p), .. })) if p.len() == 1 && p[0].name == "product" => {
-                    false
-                }
-                Some(Value::Expr(Expr { kind: ExprKind::Path(p), .. })) if p.len() == 1 && p[0].name == "zip" => true,
-                _ => {
-                    self.diags.push(Diagnostic::new(
-                        Code::WrongKind,
-                        s.span,
-                        "`sweeps` is `product` or `zip`",
-                        "expected product or zip",
-                    ));
-                    return vec![];
-                }
-            },
-        };
-        let picks = match combinations(&sweeps, zip) {
-            Ok(p) => p,
-            Err(msg) => {
-                self.diags.push(Diagnostic::new(Code::BadSweep, sweeps[0].key, msg, "sweep here"));
-                return vec![];
-            }
-        };
-        let mut out = Vec::new();
-        for pick in picks {
-            let map: HashMap<Span, usize> = sweeps.iter().zip(&pick).map(|(s, &i)| (s.key, i)).collect();
-            let mut cx = self.cx(Some(map), sweeps.clone());
-            let ir = cx.elaborate(def, items);
-            let d = std::mem::take(&mut cx.diags);
-            self.diags.extend(d);
-            let Some(mut ir) = ir else { continue };
-            let fields = sweep_labels(&sweeps);
-            ir.sweep = sweeps
-                .iter()
-                .zip(&pick)
-                .zip(&fields)
-                .map(|((s, &i), f)| {
-                    let v = &s.values[i];
-                    let (value, display) = match &v.val {
-                        Val::Num(q) => (q.si, q.display()),
-                        _ => (f64::NAN, format!("{:?}", v.val)),
-                    };
-                    SweepPoint { parameter: f.clone(), value, display }
-                })
-                .collect();
-            ir.instance = ir
-                .sweep
-                .iter()
-                .map(|p| format!("{}={}", p.parameter, p.display.replace(' ', "")))
-                .collect::<Vec<_>>()
-                .join(",");
-            out.push(ir);
-        }
-        out
-    }
-
-    fn unused_sweeps(&mut self, found: &[SweepInfo]) {
-        for m in &self.modules {
-            if m.stdlib {
-                continue;
-            }
-            for l in m.lets.values() {
-                if let Value::Sweep(s) = &l.value {
-                    if !found.iter().any(|f| f.key == s.span) {
-                        self.diags.push(Diagnostic::new(
-                            Code::UnusedSweep,
-                            l.name.span,
-                            format!("`{}` is a sweep, but nothing uses it", l.name.name),
-                            "never used",
-                        ));
-                    }
-                }
-            }
-        }
-        for (i, m) in self.modules.iter().enumerate() {
-            if m.stdlib {
-                continue;
-            }
-            for (alias, e) in &m.imports {
-                if !self.used.contains(&(i, alias.clone())) {
-                    self.diags.push(Diagnostic::new(
-                        Code::UnusedImport,
-                        e.span,
-                        format!("the import `{alias}` is never used"),
-                        "unused import",
-                    ));
-                }
-            }
-        }
-    }
-
     fn cx(&self, pick: Option<HashMap<Span, usize>>, sweeps: Vec<SweepInfo>) -> Cx<'_> {
         let mut file_module: HashMap<FileId, usize> =
             self.modules.iter().enumerate().map(|(i, m)| (m.file, i)).collect();
@@ -847,43 +601,6 @@ impl Compiler<'_> {
             budget_span: None,
         }
     }
-}
-
-/// Labels for the sweeps: the field where each stands (`fleet.uavs`).
-fn sweep_labels(sweeps: &[SweepInfo]) -> Vec<String> {
-    sweeps.iter().map(|s| s.field.clone()).collect()
-}
-
-/// Every combination of sweep indices (product), or the i-th of each (zip).
-fn combinations(sweeps: &[SweepInfo], zip: bool) -> Result<Vec<Vec<usize>>, String> {
-    if zip {
-        let n = sweeps[0].values.len();
-        if let Some(s) = sweeps.iter().find(|s| s.values.len() != n) {
-            return Err(format!(
-                "zipped sweeps must have the same length: {} has {}, {} has {}",
-                sweeps[0].field,
-                n,
-                s.field,
-                s.values.len()
-            ));
-        }
-        return Ok((0..n).map(|i| vec![i; sweeps.len()]).collect());
-    }
-    let total =
-        sweeps.iter().try_fold(1usize, |acc, s| acc.checked_mul(s.values.len()).filter(|&t| t <= eval::MAX_INSTANCES));
-    let Some(total) = total else {
-        return Err(format!("the sweeps expand to more than {} instances", eval::MAX_INSTANCES));
-    };
-    let mut out = Vec::with_capacity(total);
-    for mut k in 0..total {
-        let mut pick = vec![0; sweeps.len()];
-        for (j, s) in sweeps.iter().enumerate().rev() {
-            pick[j] = k % s.values.len();
-            k /= s.values.len();
-        }
-        out.push(pick);
-    }
-    Ok(out)
 }
 
 /// The elaboration context: read-only modules, and the diagnostics, sweep
