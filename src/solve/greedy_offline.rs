@@ -125,12 +125,67 @@ fn route_len(inst: &Instance, order: &[usize], radius: &[f64]) -> f64 {
     len + dist(p, inst.goal_m)
 }
 
+/// The legs of a route, for O(1) evaluation of a 2-opt reversal. Legs are
+/// directed (a leg is shortened by its *destination's* radius), so a
+/// reversed segment is priced by its backward legs: prefix sums of both
+/// directions make each candidate O(1), and only an accepted move costs
+/// O(n). A round is O(n^2), not O(n^3) as with a full re-evaluation.
+struct Legs {
+    /// Positions: start, the devices in order, goal.
+    pos: Vec<[f64; 2]>,
+    /// Radii shortening a leg into each position (0 at the start and goal).
+    rad: Vec<f64>,
+    /// `fwd[k]`: sum of forward legs before position k (`pos[j] -> pos[j+1]`, j < k).
+    fwd: Vec<f64>,
+    /// `bwd[k]`: sum of backward legs (`pos[j+1] -> pos[j]`, j < k).
+    bwd: Vec<f64>,
+}
+
+impl Legs {
+    fn leg(&self, a: usize, b: usize) -> f64 {
+        (dist(self.pos[a], self.pos[b]) - AIM * self.rad[b]).max(0.0)
+    }
+    fn build(inst: &Instance, order: &[usize], radius: &[f64], legs: &mut Legs) {
+        legs.pos.clear();
+        legs.rad.clear();
+        legs.pos.push(inst.start_m);
+        legs.rad.push(0.0);
+        for &i in order {
+            legs.pos.push(ground(inst, i));
+            legs.rad.push(radius[i]);
+        }
+        legs.pos.push(inst.goal_m);
+        legs.rad.push(0.0);
+        let n = legs.pos.len();
+        legs.fwd.clear();
+        legs.bwd.clear();
+        legs.fwd.push(0.0);
+        legs.bwd.push(0.0);
+        for k in 0..n - 1 {
+            let f = legs.leg(k, k + 1);
+            let b = legs.leg(k + 1, k);
+            legs.fwd.push(legs.fwd[k] + f);
+            legs.bwd.push(legs.bwd[k] + b);
+        }
+    }
+    /// Change in length from reversing devices `i..=j` (0-based in the order).
+    fn delta(&self, i: usize, j: usize) -> f64 {
+        // Devices i..=j sit at positions i+1..=j+1.
+        let (a, b) = (i + 1, j + 1);
+        let old = self.fwd[b + 1] - self.fwd[a - 1];
+        let inner = self.bwd[b] - self.bwd[a];
+        let new = self.leg(a - 1, b) + inner + self.leg(a, b + 1);
+        new - old
+    }
+}
+
 fn two_opt(inst: &Instance, order: &mut [usize], radius: &[f64]) {
     let n = order.len();
     if n < 3 {
         return;
     }
-    let mut best = route_len(inst, order, radius);
+    let mut legs = Legs { pos: Vec::new(), rad: Vec::new(), fwd: Vec::new(), bwd: Vec::new() };
+    Legs::build(inst, order, radius, &mut legs);
     let mut improved = true;
     let mut rounds = 0;
     while improved && rounds < TWO_OPT_ROUNDS {
@@ -138,15 +193,13 @@ fn two_opt(inst: &Instance, order: &mut [usize], radius: &[f64]) {
         rounds += 1;
         for i in 0..n - 1 {
             for j in i + 1..n {
-                order[i..=j].reverse();
-                let l = route_len(inst, order, radius);
-                if l + 1e-9 < best {
-                    best = l;
-                    improved = true;
-                } else {
+                if legs.delta(i, j) < -1e-9 {
                     order[i..=j].reverse();
+                    Legs::build(inst, order, radius, &mut legs);
+                    improved = true;
                 }
             }
         }
     }
+    debug_assert!((legs.fwd[n + 1] - route_len(inst, order, radius)).abs() < 1e-6);
 }
