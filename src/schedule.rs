@@ -329,3 +329,22 @@ impl Schedule {
         s
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn missing_lower_layer_numbers_are_null_not_sentinels() {
+        let o = LinkOutcome::new(Status::NumericalTrouble, f64::NAN, f64::NAN, 0.1, 3);
+        let r = LinkRecord::from(o);
+        assert_eq!((r.p_min_w, r.margin), (None, None));
+        let json = serde_json::to_string(&r).unwrap();
+        assert!(json.contains("\"p_min_w\":null"), "{json}");
+        let back: LinkRecord = serde_json::from_str(&json).unwrap();
+        assert_eq!(back, r);
+        let ok = LinkRecord::from(LinkOutcome::new(Status::Optimal, 0.05, 0.05, 0.1, 3));
+        assert_eq!(ok.p_min_w, Some(0.05));
+        assert!((ok.margin.unwrap() - 0.5).abs() < 1e-12);
+    }
+}

@@ -24,6 +24,7 @@ fn every_bad_input_has_its_expected_diagnostic() {
     settings.set_snapshot_path(&dir);
     settings.set_prepend_module_to_snapshot(false);
     settings.set_omit_expression(true);
+    let mut failed: Vec<String> = Vec::new();
     for case in cases {
         // Cases about the Clarabel forms hold only with the `sdp` feature.
         let text = std::fs::read_to_string(dir.join(&case)).unwrap_or_default();
@@ -34,8 +35,16 @@ fn every_bad_input_has_its_expected_diagnostic() {
         assert!(n > 0, "{case}: no diagnostic at all");
         let name = case.trim_end_matches(".dlr").to_string();
         settings.set_input_file(dir.join(&case));
-        settings.bind(|| insta::assert_snapshot!(name, rendered));
+        // Each case is checked even when an earlier one fails: every
+        // mismatch is written (`.snap.new`) and listed at the end.
+        let ok = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+            settings.bind(|| insta::assert_snapshot!(name.clone(), rendered.clone()))
+        }));
+        if ok.is_err() {
+            failed.push(case);
+        }
     }
+    assert!(failed.is_empty(), "{} diagnostic case(s) differ from their snapshot: {failed:?}", failed.len());
 }
 
 #[test]

@@ -492,3 +492,33 @@ pub fn comparison_svg(scenario: &str, rows: &[Row]) -> String {
     }
     out
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::ir::SweepPoint;
+
+    #[test]
+    fn swept_values_keep_their_written_unit() {
+        let p = |d: &str, v: f64| SweepPoint { parameter: "x".into(), value: v, display: d.into() };
+        assert_eq!(written_number(&p("8 dB", 6.3)), (8.0, "dB".to_string()));
+        assert_eq!(written_number(&p("3", 3.0)), (3.0, String::new()));
+        assert_eq!(written_number(&p("urban", 0.0)), (0.0, String::new()));
+    }
+
+    #[test]
+    fn a_method_without_curves_has_no_convergence_plot() {
+        assert!(convergence_svg("t", &MethodReport::finished()).is_none());
+        let one = MethodReport {
+            history: vec![Series {
+                name: "best".into(),
+                x_label: "iteration".into(),
+                y_label: "J".into(),
+                points: vec![[0.0, 3.0], [1.0, 2.0], [2.0, 2.0]],
+            }],
+            ..MethodReport::finished()
+        };
+        let svg = convergence_svg("t", &one).unwrap();
+        assert!(svg.contains("iteration") && svg.contains("best"));
+    }
+}

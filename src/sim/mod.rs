@@ -459,3 +459,69 @@ pub fn in_station(inst: &Instance, p: [f64; 3]) -> bool {
     let r2 = inst.safe_distance_m * inst.safe_distance_m;
     dist2(p, inst.start3()) <= r2 || dist2(p, inst.goal3()) <= r2
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::source::MemoryLoader;
+
+    /// The paper's baseline with three UAVs, compiled in memory.
+    fn instance() -> Instance {
+        let src = "import \"std/paper/xie2026\"\nscenario t extends xie2026.baseline { fleet { uavs 3 } }\n";
+        let out = crate::compile_source("t.dlr", src, &MemoryLoader::default(), &[]);
+        assert!(!out.has_errors(), "{:?}", out.diagnostics);
+        Instance::from_ir(&out.instances[0])
+    }
+
+    #[test]
+    fn a_move_out_of_the_area_is_unsafe_and_hovering_is_not() {
+        let inst = instance();
+        let sim = Sim::new(&inst);
+        // From the start corner (0, 2500), west leaves the area at once.
+        let west = Action { device: None, heading_rad: std::f64::consts::PI, speed_m_s: inst.speed_m_s };
+        let ends = [Some(inst.start3()); 3];
+        assert!(!sim.safe_move(0, sim.next_position(0, &west), &ends));
+        assert!(sim.safe_move(0, inst.start3(), &ends));
+        let mut a = [west; 3];
+        sim.separate(&mut a);
+        for (m, act) in a.iter().enumerate() {
+            assert!(in_area(sim.next_position(m, act), inst.area_m, 1e-9), "UAV {m}: {act:?}");
+        }
+    }
+
+    #[test]
+    fn leaving_together_is_staggered_by_the_gate() {
+        let inst = instance();
+        let sim = Sim::new(&inst);
+        // All three head for the goal at once: one leaves, the others wait
+        // or turn, and no pair comes within the safe distance mid-slot.
+        let mut a: Vec<Action> = (0..3).map(|m| sim.towards(m, inst.goal_m)).collect();
+        sim.separate(&mut a);
+        let ends: Vec<[f64; 3]> = (0..3).map(|m| sim.next_position(m, &a[m])).collect();
+        let z = sim.zones();
+        for i in 0..3 {
+            for j in i + 1..3 {
+                let d = closest_unexempt(sim.pos[i], ends[i], sim.pos[j], ends[j], &z);
+                assert!(d.is_none_or(|d| d >= inst.safe_distance_m * (1.0 - 1e-9)), "{i}-{j}: {d:?}");
+            }
+        }
+        assert!(a.iter().any(|x| x.speed_m_s > 0.0), "someone leaves");
+    }
+
+    #[test]
+    fn the_final_move_lands_exactly_on_the_goal() {
+        let inst = instance();
+        let mut sim = Sim::new(&inst);
+        let g = inst.goal3();
+        sim.pos[0] = [g[0] - 5.0, g[1] + 5.0, g[2]];
+        let a = sim.towards(0, inst.goal_m);
+        assert!(a.speed_m_s < inst.speed_m_s && a.speed_m_s > 0.0);
+        let mut lower = crate::isac::reduced::Reduced::default();
+        let mut acts = [a, Action::HOVER, Action::HOVER];
+        sim.evaluate_links = false;
+        sim.step(&mut acts, &mut lower);
+        assert_eq!(sim.pos[0], g);
+        assert_eq!(sim.arrival[0], Some(1));
+        assert!(!sim.active(0));
+    }
+}

@@ -214,3 +214,35 @@ pub(crate) fn ground(inst: &Instance, i: usize) -> [f64; 2] {
 pub(crate) fn dist(a: [f64; 2], b: [f64; 2]) -> f64 {
     libm::hypot(a[0] - b[0], a[1] - b[1])
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::source::MemoryLoader;
+
+    fn ir() -> ScenarioIr {
+        let src = "import \"std/paper/xie2026\"\nscenario t extends xie2026.baseline { fleet { uavs 2 } }\n";
+        let out = crate::compile_source("t.dlr", src, &MemoryLoader::default(), &[]);
+        assert!(!out.has_errors(), "{:?}", out.diagnostics);
+        out.instances[0].clone()
+    }
+
+    #[test]
+    fn the_registry_says_why_a_method_cannot_run() {
+        let ir = ir();
+        assert!(matches!(method(&ir, "nope"), Err(SolveError::UnknownMethod(_))));
+        let e = method(&ir, "mappo").err().unwrap();
+        assert!(matches!(e, SolveError::Unavailable(..)) && e.to_string().contains("mappo"), "{e}");
+        assert_eq!(method(&ir, "pso-offline").unwrap().name(), "pso");
+    }
+
+    #[test]
+    fn the_collection_radius_shrinks_with_the_margin_and_is_capped() {
+        let inst = Instance::from_ir(&ir());
+        let r1 = collection_radius(&inst, 0, 1.0);
+        let r2 = collection_radius(&inst, 0, 2.0);
+        assert!(r1 > r2 && r2 > 0.0, "{r1} {r2}");
+        assert!(r1 < MAX_COLLECTION_RADIUS_M);
+        assert_eq!(collection_radius(&inst, 0, 1e30), 0.0);
+    }
+}
