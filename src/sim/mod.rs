@@ -517,9 +517,9 @@ mod tests {
         let a = sim.towards(0, inst.goal_m);
         assert!(a.speed_m_s < inst.speed_m_s && a.speed_m_s > 0.0);
         let mut lower = crate::isac::reduced::Reduced::default();
-        let mut acts = [a, Action::HOVER, Action::HOVER];
+        let acts = [a, Action::HOVER, Action::HOVER];
         sim.evaluate_links = false;
-        sim.step(&mut acts, &mut lower);
+        sim.step(&acts, &mut lower);
         assert_eq!(sim.pos[0], g);
         assert_eq!(sim.arrival[0], Some(1));
         assert!(!sim.active(0));
