@@ -48,9 +48,9 @@ fn sim_step_does_not_allocate() {
     // Head for the goal while scheduling device 0 (the uplink path runs).
     let mut actions = vec![Action::HOVER; inst.uavs];
     let step = |sim: &mut Sim, actions: &mut [Action], lower: &mut dyn LowerLayer| {
-        for m in 0..inst.uavs {
-            actions[m] = sim.towards(m, inst.goal_m);
-            actions[m].device = Some(m as u32);
+        for (m, a) in actions.iter_mut().enumerate() {
+            *a = sim.towards(m, inst.goal_m);
+            a.device = Some(m as u32);
         }
         sim.separate(actions);
         sim.step(actions, lower);
