@@ -77,10 +77,8 @@ impl MethodSpec {
     pub fn unavailable_reason(&self) -> Option<String> {
         match self.build {
             Build::Ready(_) => None,
-            Build::Feature(f) => {
-                Some(format!("`{}` needs the `{f}` feature; rebuild with `--features {f}`", self.name))
-            }
-            Build::Reserved => Some(format!("`{}` is reserved: it is not implemented in this version", self.name)),
+            Build::Feature(f) => Some(format!("it needs the `{f}` feature (rebuild with `--features {f}`)")),
+            Build::Reserved => Some("the name is reserved; the method is not implemented in this version".into()),
         }
     }
     fn spec(&self, name: &str) -> Option<&'static OptSpec> {
