@@ -7,6 +7,7 @@
 //! dimensions and ranges, fill defaults) -> sweep expansion.
 
 pub mod eval;
+pub mod fields;
 /// The method catalogue the language checks against: the solve layer's
 /// registry (names, options, defaults, whether a method is built).
 pub mod methods {

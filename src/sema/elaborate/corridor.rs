@@ -1,6 +1,7 @@
 //! The `corridor`, `devices` and `channel` sections.
 
 use super::*;
+use crate::sema::fields;
 
 impl Cx<'_> {
     pub(super) fn corridor(&mut self, f: &mut Fields, seed: u64) -> Option<Corridor> {
@@ -233,9 +234,9 @@ impl Cx<'_> {
                 Some(Placement::Explicit { positions_m: pts })
             }
         };
-        let power = self.qty(f, "power", Dim::POWER, Bound::Positive, None, None);
-        let sinr = self.qty(f, "sinr", Dim::NONE, Bound::Positive, None, Some(Cmp::Ge));
-        let noise = self.qty(f, "noise", Dim::POWER, Bound::Positive, None, None);
+        let power = self.field(f, &fields::DEVICES_POWER);
+        let sinr = self.field(f, &fields::DEVICES_SINR);
+        let noise = self.field(f, &fields::DEVICES_NOISE);
         if !f.has("count") {
             let _ = f.get("height");
         }
@@ -279,8 +280,8 @@ impl Cx<'_> {
                 Some(v.and_then(|v| self.read_q(&v, Dim::NONE, Bound::Probability, "the LoS probability"))?)
             }
         };
-        let kappa = self.qty(f, "nlos_attenuation", Dim::NONE, Bound::Probability, Some(0.2), None);
-        let beta = self.qty(f, "reference_gain", Dim::NONE, Bound::Positive, Some(1e-6), None);
+        let kappa = self.field(f, &fields::CHANNEL_NLOS);
+        let beta = self.field(f, &fields::CHANNEL_BETA);
         self.finish(std::mem::replace(f, Fields::new("", f.span, vec![])));
         Some(Channel {
             environment: env_name,

@@ -2,6 +2,7 @@
 //! `isac` section.
 
 use super::*;
+use crate::sema::fields;
 
 impl Cx<'_> {
     /// Resolves `field module.name { overrides }` to the definition's fields.
@@ -50,10 +51,10 @@ impl Cx<'_> {
                 r
             }),
         };
-        let payload = self.qty(f, "payload", Dim::MASS, Bound::NonNegative, Some(0.0), None);
-        let circuit = self.qty(f, "circuit_power", Dim::POWER, Bound::NonNegative, Some(0.0), None);
-        let altitude = self.qty(f, "altitude", Dim::LENGTH, Bound::Positive, None, None);
-        let speed = self.qty(f, "speed", Dim::SPEED, Bound::Positive, None, None);
+        let payload = self.field(f, &fields::FLEET_PAYLOAD);
+        let circuit = self.field(f, &fields::FLEET_CIRCUIT);
+        let altitude = self.field(f, &fields::FLEET_ALTITUDE);
+        let speed = self.field(f, &fields::FLEET_SPEED);
         let (start, goal) = match f.get("from") {
             None => {
                 self.missing(f, "from", "(0 m, 2500 m) to (2500 m, 0 m)");
@@ -79,9 +80,9 @@ impl Cx<'_> {
                 (a, b)
             }
         };
-        let sep = self.qty(f, "separation", Dim::LENGTH, Bound::NonNegative, None, Some(Cmp::Ge));
+        let sep = self.field(f, &fields::FLEET_SEPARATION);
         let antennas = self.count(f, "antennas", None, 1, crate::limits::MAX_ANTENNAS as u64);
-        let battery = self.qty(f, "battery", Dim::ENERGY, Bound::Positive, Some(300e3), None);
+        let battery = self.field(f, &fields::FLEET_BATTERY);
         let headings = self.count(f, "headings", Some(16), 2, 360);
         self.finish(std::mem::replace(f, Fields::new("", f.span, vec![])));
         Some(Fleet {
@@ -106,14 +107,14 @@ impl Cx<'_> {
         } else {
             self.qty(f, "weight", Dim::FORCE, Bound::Positive, None, None)
         };
-        let rho = self.qty(f, "air_density", Dim::DENSITY, Bound::Positive, None, None);
-        let r = self.qty(f, "rotor_radius", Dim::LENGTH, Bound::Positive, None, None);
-        let a = self.qty(f, "disc_area", Dim::AREA, Bound::Positive, None, None);
-        let omega = self.qty(f, "blade_angular_velocity", Dim::ANGULAR_VELOCITY, Bound::Positive, None, None);
-        let s = self.qty(f, "solidity", Dim::NONE, Bound::Probability, None, None);
-        let sfp = self.qty(f, "fuselage_area", Dim::AREA, Bound::NonNegative, None, None);
-        let k = self.qty(f, "induced_correction", Dim::NONE, Bound::NonNegative, None, None);
-        let delta = self.qty(f, "profile_drag", Dim::NONE, Bound::NonNegative, None, None);
+        let rho = self.field(f, &fields::MODEL_AIR_DENSITY);
+        let r = self.field(f, &fields::MODEL_ROTOR_RADIUS);
+        let a = self.field(f, &fields::MODEL_DISC_AREA);
+        let omega = self.field(f, &fields::MODEL_OMEGA);
+        let s = self.field(f, &fields::MODEL_SOLIDITY);
+        let sfp = self.field(f, &fields::MODEL_FUSELAGE);
+        let k = self.field(f, &fields::MODEL_INDUCED);
+        let delta = self.field(f, &fields::MODEL_DRAG);
         Some(RotaryWing {
             name,
             weight_n: weight?,
@@ -142,9 +143,9 @@ impl Cx<'_> {
                 }
             }
         };
-        let sinr = self.qty(f, "sinr", Dim::NONE, Bound::Positive, None, Some(Cmp::Ge));
-        let noise = self.qty(f, "noise", Dim::POWER, Bound::Positive, None, None);
-        let power = self.qty(f, "power", Dim::POWER, Bound::Positive, None, Some(Cmp::Le));
+        let sinr = self.field(f, &fields::ISAC_SINR);
+        let noise = self.field(f, &fields::ISAC_NOISE);
+        let power = self.field(f, &fields::ISAC_POWER);
         let (angles, gain) = match f.get("sense") {
             None => {
                 self.missing(f, "sense", "[-10 deg, 0 deg, 10 deg] gain >= -4 dBW");
@@ -206,9 +207,9 @@ impl Cx<'_> {
                 (angles, gain)
             }
         };
-        let rician = self.qty(f, "rician", Dim::NONE, Bound::NonNegative, Some(10.0), None);
+        let rician = self.field(f, &fields::ISAC_RICIAN);
         let receiver = self.sym(f, "receiver", &["uniform"], "uniform").map(|_| Receiver::Uniform);
-        let beta = self.qty(f, "reference_gain", Dim::NONE, Bound::Positive, Some(1e-6), None);
+        let beta = self.field(f, &fields::ISAC_BETA);
         let iseed = self.count(f, "seed", Some(derive_seed(seed, 3)), 0, u64::MAX);
         self.finish(std::mem::replace(f, Fields::new("", f.span, vec![])));
         let links = links?;

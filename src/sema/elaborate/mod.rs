@@ -40,14 +40,7 @@ impl Fields {
     }
 }
 
-/// What a value must satisfy besides its dimension.
-#[derive(Clone, Copy, PartialEq)]
-enum Bound {
-    Any,
-    Positive,
-    NonNegative,
-    Probability,
-}
+pub(super) use super::fields::{Bound, FieldSpec};
 
 /// The largest magnitude (SI) a physical quantity of `dim` may have: far
 /// beyond any UAV mission, and small enough that squares and products in
@@ -532,6 +525,12 @@ impl Cx<'_> {
     }
 
     // ----- field readers with defaults -----
+
+    /// A field of the table in `sema/fields.rs`: its dimension, bound,
+    /// comparison and default come from the table.
+    fn field(&mut self, f: &mut Fields, spec: &FieldSpec) -> Option<f64> {
+        self.qty(f, spec.name(), spec.dim, spec.bound, spec.default, spec.cmp)
+    }
 
     fn qty(
         &mut self,

@@ -2,6 +2,7 @@
 //! options from the registry, and the lower layer.
 
 use super::*;
+use crate::sema::fields;
 
 impl Cx<'_> {
     pub(super) fn objective(&mut self, top: &mut Fields) -> Option<Objective> {
@@ -139,14 +140,7 @@ impl Cx<'_> {
                         .with_help("rebuild with default features (Clarabel and OpenBLAS), or use `form reduced`"),
                     );
                 }
-                let tol = self.qty(
-                    &mut lf,
-                    "tolerance",
-                    Dim::NONE,
-                    Bound::Positive,
-                    Some(crate::isac::reduced::DEFAULT_TOLERANCE),
-                    None,
-                );
+                let tol = self.field(&mut lf, &fields::LOWER_TOLERANCE);
                 let it = self.count(
                     &mut lf,
                     "max_iterations",
