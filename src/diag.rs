@@ -173,6 +173,39 @@ impl Diagnostic {
             help: None,
         }
     }
+
+    // Named constructors for the codes the compiler raises most; each is
+    // `new` with its code.
+    pub fn wrong_kind(span: Span, message: impl Into<String>, label: impl Into<String>) -> Self {
+        Diagnostic::new(Code::WrongKind, span, message, label)
+    }
+    pub fn out_of_range(span: Span, message: impl Into<String>, label: impl Into<String>) -> Self {
+        Diagnostic::new(Code::OutOfRange, span, message, label)
+    }
+    pub fn missing_field(span: Span, message: impl Into<String>, label: impl Into<String>) -> Self {
+        Diagnostic::new(Code::MissingField, span, message, label)
+    }
+    pub fn duplicate_field(span: Span, message: impl Into<String>, label: impl Into<String>) -> Self {
+        Diagnostic::new(Code::DuplicateField, span, message, label)
+    }
+    pub fn bad_sweep(span: Span, message: impl Into<String>, label: impl Into<String>) -> Self {
+        Diagnostic::new(Code::BadSweep, span, message, label)
+    }
+    pub fn unknown_field(span: Span, message: impl Into<String>, label: impl Into<String>) -> Self {
+        Diagnostic::new(Code::UnknownField, span, message, label)
+    }
+    pub fn wrong_dimension(span: Span, message: impl Into<String>, label: impl Into<String>) -> Self {
+        Diagnostic::new(Code::WrongDimension, span, message, label)
+    }
+    pub fn bad_arithmetic(span: Span, message: impl Into<String>, label: impl Into<String>) -> Self {
+        Diagnostic::new(Code::BadArithmetic, span, message, label)
+    }
+    pub fn unknown_name(span: Span, message: impl Into<String>, label: impl Into<String>) -> Self {
+        Diagnostic::new(Code::UnknownName, span, message, label)
+    }
+    pub fn bad_number(span: Span, message: impl Into<String>, label: impl Into<String>) -> Self {
+        Diagnostic::new(Code::BadNumber, span, message, label)
+    }
     pub fn severity(&self) -> Severity {
         self.code.severity()
     }

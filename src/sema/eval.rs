@@ -101,8 +101,7 @@ impl Cx<'_> {
                 (Some(i), Some(k)) => k.values.get(i).cloned(),
                 (_, Some(k)) => k.values.first().cloned(),
                 _ => {
-                    self.err(Diagnostic::new(
-                        Code::BadSweep,
+                    self.err(Diagnostic::bad_sweep(
                         s.span,
                         "this sweep is reached only for some values of another sweep",
                         "sweep here",
@@ -140,12 +139,11 @@ impl Cx<'_> {
             }
         };
         if values.is_empty() {
-            self.err(Diagnostic::new(Code::BadSweep, s.span, "this sweep has no values", "empty sweep"));
+            self.err(Diagnostic::bad_sweep(s.span, "this sweep has no values", "empty sweep"));
             return None;
         }
         if values.len() > MAX_INSTANCES {
-            self.err(Diagnostic::new(
-                Code::BadSweep,
+            self.err(Diagnostic::bad_sweep(
                 s.span,
                 format!("this sweep has {} values; at most {MAX_INSTANCES} are allowed", values.len()),
                 "too many values",
@@ -160,8 +158,7 @@ impl Cx<'_> {
             match &v.val {
                 Val::Num(q) => Some(q.clone()),
                 _ => {
-                    cx.err(Diagnostic::new(
-                        Code::WrongKind,
+                    cx.err(Diagnostic::wrong_kind(
                         v.span,
                         format!("a range needs numbers, found {}", v.describe()),
                         "not a number",
@@ -177,8 +174,7 @@ impl Cx<'_> {
         };
         if qa.dim != qb.dim {
             self.err(
-                Diagnostic::new(
-                    Code::WrongDimension,
+                Diagnostic::wrong_dimension(
                     b.span,
                     format!("the range goes from {} to {}", qa.dim.name(), qb.dim.name()),
                     format!("this is {}", qb.dim.name()),
@@ -199,8 +195,7 @@ impl Cx<'_> {
                     Some((x, su)) if su.text == u.text => *x,
                     _ => {
                         let sp = step.as_ref().map_or(span, |s| s.span);
-                        self.err(Diagnostic::new(
-                            Code::WrongDimension,
+                        self.err(Diagnostic::wrong_dimension(
                             sp,
                             format!("the range is in {}, so its step must be too", u.text),
                             format!("write the step in {}", u.text),
@@ -212,8 +207,7 @@ impl Cx<'_> {
             (qa.written.as_ref()?.0, qb.written.as_ref()?.0, sw, Some(u))
         } else {
             if qa.is_log() || qb.is_log() {
-                self.err(Diagnostic::new(
-                    Code::WrongDimension,
+                self.err(Diagnostic::wrong_dimension(
                     span,
                     "both ends of a range in decibels must use the same unit",
                     "mixed units",
@@ -225,8 +219,7 @@ impl Cx<'_> {
                 None => unit.as_ref().map_or(1.0, |u| u.to_si(1.0)),
                 Some(q) => {
                     if q.dim != qa.dim {
-                        self.err(Diagnostic::new(
-                            Code::WrongDimension,
+                        self.err(Diagnostic::wrong_dimension(
                             step.as_ref().map_or(span, |s| s.span),
                             format!("the step must be {}, like the range", qa.dim.name()),
                             format!("this is {}", q.dim.name()),
@@ -243,22 +236,16 @@ impl Cx<'_> {
         };
         if !(step_v.is_finite() && step_v > 0.0) {
             let sp = step.as_ref().map_or(span, |s| s.span);
-            self.err(Diagnostic::new(Code::BadSweep, sp, "the step of a range must be positive", "bad step"));
+            self.err(Diagnostic::bad_sweep(sp, "the step of a range must be positive", "bad step"));
             return None;
         }
         let n = ((end - start) / step_v + 1e-9).floor();
         if n.is_nan() || n < 0.0 {
-            self.err(Diagnostic::new(
-                Code::BadSweep,
-                span,
-                "this range is empty: its end is below its start",
-                "empty range",
-            ));
+            self.err(Diagnostic::bad_sweep(span, "this range is empty: its end is below its start", "empty range"));
             return None;
         }
         if n >= MAX_INSTANCES as f64 {
-            self.err(Diagnostic::new(
-                Code::BadSweep,
+            self.err(Diagnostic::bad_sweep(
                 span,
                 format!("this range has more than {MAX_INSTANCES} values"),
                 "too many values",
@@ -283,8 +270,7 @@ impl Cx<'_> {
         match &e.kind {
             ExprKind::Quantity { number, text, unit } => {
                 if !number.is_finite() {
-                    self.err(Diagnostic::new(
-                        Code::BadNumber,
+                    self.err(Diagnostic::bad_number(
                         span,
                         format!("the number `{}` is too large", short(text)),
                         "not a finite number",
@@ -335,8 +321,7 @@ impl Cx<'_> {
                 };
                 let si = unit.to_si(*number);
                 if !si.is_finite() {
-                    self.err(Diagnostic::new(
-                        Code::BadNumber,
+                    self.err(Diagnostic::bad_number(
                         span,
                         format!("`{} {}` is too large", short(text), unit.text),
                         "overflows in SI units",
@@ -372,8 +357,7 @@ impl Cx<'_> {
             ExprKind::Neg { count, expr } => {
                 let v = self.eval_expr(expr)?;
                 let Val::Num(mut q) = v.val else {
-                    self.err(Diagnostic::new(
-                        Code::BadArithmetic,
+                    self.err(Diagnostic::bad_arithmetic(
                         span,
                         format!("cannot negate {}", v.describe()),
                         "not a number",
@@ -382,8 +366,7 @@ impl Cx<'_> {
                 };
                 if q.is_log() {
                     self.err(
-                        Diagnostic::new(
-                            Code::BadArithmetic,
+                        Diagnostic::bad_arithmetic(
                             span,
                             "cannot negate a value in decibels",
                             "minus applied to a dB value",
@@ -405,8 +388,7 @@ impl Cx<'_> {
                     acc = match op {
                         Op::Add | Op::Sub => {
                             if acc.dim != r.dim {
-                                self.err(Diagnostic::new(
-                                    Code::BadArithmetic,
+                                self.err(Diagnostic::bad_arithmetic(
                                     span,
                                     format!(
                                         "cannot {} {} and {}",
@@ -424,19 +406,14 @@ impl Cx<'_> {
                         Op::Mul => Q { si: acc.si * r.si, dim: acc.dim.times(r.dim), written: None },
                         Op::Div => {
                             if r.si == 0.0 {
-                                self.err(Diagnostic::new(
-                                    Code::BadNumber,
-                                    rhs.span,
-                                    "division by zero",
-                                    "this is zero",
-                                ));
+                                self.err(Diagnostic::bad_number(rhs.span, "division by zero", "this is zero"));
                                 return None;
                             }
                             Q { si: acc.si / r.si, dim: acc.dim.per(r.dim), written: None }
                         }
                     };
                     if !acc.si.is_finite() {
-                        self.err(Diagnostic::new(Code::BadNumber, span, "this arithmetic overflows", "not finite"));
+                        self.err(Diagnostic::bad_number(span, "this arithmetic overflows", "not finite"));
                         return None;
                     }
                 }
@@ -450,20 +427,14 @@ impl Cx<'_> {
         match v.val {
             Val::Num(q) if q.is_log() => {
                 self.err(
-                    Diagnostic::new(
-                        Code::BadArithmetic,
-                        v.span,
-                        "arithmetic on decibel values is ambiguous",
-                        "a value in dB",
-                    )
-                    .with_help("write the result directly (`5 dB`), or use a linear unit (`W`, `mW`)"),
+                    Diagnostic::bad_arithmetic(v.span, "arithmetic on decibel values is ambiguous", "a value in dB")
+                        .with_help("write the result directly (`5 dB`), or use a linear unit (`W`, `mW`)"),
                 );
                 None
             }
             Val::Num(q) => Some(q),
             _ => {
-                self.err(Diagnostic::new(
-                    Code::BadArithmetic,
+                self.err(Diagnostic::bad_arithmetic(
                     v.span,
                     format!("arithmetic needs numbers, found {}", v.describe()),
                     "not a number",
@@ -495,8 +466,7 @@ impl Cx<'_> {
         let key = (module, name.to_string());
         if self.let_stack.contains(&key) {
             let chain: Vec<String> = self.let_stack.iter().map(|(_, n)| n.clone()).chain([name.to_string()]).collect();
-            self.err(Diagnostic::new(
-                Code::UnknownName,
+            self.err(Diagnostic::unknown_name(
                 use_span,
                 format!("the constant `{name}` is defined in terms of itself"),
                 format!("cycle: {}", chain.join(" -> ")),

@@ -86,8 +86,7 @@ pub(super) fn check_block(diags: &mut Diagnostics, b: &Block, scenario_level: bo
             Item::Stmt(s) => {
                 if let Some(first) = seen.get(s.head.name.as_str()) {
                     diags.push(
-                        Diagnostic::new(
-                            Code::DuplicateField,
+                        Diagnostic::duplicate_field(
                             s.head.span,
                             format!("`{}` is given twice", s.head.name),
                             "given again here",

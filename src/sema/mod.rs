@@ -211,8 +211,7 @@ impl<'l> Compiler<'l> {
                 Item::Let(l) => {
                     if let Some(prev) = module.lets.get(&l.name.name) {
                         self.diags.push(
-                            Diagnostic::new(
-                                Code::DuplicateField,
+                            Diagnostic::duplicate_field(
                                 l.name.span,
                                 format!("`{}` is defined twice", l.name.name),
                                 "defined again here",
@@ -284,8 +283,7 @@ impl<'l> Compiler<'l> {
         match s.head.name.as_str() {
             "import" => {
                 let Some(arg) = &s.arg else {
-                    self.diags.push(Diagnostic::new(
-                        Code::WrongKind,
+                    self.diags.push(Diagnostic::wrong_kind(
                         s.head.span,
                         "`import` needs a path in quotes",
                         "import what?",
@@ -294,20 +292,14 @@ impl<'l> Compiler<'l> {
                 };
                 let Value::Expr(Expr { kind: ExprKind::Str(p), span }) = &arg.value else {
                     self.diags.push(
-                        Diagnostic::new(
-                            Code::WrongKind,
-                            arg.span,
-                            "the import path must be a string",
-                            "expected a string",
-                        )
-                        .with_help("write `import \"std/uav/zeng2019\"`"),
+                        Diagnostic::wrong_kind(arg.span, "the import path must be a string", "expected a string")
+                            .with_help("write `import \"std/uav/zeng2019\"`"),
                     );
                     return;
                 };
                 for m in &s.modifiers {
                     if m.keyword.name != "as" {
-                        self.diags.push(Diagnostic::new(
-                            Code::UnknownField,
+                        self.diags.push(Diagnostic::unknown_field(
                             m.keyword.span,
                             format!("`{}` has no meaning after an import", m.keyword.name),
                             "only `as NAME` may follow",
@@ -319,12 +311,7 @@ impl<'l> Compiler<'l> {
                         p[0].name.clone()
                     }
                     Some(a) => {
-                        self.diags.push(Diagnostic::new(
-                            Code::WrongKind,
-                            a.span,
-                            "`as` needs a plain name",
-                            "expected a name",
-                        ));
+                        self.diags.push(Diagnostic::wrong_kind(a.span, "`as` needs a plain name", "expected a name"));
                         return;
                     }
                     None => {
@@ -340,8 +327,7 @@ impl<'l> Compiler<'l> {
                 let span = *span;
                 if let Some(prev) = module.imports.get(&alias) {
                     self.diags.push(
-                        Diagnostic::new(
-                            Code::DuplicateField,
+                        Diagnostic::duplicate_field(
                             span,
                             format!("`{alias}` is imported twice"),
                             "imported again here",
@@ -369,8 +355,7 @@ impl<'l> Compiler<'l> {
                         Ident { name: n.clone(), span: *span }
                     }
                     _ => {
-                        self.diags.push(Diagnostic::new(
-                            Code::WrongKind,
+                        self.diags.push(Diagnostic::wrong_kind(
                             s.head.span,
                             format!("`{}` needs a name", s.head.name),
                             format!("write `{} NAME {{ ... }}`", s.head.name),
@@ -379,8 +364,7 @@ impl<'l> Compiler<'l> {
                     }
                 };
                 if s.block.is_none() {
-                    self.diags.push(Diagnostic::new(
-                        Code::WrongKind,
+                    self.diags.push(Diagnostic::wrong_kind(
                         s.span,
                         format!("`{} {}` needs a block `{{ ... }}`", s.head.name, name.name),
                         "no block",
@@ -390,8 +374,7 @@ impl<'l> Compiler<'l> {
                 let allowed: &[&str] = if kind == DefKind::Scenario { &["extends"] } else { &[] };
                 for m in &s.modifiers {
                     if !allowed.contains(&m.keyword.name.as_str()) {
-                        self.diags.push(Diagnostic::new(
-                            Code::UnknownField,
+                        self.diags.push(Diagnostic::unknown_field(
                             m.keyword.span,
                             format!("`{}` has no meaning after `{}`", m.keyword.name, s.head.name),
                             "unexpected keyword",
@@ -400,8 +383,7 @@ impl<'l> Compiler<'l> {
                 }
                 if let Some(prev) = module.defs.iter().find(|d| d.name.name == name.name) {
                     self.diags.push(
-                        Diagnostic::new(
-                            Code::DuplicateField,
+                        Diagnostic::duplicate_field(
                             name.span,
                             format!("`{}` is defined twice", name.name),
                             "defined again here",
@@ -568,8 +550,7 @@ impl Compiler<'_> {
                     }
                 }
                 _ => {
-                    self.diags.push(Diagnostic::new(
-                        Code::WrongKind,
+                    self.diags.push(Diagnostic::wrong_kind(
                         m.keyword.span,
                         "`extends` needs the name of a scenario",
                         "extends what?",
@@ -666,8 +647,7 @@ fn lookup_def(
         [alias, name] => match modules[module].imports.get(&alias.name) {
             Some(e) => (e.module, name),
             None => {
-                let d = Diagnostic::new(
-                    Code::UnknownName,
+                let d = Diagnostic::unknown_name(
                     alias.span,
                     format!("no import is named `{}`", alias.name),
                     "unknown module",
@@ -679,12 +659,7 @@ fn lookup_def(
             }
         },
         _ => {
-            return Err(Diagnostic::new(
-                Code::UnknownName,
-                span,
-                "a reference is `NAME` or `MODULE.NAME`",
-                "too many parts",
-            ));
+            return Err(Diagnostic::unknown_name(span, "a reference is `NAME` or `MODULE.NAME`", "too many parts"));
         }
     };
     if let Some(d) = modules[target].defs.iter().find(|d| d.name.name == name.name && d.kind == kind) {
@@ -692,8 +667,7 @@ fn lookup_def(
     }
     let cands: Vec<&str> =
         modules[target].defs.iter().filter(|d| d.kind == kind).map(|d| d.name.name.as_str()).collect();
-    let d = Diagnostic::new(
-        Code::UnknownName,
+    let d = Diagnostic::unknown_name(
         span,
         format!("there is no {} named `{}` in `{}`", kind.word(), name.name, db.file(modules[target].file).name),
         format!("unknown {}", kind.word()),

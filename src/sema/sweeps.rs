@@ -33,8 +33,7 @@ impl Compiler<'_> {
                 }
                 Some(Value::Expr(Expr { kind: ExprKind::Path(p), .. })) if p.len() == 1 && p[0].name == "zip" => true,
                 _ => {
-                    self.diags.push(Diagnostic::new(
-                        Code::WrongKind,
+                    self.diags.push(Diagnostic::wrong_kind(
                         s.span,
                         "`sweeps` is `product` or `zip`",
                         "expected product or zip",
@@ -46,7 +45,7 @@ impl Compiler<'_> {
         let picks = match combinations(&sweeps, zip) {
             Ok(p) => p,
             Err(msg) => {
-                self.diags.push(Diagnostic::new(Code::BadSweep, sweeps[0].key, msg, "sweep here"));
+                self.diags.push(Diagnostic::bad_sweep(sweeps[0].key, msg, "sweep here"));
                 return vec![];
             }
         };

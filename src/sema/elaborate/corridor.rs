@@ -20,13 +20,8 @@ impl Cx<'_> {
                     None => {
                         if s.modifier("x").is_none() {
                             self.err(
-                                Diagnostic::new(
-                                    Code::MissingField,
-                                    s.span,
-                                    "the area is `WIDTH x HEIGHT`",
-                                    "height missing",
-                                )
-                                .with_help("write `area 2.5 km x 2.5 km`"),
+                                Diagnostic::missing_field(s.span, "the area is `WIDTH x HEIGHT`", "height missing")
+                                    .with_help("write `area 2.5 km x 2.5 km`"),
                             );
                         }
                         None
@@ -66,8 +61,7 @@ impl Cx<'_> {
         let v = self.value(s, path, &["along", "jitter", "seed"], None)?;
         if let Val::List(items) = &v.val {
             for m in &s.modifiers {
-                self.err(Diagnostic::new(
-                    Code::UnknownField,
+                self.err(Diagnostic::unknown_field(
                     m.keyword.span,
                     format!("`{}` applies only to generated towers (`towers N along [...]`)", m.keyword.name),
                     "not with an explicit list",
@@ -78,7 +72,7 @@ impl Cx<'_> {
                 pts.push(self.read_point::<2>(it, "a tower")?);
             }
             if pts.is_empty() {
-                self.err(Diagnostic::new(Code::OutOfRange, v.span, "there must be at least one tower", "empty list"));
+                self.err(Diagnostic::out_of_range(v.span, "there must be at least one tower", "empty list"));
                 return None;
             }
             return Some(Towers::Explicit { positions_m: pts });
@@ -87,8 +81,7 @@ impl Cx<'_> {
         let Some(along) = self.modifier(s, "along", path) else {
             if s.modifier("along").is_none() {
                 self.err(
-                    Diagnostic::new(
-                        Code::MissingField,
+                    Diagnostic::missing_field(
                         s.span,
                         "generated towers need a polyline: `along [(x, y), ...]`",
                         "`along` missing",
@@ -104,12 +97,7 @@ impl Cx<'_> {
             poly.push(self.read_point::<2>(it, "a polyline vertex")?);
         }
         if poly.len() < 2 {
-            self.err(Diagnostic::new(
-                Code::OutOfRange,
-                along.span,
-                "a polyline needs at least two points",
-                "too few points",
-            ));
+            self.err(Diagnostic::out_of_range(along.span, "a polyline needs at least two points", "too few points"));
             return None;
         }
         let jitter = match self.modifier(s, "jitter", path) {
@@ -130,8 +118,7 @@ impl Cx<'_> {
         let max = n.unwrap_or(100_000) as u64;
         for it in &items {
             let Val::Tuple(t) = &it.val else {
-                self.err(Diagnostic::new(
-                    Code::WrongKind,
+                self.err(Diagnostic::wrong_kind(
                     it.span,
                     format!("expected a pair `(a, b)` of {what} numbers, found {}", it.describe()),
                     "expected (a, b)",
@@ -139,19 +126,13 @@ impl Cx<'_> {
                 return None;
             };
             if t.len() != 2 {
-                self.err(Diagnostic::new(
-                    Code::WrongKind,
-                    it.span,
-                    format!("a pair has two {what} numbers"),
-                    "expected (a, b)",
-                ));
+                self.err(Diagnostic::wrong_kind(it.span, format!("a pair has two {what} numbers"), "expected (a, b)"));
                 return None;
             }
             let a = self.read_count(&t[0], 1, max, &format!("a {what} number"))?;
             let b = self.read_count(&t[1], 1, max, &format!("a {what} number"))?;
             if a == b {
-                self.err(Diagnostic::new(
-                    Code::OutOfRange,
+                self.err(Diagnostic::out_of_range(
                     it.span,
                     format!("a pair joins two different {what}s"),
                     "same number twice",
@@ -169,8 +150,7 @@ impl Cx<'_> {
             (true, true) => {
                 let s = f.get("positions")?;
                 let _ = f.get("count");
-                self.err(Diagnostic::new(
-                    Code::DuplicateField,
+                self.err(Diagnostic::duplicate_field(
                     s.head.span,
                     "give either `count` (generated devices) or `positions`, not both",
                     "both given",
@@ -209,8 +189,7 @@ impl Cx<'_> {
                         };
                         match (lo, hi) {
                             (Some(a), Some(b)) if b < a => {
-                                self.err(Diagnostic::new(
-                                    Code::OutOfRange,
+                                self.err(Diagnostic::out_of_range(
                                     h.span,
                                     format!("the height range {a} m to {b} m is reversed"),
                                     "reversed range",

@@ -9,8 +9,7 @@ impl Cx<'_> {
     pub(super) fn definition(&mut self, s: &Stmt, path: &str, kind: DefKind) -> Option<(String, Fields)> {
         self.check_mods(s, &[]);
         let Some(arg) = &s.arg else {
-            self.err(Diagnostic::new(
-                Code::WrongKind,
+            self.err(Diagnostic::wrong_kind(
                 s.head.span,
                 format!("`{}` needs the name of a {}", s.head.name, kind.word()),
                 "name missing",
@@ -20,8 +19,7 @@ impl Cx<'_> {
         self.check_cmp(arg, &s.head.name, None);
         let v = self.eval_value(&arg.value)?;
         let Val::Path(p) = &v.val else {
-            self.err(Diagnostic::new(
-                Code::WrongKind,
+            self.err(Diagnostic::wrong_kind(
                 v.span,
                 format!("expected the name of a {}, found {}", kind.word(), v.describe()),
                 "expected a name",
@@ -67,8 +65,7 @@ impl Cx<'_> {
                     Some(v) => self.read_point::<2>(&v, "the goal"),
                     None => {
                         if s.modifier("to").is_none() {
-                            self.err(Diagnostic::new(
-                                Code::MissingField,
+                            self.err(Diagnostic::missing_field(
                                 s.span,
                                 "`from` needs a goal: `from (x, y) to (x, y)`",
                                 "goal missing",
@@ -160,8 +157,7 @@ impl Cx<'_> {
                     let max = crate::limits::MAX_SENSE_DIRECTIONS;
                     if list.len() > max {
                         self.err(
-                            Diagnostic::new(
-                                Code::OutOfRange,
+                            Diagnostic::out_of_range(
                                 v.span,
                                 format!("{} sensing directions; the lower layer takes at most {max}", list.len()),
                                 "too many directions",
@@ -174,8 +170,7 @@ impl Cx<'_> {
                         match self.read_q(&a, Dim::ANGLE, Bound::Any, "a sensing direction") {
                             Some(x) if x.abs() <= std::f64::consts::FRAC_PI_2 + 1e-12 => out.push(x),
                             Some(_) => {
-                                self.err(Diagnostic::new(
-                                    Code::OutOfRange,
+                                self.err(Diagnostic::out_of_range(
                                     a.span,
                                     "a sensing direction must lie in [-90 deg, 90 deg]",
                                     "out of range",
@@ -192,13 +187,8 @@ impl Cx<'_> {
                     None => {
                         if s.modifier("gain").is_none() {
                             self.err(
-                                Diagnostic::new(
-                                    Code::MissingField,
-                                    s.span,
-                                    "`sense` needs a gain threshold",
-                                    "`gain` missing",
-                                )
-                                .with_help("write `sense [-10 deg, 0 deg, 10 deg] gain >= -4 dBW`"),
+                                Diagnostic::missing_field(s.span, "`sense` needs a gain threshold", "`gain` missing")
+                                    .with_help("write `sense [-10 deg, 0 deg, 10 deg] gain >= -4 dBW`"),
                             );
                         }
                         None

@@ -84,12 +84,7 @@ impl Cx<'_> {
             Some(s) => match self.value(&s, &top.path, &[], None).map(|v| v.val) {
                 Some(Val::Str(t)) => t,
                 Some(_) => {
-                    self.err(Diagnostic::new(
-                        Code::WrongKind,
-                        s.span,
-                        "`description` needs a string",
-                        "expected a string",
-                    ));
+                    self.err(Diagnostic::wrong_kind(s.span, "`description` needs a string", "expected a string"));
                     String::new()
                 }
                 None => String::new(),
@@ -130,9 +125,7 @@ impl Cx<'_> {
         let max_full = crate::limits::MAX_FULL_SDR_ANTENNAS;
         if solver.lower.form == LowerForm::Full && fleet.antennas as usize > max_full {
             self.err(
-                Diagnostic::new(
-                    Code::OutOfRange,
-                    def.name.span,
+                Diagnostic::out_of_range(def.name.span,
                     format!(
                         "the full L x L SDR takes at most {max_full} antennas, and this fleet has {} (its memory grows as L^4)",
                         fleet.antennas
@@ -178,8 +171,7 @@ impl Cx<'_> {
                 continue;
             }
             let place = if f.path.is_empty() { "a scenario".to_string() } else { format!("`{}`", f.path) };
-            let d = Diagnostic::new(
-                Code::UnknownField,
+            let d = Diagnostic::unknown_field(
                 s.head.span,
                 format!("unknown field `{}` in {place}", s.head.name),
                 "unknown field",
@@ -199,8 +191,7 @@ impl Cx<'_> {
         let path = if top.path.is_empty() { name.to_string() } else { format!("{}.{name}", top.path) };
         let Some(s) = top.get(name) else {
             self.err(
-                Diagnostic::new(
-                    Code::MissingField,
+                Diagnostic::missing_field(
                     top.span,
                     format!("the scenario has no `{name}` section"),
                     format!("`{name}` missing"),
@@ -214,8 +205,7 @@ impl Cx<'_> {
 
     fn section_of(&mut self, s: &Stmt, path: String) -> Option<Fields> {
         if s.arg.is_some() || !s.modifiers.is_empty() || s.block.is_none() {
-            self.err(Diagnostic::new(
-                Code::WrongKind,
+            self.err(Diagnostic::wrong_kind(
                 s.span,
                 format!("`{}` is a section: write `{} {{ ... }}`", s.head.name, s.head.name),
                 "expected a block",
@@ -229,7 +219,7 @@ impl Cx<'_> {
     fn missing(&mut self, f: &Fields, name: &str, example: &str) {
         let whose = if f.path.is_empty() { "the scenario".to_string() } else { format!("`{}`", f.path) };
         self.err(
-            Diagnostic::new(Code::MissingField, f.span, format!("{whose} needs `{name}`"), format!("no `{name}` here"))
+            Diagnostic::missing_field(f.span, format!("{whose} needs `{name}`"), format!("no `{name}` here"))
                 .with_help(format!("add e.g. `{name} {example}`")),
         );
     }
@@ -239,20 +229,10 @@ impl Cx<'_> {
         self.field = if path.is_empty() { s.head.name.clone() } else { format!("{path}.{}", s.head.name) };
         self.check_mods(s, mods);
         if let Some(b) = &s.block {
-            self.err(Diagnostic::new(
-                Code::WrongKind,
-                b.span,
-                format!("`{}` takes no block", s.head.name),
-                "unexpected block",
-            ));
+            self.err(Diagnostic::wrong_kind(b.span, format!("`{}` takes no block", s.head.name), "unexpected block"));
         }
         let Some(arg) = &s.arg else {
-            self.err(Diagnostic::new(
-                Code::WrongKind,
-                s.head.span,
-                format!("`{}` needs a value", s.head.name),
-                "value missing",
-            ));
+            self.err(Diagnostic::wrong_kind(s.head.span, format!("`{}` needs a value", s.head.name), "value missing"));
             return None;
         };
         self.check_cmp(arg, &s.head.name, cmp);
@@ -263,8 +243,7 @@ impl Cx<'_> {
         match (arg.cmp, want) {
             (None, _) => {}
             (Some((c, _)), Some(w)) if c == w || (w == Cmp::Ge && c == Cmp::Gt) || (w == Cmp::Le && c == Cmp::Lt) => {}
-            (Some((_, sp)), Some(w)) => self.err(Diagnostic::new(
-                Code::WrongKind,
+            (Some((_, sp)), Some(w)) => self.err(Diagnostic::wrong_kind(
                 sp,
                 format!(
                     "`{head}` is {}: write `{head} {} ...`",
@@ -273,8 +252,7 @@ impl Cx<'_> {
                 ),
                 "wrong comparison",
             )),
-            (Some((c, sp)), None) => self.err(Diagnostic::new(
-                Code::WrongKind,
+            (Some((c, sp)), None) => self.err(Diagnostic::wrong_kind(
                 sp,
                 format!("`{head}` is a value, not a bound: drop the `{}`", c.as_str()),
                 "no comparison here",
@@ -287,8 +265,7 @@ impl Cx<'_> {
         for m in &s.modifiers {
             let k = m.keyword.name.as_str();
             if !allowed.contains(&k) {
-                let d = Diagnostic::new(
-                    Code::UnknownField,
+                let d = Diagnostic::unknown_field(
                     m.keyword.span,
                     format!("`{k}` has no meaning after `{}`", s.head.name),
                     "unexpected keyword",
@@ -300,21 +277,11 @@ impl Cx<'_> {
                 };
                 self.err(d);
             } else if seen.contains(&k) {
-                self.err(Diagnostic::new(
-                    Code::DuplicateField,
-                    m.keyword.span,
-                    format!("`{k}` is given twice"),
-                    "again here",
-                ));
+                self.err(Diagnostic::duplicate_field(m.keyword.span, format!("`{k}` is given twice"), "again here"));
             } else {
                 seen.push(k);
                 if m.arg.is_none() {
-                    self.err(Diagnostic::new(
-                        Code::WrongKind,
-                        m.keyword.span,
-                        format!("`{k}` needs a value"),
-                        "value missing",
-                    ));
+                    self.err(Diagnostic::wrong_kind(m.keyword.span, format!("`{k}` needs a value"), "value missing"));
                 }
             }
         }
@@ -332,8 +299,7 @@ impl Cx<'_> {
 
     fn read_q(&mut self, v: &V, dim: Dim, bound: Bound, what: &str) -> Option<f64> {
         let Val::Num(q) = &v.val else {
-            self.err(Diagnostic::new(
-                Code::WrongKind,
+            self.err(Diagnostic::wrong_kind(
                 v.span,
                 format!("expected {} for {what}, found {}", dim.name(), v.describe()),
                 format!("this is {}", v.describe()),
@@ -349,12 +315,8 @@ impl Cx<'_> {
             };
             let number =
                 q.written.as_ref().map(|(x, _)| super::eval::fmt_num(*x)).unwrap_or_else(|| super::eval::fmt_num(q.si));
-            let d = Diagnostic::new(
-                Code::WrongDimension,
-                v.span,
-                format!("expected {}, found {}", dim.name(), q.dim.name()),
-                label,
-            );
+            let d =
+                Diagnostic::wrong_dimension(v.span, format!("expected {}, found {}", dim.name(), q.dim.name()), label);
             let d = if dim == Dim::NONE {
                 d.with_help(format!("{what} is a plain number: drop the unit"))
             } else {
@@ -372,8 +334,7 @@ impl Cx<'_> {
             _ => None,
         };
         if let Some(msg) = bad {
-            self.err(Diagnostic::new(
-                Code::OutOfRange,
+            self.err(Diagnostic::out_of_range(
                 v.span,
                 format!("{what} {msg}, but it is {}", q.display()),
                 "out of range",
@@ -387,9 +348,7 @@ impl Cx<'_> {
             let tiny = x != 0.0 && x.abs() < MIN_MAGNITUDE;
             if !x.is_finite() || x.abs() > max || tiny {
                 self.err(
-                    Diagnostic::new(
-                        Code::OutOfRange,
-                        v.span,
+                    Diagnostic::out_of_range(v.span,
                         format!(
                             "{what} is {}, outside what the model can compute with ({MIN_MAGNITUDE:e} to {max:e} {} in size)",
                             if x.abs() >= 1e9 || tiny { format!("{x:e} {}", dim.si_unit()) } else { q.display() },
@@ -413,8 +372,7 @@ impl Cx<'_> {
         if let Some(t) = text.filter(|t| !t.is_empty() && t.bytes().all(|b| b.is_ascii_digit())) {
             let n = t.parse::<u64>().ok().filter(|n| (min..=max).contains(n));
             if n.is_none() {
-                self.err(Diagnostic::new(
-                    Code::OutOfRange,
+                self.err(Diagnostic::out_of_range(
                     v.span,
                     format!("{what} must lie between {min} and {max}, but it is {t}"),
                     "out of range",
@@ -424,8 +382,7 @@ impl Cx<'_> {
         }
         if x.abs() >= 9_007_199_254_740_992.0 {
             self.err(
-                Diagnostic::new(
-                    Code::OutOfRange,
+                Diagnostic::out_of_range(
                     v.span,
                     format!("{what} is too large to be computed exactly ({x}); write the whole number out"),
                     "not exact",
@@ -435,8 +392,7 @@ impl Cx<'_> {
             return None;
         }
         if x.fract() != 0.0 {
-            self.err(Diagnostic::new(
-                Code::WrongKind,
+            self.err(Diagnostic::wrong_kind(
                 v.span,
                 format!("{what} must be a whole number, found {x}"),
                 "not a whole number",
@@ -449,7 +405,7 @@ impl Cx<'_> {
             } else {
                 format!("{what} must lie between {min} and {max}, but it is {x}")
             };
-            self.err(Diagnostic::new(Code::OutOfRange, v.span, msg, "out of range"));
+            self.err(Diagnostic::out_of_range(v.span, msg, "out of range"));
             return None;
         }
         Some(x as u64)
@@ -458,8 +414,7 @@ impl Cx<'_> {
     fn read_point<const N: usize>(&mut self, v: &V, what: &str) -> Option<[f64; N]> {
         let Val::Tuple(items) = &v.val else {
             let shape = if N == 2 { "(x, y)" } else { "(x, y, z)" };
-            self.err(Diagnostic::new(
-                Code::WrongKind,
+            self.err(Diagnostic::wrong_kind(
                 v.span,
                 format!("expected a point {shape} for {what}, found {}", v.describe()),
                 format!("expected {shape}"),
@@ -467,8 +422,7 @@ impl Cx<'_> {
             return None;
         };
         if items.len() != N {
-            self.err(Diagnostic::new(
-                Code::WrongKind,
+            self.err(Diagnostic::wrong_kind(
                 v.span,
                 format!("a point for {what} has {N} coordinates, found {}", items.len()),
                 format!("expected {N} coordinates"),
@@ -498,8 +452,7 @@ impl Cx<'_> {
             Val::Path(p) if p.len() == 1 => p[0].name.clone(),
             Val::Str(s) => s.clone(),
             _ => {
-                self.err(Diagnostic::new(
-                    Code::WrongKind,
+                self.err(Diagnostic::wrong_kind(
                     v.span,
                     format!("expected one of {} for {what}, found {}", allowed.join(", "), v.describe()),
                     "expected a name",
@@ -510,8 +463,7 @@ impl Cx<'_> {
         if allowed.contains(&word.as_str()) {
             return Some(word);
         }
-        let d = Diagnostic::new(
-            Code::WrongKind,
+        let d = Diagnostic::wrong_kind(
             v.span,
             format!("unknown {what} `{word}`"),
             format!("expected {}", allowed.join(", ")),

@@ -14,8 +14,7 @@ impl Cx<'_> {
             Some(s) => {
                 self.check_mods(&s, &["minimize", "within"]);
                 if let Some(a) = &s.arg {
-                    self.err(Diagnostic::new(
-                        Code::WrongKind,
+                    self.err(Diagnostic::wrong_kind(
                         a.span,
                         "write `objective minimize energy within 300 s`",
                         "unexpected value",
@@ -24,8 +23,7 @@ impl Cx<'_> {
                 if let Some(v) = self.modifier(&s, "minimize", "") {
                     self.read_symbol(&v, &["energy"], "objective");
                 } else if s.modifier("minimize").is_none() {
-                    self.err(Diagnostic::new(
-                        Code::MissingField,
+                    self.err(Diagnostic::missing_field(
                         s.span,
                         "the objective needs `minimize energy`",
                         "what to minimize?",
@@ -38,8 +36,7 @@ impl Cx<'_> {
                     }
                     None => {
                         if s.modifier("within").is_none() {
-                            self.err(Diagnostic::new(
-                                Code::MissingField,
+                            self.err(Diagnostic::missing_field(
                                 s.span,
                                 "the objective needs a mission-time budget: `within 300 s`",
                                 "budget missing",
@@ -66,8 +63,7 @@ impl Cx<'_> {
                 if let (Some(hh), Some(ss)) = (h, slot) {
                     let n = hh / ss;
                     if (n - n.round()).abs() > 1e-9 * n.max(1.0) || n.round() < 1.0 || n > 1e6 {
-                        self.err(Diagnostic::new(
-                            Code::OutOfRange,
+                        self.err(Diagnostic::out_of_range(
                             s.span,
                             format!("the horizon ({hh} s) must be a whole number (1 to 1000000) of slots ({ss} s)"),
                             format!("{n} slots"),
@@ -106,8 +102,7 @@ impl Cx<'_> {
                 for it in self.read_list(&v) {
                     match self.method_name(&it) {
                         Some(m) if out.contains(&m) => {
-                            self.err(Diagnostic::new(
-                                Code::DuplicateField,
+                            self.err(Diagnostic::duplicate_field(
                                 it.span,
                                 format!("`{m}` is listed twice"),
                                 "again here",
@@ -174,8 +169,7 @@ impl Cx<'_> {
             match self.method_options(spec, Some(&s)) {
                 Some(o) => {
                     if options.insert(spec.name.to_string(), o).is_some() {
-                        self.err(Diagnostic::new(
-                            Code::DuplicateField,
+                        self.err(Diagnostic::duplicate_field(
                             s.head.span,
                             format!("options for `{}` are given twice", spec.name),
                             "again here",
@@ -199,8 +193,7 @@ impl Cx<'_> {
         for (s, used) in f.stmts.iter().zip(f.used.iter_mut()) {
             if !*used {
                 *used = true;
-                let d = Diagnostic::new(
-                    Code::UnknownField,
+                let d = Diagnostic::unknown_field(
                     s.head.span,
                     format!("unknown field `{}` in `solver`", s.head.name),
                     "unknown field",
@@ -227,8 +220,7 @@ impl Cx<'_> {
             Val::Path(p) if p.len() == 1 => p[0].name.clone(),
             Val::Str(s) => s.clone(),
             _ => {
-                self.err(Diagnostic::new(
-                    Code::WrongKind,
+                self.err(Diagnostic::wrong_kind(
                     v.span,
                     format!("expected a method name, found {}", v.describe()),
                     "expected a name",
@@ -315,8 +307,7 @@ impl Cx<'_> {
             OptKind::Int { min, max } => {
                 let x = self.read_q(v, Dim::NONE, Bound::Any, &what)?;
                 if x.fract() != 0.0 || x < min as f64 || x > max as f64 {
-                    self.err(Diagnostic::new(
-                        Code::OutOfRange,
+                    self.err(Diagnostic::out_of_range(
                         v.span,
                         format!("{what} must be a whole number from {min} to {max}, but it is {x}"),
                         "out of range",
@@ -334,8 +325,7 @@ impl Cx<'_> {
     pub(super) fn bounded(&mut self, v: &V, dim: Dim, min: f64, max: f64, what: &str) -> Option<f64> {
         let x = self.read_q(v, dim, Bound::Any, what)?;
         if x < min || x > max {
-            self.err(Diagnostic::new(
-                Code::OutOfRange,
+            self.err(Diagnostic::out_of_range(
                 v.span,
                 format!("{what} must lie in [{}, {}], but it is {}", show(min, dim), show(max, dim), show(x, dim)),
                 "out of range",
