@@ -206,13 +206,13 @@ impl Method for Ga {
         self.progress = Some(progress);
     }
     fn run(&mut self, sim: &mut Sim, lower: &mut dyn LowerLayer) -> MethodReport {
-        let mut history = Vec::new();
-        super::offline::fly_best(sim, lower, self.miss_penalty, |p| {
-            let (plan, h) = self.optimize(p);
-            history = h;
-            plan
-        });
-        super::offline::search_report("best fitness per generation", "generation", &history)
+        super::offline::search_and_fly(
+            sim,
+            lower,
+            self.miss_penalty,
+            ("best fitness per generation", "generation"),
+            |p| self.optimize(p),
+        )
     }
 }
 

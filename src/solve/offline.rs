@@ -100,6 +100,25 @@ impl<'a> Problem<'a> {
     }
 }
 
+/// What PSO's and GA's `Method::run` do: search a plan with `optimize`
+/// (which returns the best plan and its best-so-far curve), fly it with the
+/// scenario's lower layer, and report the curve.
+pub fn search_and_fly(
+    sim: &mut Sim,
+    lower: &mut dyn LowerLayer,
+    miss_penalty: f64,
+    curve: (&str, &str),
+    optimize: impl FnOnce(&Problem) -> (Plan, Vec<f64>),
+) -> super::MethodReport {
+    let mut history = Vec::new();
+    fly_best(sim, lower, miss_penalty, |p| {
+        let (plan, h) = optimize(p);
+        history = h;
+        plan
+    });
+    search_report(curve.0, curve.1, &history)
+}
+
 /// The method report of a search: its best-so-far curve, ended by the
 /// iteration budget.
 pub fn search_report(name: &str, x_label: &str, history: &[f64]) -> super::MethodReport {

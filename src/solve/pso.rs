@@ -152,13 +152,13 @@ impl Method for Pso {
         self.progress = Some(progress);
     }
     fn run(&mut self, sim: &mut Sim, lower: &mut dyn LowerLayer) -> MethodReport {
-        let mut history = Vec::new();
-        super::offline::fly_best(sim, lower, self.miss_penalty, |p| {
-            let (plan, h) = self.optimize(p);
-            history = h;
-            plan
-        });
-        super::offline::search_report("best fitness per iteration", "iteration", &history)
+        super::offline::search_and_fly(
+            sim,
+            lower,
+            self.miss_penalty,
+            ("best fitness per iteration", "iteration"),
+            |p| self.optimize(p),
+        )
     }
 }
 
