@@ -302,6 +302,13 @@ fn write_outputs(dir: &Path, o: &Outcome) -> std::io::Result<()> {
     if let Some(c) = &conv {
         files.push(("convergence.svg", c.as_bytes()));
     }
+    // A method's own files, under plain names that cannot leave the directory.
+    for a in &o.method.artefacts {
+        let plain = !a.name.is_empty() && !a.name.starts_with('.') && !a.name.contains(['/', '\\']);
+        if plain && !files.iter().any(|(n, _)| *n == a.name) {
+            files.push((a.name.as_str(), a.bytes.as_slice()));
+        }
+    }
     let owned = ["schedule.json", "schedule.csv", "report.md", "trajectory.svg", "convergence.svg"];
     write_dir_atomic(dir, &files, &owned)
 }

@@ -17,6 +17,19 @@ use crate::model::rng::{Rng, mix};
 use crate::sim::Sim;
 use std::f64::consts::TAU;
 
+/// Uniform crossover of the UAV cuts and the pass points: each gene from
+/// either parent with even odds.
+pub const UNIFORM_CROSSOVER: f64 = 0.5;
+/// A permutation mutation is a swap or a segment reversal, evenly.
+pub const SWAP_SHARE: f64 = 0.5;
+/// A cut moves by up to three devices either way.
+pub const CUT_SHIFT: i64 = 3;
+/// A pass-point mutation touches a fifth of the devices...
+pub const PASS_MUTATION_SHARE: f64 = 0.2;
+/// ...turning the pass angle by N(0, 0.5 rad) (about 30 degrees)...
+pub const ANGLE_SIGMA: f64 = 0.5;
+/// ...and moving its radius fraction by N(0, 0.2).
+pub const RHO_SIGMA: f64 = 0.2;
 #[derive(Clone)]
 pub struct Ga {
     pub population: usize,
@@ -142,13 +155,13 @@ impl Ga {
                 if rng.uniform() < self.crossover {
                     child.perm = ox(&pop[a].perm, &pop[b].perm, &mut rng);
                     for (k, c) in child.cuts.iter_mut().enumerate() {
-                        if rng.uniform() < 0.5 {
+                        if rng.uniform() < UNIFORM_CROSSOVER {
                             *c = pop[b].cuts[k];
                         }
                     }
                     child.cuts.sort_unstable();
                     for i in 0..n {
-                        if rng.uniform() < 0.5 {
+                        if rng.uniform() < UNIFORM_CROSSOVER {
                             child.angle[i] = pop[b].angle[i];
                             child.rho[i] = pop[b].rho[i];
                         }
@@ -157,7 +170,7 @@ impl Ga {
                 if rng.uniform() < self.mutation {
                     let i = (rng.uniform() * n as f64) as usize % n;
                     let j = (rng.uniform() * n as f64) as usize % n;
-                    if rng.uniform() < 0.5 {
+                    if rng.uniform() < SWAP_SHARE {
                         child.perm.swap(i, j);
                     } else {
                         let (lo, hi) = (i.min(j), i.max(j));
@@ -166,16 +179,16 @@ impl Ga {
                 }
                 if rng.uniform() < self.mutation && !child.cuts.is_empty() {
                     let k = (rng.uniform() * child.cuts.len() as f64) as usize % child.cuts.len();
-                    let shift = (rng.uniform() * 7.0) as i64 - 3;
+                    let shift = (rng.uniform() * (2 * CUT_SHIFT + 1) as f64) as i64 - CUT_SHIFT;
                     child.cuts[k] = (child.cuts[k] as i64 + shift).clamp(0, n as i64) as usize;
                     child.cuts.sort_unstable();
                 }
                 if rng.uniform() < self.mutation {
                     for i in 0..n {
-                        if rng.uniform() < 0.2 {
+                        if rng.uniform() < PASS_MUTATION_SHARE {
                             let (a, b) = rng.normal_pair();
-                            child.angle[i] = (child.angle[i] + 0.5 * a).rem_euclid(TAU);
-                            child.rho[i] = (child.rho[i] + 0.2 * b).clamp(0.0, 1.0);
+                            child.angle[i] = (child.angle[i] + ANGLE_SIGMA * a).rem_euclid(TAU);
+                            child.rho[i] = (child.rho[i] + RHO_SIGMA * b).clamp(0.0, 1.0);
                         }
                     }
                 }

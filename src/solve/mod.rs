@@ -63,6 +63,16 @@ pub struct NamedBound {
     pub unit: String,
 }
 
+/// A file a method wants written beside its schedule (a checkpoint, a
+/// solver log); the CLI writes it into the instance directory.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Artefact {
+    /// A plain file name (no directories).
+    pub name: String,
+    #[serde(skip)]
+    pub bytes: Vec<u8>,
+}
+
 /// What a method returns besides the schedule it flew.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct MethodReport {
@@ -70,11 +80,18 @@ pub struct MethodReport {
     pub history: Vec<Series>,
     pub bounds: Vec<NamedBound>,
     pub notes: Vec<String>,
+    pub artefacts: Vec<Artefact>,
 }
 
 impl MethodReport {
     pub fn finished() -> Self {
-        MethodReport { status: RunStatus::Finished, history: Vec::new(), bounds: Vec::new(), notes: Vec::new() }
+        MethodReport {
+            status: RunStatus::Finished,
+            history: Vec::new(),
+            bounds: Vec::new(),
+            notes: Vec::new(),
+            artefacts: Vec::new(),
+        }
     }
 }
 

@@ -132,5 +132,6 @@ pub fn search_report(name: &str, x_label: &str, history: &[f64]) -> super::Metho
         }],
         bounds: Vec::new(),
         notes: Vec::new(),
+        artefacts: Vec::new(),
     }
 }

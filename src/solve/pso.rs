@@ -27,6 +27,16 @@ pub struct Pso {
     pub progress: Option<super::Progress>,
 }
 
+/// Velocity clamp: a fifth of each coordinate's range per iteration, the
+/// usual 10-20 % that keeps a swarm from overshooting its box.
+pub const VMAX_SHARE: f64 = 0.2;
+/// Initial velocities: a tenth of the clamp, so the swarm starts by
+/// exploring near its seeds.
+pub const V0_SHARE: f64 = 0.1;
+/// A particle that hits its box bounces back at half its speed (a damped
+/// reflecting wall).
+pub const WALL_REBOUND: f64 = -0.5;
+
 /// Best fitness after each iteration (index 0: the initial swarm).
 pub type History = Vec<f64>;
 
@@ -74,7 +84,7 @@ impl Pso {
                 }
             })
             .collect();
-        let vmax: Vec<f64> = (0..d).map(|k| 0.2 * (hi[k] - lo[k])).collect();
+        let vmax: Vec<f64> = (0..d).map(|k| VMAX_SHARE * (hi[k] - lo[k])).collect();
         let mut rng = Rng::new(mix(inst.seed, 0x0050_534f));
         let mut xs: Vec<Vec<f64>> =
             (0..self.particles)
@@ -87,7 +97,7 @@ impl Pso {
                 })
                 .collect();
         let mut vs: Vec<Vec<f64>> =
-            (0..self.particles).map(|_| (0..d).map(|k| rng.range(-vmax[k], vmax[k]) * 0.1).collect()).collect();
+            (0..self.particles).map(|_| (0..d).map(|k| rng.range(-vmax[k], vmax[k]) * V0_SHARE).collect()).collect();
         let plans: Vec<Plan> = xs.iter().map(|x| decode(x, n, m)).collect();
         let mut fit = prob.fitness_all(&plans);
         let mut pbest = xs.clone();
@@ -109,7 +119,7 @@ impl Pso {
                         x = x.rem_euclid(TAU);
                     } else if x < lo[k] || x > hi[k] {
                         x = x.clamp(lo[k], hi[k]);
-                        vs[p][k] *= -0.5;
+                        vs[p][k] *= WALL_REBOUND;
                     }
                     xs[p][k] = x;
                 }
