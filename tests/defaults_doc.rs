@@ -49,3 +49,18 @@ fn every_method_option_default_is_documented() {
         }
     }
 }
+
+#[test]
+fn every_count_default_is_documented() {
+    let doc = doc();
+    for c in dlrc::sema::fields::COUNTS {
+        let Some(d) = c.default else { continue };
+        let parent = c.path.rsplit_once('.').map(|(p, _)| p).unwrap_or(c.path);
+        let row = doc
+            .lines()
+            .filter(|l| l.starts_with('|'))
+            .find(|l| l.contains(&format!("`{}`", c.path)) || l.contains(&format!("`{parent}`")))
+            .unwrap_or_else(|| panic!("docs/defaults.md has no row for `{}`", c.path));
+        assert!(row.contains(&d.to_string()), "`{}`: {row:?} lacks {d}", c.path);
+    }
+}

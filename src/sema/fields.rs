@@ -152,6 +152,52 @@ pub const FIELDS: &[FieldSpec] = &[
     LOWER_TOLERANCE,
 ];
 
+/// One whole-number field (a count), read exactly (not through f64).
+#[derive(Clone, Copy, Debug)]
+pub struct CountSpec {
+    pub path: &'static str,
+    pub min: u64,
+    pub max: u64,
+    /// `None` when the field is required.
+    pub default: Option<u64>,
+    pub doc: &'static str,
+}
+
+impl CountSpec {
+    pub fn name(&self) -> &'static str {
+        self.path.rsplit('.').next().unwrap_or(self.path)
+    }
+}
+
+pub const SEED: CountSpec =
+    CountSpec { path: "seed", min: 0, max: u64::MAX, default: Some(1), doc: "the master seed of every random stream" };
+pub const FLEET_UAVS: CountSpec =
+    CountSpec { path: "fleet.uavs", min: 1, max: crate::limits::MAX_UAVS as u64, default: None, doc: "UAVs M" };
+pub const FLEET_ANTENNAS: CountSpec = CountSpec {
+    path: "fleet.antennas",
+    min: 1,
+    max: crate::limits::MAX_ANTENNAS as u64,
+    default: None,
+    doc: "ULA antennas L",
+};
+pub const FLEET_HEADINGS: CountSpec = CountSpec {
+    path: "fleet.headings",
+    min: 2,
+    max: 360,
+    default: Some(16),
+    doc: "discrete headings (DRL action set)",
+};
+pub const LOWER_MAX_ITERATIONS: CountSpec = CountSpec {
+    path: "solver.lower.max_iterations",
+    min: 1,
+    max: 100_000,
+    default: Some(crate::isac::reduced::DEFAULT_MAX_ITERATIONS as u64),
+    doc: "Newton-step budget of the lower-layer solve",
+};
+
+/// Every tabled count.
+pub const COUNTS: &[CountSpec] = &[SEED, FLEET_UAVS, FLEET_ANTENNAS, FLEET_HEADINGS, LOWER_MAX_ITERATIONS];
+
 #[cfg(test)]
 mod tests {
     use super::*;

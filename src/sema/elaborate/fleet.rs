@@ -37,7 +37,7 @@ impl Cx<'_> {
 
     pub(super) fn fleet(&mut self, f: &mut Fields) -> Option<Fleet> {
         let path = f.path.clone();
-        let uavs = self.count(f, "uavs", None, 1, crate::limits::MAX_UAVS as u64);
+        let uavs = self.count_field(f, &fields::FLEET_UAVS);
         let model = match f.get("model") {
             None => {
                 self.missing(f, "model", "zeng.rotary_wing");
@@ -78,9 +78,9 @@ impl Cx<'_> {
             }
         };
         let sep = self.field(f, &fields::FLEET_SEPARATION);
-        let antennas = self.count(f, "antennas", None, 1, crate::limits::MAX_ANTENNAS as u64);
+        let antennas = self.count_field(f, &fields::FLEET_ANTENNAS);
         let battery = self.field(f, &fields::FLEET_BATTERY);
-        let headings = self.count(f, "headings", Some(16), 2, 360);
+        let headings = self.count_field(f, &fields::FLEET_HEADINGS);
         self.finish(std::mem::replace(f, Fields::new("", f.span, vec![])));
         Some(Fleet {
             uavs: uavs? as u32,

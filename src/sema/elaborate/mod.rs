@@ -40,7 +40,7 @@ impl Fields {
     }
 }
 
-pub(super) use super::fields::{Bound, FieldSpec};
+pub(super) use super::fields::{Bound, CountSpec, FieldSpec};
 
 /// The largest magnitude (SI) a physical quantity of `dim` may have: far
 /// beyond any UAV mission, and small enough that squares and products in
@@ -78,7 +78,7 @@ fn derive_seed(master: u64, stream: u64) -> u64 {
 impl Cx<'_> {
     pub(super) fn elaborate(&mut self, def: &Def, items: &[Stmt]) -> Option<ScenarioIr> {
         let mut top = Fields::new("", def.name.span, items.to_vec());
-        let seed = self.count(&mut top, "seed", Some(1), 0, u64::MAX);
+        let seed = self.count_field(&mut top, &super::fields::SEED);
         let description = match top.get("description") {
             None => String::new(),
             Some(s) => match self.value(&s, &top.path, &[], None).map(|v| v.val) {
@@ -477,6 +477,11 @@ impl Cx<'_> {
     }
 
     // ----- field readers with defaults -----
+
+    /// A count of the table in `sema/fields.rs`.
+    fn count_field(&mut self, f: &mut Fields, spec: &CountSpec) -> Option<u64> {
+        self.count(f, spec.name(), spec.default, spec.min, spec.max)
+    }
 
     /// A field of the table in `sema/fields.rs`: its dimension, bound,
     /// comparison and default come from the table.

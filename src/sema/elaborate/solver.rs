@@ -136,13 +136,7 @@ impl Cx<'_> {
                     );
                 }
                 let tol = self.field(&mut lf, &fields::LOWER_TOLERANCE);
-                let it = self.count(
-                    &mut lf,
-                    "max_iterations",
-                    Some(crate::isac::reduced::DEFAULT_MAX_ITERATIONS as u64),
-                    1,
-                    100_000,
-                );
+                let it = self.count_field(&mut lf, &fields::LOWER_MAX_ITERATIONS);
                 self.finish(lf);
                 let form = form.and_then(|f| LowerForm::from_name(&f));
                 Some(LowerLayer { form: form?, tolerance: tol?, max_iterations: it? as u32 })
