@@ -8,10 +8,16 @@ use dlrc::model::Instance;
 use dlrc::sim::{Action, Sim};
 use dlrc::source::MemoryLoader;
 
-fn instance() -> Instance {
-    let text = "import \"std/paper/xie2026\"\nscenario bench extends xie2026.baseline { fleet { uavs 3 } }\n";
-    let out = dlrc::compile_source("bench.dlr", text, &MemoryLoader::default(), &[]);
+fn instance_with(uavs: usize) -> Instance {
+    let text = format!(
+        "import \"std/paper/xie2026\"\nscenario bench extends xie2026.baseline {{ fleet {{ uavs {uavs} }} }}\n"
+    );
+    let out = dlrc::compile_source("bench.dlr", &text, &MemoryLoader::default(), &[]);
     Instance::from_ir(&out.instances[0])
+}
+
+fn instance() -> Instance {
+    instance_with(3)
 }
 
 fn bench(c: &mut Criterion) {
@@ -46,6 +52,20 @@ fn bench(c: &mut Criterion) {
         });
     }
     group.finish();
+    // The safety gate every move passes (area and the segment separation
+    // of (g)), for five UAVs taking off together: the worst case, where
+    // most moves are rejected and turned or held.
+    let inst5 = instance_with(5);
+    let sim = Sim::new(&inst5);
+    let mut g = c.benchmark_group("safety");
+    g.bench_function("separate, 5 UAVs leaving the start together", |b| {
+        b.iter(|| {
+            let mut a: Vec<Action> = (0..5).map(|m| sim.towards(m, inst5.goal_m)).collect();
+            sim.separate(&mut a);
+            a[4].speed_m_s
+        })
+    });
+    g.finish();
 }
 
 criterion_group!(benches, bench);
