@@ -98,7 +98,10 @@ pub(super) fn check(s: &Schedule, tr: &Tracks, r: &mut Report) {
                 None if r.links_required => r.add(Kind::LinkRecord, Some(a), Some(t), format!("no record for {name}")),
                 None => {}
                 Some(x) => {
-                    if x.record.feasible != o.feasible {
+                    // A form whose certified bracket holds the cap records the
+                    // link `inaccurate` and infeasible: conservative, not false.
+                    let undecided = x.record.status == crate::isac::Status::Inaccurate && !x.record.feasible;
+                    if x.record.feasible != o.feasible && !undecided {
                         r.add(
                             Kind::LinkRecord,
                             Some(a),
