@@ -3,20 +3,8 @@
 
 mod common;
 
-use std::process::Command;
-
 fn dlrc(args: &[&str]) -> (i32, String, String) {
-    let out = Command::new(env!("CARGO_BIN_EXE_dlrc"))
-        .args(args)
-        .current_dir(common::manifest_dir())
-        .env("NO_COLOR", "1")
-        .output()
-        .expect("run dlrc");
-    (
-        out.status.code().unwrap_or(-1),
-        String::from_utf8_lossy(&out.stdout).into(),
-        String::from_utf8_lossy(&out.stderr).into(),
-    )
+    common::run_dlrc(args)
 }
 
 #[test]

@@ -45,3 +45,19 @@ pub fn dlr_files(dir: &Path) -> Vec<String> {
     walk(dir, dir, &mut out);
     out
 }
+
+/// Runs the `dlrc` binary in the crate root with `NO_COLOR`; returns the
+/// exit code, standard output and standard error.
+pub fn run_dlrc(args: &[&str]) -> (i32, String, String) {
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_dlrc"))
+        .args(args)
+        .current_dir(manifest_dir())
+        .env("NO_COLOR", "1")
+        .output()
+        .expect("run dlrc");
+    (
+        out.status.code().unwrap_or(-1),
+        String::from_utf8_lossy(&out.stdout).into(),
+        String::from_utf8_lossy(&out.stderr).into(),
+    )
+}

@@ -447,19 +447,24 @@ impl Cx<'_> {
         }
     }
 
-    fn read_symbol(&mut self, v: &V, allowed: &[&str], what: &str) -> Option<String> {
-        let word = match &v.val {
-            Val::Path(p) if p.len() == 1 => p[0].name.clone(),
-            Val::Str(s) => s.clone(),
+    /// A bare name or a string, or a diagnostic saying `expected`.
+    fn read_word(&mut self, v: &V, expected: &str) -> Option<String> {
+        match &v.val {
+            Val::Path(p) if p.len() == 1 => Some(p[0].name.clone()),
+            Val::Str(s) => Some(s.clone()),
             _ => {
                 self.err(Diagnostic::wrong_kind(
                     v.span,
-                    format!("expected one of {} for {what}, found {}", allowed.join(", "), v.describe()),
+                    format!("expected {expected}, found {}", v.describe()),
                     "expected a name",
                 ));
-                return None;
+                None
             }
-        };
+        }
+    }
+
+    fn read_symbol(&mut self, v: &V, allowed: &[&str], what: &str) -> Option<String> {
+        let word = self.read_word(v, &format!("one of {} for {what}", allowed.join(", ")))?;
         if allowed.contains(&word.as_str()) {
             return Some(word);
         }

@@ -210,18 +210,7 @@ impl Cx<'_> {
     }
 
     pub(super) fn method_name(&mut self, v: &V) -> Option<String> {
-        let word = match &v.val {
-            Val::Path(p) if p.len() == 1 => p[0].name.clone(),
-            Val::Str(s) => s.clone(),
-            _ => {
-                self.err(Diagnostic::wrong_kind(
-                    v.span,
-                    format!("expected a method name, found {}", v.describe()),
-                    "expected a name",
-                ));
-                return None;
-            }
-        };
+        let word = self.read_word(v, "a method name")?;
         match methods::method(&word) {
             Some(m) => {
                 if let Some(why) = m.unavailable_reason() {
