@@ -213,8 +213,13 @@ pub struct Objective {
     pub horizon_s: f64,
     pub slot_s: f64,
     pub slots: u32,
-    /// The mission must end (every UAV at the goal) within this time.
+    /// The mission must end (every UAV at the goal) within this time: the
+    /// objective's `within`, or the horizon when it has none (P1).
     pub mission_budget_s: f64,
+    /// A mission time reported as met or missed, never enforced (the
+    /// objective's `target`: the paper's 5-minute DLR timescale).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub target_s: Option<f64>,
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]

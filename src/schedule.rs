@@ -52,6 +52,10 @@ pub struct InstanceData {
     pub isac: IsacData,
     pub slots: usize,
     pub mission_budget_s: f64,
+    /// The mission-time target reported as met or missed (the DLR
+    /// timescale); not a constraint.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub target_s: Option<f64>,
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -189,6 +193,7 @@ impl InstanceData {
             },
             slots: inst.slots,
             mission_budget_s: inst.mission_budget_s,
+            target_s: inst.target_s,
         }
     }
 }

@@ -268,7 +268,11 @@ pub fn run(args: SolveArgs) -> i32 {
 
 fn result_line(label: &str, method: &str, o: &Outcome, secs: f64, dir: &Path) -> String {
     let sm = &o.schedule.summary;
-    let time = sm.mission_time_s.map(|t| format!("{t} s")).unwrap_or_else(|| "unfinished".into());
+    let mut time = sm.mission_time_s.map(|t| format!("{t} s")).unwrap_or_else(|| "unfinished".into());
+    if let Some(t) = o.schedule.instance.target_s {
+        let met = sm.mission_time_s.is_some_and(|m| m <= t);
+        time += if met { " (target met)" } else { " (target missed)" };
+    }
     let verdict = if o.report.ok() {
         "all constraints hold".to_string()
     } else {

@@ -51,6 +51,8 @@ pub struct Instance {
     pub slot_s: f64,
     pub slots: usize,
     pub mission_budget_s: f64,
+    /// A mission time to report as met or missed (not a constraint).
+    pub target_s: Option<f64>,
 }
 
 impl Instance {
@@ -127,6 +129,7 @@ impl Instance {
             slot_s: ir.objective.slot_s,
             slots: ir.objective.slots as usize,
             mission_budget_s: ir.objective.mission_budget_s,
+            target_s: ir.objective.target_s,
         }
     }
 

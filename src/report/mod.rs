@@ -164,7 +164,11 @@ pub fn markdown(s: &Schedule, r: &Report, m: &MethodReport) -> String {
     let _ = writeln!(o, "| inter-UAV SINR threshold | {:.2} dB |", 10.0 * inst.isac.sinr_threshold.log10());
     let _ = writeln!(o, "| p_max, Gamma | {} W, {:.4} W |", inst.isac.max_power_w, inst.isac.beampattern_threshold_w);
     let _ =
-        writeln!(o, "| slot, horizon, budget | {} s, {} slots, {} s |\n", s.slot_s, inst.slots, inst.mission_budget_s);
+        writeln!(o, "| slot, horizon, budget | {} s, {} slots, {} s |", s.slot_s, inst.slots, inst.mission_budget_s);
+    if let Some(t) = inst.target_s {
+        let _ = writeln!(o, "| mission-time target (reported, not enforced) | {t} s |");
+    }
+    let _ = writeln!(o);
     let _ = writeln!(o, "## Result\n");
     let _ = writeln!(o, "| UAV | energy | arrival | devices collected |\n|---|---|---|---|");
     let who = collectors(s);
@@ -182,6 +186,9 @@ pub fn markdown(s: &Schedule, r: &Report, m: &MethodReport) -> String {
         sm.devices_collected,
         sm.devices_total
     );
+    if let Some(v) = target_verdict(inst.target_s, sm.mission_time_s) {
+        let _ = writeln!(o, "Mission-time target: {v}.\n");
+    }
     let _ = writeln!(
         o,
         "Straight-line reference (every UAV flies start -> goal at V, no detour): {} in {:.1} s; this schedule uses {:.1}% more energy.\n",
@@ -306,6 +313,18 @@ pub fn convergence_svg(title: &str, m: &MethodReport) -> Option<String> {
     Some(out)
 }
 
+/// Whether the mission met its time target (the DLR timescale), and by how
+/// much: `met (199 s of 300 s)`, `missed by 52 s (352 s of 300 s)`;
+/// `None` without a target.
+pub fn target_verdict(target_s: Option<f64>, mission_s: Option<f64>) -> Option<String> {
+    let t = target_s?;
+    Some(match mission_s {
+        None => format!("missed (the mission does not finish; target {t} s)"),
+        Some(m) if m <= t => format!("met ({m} s of {t} s)"),
+        Some(m) => format!("missed by {} s ({m} s of {t} s)", m - t),
+    })
+}
+
 /// One line of a comparison: a method on an instance.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Row {
@@ -320,6 +339,15 @@ pub struct Row {
     pub devices_total: usize,
     pub violations: usize,
     pub straight_line_j: f64,
+    /// The mission-time target (reported, not enforced).
+    pub target_s: Option<f64>,
+}
+
+impl Row {
+    /// Whether the mission met its time target (`None` without one).
+    pub fn target_met(&self) -> Option<bool> {
+        self.target_s.map(|t| self.mission_time_s.is_some_and(|m| m <= t))
+    }
 }
 
 impl Row {
@@ -335,6 +363,7 @@ impl Row {
             devices_total: s.summary.devices_total,
             violations: r.violations.len(),
             straight_line_j: s.summary.straight_line_energy_j,
+            target_s: s.instance.target_s,
         }
     }
 }
@@ -345,15 +374,21 @@ pub fn comparison_markdown(scenario: &str, rows: &[Row]) -> String {
     let _ = writeln!(o, "# {scenario}: method comparison\n");
     let _ = writeln!(
         o,
-        "| instance | method | links | energy (J) | energy (x1e5 J) | mission time (s) | devices | constraints | straight line (x1e5 J) |"
+        "| instance | method | links | energy (J) | energy (x1e5 J) | mission time (s) | time target | devices | constraints | straight line (x1e5 J) |"
     );
-    let _ = writeln!(o, "|---|---|---|---|---|---|---|---|---|");
+    let _ = writeln!(o, "|---|---|---|---|---|---|---|---|---|---|");
     for r in rows {
         let t = r.mission_time_s.map(|t| format!("{t}")).unwrap_or_else(|| "unfinished".into());
         let c = if r.violations == 0 { "all hold".to_string() } else { format!("{} violations", r.violations) };
+        let target = match (r.target_met(), r.target_s, r.mission_time_s) {
+            (None, ..) => "-".to_string(),
+            (Some(true), ..) => "met".to_string(),
+            (Some(false), Some(tt), Some(m)) => format!("missed by {} s", m - tt),
+            (Some(false), ..) => "missed".to_string(),
+        };
         let _ = writeln!(
             o,
-            "| {} | {} | {} | {:.0} | {:.3} | {t} | {}/{} | {c} | {:.3} |",
+            "| {} | {} | {} | {:.0} | {:.3} | {t} | {target} | {}/{} | {c} | {:.3} |",
             r.instance,
             r.method,
             if r.connected { "connected" } else { "disconnected" },
@@ -394,6 +429,8 @@ pub fn comparison_csv(rows: &[Row]) -> String {
             "devices_total",
             "violations",
             "straight_line_j",
+            "target_s",
+            "target_met",
         ]
         .map(String::from),
     );
@@ -414,6 +451,8 @@ pub fn comparison_csv(rows: &[Row]) -> String {
             r.devices_total.to_string(),
             r.violations.to_string(),
             r.straight_line_j.to_string(),
+            r.target_s.map(|t| t.to_string()).unwrap_or_default(),
+            r.target_met().map(|m| m.to_string()).unwrap_or_default(),
         ]);
         let _ = w.write_record(&rec);
     }

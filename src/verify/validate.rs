@@ -41,6 +41,13 @@ pub(super) fn validate(s: &Schedule) -> Vec<String> {
         ("instance.isac.max_power_w", inst.isac.max_power_w),
         ("instance.isac.beampattern_threshold_w", inst.isac.beampattern_threshold_w),
     ];
+    if let Some(t) = inst.target_s {
+        bad(
+            &mut out,
+            t.is_finite() && t > 0.0,
+            format!("`instance.target_s` is {t}; it must be a positive finite number"),
+        );
+    }
     for (name, x) in positive {
         bad(&mut out, x.is_finite() && x > 0.0, format!("`{name}` is {x}; it must be a positive finite number"));
     }

@@ -6,17 +6,17 @@ use crate::sema::fields;
 
 impl Cx<'_> {
     pub(super) fn objective(&mut self, top: &mut Fields) -> Option<Objective> {
-        let budget = match top.get("objective") {
+        let (budget, target) = match top.get("objective") {
             None => {
-                self.missing(top, "objective", "minimize energy within 300 s");
-                None
+                self.missing(top, "objective", "minimize energy");
+                (None, None)
             }
             Some(s) => {
-                self.check_mods(&s, &["minimize", "within"]);
+                self.check_mods(&s, &["minimize", "within", "target"]);
                 if let Some(a) = &s.arg {
                     self.err(Diagnostic::wrong_kind(
                         a.span,
-                        "write `objective minimize energy within 300 s`",
+                        "write `objective minimize energy` (optionally `within T`, a hard budget, and `target T`, a reported target)",
                         "unexpected value",
                     ));
                 }
@@ -29,22 +29,22 @@ impl Cx<'_> {
                         "what to minimize?",
                     ));
                 }
-                match self.modifier(&s, "within", "") {
+                // `within T`: a hard mission budget (P1 has none: without it
+                // the horizon is the only time constraint).
+                let budget = match self.modifier(&s, "within", "") {
                     Some(v) => {
                         self.budget_span = Some(v.span);
-                        self.read_q(&v, Dim::TIME, Bound::Positive, "the mission budget")
+                        self.read_q(&v, Dim::TIME, Bound::Positive, "the mission budget").map(Some)
                     }
-                    None => {
-                        if s.modifier("within").is_none() {
-                            self.err(Diagnostic::missing_field(
-                                s.span,
-                                "the objective needs a mission-time budget: `within 300 s`",
-                                "budget missing",
-                            ));
-                        }
-                        None
-                    }
-                }
+                    None => Some(None),
+                };
+                // `target T`: a mission time to report as met or missed
+                // (the paper's 5-minute DLR timescale), never enforced.
+                let target = match self.modifier(&s, "target", "") {
+                    Some(v) => self.read_q(&v, Dim::TIME, Bound::Positive, "the mission-time target").map(Some),
+                    None => Some(None),
+                };
+                (budget, target)
             }
         };
         let (horizon, slot) = match top.get("horizon") {
@@ -74,13 +74,14 @@ impl Cx<'_> {
                 (h, slot)
             }
         };
-        let (horizon, slot) = (horizon?, slot?);
+        let (horizon, slot, budget, target) = (horizon?, slot?, budget?, target?);
         Some(Objective {
             minimize: "energy".into(),
             horizon_s: horizon,
             slot_s: slot,
             slots: (horizon / slot).round() as u32,
-            mission_budget_s: budget?,
+            mission_budget_s: budget.unwrap_or(horizon),
+            target_s: target,
         })
     }
 
