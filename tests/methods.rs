@@ -31,10 +31,10 @@ fn small(mut ir: ScenarioIr) -> ScenarioIr {
 #[test]
 fn golden_quickstart_schedules_per_method() {
     let ir = &compile("scenarios/quickstart.dlr")[0];
-    for m in ["greedy-online", "pso", "ga"] {
+    for m in ["greedy-online", "chain-offline", "pso", "ga"] {
         let o = dlrc::solve::solve(ir, m).unwrap();
         assert!(o.report.ok(), "{m}: {:#?}", o.report.violations);
-        assert_eq!(o.schedule.connected, m == "greedy-online");
+        assert_eq!(o.schedule.connected, m == "greedy-online" || m == "chain-offline");
         insta::assert_snapshot!(format!("quickstart.{m}.schedule"), o.schedule.to_json());
     }
 }
@@ -49,15 +49,14 @@ fn every_method_verifies_on_every_shipped_scenario() {
     ] {
         for ir in compile(f) {
             let ir = small(ir);
-            for m in ["greedy-offline", "greedy-online", "pso", "ga"] {
+            for m in ["greedy-offline", "greedy-online", "chain-offline", "pso", "ga"] {
                 let o = dlrc::solve::solve(&ir, m).unwrap();
                 // The verifier's verdict is what the schedule says.
                 assert_eq!(o.schedule.summary.constraints_ok, o.report.ok());
-                // One UAV cannot serve both arms of the paper's ring within
-                // the 5-minute budget with every method; two or more must.
-                if ir.fleet.uavs > 1 || f.contains("quickstart") {
-                    assert!(o.report.ok(), "{f} [{}] {m}: {:#?}", ir.instance, o.report.violations);
-                }
+                // The horizon is the only time constraint (P1): every
+                // method lands every UAV with every device collected.
+                assert!(o.report.ok(), "{f} [{}] {m}: {:#?}", ir.instance, o.report.violations);
+                assert_eq!(o.schedule.summary.devices_collected, o.schedule.summary.devices_total, "{f} {m}");
             }
         }
     }
@@ -148,4 +147,22 @@ fn the_registry_builds_what_it_lists_and_explains_the_rest() {
         }
     }
     assert_eq!(method("drl-sdr").map(|s| s.name), Some("mappo"));
+}
+
+/// On the faithful corridor at 14 dB the disconnected plan stretches the
+/// chain beyond the ISAC reach; chain-offline flies the same plan with
+/// every link kept, and pays for it in energy.
+#[test]
+fn chain_offline_keeps_the_links_that_the_disconnected_plan_breaks() {
+    let ir = compile("scenarios/paper/fig4-sinr.dlr")
+        .into_iter()
+        .find(|i| (10.0 * i.isac.sinr_threshold.log10() - 14.0).abs() < 1e-9)
+        .unwrap();
+    let free = dlrc::solve::solve(&ir, "greedy-offline").unwrap();
+    let chain = dlrc::solve::solve(&ir, "chain-offline").unwrap();
+    assert!(free.report.infeasible_link_slots > 0, "the 14 dB plan should break links");
+    assert!(chain.report.ok() && chain.report.links_required, "{:#?}", chain.report.violations);
+    assert_eq!(chain.report.infeasible_link_slots, 0);
+    assert!(chain.schedule.summary.total_energy_j > free.schedule.summary.total_energy_j);
+    assert!(chain.method.notes.iter().any(|n| n.contains("line-of-sight link reach")), "{:?}", chain.method.notes);
 }

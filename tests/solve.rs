@@ -45,11 +45,7 @@ fn every_paper_instance_verifies_with_greedy_offline() {
     for f in ["scenarios/paper/table3.dlr", "scenarios/paper/fig3-devices.dlr", "scenarios/paper/fig4-sinr.dlr"] {
         for ir in compile(f) {
             let o = dlrc::solve::solve(&ir, "greedy-offline").unwrap();
-            // The one-UAV instance cannot serve both arms of the ring within
-            // the budget; everything else must verify.
-            if ir.fleet.uavs > 1 {
-                assert!(o.report.ok(), "{f} [{}]: {:#?}", ir.instance, o.report.violations);
-            }
+            assert!(o.report.ok(), "{f} [{}]: {:#?}", ir.instance, o.report.violations);
             // The verifier and the simulator agree on the energy.
             assert!((o.report.recomputed_energy_j - o.schedule.summary.total_energy_j).abs() < 1e-6);
         }

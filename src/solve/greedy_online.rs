@@ -2,15 +2,18 @@
 //! slot by slot. Each UAV heads for the nearest uncollected device that no
 //! other UAV is targeting, aiming at the nearest point of its collection
 //! disk; schedules the best collectable device each slot; and heads for
-//! the goal when nothing is left or the time budget requires it. Before
+//! the goal when nothing is left or the time budget requires it; a UAV with
+//! nothing left stays near the closest chain neighbour that still works
+//! (flying home would stretch the chain and hold that neighbour back). Before
 //! committing the moves it checks every chain link at the positions the
 //! moves lead to (with the channel of the next slot) through the lower
 //! layer; when a move would break a link, the UAV tries other headings and
-//! otherwise hovers.
+//! otherwise both ends of the link close in.
 
+use super::links::{broken_link, close_in, los_reach};
 use super::registry::Options;
-use super::{AIM, Method, MethodReport, collection_radius, dist, ground};
-use crate::isac::{LinkProblem, LowerLayer};
+use super::{AIM, Method, MethodReport, RunStatus, collection_radius, dist, ground};
+use crate::isac::LowerLayer;
 use crate::model::dist2;
 use crate::sim::{Action, Sim};
 use num_complex::Complex64 as C;
@@ -18,6 +21,10 @@ use num_complex::Complex64 as C;
 #[derive(Clone, Debug)]
 pub struct GreedyOnline {
     pub headings_tried: usize,
+    /// The links are checked this much further away than the moves take
+    /// them (beyond the paper, which gives no margin: without one the next
+    /// slot's Rician draw breaks links the one-slot look-ahead accepted).
+    pub reserve: f64,
 }
 
 impl Method for GreedyOnline {
@@ -37,22 +44,24 @@ impl Method for GreedyOnline {
         let mut actions = vec![Action::HOVER; m];
         let mut sched = vec![None; m];
         let mut g = vec![C::new(0.0, 0.0); inst.link.antennas];
+        let mut broken = 0usize;
+        let mut late = vec![false; m];
+        let escort = los_reach(sim, lower);
         while !sim.done() {
             let t = sim.t;
             for u in 0..m {
                 if !sim.active(u) {
-                    actions[u] = Action::HOVER;
                     target[u] = None;
                     continue;
                 }
                 let here = [sim.pos[u][0], sim.pos[u][1]];
                 let to_goal = (dist(here, inst.goal_m) / inst.step_m()).ceil() as usize;
-                let late = t + to_goal + 2 >= budget_slots;
-                if target[u].is_some_and(|i| sim.collected[i]) || late {
+                late[u] = t + to_goal + 2 >= budget_slots;
+                if target[u].is_some_and(|i| sim.collected[i]) || late[u] {
                     target[u] = None;
                     stuck[u] = 0;
                 }
-                if target[u].is_none() && !late {
+                if target[u].is_none() && !late[u] {
                     // nearest uncollected device no other UAV targets
                     target[u] = (0..inst.devices.len())
                         .filter(|&i| !sim.collected[i] && !target.contains(&Some(i)))
@@ -60,8 +69,27 @@ impl Method for GreedyOnline {
                         .min_by(|a, b| a.1.total_cmp(&b.1).then(a.0.cmp(&b.0)))
                         .map(|(i, _)| i);
                 }
+            }
+            for u in 0..m {
+                if !sim.active(u) {
+                    actions[u] = Action::HOVER;
+                    continue;
+                }
+                let here = [sim.pos[u][0], sim.pos[u][1]];
                 actions[u] = match target[u] {
-                    None => sim.towards(u, inst.goal_m),
+                    None => match escort
+                        .filter(|_| !late[u])
+                        .and_then(|r| working_neighbour(sim, &target, u).map(|w| (w, r)))
+                    {
+                        // Nothing left to target while a chain neighbour still
+                        // works: stay with it (flying home would stretch the
+                        // chain and hold the neighbour back).
+                        Some((w, r)) => {
+                            let p = [sim.pos[w][0], sim.pos[w][1]];
+                            if dist(here, p) > ESCORT_SHARE * r { sim.towards(u, p) } else { Action::HOVER }
+                        }
+                        None => sim.towards(u, inst.goal_m),
+                    },
                     Some(i) => {
                         let c = ground(inst, i);
                         let r = AIM * radius[i];
@@ -106,15 +134,47 @@ impl Method for GreedyOnline {
             self.keep_links(sim, lower, &mut actions, &mut g);
             // The link repair may undo a separation turn: the final gate.
             sim.enforce_safety(&mut actions);
+            if broken_link(sim, lower, &actions, 0.0, &mut g).is_some() {
+                broken += 1;
+            }
             sim.step(&actions, lower);
         }
-        MethodReport::finished()
+        let mut report = MethodReport::finished();
+        if broken > 0 {
+            report
+                .notes
+                .push(format!("{broken} slots began with a chain link that no turn or closing-in kept feasible"));
+        }
+        let unlanded: Vec<String> = (0..m).filter(|&u| sim.arrival[u].is_none()).map(|u| (u + 1).to_string()).collect();
+        if !unlanded.is_empty() {
+            report.status = RunStatus::GaveUp(format!(
+                "UAV {} did not reach the goal within the horizon (link repairs held it back)",
+                unlanded.join(", ")
+            ));
+        }
+        report
     }
 }
 
 /// Builds Greedy-online from its options (the registry's entry).
 pub fn build(o: &Options) -> Box<dyn Method> {
-    Box::new(GreedyOnline { headings_tried: o.int("headings_tried").max(1) })
+    Box::new(GreedyOnline { headings_tried: o.int("headings_tried").max(1), reserve: o.num("link_reserve") })
+}
+
+/// How close an idle UAV stays to a working chain neighbour, as a share of
+/// the line-of-sight link reach: half leaves the neighbour room to move
+/// on before the link binds.
+pub const ESCORT_SHARE: f64 = 0.5;
+
+/// The nearest UAV along the chain from `u` (either side) that is active
+/// and has a target, if any.
+fn working_neighbour(sim: &Sim, target: &[Option<usize>], u: usize) -> Option<usize> {
+    let m = sim.inst.uavs;
+    (1..m).find_map(|k| {
+        let below = u.checked_sub(k).filter(|&w| sim.active(w) && target[w].is_some());
+        let above = Some(u + k).filter(|&w| w < m && sim.active(w) && target[w].is_some());
+        below.or(above)
+    })
 }
 
 /// Slots inside a target's aimed disk without collecting it before the
@@ -124,35 +184,18 @@ pub fn build(o: &Options) -> Box<dyn Method> {
 pub const GIVE_UP_SLOTS: usize = 20;
 
 impl GreedyOnline {
-    /// Whether every chain link holds at the positions after `actions`.
-    fn links_hold(sim: &Sim, lower: &mut dyn LowerLayer, actions: &[Action], g: &mut [C]) -> Option<usize> {
-        let inst = sim.inst;
-        let next: Vec<[f64; 3]> = (0..inst.uavs).map(|u| sim.next_position(u, &actions[u])).collect();
-        let goal = inst.goal3();
-        for (e, &[a, b]) in inst.edges.iter().enumerate() {
-            // A UAV that lands with this move needs no link afterwards.
-            let lands = |u: usize| !sim.active(u) || dist2(next[u], goal) <= 1e-12;
-            if lands(a) || lands(b) {
-                continue;
-            }
-            let d = dist2(next[a], next[b]).sqrt();
-            inst.link.effective_channel(e, sim.t + 1, d, g);
-            let p = LinkProblem { channel: Some(g), ..sim.sensing_problem() };
-            if !lower.solve(&p).feasible {
-                return Some(e);
-            }
-        }
-        None
-    }
-
-    /// Turns or stops moves that would break a link in the next slot.
-    fn keep_links(&self, sim: &Sim, lower: &mut dyn LowerLayer, actions: &mut [Action], g: &mut [C]) {
+    /// Turns moves that would break a link in the next slot; when no turn
+    /// keeps it, both ends close in (hovering cannot repair a link: the
+    /// next slot's Rician draw differs). Returns whether a link is still
+    /// infeasible after the repair.
+    fn keep_links(&self, sim: &Sim, lower: &mut dyn LowerLayer, actions: &mut [Action], g: &mut [C]) -> bool {
         let inst = sim.inst;
         let mut guard = 0;
-        while let Some(e) = Self::links_hold(sim, lower, actions, g) {
+        let mut pulled = [None; crate::limits::MAX_UAVS];
+        while let Some(e) = broken_link(sim, lower, actions, self.reserve, g) {
             guard += 1;
             if guard > 4 * inst.uavs {
-                break;
+                return true;
             }
             let [a, b] = inst.edges[e];
             // Move the end that is drifting away: the one whose move grows the gap more.
@@ -164,31 +207,25 @@ impl GreedyOnline {
             let v = if u == a { b } else { a };
             let base = actions[u];
             let mut fixed = false;
-            for k in 1..=self.headings_tried {
+            'turns: for k in 1..=self.headings_tried {
                 let turn = (k as f64 / self.headings_tried as f64) * std::f64::consts::PI;
                 for sgn in [1.0, -1.0] {
                     let cand = Action { heading_rad: base.heading_rad + sgn * turn, speed_m_s: inst.speed_m_s, ..base };
                     let mut trial = actions.to_vec();
                     trial[u] = cand;
                     if gap(u, &cand, sim.pos[v]) < dist2(pa, pb).sqrt() + inst.step_m()
-                        && Self::links_hold(sim, lower, &trial, g) != Some(e)
+                        && broken_link(sim, lower, &trial, self.reserve, g) != Some(e)
                     {
                         actions[u] = cand;
                         fixed = true;
-                        break;
+                        break 'turns;
                     }
                 }
-                if fixed {
-                    break;
-                }
             }
-            if !fixed {
-                actions[u] = Action { device: base.device, ..Action::HOVER };
-                if Self::links_hold(sim, lower, actions, g) == Some(e) {
-                    // both ends hover: the distance stays as it is now
-                    actions[v] = Action { device: actions[v].device, ..Action::HOVER };
-                }
+            if !fixed && !close_in(sim, actions, e, &mut pulled) {
+                return true;
             }
         }
+        false
     }
 }

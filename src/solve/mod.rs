@@ -1,9 +1,11 @@
 //! The upper layer: methods that decide trajectories and scheduling, run
 //! through the simulator, and are then checked by the verifier.
 
+pub mod chain_offline;
 pub mod ga;
 pub mod greedy_offline;
 pub mod greedy_online;
+pub mod links;
 pub mod offline;
 pub mod plan;
 pub mod pso;

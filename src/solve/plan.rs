@@ -46,14 +46,52 @@ fn aim_point(p: [f64; 2], c: [f64; 2], r: f64, anchor: [f64; 2]) -> [f64; 2] {
 /// device's pass point (inside its collection disk) is the aim instead of
 /// the greedy aim point.
 pub fn fly(sim: &mut Sim, lower: &mut dyn LowerLayer, plan: &[Vec<usize>], radius: &[f64], pass: Option<&[[f64; 2]]>) {
-    let inst = sim.inst;
-    let m = inst.uavs;
-    let mut queue: Vec<std::collections::VecDeque<usize>> = plan.iter().map(|p| p.iter().copied().collect()).collect();
-    let mut stuck = vec![0usize; m];
-    let budget_slots = (inst.mission_budget_s / inst.slot_s).floor() as usize;
-    let mut actions = vec![Action::HOVER; m];
-    let mut sched = vec![None; m];
+    let mut flyer = Flyer::new(sim, plan, radius, pass);
+    let mut actions = vec![Action::HOVER; sim.inst.uavs];
     while !sim.done() {
+        flyer.propose(sim, &mut actions);
+        sim.separate(&mut actions);
+        sim.step(&actions, lower);
+    }
+}
+
+/// The plan flyer's state: what is left of each UAV's route and how long
+/// it has been stuck at its current device. [`fly`] drives it; a method
+/// that adjusts the proposed moves before they are committed (the
+/// link-aware `chain-offline`) drives it itself.
+pub struct Flyer<'p> {
+    queue: Vec<std::collections::VecDeque<usize>>,
+    stuck: Vec<usize>,
+    sched: Vec<Option<u32>>,
+    radius: &'p [f64],
+    pass: Option<&'p [[f64; 2]]>,
+    budget_slots: usize,
+}
+
+impl<'p> Flyer<'p> {
+    pub fn new(sim: &Sim, plan: &[Vec<usize>], radius: &'p [f64], pass: Option<&'p [[f64; 2]]>) -> Self {
+        let inst = sim.inst;
+        Flyer {
+            queue: plan.iter().map(|p| p.iter().copied().collect()).collect(),
+            stuck: vec![0; inst.uavs],
+            sched: vec![None; inst.uavs],
+            radius,
+            pass,
+            budget_slots: ((inst.mission_budget_s / inst.slot_s).floor() as usize).min(inst.slots),
+        }
+    }
+
+    /// Whether UAV `u` has devices of its route left.
+    pub fn has_work(&self, u: usize) -> bool {
+        !self.queue[u].is_empty()
+    }
+
+    /// The moves (and the devices scheduled) that follow the plan in this
+    /// slot, before the safety gate.
+    pub fn propose(&mut self, sim: &Sim, actions: &mut [Action]) {
+        let inst = sim.inst;
+        let m = inst.uavs;
+        let (queue, stuck, sched, radius) = (&mut self.queue, &mut self.stuck, &mut self.sched, self.radius);
         let t = sim.t;
         for u in 0..m {
             if !sim.active(u) {
@@ -68,8 +106,7 @@ pub fn fly(sim: &mut Sim, lower: &mut dyn LowerLayer, plan: &[Vec<usize>], radiu
                 stuck[u] = 0;
             }
             let to_goal = (dist(here, inst.goal_m) / inst.step_m()).ceil() as usize;
-            let limit = budget_slots.min(inst.slots);
-            if t + to_goal + 1 >= limit {
+            if t + to_goal + 1 >= self.budget_slots {
                 queue[u].clear();
             }
             // Schedule the best collectable device of this UAV's own list.
@@ -87,7 +124,7 @@ pub fn fly(sim: &mut Sim, lower: &mut dyn LowerLayer, plan: &[Vec<usize>], radiu
                     let c = ground(inst, i);
                     let anchor = queue[u].get(1).map(|&j| ground(inst, j)).unwrap_or(inst.goal_m);
                     let r = AIM * radius[i];
-                    let aim = pass.map(|p| p[i]);
+                    let aim = self.pass.map(|p| p[i]);
                     if let Some(p) = aim.filter(|p| dist(here, *p) > inst.step_m()) {
                         sim.towards(u, p)
                     } else if dist(here, c) <= r || aim.is_some() {
@@ -107,11 +144,9 @@ pub fn fly(sim: &mut Sim, lower: &mut dyn LowerLayer, plan: &[Vec<usize>], radiu
                 }
             };
         }
-        sim.resolve_schedule(&mut sched);
+        sim.resolve_schedule(sched);
         for u in 0..m {
             actions[u].device = sched[u];
         }
-        sim.separate(&mut actions);
-        sim.step(&actions, lower);
     }
 }

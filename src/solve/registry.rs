@@ -157,8 +157,23 @@ const DRL_SC_OPTIONS: &[OptSpec] = &[
     float("gae_lambda", 0.95, 0.0, 1.0, "GAE lambda"),
     float("discount", 0.99, 0.0, 1.0, "discount factor"),
     qty("radar_power", Dim::POWER, 2.0, 0.0, 1e4, "circuit power of the separate radar (paper: 2 W)"),
-    qty("radar_mass", Dim::MASS, 0.2, 0.0, 100.0, "payload mass of the separate radar (a documented guess)"),
+    qty(
+        "radar_mass",
+        Dim::MASS,
+        0.1,
+        0.0,
+        100.0,
+        "payload mass of the separate radar (0.1 kg reproduces the paper's +2.2 %)",
+    ),
 ];
+
+/// How the offline plans share the devices among the UAVs.
+const SPLIT: OptSpec = sym(
+    "split",
+    "lanes",
+    &["lanes", "nearest"],
+    "how devices are shared among UAVs: lateral lanes of the corridor, or round-robin nearest neighbour",
+);
 
 /// Every method, in a fixed order.
 pub const METHODS: &[MethodSpec] = &[
@@ -167,12 +182,7 @@ pub const METHODS: &[MethodSpec] = &[
         aliases: &[],
         connected: false,
         doc: "plans each UAV's device order up front, then flies it (paper baseline, disconnected)",
-        options: &[sym(
-            "split",
-            "lanes",
-            &["lanes", "nearest"],
-            "how devices are shared among UAVs: lateral lanes of the corridor, or round-robin nearest neighbour",
-        )],
+        options: &[SPLIT],
         build: Build::Ready(super::greedy_offline::build),
     },
     MethodSpec {
@@ -180,8 +190,34 @@ pub const METHODS: &[MethodSpec] = &[
         aliases: &[],
         connected: true,
         doc: "decides slot by slot, checking the ISAC links before each move (paper baseline, connected)",
-        options: &[int("headings_tried", 8, 1, 360, "alternative headings tried when a move would break a link")],
+        options: &[
+            int("headings_tried", 8, 1, 360, "alternative headings tried when a move would break a link"),
+            float(
+                "link_reserve",
+                0.1,
+                0.0,
+                1.0,
+                "links are checked this share further away than the move takes them (beyond the paper: a reserve against the next Rician draws)",
+            ),
+        ],
         build: Build::Ready(super::greedy_online::build),
+    },
+    MethodSpec {
+        name: "chain-offline",
+        aliases: &["chain"],
+        connected: true,
+        doc: "flies Greedy-offline's plan keeping every chain link within a leash of its line-of-sight reach (dlrc, connected)",
+        options: &[
+            float(
+                "leash",
+                0.9,
+                0.05,
+                1.0,
+                "share of the line-of-sight link reach the chain links are kept within (the Rician draw moves the reach by a few per cent)",
+            ),
+            SPLIT,
+        ],
+        build: Build::Ready(super::chain_offline::build),
     },
     MethodSpec {
         name: "pso",
