@@ -30,7 +30,8 @@ use num_complex::Complex64 as C;
 pub struct ChainOffline {
     /// Share of the line-of-sight reach the links are kept within.
     pub leash: f64,
-    pub split: Split,
+    /// The split of Greedy-offline's plan; `None`: the better of both.
+    pub split: Option<Split>,
 }
 
 /// Turn steps the leash tries on each side of the planned heading: 12 of
@@ -48,13 +49,13 @@ impl Method for ChainOffline {
     fn run(&mut self, sim: &mut Sim, lower: &mut dyn LowerLayer) -> MethodReport {
         let inst = sim.inst;
         let radius: Vec<f64> = (0..inst.devices.len()).map(|i| collection_radius(inst, i, 1.0)).collect();
-        let plan = greedy_offline::plan(inst, self.split, &radius);
         let mut report = MethodReport::finished();
         let reach = los_reach(sim, lower);
-        let leash = reach.map_or(0.0, |r| self.leash * r);
+        let leash = reach.map(|r| self.leash * r);
         match reach {
             Some(r) => report.notes.push(format!(
-                "line-of-sight link reach {r:.1} m at the SINR threshold; links kept within {leash:.1} m ({} of it)",
+                "line-of-sight link reach {r:.1} m at the SINR threshold; links kept within {:.1} m ({} of it)",
+                self.leash * r,
                 self.leash
             )),
             None => {
@@ -64,51 +65,159 @@ impl Method for ChainOffline {
                 );
             }
         }
-        let mut flyer = Flyer::new(sim, &plan, &radius, None);
-        let mut actions = vec![Action::HOVER; inst.uavs];
-        let mut g = vec![C::new(0.0, 0.0); inst.link.antennas];
-        let (mut held, mut closed, mut broken) = (0usize, 0usize, 0usize);
-        while !sim.done() {
-            flyer.propose(sim, &mut actions);
-            if reach.is_some() {
-                held += hold_within(sim, &mut actions, leash);
+        // With `split best`, each split is flown in a scratch simulation
+        // and the one that serves most devices, lands every UAV and uses
+        // least energy is flown for real: lanes suit a long leash, the
+        // round-robin split (the UAVs stay together) a short one.
+        let splits = match self.split {
+            Some(s) => vec![s],
+            None => vec![Split::Lanes, Split::Nearest],
+        };
+        // Which end of a binding link is held: the one pulling away (best
+        // while the leash binds now and then), or the one farther from the
+        // leader (the fleet then cannot deadlock under a short leash). Each
+        // combination with the splits is flown once in a scratch simulation
+        // when there is a choice; the best is flown for real.
+        let mut candidates = Vec::new();
+        for &split in &splits {
+            for hold in [Hold::PullingAway, Hold::FromLeader] {
+                candidates.push((split, hold));
             }
-            sim.separate(&mut actions);
-            if reach.is_some() {
-                let mut tries = 0;
-                let mut pulled = [None; crate::limits::MAX_UAVS];
-                while let Some(e) = broken_link(sim, lower, &actions, 0.0, &mut g) {
-                    tries += 1;
-                    if tries > 2 * inst.edges.len().max(1) || !close_in(sim, &mut actions, e, &mut pulled) {
-                        break;
-                    }
-                    closed += 1;
-                }
-                sim.enforce_safety(&mut actions);
-                if broken_link(sim, lower, &actions, 0.0, &mut g).is_some() {
-                    broken += 1;
-                }
-            }
-            sim.step(&actions, lower);
         }
+        let mut best: Option<((Split, Hold), (usize, f64))> = None;
+        if leash.is_some() {
+            for &cand in &candidates {
+                let plan = greedy_offline::plan(inst, cand.0, &radius);
+                let mut scratch = Sim::new(inst);
+                scratch.record = false;
+                fly_chain(&mut scratch, lower, &plan, &radius, leash, cand.1);
+                let missed = scratch.collected.iter().filter(|c| !**c).count()
+                    + scratch.arrival.iter().filter(|a| a.is_none()).count();
+                let score = (missed, scratch.energy_j.iter().sum::<f64>());
+                if best.is_none_or(|(_, b)| score.0 < b.0 || (score.0 == b.0 && score.1 < b.1)) {
+                    best = Some((cand, score));
+                }
+            }
+        }
+        let (split, hold) = best.map(|b| b.0).unwrap_or(candidates[0]);
+        let plan = greedy_offline::plan(inst, split, &radius);
+        let c = fly_chain(sim, lower, &plan, &radius, leash, hold);
         report.notes.push(format!(
-            "the leash redirected {held} UAV-slots; {closed} link repairs closed in; {broken} slots with a link left infeasible"
+            "split {}, holding the end {}; the leash redirected {} UAV-slots; {} link repairs closed in; {} slots with a link left infeasible",
+            if split == Split::Lanes { "lanes" } else { "nearest" },
+            if hold == Hold::PullingAway { "pulling away" } else { "farther from the leader" },
+            c.held,
+            c.closed,
+            c.broken
         ));
         report
     }
 }
 
+/// Which end of a binding link the leash holds back.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Hold {
+    /// The end whose move grows the gap more.
+    PullingAway,
+    /// The end farther from the leader along the links ([`ranks`]).
+    FromLeader,
+}
+
+/// What one flight of the chain did.
+struct Counts {
+    held: usize,
+    closed: usize,
+    broken: usize,
+}
+
+/// Flies `plan` with every chain link kept within `leash` (no leash: the
+/// plan as it is).
+fn fly_chain(
+    sim: &mut Sim,
+    lower: &mut dyn LowerLayer,
+    plan: &[Vec<usize>],
+    radius: &[f64],
+    leash: Option<f64>,
+    hold: Hold,
+) -> Counts {
+    let inst = sim.inst;
+    let mut flyer = Flyer::new(sim, plan, radius, None);
+    let mut actions = vec![Action::HOVER; inst.uavs];
+    let mut g = vec![C::new(0.0, 0.0); inst.link.antennas];
+    let mut rank = vec![0usize; inst.uavs];
+    let mut c = Counts { held: 0, closed: 0, broken: 0 };
+    while !sim.done() {
+        flyer.propose(sim, &mut actions);
+        if let Some(leash) = leash {
+            if hold == Hold::FromLeader {
+                ranks(sim, &flyer, &mut rank);
+            }
+            c.held += hold_within(sim, &mut actions, leash, &rank);
+        }
+        sim.separate(&mut actions);
+        if leash.is_some() {
+            let mut tries = 0;
+            let mut pulled = [None; crate::limits::MAX_UAVS];
+            while let Some(e) = broken_link(sim, lower, &actions, 0.0, &mut g) {
+                tries += 1;
+                if tries > 2 * inst.edges.len().max(1) || !close_in(sim, &mut actions, e, &mut pulled) {
+                    break;
+                }
+                c.closed += 1;
+            }
+            sim.enforce_safety(&mut actions);
+            if broken_link(sim, lower, &actions, 0.0, &mut g).is_some() {
+                c.broken += 1;
+            }
+        }
+        sim.step(&actions, lower);
+    }
+    c
+}
+
+/// Each UAV's distance along the links from the leader: the first active
+/// UAV that still has devices to visit (or the first active one). When a
+/// link binds, its end farther from the leader is held, so the leader
+/// always advances and the fleet cannot deadlock.
+fn ranks(sim: &Sim, flyer: &Flyer, rank: &mut [usize]) {
+    let m = sim.inst.uavs;
+    let leader = (0..m).find(|&u| sim.active(u) && flyer.has_work(u)).or_else(|| (0..m).find(|&u| sim.active(u)));
+    rank.fill(usize::MAX);
+    let Some(l) = leader else { return };
+    rank[l] = 0;
+    // Breadth-first over the links (at most M rounds).
+    for _ in 0..m {
+        let mut changed = false;
+        for &[a, b] in &sim.inst.edges {
+            for (x, y) in [(a, b), (b, a)] {
+                if rank[x] != usize::MAX && rank[x] + 1 < rank[y] {
+                    rank[y] = rank[x] + 1;
+                    changed = true;
+                }
+            }
+        }
+        if !changed {
+            break;
+        }
+    }
+}
+
 /// Builds Chain-offline from its options (the registry's entry).
 pub fn build(o: &Options) -> Box<dyn Method> {
-    let split = if o.sym("split") == "nearest" { Split::Nearest } else { Split::Lanes };
+    let split = match o.sym("split") {
+        "lanes" => Some(Split::Lanes),
+        "nearest" => Some(Split::Nearest),
+        _ => None,
+    };
     Box::new(ChainOffline { leash: o.num("leash"), split })
 }
 
 /// Redirects the moves that would take a link beyond `leash` (see the
 /// module doc); returns how many moves it changed. Each pass holds back
-/// one end of every overlong link; a held end then closes the gap, so the
-/// other end is held in the next pass if the gap still grows.
-fn hold_within(sim: &Sim, actions: &mut [Action], leash: f64) -> usize {
+/// one end of every overlong link (the one farther from the leader, see
+/// [`ranks`]); a held end closes the gap, and the passes repeat while a
+/// link is still overlong.
+fn hold_within(sim: &Sim, actions: &mut [Action], leash: f64, rank: &[usize]) -> usize {
     let inst = sim.inst;
     let mut changed_moves = 0;
     for _pass in 0..2 * inst.uavs + 2 {
@@ -121,7 +230,14 @@ fn hold_within(sim: &Sim, actions: &mut [Action], leash: f64) -> usize {
             let flat = |p: [f64; 3]| [p[0], p[1]];
             let now = dist(flat(sim.pos[a]), flat(sim.pos[b]));
             let grow = |u: usize, v: usize| dist(flat(sim.next_position(u, &actions[u])), flat(sim.pos[v])) - now;
-            let (u, v) = if grow(a, b) >= grow(b, a) { (a, b) } else { (b, a) };
+            // The end farther from the leader is held; between equals, the
+            // one whose move grows the gap more.
+            let (u, v) = match rank[a].cmp(&rank[b]) {
+                std::cmp::Ordering::Greater => (a, b),
+                std::cmp::Ordering::Less => (b, a),
+                std::cmp::Ordering::Equal if grow(a, b) >= grow(b, a) => (a, b),
+                std::cmp::Ordering::Equal => (b, a),
+            };
             let target = flat(sim.next_position(v, &actions[v]));
             actions[u] = within(sim, u, actions[u], target, leash);
             changed = true;

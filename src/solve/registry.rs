@@ -215,7 +215,12 @@ pub const METHODS: &[MethodSpec] = &[
                 1.0,
                 "share of the line-of-sight link reach the chain links are kept within (the Rician draw moves the reach by a few per cent)",
             ),
-            SPLIT,
+            sym(
+                "split",
+                "best",
+                &["best", "lanes", "nearest"],
+                "Greedy-offline's split to fly: lanes, round-robin nearest neighbour, or the better of both (each flown once in a scratch simulation)",
+            ),
         ],
         build: Build::Ready(super::chain_offline::build),
     },
