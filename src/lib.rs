@@ -17,6 +17,7 @@ pub mod isac;
 pub mod limits;
 pub mod model;
 pub mod report;
+pub mod reproduce;
 pub mod schedule;
 pub mod sema;
 pub mod sim;

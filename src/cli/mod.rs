@@ -5,6 +5,7 @@
 #[macro_use]
 mod term;
 mod io;
+mod reproduce;
 mod solve;
 
 use clap::{Parser, Subcommand, ValueEnum};
@@ -35,6 +36,24 @@ const EXIT_CODES: &str = "Exit codes (every command):
        unavailable method, output that cannot be written
   3    solve finished, but a schedule violates a constraint
   130  interrupted (Ctrl-C); completed runs are kept and listed";
+
+/// Set by Ctrl-C: no new run starts (`solve`, `reproduce`).
+pub(crate) static STOP: std::sync::atomic::AtomicBool = std::sync::atomic::AtomicBool::new(false);
+
+/// Ctrl-C stops starting runs and lets those in progress finish; a second
+/// Ctrl-C stops at once.
+pub(crate) fn install_interrupt() {
+    use std::sync::atomic::Ordering;
+    let _ = ctrlc::set_handler(|| {
+        if STOP.swap(true, Ordering::SeqCst) {
+            // A second Ctrl-C: stop at once (temporaries are removed by the
+            // next run).
+            term::err("interrupted again: stopping now\n");
+            std::process::exit(EXIT_INTERRUPTED);
+        }
+        term::err("interrupted: finishing and writing the runs in progress (Ctrl-C again stops at once)\n");
+    });
+}
 
 const SET_HELP: &str = "Override a scenario value with source syntax and units: `fleet.uavs=4`, `isac.sinr=>= 10 dB`, `fleet.uavs=sweep 1..3`";
 
@@ -94,6 +113,32 @@ enum Command {
         #[arg(long = "set", value_name = "PATH=VALUE", help = SET_HELP)]
         set: Vec<String>,
         /// Worker threads for independent instances, 1 to 256 (results do not depend on it).
+        #[arg(long, value_parser = clap::value_parser!(u16).range(1..=dlrc::limits::MAX_THREADS as i64))]
+        threads: Option<u16>,
+    },
+    /// Reproduce the paper's evaluation: Table III, Fig. 3, Fig. 4 (Fig. 2
+    /// needs DRL-SDR) and a sensitivity study over the readings, on the
+    /// shipped scenarios with several layout seeds and every method this
+    /// build runs. Each finished run is appended to OUT/<target>/runs.jsonl,
+    /// so an interrupted reproduction (even `kill -9`) goes on where it
+    /// stopped when started again; then writes per target a Markdown page
+    /// (ours beside the paper's), SVG plots and runs.csv, and with `all` a
+    /// results page.
+    #[command(after_help = EXIT_CODES)]
+    Reproduce {
+        /// What to reproduce.
+        #[arg(value_name = "TARGET", default_value = "all", value_parser = ["table3", "fig2", "fig3", "fig4", "sensitivity", "all"])]
+        target: String,
+        /// A small grid (one layout seed, fewer sweep points, short searches), for CI and a first look.
+        #[arg(long)]
+        quick: bool,
+        /// Output directory (results files, pages, plots).
+        #[arg(long, default_value = "out/reproduce")]
+        out: PathBuf,
+        /// Where `all` writes its results page (default OUT/results.md); image links are made relative to it.
+        #[arg(long, value_name = "PATH")]
+        page: Option<PathBuf>,
+        /// Worker threads, 1 to 256 (results do not depend on it).
         #[arg(long, value_parser = clap::value_parser!(u16).range(1..=dlrc::limits::MAX_THREADS as i64))]
         threads: Option<u16>,
     },
@@ -179,6 +224,9 @@ fn run() -> i32 {
             set,
             threads: threads.map(usize::from),
         }),
+        Command::Reproduce { target, quick, out, page, threads } => {
+            reproduce::run(reproduce::ReproduceArgs { target, quick, out, page, threads: threads.map(usize::from) })
+        }
         Command::Verify { schedule, scenario, set } => solve::verify(&schedule, scenario.as_deref(), &set),
         Command::Isac { file, method, out } => solve::isac(
             &file,

@@ -8,14 +8,17 @@
 
 use super::io::{read_text, write_atomic, write_dir_atomic};
 use super::term;
-use super::{EXIT_CANNOT_RUN, EXIT_INTERRUPTED, EXIT_INVALID, EXIT_OK, EXIT_VIOLATIONS, compile_file, report};
+use super::{
+    EXIT_CANNOT_RUN, EXIT_INTERRUPTED, EXIT_INVALID, EXIT_OK, EXIT_VIOLATIONS, STOP, compile_file, install_interrupt,
+    report,
+};
 use dlrc::ir::ScenarioIr;
 use dlrc::schedule::{InstanceData, Schedule};
 use dlrc::solve::{self, Outcome, SolveError};
 use rayon::prelude::*;
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
-use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::{Arc, mpsc};
 use std::time::{Duration, Instant};
 
@@ -37,24 +40,9 @@ pub struct SolveArgs {
     pub threads: Option<usize>,
 }
 
-/// Set by Ctrl-C: no new run starts.
-static STOP: AtomicBool = AtomicBool::new(false);
-
 /// How often a plain progress line is printed when standard error is not a
 /// terminal (there is no bar then).
 const PROGRESS_EVERY: Duration = Duration::from_secs(10);
-
-fn install_interrupt() {
-    let _ = ctrlc::set_handler(|| {
-        if STOP.swap(true, Ordering::SeqCst) {
-            // A second Ctrl-C: stop at once (temporaries are removed by the
-            // next run).
-            term::err("interrupted again: stopping now\n");
-            std::process::exit(EXIT_INTERRUPTED);
-        }
-        term::err("interrupted: finishing and writing the runs in progress (Ctrl-C again stops at once)\n");
-    });
-}
 
 /// The methods to run for one instance, canonical and each once.
 fn method_list(ir: &ScenarioIr, args: &SolveArgs, first: bool) -> Result<Vec<&'static str>, String> {

@@ -532,6 +532,116 @@ pub fn comparison_svg(scenario: &str, rows: &[Row]) -> String {
     out
 }
 
+/// One curve of [`line_plot_svg`]: per point `[x, mean, low, high]` (the
+/// error bar spans low..high), and the x values whose runs failed the
+/// verifier (drawn as red crosses).
+#[derive(Clone, Debug, PartialEq)]
+pub struct PlotSeries {
+    pub name: String,
+    pub points: Vec<[f64; 4]>,
+    pub invalid: Vec<f64>,
+}
+
+/// A line plot of numeric sweeps: one curve per series with its own
+/// colour, dash pattern and marker, error bars, invalid points marked, and
+/// the legend beside the plot (never over the data).
+pub fn line_plot_svg(title: &str, x_label: &str, y_label: &str, series: &[PlotSeries]) -> String {
+    register_font();
+    let pts = || series.iter().flat_map(|s| s.points.iter());
+    let finite = |v: f64| v.is_finite();
+    let xs = || pts().map(|p| p[0]).filter(|v| finite(*v));
+    let ys = || pts().flat_map(|p| [p[1], p[2], p[3]]).filter(|v| finite(*v));
+    let (x0, x1) = (xs().fold(f64::INFINITY, f64::min), xs().fold(f64::NEG_INFINITY, f64::max));
+    let (y0, y1) = (ys().fold(f64::INFINITY, f64::min), ys().fold(f64::NEG_INFINITY, f64::max));
+    let mut out = String::new();
+    if !(x0.is_finite() && y0.is_finite()) {
+        return out;
+    }
+    let xpad = ((x1 - x0) * 0.05).max(0.5);
+    let ypad = ((y1 - y0) * 0.1).max(y1.abs() * 0.02).max(1e-9);
+    {
+        let root = SVGBackend::with_string(&mut out, (1100, 560)).into_drawing_area();
+        let _ = (|| -> Result<(), Box<dyn std::error::Error + '_>> {
+            root.fill(&WHITE)?;
+            let (plot_area, legend_area) = root.split_horizontally(850);
+            let mut chart = ChartBuilder::on(&plot_area)
+                .caption(title, ("sans-serif", 24))
+                .margin(18)
+                .x_label_area_size(56)
+                .y_label_area_size(86)
+                .build_cartesian_2d((x0 - xpad)..(x1 + xpad), (y0 - ypad).max(0.0)..(y1 + ypad))?;
+            chart
+                .configure_mesh()
+                .x_desc(x_label)
+                .y_desc(y_label)
+                .label_style(("sans-serif", 17))
+                .axis_desc_style(("sans-serif", 19))
+                .draw()?;
+            for (k, s) in series.iter().enumerate() {
+                let c = uav_color(k);
+                let style = c.stroke_width(2);
+                let line: Vec<(f64, f64)> = s.points.iter().map(|p| (p[0], p[1])).collect();
+                match k % 3 {
+                    0 => {
+                        chart.draw_series(LineSeries::new(line.clone(), style))?;
+                    }
+                    1 => {
+                        chart.draw_series(DashedLineSeries::new(line.clone(), 10, 6, style))?;
+                    }
+                    _ => {
+                        chart.draw_series(DashedLineSeries::new(line.clone(), 3, 5, style))?;
+                    }
+                }
+                chart.draw_series(
+                    s.points.iter().map(|p| PathElement::new(vec![(p[0], p[2]), (p[0], p[3])], c.stroke_width(1))),
+                )?;
+                for &(x, y) in &line {
+                    match k % 4 {
+                        0 => chart.draw_series(std::iter::once(Circle::new((x, y), 5, c.filled())))?,
+                        1 => chart.draw_series(std::iter::once(TriangleMarker::new((x, y), 6, c.filled())))?,
+                        2 => chart.draw_series(std::iter::once(Rectangle::new(
+                            [(x, y), (x, y)],
+                            ShapeStyle { color: c.to_rgba(), filled: false, stroke_width: 9 },
+                        )))?,
+                        _ => chart.draw_series(std::iter::once(Cross::new((x, y), 6, c.stroke_width(3))))?,
+                    };
+                }
+                let bad: Vec<(f64, f64)> = line.iter().copied().filter(|(x, _)| s.invalid.contains(x)).collect();
+                chart.draw_series(bad.into_iter().map(|p| Cross::new(p, 11, RED.stroke_width(3))))?;
+            }
+            // The legend, beside the plot.
+            let font = ("sans-serif", 17).into_font();
+            for (k, s) in series.iter().enumerate() {
+                let c = uav_color(k);
+                let y = 70 + 30 * k as i32;
+                let seg = vec![(10, y), (50, y)];
+                match k % 3 {
+                    0 => legend_area.draw(&PathElement::new(seg, c.stroke_width(2)))?,
+                    1 => legend_area.draw(&plotters::element::DashedPathElement::new(seg, 10, 6, c.stroke_width(2)))?,
+                    _ => legend_area.draw(&plotters::element::DashedPathElement::new(seg, 3, 5, c.stroke_width(2)))?,
+                }
+                match k % 4 {
+                    0 => legend_area.draw(&Circle::new((30, y), 5, c.filled()))?,
+                    1 => legend_area.draw(&TriangleMarker::new((30, y), 6, c.filled()))?,
+                    2 => legend_area.draw(&Rectangle::new([(26, y - 4), (34, y + 4)], c.stroke_width(2)))?,
+                    _ => legend_area.draw(&Cross::new((30, y), 6, c.stroke_width(3)))?,
+                }
+                legend_area.draw(&Text::new(s.name.clone(), (58, y - 9), font.clone()))?;
+            }
+            if series.iter().any(|s| !s.invalid.is_empty()) {
+                let y = 70 + 30 * series.len() as i32;
+                legend_area.draw(&Cross::new((30, y), 8, RED.stroke_width(3)))?;
+                legend_area.draw(&Text::new("a run fails verification", (58, y - 9), font.clone()))?;
+            }
+            let y = 70 + 30 * (series.len() as i32 + 1);
+            legend_area.draw(&Text::new("bars: range over seeds", (10, y - 9), font.clone()))?;
+            root.present()?;
+            Ok(())
+        })();
+    }
+    out
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

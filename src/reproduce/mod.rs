@@ -1,0 +1,459 @@
+//! `dlrc reproduce`: the paper's evaluation (Table III, Fig. 3, Fig. 4,
+//! and Fig. 2 once DRL-SDR exists) and a sensitivity study, as
+//! experiments over the shipped scenarios (`scenarios/paper/*.dlr`,
+//! embedded), several layout seeds, and every method this build runs.
+//!
+//! This module is pure: it builds the grid of runs ([`jobs`]), runs one
+//! ([`run`]), and turns the records into tables, plots and pages
+//! ([`pages`]). The CLI owns the results file (JSONL, appended as each run
+//! finishes, so a killed run loses nothing), the threads and the writing.
+
+pub mod pages;
+
+use crate::ir::ScenarioIr;
+use crate::sema::{CompileOutput, Override};
+use crate::solve::{self, SolveError, registry};
+use crate::source::MemoryLoader;
+use serde::{Deserialize, Serialize};
+
+/// What `dlrc reproduce` can regenerate.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Target {
+    Table3,
+    Fig2,
+    Fig3,
+    Fig4,
+    Sensitivity,
+}
+
+impl Target {
+    pub const ALL: [Target; 5] = [Target::Table3, Target::Fig2, Target::Fig3, Target::Fig4, Target::Sensitivity];
+
+    pub fn name(self) -> &'static str {
+        match self {
+            Target::Table3 => "table3",
+            Target::Fig2 => "fig2",
+            Target::Fig3 => "fig3",
+            Target::Fig4 => "fig4",
+            Target::Sensitivity => "sensitivity",
+        }
+    }
+
+    pub fn title(self) -> &'static str {
+        match self {
+            Target::Table3 => "Table III: energy and mission time against the number of UAVs (30 MDs, 8 dB)",
+            Target::Fig2 => "Fig. 2: DRL-SDR training convergence",
+            Target::Fig3 => "Fig. 3: total energy against the number of MDs (3 UAVs, 8 dB)",
+            Target::Fig4 => "Fig. 4: total energy against the inter-UAV SINR threshold (3 UAVs, 30 MDs)",
+            Target::Sensitivity => "Sensitivity: Fig. 4 under the other readings of the paper",
+        }
+    }
+
+    pub fn parse(s: &str) -> Option<Target> {
+        Target::ALL.into_iter().find(|t| t.name() == s)
+    }
+
+    /// The method whose training curve the target needs, when it needs one.
+    pub fn needs(self) -> Option<&'static str> {
+        match self {
+            Target::Fig2 => Some("mappo"),
+            _ => None,
+        }
+    }
+}
+
+/// A reading of what the paper leaves open (MODEL-NOTES), as overrides of
+/// the baseline scenario.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Reading {
+    pub name: &'static str,
+    pub doc: &'static str,
+    pub overrides: &'static [&'static str],
+}
+
+/// The documented readings (docs/defaults.md).
+pub const BASELINE: Reading = Reading {
+    name: "baseline",
+    doc: "the documented readings: Gamma in dBW, K = 10 dB, beta = -60 dB",
+    overrides: &[],
+};
+
+/// The other readings the sensitivity page runs.
+pub const READINGS: &[Reading] = &[
+    BASELINE,
+    Reading {
+        name: "gamma-dbm",
+        doc: "the beampattern threshold Gamma = -4 dB read as dBm (sensing is then nearly free)",
+        overrides: &["isac.sense=[-10 deg, 0 deg, 10 deg] gain >= -4 dBm"],
+    },
+    Reading {
+        name: "rician-0db",
+        doc: "Rician K = 0 dB for the inter-UAV channel (as much scattered power as line of sight)",
+        overrides: &["isac.rician=0 dB"],
+    },
+    Reading {
+        name: "beta-65db",
+        doc: "inter-UAV reference gain beta = -65 dB (the link reach shrinks by sqrt(10^0.5), to 56 %)",
+        overrides: &["isac.reference_gain=-65 dB"],
+    },
+];
+
+/// The layout seeds (`devices.count.seed`, the MD placement): 7 is the
+/// baseline's layout. One seed is one sample, not a result.
+pub const SEEDS: &[u64] = &[7, 8, 9];
+/// `--quick` runs the baseline layout alone.
+pub const QUICK_SEEDS: &[u64] = &[7];
+
+/// The methods the sensitivity page runs: the cheap deterministic ones,
+/// a disconnected and two connected planners.
+pub const SENSITIVITY_METHODS: &[&str] = &["greedy-offline", "greedy-online", "chain-offline"];
+
+/// Smaller searches for `--quick` (the defaults are in docs/defaults.md).
+const QUICK_SEARCH: &[&str] =
+    &["solver.pso.particles=8", "solver.pso.iterations=8", "solver.ga.population=8", "solver.ga.generations=8"];
+
+/// The shipped paper scenarios, embedded so that `dlrc reproduce` runs
+/// from anywhere.
+pub const TABLE3_DLR: &str = include_str!("../../scenarios/paper/table3.dlr");
+pub const FIG3_DLR: &str = include_str!("../../scenarios/paper/fig3-devices.dlr");
+pub const FIG4_DLR: &str = include_str!("../../scenarios/paper/fig4-sinr.dlr");
+
+/// One experiment: a scenario, a reading, the grid and the methods.
+#[derive(Clone, Debug)]
+pub struct Experiment {
+    pub target: Target,
+    pub reading: Reading,
+    /// The scenario's path in the repository (its source is embedded).
+    pub scenario: &'static str,
+    pub source: &'static str,
+    /// The swept parameter on the x axis, and how to label it.
+    pub x_param: &'static str,
+    pub x_label: &'static str,
+    /// `--set` overrides that shape the grid (seeds, quick sweeps).
+    pub overrides: Vec<String>,
+    /// The methods (canonical names), or the scenario's compare list.
+    pub methods: Option<&'static [&'static str]>,
+    pub quick: bool,
+}
+
+/// The experiments behind `target`.
+pub fn experiments(target: Target, quick: bool) -> Vec<Experiment> {
+    let seeds = if quick { QUICK_SEEDS } else { SEEDS };
+    let seed_sweep =
+        format!("devices.count.seed=sweep [{}]", seeds.iter().map(|s| s.to_string()).collect::<Vec<_>>().join(", "));
+    let mut base = vec![seed_sweep];
+    if quick {
+        base.extend(QUICK_SEARCH.iter().map(|s| s.to_string()));
+    }
+    let with = |extra: &[&str]| {
+        let mut o = base.clone();
+        if quick {
+            o.extend(extra.iter().map(|s| s.to_string()));
+        }
+        o
+    };
+    let fig4 = |reading: Reading, methods: Option<&'static [&'static str]>, quick_grid: &[&str]| {
+        let mut overrides = with(quick_grid);
+        overrides.extend(reading.overrides.iter().map(|s| s.to_string()));
+        Experiment {
+            target,
+            reading,
+            scenario: "scenarios/paper/fig4-sinr.dlr",
+            source: FIG4_DLR,
+            x_param: "isac.sinr",
+            x_label: "inter-UAV SINR threshold (dB)",
+            overrides,
+            methods,
+            quick,
+        }
+    };
+    match target {
+        Target::Table3 => vec![Experiment {
+            target,
+            reading: BASELINE,
+            scenario: "scenarios/paper/table3.dlr",
+            source: TABLE3_DLR,
+            x_param: "fleet.uavs",
+            x_label: "number of UAVs",
+            overrides: with(&["fleet.uavs=sweep [1, 3]"]),
+            methods: None,
+            quick,
+        }],
+        Target::Fig3 => vec![Experiment {
+            target,
+            reading: BASELINE,
+            scenario: "scenarios/paper/fig3-devices.dlr",
+            source: FIG3_DLR,
+            x_param: "devices.count",
+            x_label: "number of MDs",
+            overrides: with(&["devices.count=sweep [10, 50]"]),
+            methods: None,
+            quick,
+        }],
+        Target::Fig4 => vec![fig4(BASELINE, None, &["isac.sinr=>= sweep [0 dB, 14 dB]"])],
+        Target::Sensitivity => READINGS
+            .iter()
+            .map(|r| fig4(*r, Some(SENSITIVITY_METHODS), &["isac.sinr=>= sweep [0 dB, 8 dB, 14 dB]"]))
+            .collect(),
+        Target::Fig2 => Vec::new(),
+    }
+}
+
+/// One run of an experiment's grid.
+#[derive(Clone, Debug)]
+pub struct Job {
+    /// Identifies the run in the results file: target, reading, instance,
+    /// method and a fingerprint of the compiled instance, so a changed
+    /// scenario or option is never taken for a finished run.
+    pub key: String,
+    pub target: Target,
+    pub reading: &'static str,
+    pub ir: ScenarioIr,
+    pub method: &'static str,
+    pub x: f64,
+    pub seed: u64,
+}
+
+/// Why an experiment's grid could not be built.
+#[derive(Debug)]
+pub enum GridError {
+    /// The scenario (with the experiment's overrides) does not compile.
+    Compile(Box<CompileOutput>),
+    /// An override is malformed (a bug in the experiment table).
+    Override(String),
+}
+
+/// Compiles the experiment's scenario with its overrides.
+pub fn compile(exp: &Experiment) -> Result<CompileOutput, GridError> {
+    let overrides: Vec<Override> =
+        exp.overrides.iter().map(|s| Override::parse(s)).collect::<Result<_, _>>().map_err(GridError::Override)?;
+    let out = crate::compile_source(exp.scenario, exp.source, &MemoryLoader::default(), &overrides);
+    if out.has_errors() {
+        return Err(GridError::Compile(Box::new(out)));
+    }
+    Ok(out)
+}
+
+/// A method the experiment names that this build cannot run, and why.
+pub type Skipped = (String, String);
+
+/// The methods of `exp` that this build runs (canonical names), in the
+/// scenario's order, and those it cannot (with the reason).
+pub fn methods(exp: &Experiment, ir: &ScenarioIr) -> (Vec<&'static str>, Vec<Skipped>) {
+    let names: Vec<String> = match exp.methods {
+        Some(m) => m.iter().map(|s| s.to_string()).collect(),
+        None => ir.solver.compare.clone(),
+    };
+    let (mut ok, mut skipped) = (Vec::new(), Vec::new());
+    for n in names {
+        match registry::method(&n) {
+            Some(s) if s.available() => {
+                if !ok.contains(&s.name) {
+                    ok.push(s.name)
+                }
+            }
+            Some(s) => skipped.push((s.name.to_string(), s.unavailable_reason().unwrap_or_default())),
+            None => skipped.push((n, "unknown method".into())),
+        }
+    }
+    (ok, skipped)
+}
+
+/// The grid of an experiment: every instance (sweep point x layout seed)
+/// and every method, in a fixed order.
+pub fn jobs(exp: &Experiment) -> Result<(Vec<Job>, Vec<Skipped>), GridError> {
+    let out = compile(exp)?;
+    let mut jobs = Vec::new();
+    let mut skipped = Vec::new();
+    for ir in &out.instances {
+        let (ms, sk) = methods(exp, ir);
+        if skipped.is_empty() {
+            skipped = sk;
+        }
+        let x = sweep_value(ir, exp.x_param).unwrap_or(f64::NAN);
+        let seed = sweep_value(ir, "devices.count.seed").map(|s| s as u64).unwrap_or(0);
+        let fingerprint = fnv1a(serde_json::to_string(ir).unwrap_or_default().as_bytes());
+        for m in ms {
+            jobs.push(Job {
+                key: format!("{}|{}|{}|{m}|{fingerprint:016x}", exp.target.name(), exp.reading.name, ir.instance),
+                target: exp.target,
+                reading: exp.reading.name,
+                ir: ir.clone(),
+                method: m,
+                x,
+                seed,
+            });
+        }
+    }
+    Ok((jobs, skipped))
+}
+
+/// The swept value of `param` as written (dB stay dB, counts stay counts).
+pub fn sweep_value(ir: &ScenarioIr, param: &str) -> Option<f64> {
+    ir.sweep.iter().find(|p| p.parameter == param).map(|p| crate::report::written_number(p).0)
+}
+
+/// FNV-1a, 64 bit: a stable fingerprint (not a security hash).
+fn fnv1a(bytes: &[u8]) -> u64 {
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    for b in bytes {
+        h ^= u64::from(*b);
+        h = h.wrapping_mul(0x0100_0000_01b3);
+    }
+    h
+}
+
+/// One finished run, as the results file stores it.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct RunRecord {
+    pub key: String,
+    pub target: Target,
+    pub reading: String,
+    pub instance: String,
+    pub x: f64,
+    pub seed: u64,
+    pub method: String,
+    pub connected: bool,
+    pub energy_j: f64,
+    pub mission_time_s: Option<f64>,
+    pub devices_collected: usize,
+    pub devices_total: usize,
+    /// Violations the verifier found (0: every constraint required holds).
+    pub violations: usize,
+    /// Link-slots the lower layer found infeasible (required only of
+    /// connected methods).
+    pub infeasible_link_slots: usize,
+    pub straight_line_j: f64,
+    pub target_s: Option<f64>,
+    /// How the method's run ended (`finished`, `iteration_limit`, ...).
+    pub status: String,
+}
+
+impl RunRecord {
+    pub fn verified(&self) -> bool {
+        self.violations == 0
+    }
+    pub fn target_met(&self) -> Option<bool> {
+        self.target_s.map(|t| self.mission_time_s.is_some_and(|m| m <= t))
+    }
+}
+
+/// Solves and verifies one run.
+pub fn run(job: &Job) -> Result<RunRecord, SolveError> {
+    let o = solve::solve(&job.ir, job.method)?;
+    let sm = &o.schedule.summary;
+    let status = match &o.method.status {
+        solve::RunStatus::GaveUp(why) => format!("gave_up: {why}"),
+        s => serde_json::to_value(s).ok().and_then(|v| v.as_str().map(String::from)).unwrap_or_default(),
+    };
+    Ok(RunRecord {
+        key: job.key.clone(),
+        target: job.target,
+        reading: job.reading.to_string(),
+        instance: job.ir.instance.clone(),
+        x: job.x,
+        seed: job.seed,
+        method: job.method.to_string(),
+        connected: o.schedule.connected,
+        energy_j: sm.total_energy_j,
+        mission_time_s: sm.mission_time_s,
+        devices_collected: sm.devices_collected,
+        devices_total: sm.devices_total,
+        violations: o.report.violations.len(),
+        infeasible_link_slots: o.report.infeasible_link_slots,
+        straight_line_j: sm.straight_line_energy_j,
+        target_s: o.schedule.instance.target_s,
+        status,
+    })
+}
+
+/// Parses a results file: one record per line; a line that does not parse
+/// (the tail of a run killed while writing) is dropped and counted.
+pub fn parse_results(text: &str) -> (Vec<RunRecord>, usize) {
+    let mut bad = 0;
+    let mut out = Vec::new();
+    for line in text.lines().filter(|l| !l.trim().is_empty()) {
+        match serde_json::from_str::<RunRecord>(line) {
+            Ok(r) => out.push(r),
+            Err(_) => bad += 1,
+        }
+    }
+    (out, bad)
+}
+
+/// A record as one line of the results file (with its newline).
+pub fn record_line(r: &RunRecord) -> String {
+    serde_json::to_string(r).unwrap_or_default() + "\n"
+}
+
+/// The records of `jobs`, in the jobs' order, taken from `done` (the
+/// results file, in completion order); `None` for runs not done yet.
+pub fn in_job_order<'a>(jobs: &[Job], done: &'a [RunRecord]) -> Vec<Option<&'a RunRecord>> {
+    let by_key: std::collections::HashMap<&str, &RunRecord> = done.iter().map(|r| (r.key.as_str(), r)).collect();
+    jobs.iter().map(|j| by_key.get(j.key.as_str()).copied()).collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn every_experiment_compiles_and_its_grid_is_what_it_says() {
+        for t in Target::ALL {
+            for quick in [true, false] {
+                for exp in experiments(t, quick) {
+                    let (jobs, _) = jobs(&exp).unwrap_or_else(|e| panic!("{} {quick}: {e:?}", t.name()));
+                    assert!(!jobs.is_empty());
+                    let seeds = if quick { QUICK_SEEDS } else { SEEDS };
+                    for s in seeds {
+                        assert!(jobs.iter().any(|j| j.seed == *s), "{} lacks seed {s}", t.name());
+                    }
+                    assert!(jobs.iter().all(|j| j.x.is_finite()), "{}: x not found", t.name());
+                    let mut keys: Vec<&str> = jobs.iter().map(|j| j.key.as_str()).collect();
+                    keys.sort();
+                    keys.dedup();
+                    assert_eq!(keys.len(), jobs.len(), "keys are unique");
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn a_changed_instance_changes_the_key() {
+        let a = &jobs(&experiments(Target::Fig4, true)[0]).unwrap().0[0];
+        let mut exp = experiments(Target::Fig4, true).remove(0);
+        exp.overrides.push("fleet.speed=18 m/s".into());
+        let b = &jobs(&exp).unwrap().0[0];
+        assert_eq!((a.method, a.x, a.seed), (b.method, b.x, b.seed));
+        assert_ne!(a.key, b.key);
+    }
+
+    #[test]
+    fn a_torn_last_line_is_dropped() {
+        let r = RunRecord {
+            key: "k".into(),
+            target: Target::Fig4,
+            reading: "baseline".into(),
+            instance: "i".into(),
+            x: 8.0,
+            seed: 7,
+            method: "greedy-offline".into(),
+            connected: false,
+            energy_j: 1e5,
+            mission_time_s: Some(200.0),
+            devices_collected: 30,
+            devices_total: 30,
+            violations: 0,
+            infeasible_link_slots: 0,
+            straight_line_j: 9e4,
+            target_s: Some(300.0),
+            status: "finished".into(),
+        };
+        let line = record_line(&r);
+        let text = format!("{line}{line}{}", &line[..line.len() / 2]);
+        let (recs, bad) = parse_results(&text);
+        assert_eq!((recs.len(), bad), (2, 1));
+        assert_eq!(recs[0], r);
+    }
+}

@@ -1,0 +1,475 @@
+//! What `dlrc reproduce` writes from its records: the statistics over
+//! layout seeds, the tables (ours beside the paper's), the findings, the
+//! plots and the CSVs. Every output depends only on the records and the
+//! grid, in the grid's order, so an interrupted and resumed reproduction
+//! writes the same bytes as an uninterrupted one.
+
+use super::{Experiment, Job, RunRecord, Target};
+use crate::report::{PlotSeries, line_plot_svg};
+use std::fmt::Write as _;
+
+/// Mean, sample standard deviation, minimum and maximum of a few samples.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Stat {
+    pub n: usize,
+    pub mean: f64,
+    pub sd: f64,
+    pub min: f64,
+    pub max: f64,
+}
+
+impl Stat {
+    pub fn of(xs: &[f64]) -> Option<Stat> {
+        if xs.is_empty() {
+            return None;
+        }
+        let n = xs.len();
+        let mean = xs.iter().sum::<f64>() / n as f64;
+        let var = if n > 1 { xs.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (n - 1) as f64 } else { 0.0 };
+        let min = xs.iter().copied().fold(f64::INFINITY, f64::min);
+        let max = xs.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+        Some(Stat { n, mean, sd: var.sqrt(), min, max })
+    }
+
+    /// `1.034 ± 0.012` (scaled by `unit`), or the mean alone for one sample.
+    fn show(&self, unit: f64, digits: usize) -> String {
+        if self.n > 1 {
+            format!("{:.*} ± {:.*}", digits, self.mean / unit, digits, self.sd / unit)
+        } else {
+            format!("{:.*}", digits, self.mean / unit)
+        }
+    }
+}
+
+/// The runs of one method at one x, over the layout seeds.
+#[derive(Clone, Debug)]
+pub struct Cell {
+    pub x: f64,
+    pub method: String,
+    pub energy: Stat,
+    /// Mission time over the runs that finish.
+    pub time: Option<Stat>,
+    pub runs: usize,
+    pub verified: usize,
+    pub target_met: usize,
+    pub infeasible_link_slots: Stat,
+}
+
+/// Groups the finished records of a grid by (x, method), in the grid's
+/// order.
+pub fn cells(jobs: &[Job], recs: &[Option<&RunRecord>]) -> Vec<Cell> {
+    let mut keys: Vec<(f64, &str)> = Vec::new();
+    for j in jobs {
+        if !keys.iter().any(|(x, m)| *x == j.x && *m == j.method) {
+            keys.push((j.x, j.method));
+        }
+    }
+    let mut out = Vec::new();
+    for (x, m) in keys {
+        let rs: Vec<&RunRecord> = recs.iter().flatten().filter(|r| r.x == x && r.method == m).copied().collect();
+        let energies: Vec<f64> = rs.iter().map(|r| r.energy_j).collect();
+        let Some(energy) = Stat::of(&energies) else { continue };
+        let times: Vec<f64> = rs.iter().filter_map(|r| r.mission_time_s).collect();
+        let links: Vec<f64> = rs.iter().map(|r| r.infeasible_link_slots as f64).collect();
+        out.push(Cell {
+            x,
+            method: m.to_string(),
+            energy,
+            time: Stat::of(&times),
+            runs: rs.len(),
+            verified: rs.iter().filter(|r| r.verified()).count(),
+            target_met: rs.iter().filter(|r| r.target_met() == Some(true)).count(),
+            infeasible_link_slots: Stat::of(&links).unwrap_or(energy),
+        });
+    }
+    out
+}
+
+/// The paper's Table III (energy in 1e5 J, time in s), by dlrc method name.
+pub const PAPER_TABLE3: &[(&str, &str, [f64; 5], [f64; 5])] = &[
+    ("mappo", "DRL-SDR", [0.56, 0.69, 0.97, 1.31, 1.67], [352.0, 199.0, 186.0, 198.0, 210.0]),
+    ("greedy-offline", "Greedy-offline", [0.64, 0.85, 1.06, 1.37, 1.62], [374.0, 268.0, 229.0, 216.0, 202.0]),
+    ("greedy-online", "Greedy-online", [0.64, 0.71, 1.02, 1.38, 1.71], [374.0, 219.0, 218.0, 208.0, 204.0]),
+    ("pso", "PSO-offline", [0.61, 0.95, 1.17, 1.46, 1.68], [353.0, 286.0, 280.0, 237.0, 221.0]),
+    ("ga", "GA-offline", [0.69, 1.03, 1.19, 1.41, 1.70], [400.0, 374.0, 249.0, 263.0, 220.0]),
+    ("drl-sc", "DRL-S&C", [0.57, 0.71, 0.99, 1.34, 1.71], [352.0, 199.0, 186.0, 198.0, 210.0]),
+];
+
+/// What the pages need to know of the model beyond the records.
+#[derive(Clone, Copy, Debug)]
+pub struct Context {
+    pub hover_power_w: f64,
+    pub flight_power_w: f64,
+}
+
+fn fmt_x(x: f64) -> String {
+    if x.fract() == 0.0 { format!("{x:.0}") } else { format!("{x}") }
+}
+
+fn cell<'a>(cs: &'a [Cell], x: f64, m: &str) -> Option<&'a Cell> {
+    cs.iter().find(|c| c.x == x && c.method == m)
+}
+
+fn xs(cs: &[Cell]) -> Vec<f64> {
+    let mut v: Vec<f64> = Vec::new();
+    for c in cs {
+        if !v.contains(&c.x) {
+            v.push(c.x);
+        }
+    }
+    v
+}
+
+fn methods(cs: &[Cell]) -> Vec<&str> {
+    let mut v: Vec<&str> = Vec::new();
+    for c in cs {
+        if !v.contains(&c.method.as_str()) {
+            v.push(&c.method);
+        }
+    }
+    v
+}
+
+fn pct(a: f64, b: f64) -> String {
+    format!("{:+.1} %", 100.0 * (a / b - 1.0))
+}
+
+/// The plot of a metric against the experiment's x: mean per method, with
+/// the seeds' range as error bars; points with a failed verification are
+/// marked.
+pub fn plot(exp: &Experiment, cs: &[Cell], time: bool) -> String {
+    let series: Vec<PlotSeries> = methods(cs)
+        .into_iter()
+        .map(|m| PlotSeries {
+            name: m.to_string(),
+            points: cs
+                .iter()
+                .filter(|c| c.method == m)
+                .filter_map(|c| {
+                    let s = if time { c.time? } else { c.energy };
+                    let k = if time { 1.0 } else { 1e5 };
+                    Some([c.x, s.mean / k, s.min / k, s.max / k])
+                })
+                .collect(),
+            invalid: cs.iter().filter(|c| c.method == m && c.verified < c.runs).map(|c| c.x).collect(),
+        })
+        .collect();
+    let title =
+        format!("{} ({}): {}", exp.target.name(), exp.reading.name, if time { "mission time" } else { "total energy" });
+    let y = if time { "mission time (s)" } else { "total energy (x1e5 J)" };
+    line_plot_svg(&title, exp.x_label, y, &series)
+}
+
+/// The Markdown page of one experiment: how it was run, the tables, the
+/// paper beside ours where the paper gives numbers, and the findings.
+pub fn page(
+    exp: &Experiment,
+    jobs: &[Job],
+    recs: &[Option<&RunRecord>],
+    skipped: &[(String, String)],
+    ctx: Context,
+) -> String {
+    let cs = cells(jobs, recs);
+    let done: Vec<&RunRecord> = recs.iter().flatten().copied().collect();
+    let verified = done.iter().filter(|r| r.verified()).count();
+    let seeds: Vec<u64> = {
+        let mut s: Vec<u64> = jobs.iter().map(|j| j.seed).collect();
+        s.sort();
+        s.dedup();
+        s
+    };
+    let stem = stem(exp);
+    let mut o = String::new();
+    let _ = writeln!(
+        o,
+        "## {}\n",
+        if exp.reading.name == "baseline" {
+            exp.target.title().to_string()
+        } else {
+            format!("{} — reading `{}`", exp.target.title(), exp.reading.name)
+        }
+    );
+    let _ = writeln!(
+        o,
+        "`{}`{}, {} layout seed{} (`devices.count.seed` {}){}; reading: {}.",
+        exp.scenario,
+        if exp.overrides.len() > 1 { format!(" with `{}`", exp.overrides[1..].join("`, `")) } else { String::new() },
+        seeds.len(),
+        if seeds.len() == 1 { "" } else { "s" },
+        seeds.iter().map(|s| s.to_string()).collect::<Vec<_>>().join(", "),
+        if exp.quick { ", the quick grid" } else { "" },
+        exp.reading.doc
+    );
+    let _ = writeln!(
+        o,
+        "{} of {} runs done; **{verified} of {} schedules verify** (every constraint required of their method).{}\n",
+        done.len(),
+        jobs.len(),
+        done.len(),
+        if skipped.is_empty() {
+            String::new()
+        } else {
+            format!(
+                " Not in this build: {}.",
+                skipped.iter().map(|(m, why)| format!("`{m}` ({why})")).collect::<Vec<_>>().join("; ")
+            )
+        }
+    );
+    let ms = methods(&cs);
+    let xv = xs(&cs);
+    let spread = if seeds.len() > 1 { ", mean ± sample standard deviation over the layout seeds" } else { "" };
+    if exp.target == Target::Table3 {
+        table3(&mut o, &cs, &ms, &xv, spread);
+    } else {
+        let _ = writeln!(o, "Total energy (x1e5 J{spread}):\n");
+        grid(&mut o, exp, &cs, &ms, &xv, |c| Some(c.energy.show(1e5, 3)));
+        let _ = writeln!(o, "Mission time (s{spread}):\n");
+        grid(&mut o, exp, &cs, &ms, &xv, |c| c.time.map(|t| t.show(1.0, 0)));
+    }
+    let _ = writeln!(
+        o,
+        "Inter-UAV link-slots the lower layer finds infeasible (required of connected methods only; mean over seeds):\n"
+    );
+    grid(&mut o, exp, &cs, &ms, &xv, |c| Some(format!("{:.1}", c.infeasible_link_slots.mean)));
+    if let Some(t) = done.iter().find_map(|r| r.target_s) {
+        let _ = writeln!(o, "Runs that meet the {t} s DLR target (reported, not a constraint):\n");
+        grid(&mut o, exp, &cs, &ms, &xv, |c| Some(format!("{}/{}", c.target_met, c.runs)));
+    }
+    let _ = writeln!(o, "![{stem} energy]({stem}.svg)\n");
+    if exp.target == Target::Table3 {
+        let _ = writeln!(o, "![{stem} mission time]({stem}-time.svg)\n");
+    }
+    let _ = writeln!(o, "What the numbers show:\n");
+    for f in findings(exp, &cs, ctx) {
+        let _ = writeln!(o, "- {f}");
+    }
+    let _ = writeln!(o);
+    o
+}
+
+/// The file stem of an experiment's outputs: `fig4`, `sensitivity-gamma-dbm`.
+pub fn stem(exp: &Experiment) -> String {
+    if exp.target == Target::Sensitivity {
+        format!("sensitivity-{}", exp.reading.name)
+    } else {
+        exp.target.name().to_string()
+    }
+}
+
+fn grid(o: &mut String, exp: &Experiment, cs: &[Cell], ms: &[&str], xv: &[f64], f: impl Fn(&Cell) -> Option<String>) {
+    let _ = writeln!(o, "| {} | {} |", exp.x_label, ms.join(" | "));
+    let _ = writeln!(o, "|---|{}", "---|".repeat(ms.len()));
+    for &x in xv {
+        let row: Vec<String> = ms
+            .iter()
+            .map(|m| {
+                cell(cs, x, m)
+                    .map(|c| {
+                        let v = f(c).unwrap_or_else(|| "-".into());
+                        if c.verified < c.runs { format!("{v} ({} violate)", c.runs - c.verified) } else { v }
+                    })
+                    .unwrap_or_else(|| "-".into())
+            })
+            .collect();
+        let _ = writeln!(o, "| {} | {} |", fmt_x(x), row.join(" | "));
+    }
+    let _ = writeln!(o);
+}
+
+fn table3(o: &mut String, cs: &[Cell], ms: &[&str], xv: &[f64], spread: &str) {
+    let _ = writeln!(o, "Ours beside the paper's Table III (energy in x1e5 J, time in s{spread}):\n");
+    let _ = writeln!(
+        o,
+        "| method | metric | {} |",
+        xv.iter().map(|x| format!("UAV={}", fmt_x(*x))).collect::<Vec<_>>().join(" | ")
+    );
+    let _ = writeln!(o, "|---|---|{}", "---|".repeat(xv.len()));
+    let paper_at = |row: &[f64; 5], x: f64| {
+        let i = x as usize;
+        if (1..=5).contains(&i) && x.fract() == 0.0 { format!("{}", row[i - 1]) } else { "-".into() }
+    };
+    let mut listed: Vec<&str> = ms.to_vec();
+    for (m, ..) in PAPER_TABLE3 {
+        if !listed.contains(m) {
+            listed.push(m);
+        }
+    }
+    for m in listed {
+        let paper = PAPER_TABLE3.iter().find(|p| p.0 == m);
+        let name = paper.map(|p| format!("{m} ({})", p.1)).unwrap_or_else(|| m.to_string());
+        let ours_e: Vec<String> = xv
+            .iter()
+            .map(|&x| cell(cs, x, m).map(|c| c.energy.show(1e5, 3)).unwrap_or_else(|| "not run".into()))
+            .collect();
+        let ours_t: Vec<String> = xv
+            .iter()
+            .map(|&x| cell(cs, x, m).and_then(|c| c.time).map(|t| t.show(1.0, 0)).unwrap_or_else(|| "not run".into()))
+            .collect();
+        let _ = writeln!(o, "| {name} | energy, dlrc | {} |", ours_e.join(" | "));
+        if let Some(p) = paper {
+            let _ = writeln!(
+                o,
+                "| | energy, paper | {} |",
+                xv.iter().map(|&x| paper_at(&p.2, x)).collect::<Vec<_>>().join(" | ")
+            );
+        }
+        let _ = writeln!(o, "| | time, dlrc | {} |", ours_t.join(" | "));
+        if let Some(p) = paper {
+            let _ = writeln!(
+                o,
+                "| | time, paper | {} |",
+                xv.iter().map(|&x| paper_at(&p.3, x)).collect::<Vec<_>>().join(" | ")
+            );
+        }
+    }
+    let _ = writeln!(o);
+}
+
+/// The findings each page states, computed from the cells (none is
+/// written by hand).
+fn findings(exp: &Experiment, cs: &[Cell], ctx: Context) -> Vec<String> {
+    let mut out = Vec::new();
+    let xv = xs(cs);
+    let ms = methods(cs);
+    let e = |x: f64, m: &str| cell(cs, x, m).map(|c| c.energy.mean);
+    let (first, last) = (xv.first().copied(), xv.last().copied());
+    let best_at = |x: f64| ms.iter().filter_map(|m| Some((*m, e(x, m)?))).min_by(|a, b| a.1.total_cmp(&b.1));
+    match exp.target {
+        Target::Table3 => {
+            let paper_w = 0.56e5 / 352.0;
+            out.push(format!(
+                "The paper's single-UAV DRL-SDR row (0.56e5 J over 352 s) averages {paper_w:.0} W, below the hover power of the Zeng model ({:.2} W; {:.2} W in flight at V): no schedule of this model reaches it, so the M = 1 row cannot reproduce.",
+                ctx.hover_power_w, ctx.flight_power_w
+            ));
+            if let Some((m, best)) = xv.iter().find(|x| **x == 1.0).and_then(|&x| best_at(x)) {
+                let t = cell(cs, 1.0, m).and_then(|c| c.time).map(|t| t.mean).unwrap_or(f64::NAN);
+                out.push(format!(
+                    "With one UAV the best method here is `{m}`: {:.3}e5 J in {t:.0} s (the paper's single-UAV rows take 352-400 s).",
+                    best / 1e5
+                ));
+            }
+            if let (Some(a), Some(b)) = (first, last) {
+                for m in ["greedy-offline", "chain-offline"] {
+                    if let (Some(ea), Some(eb)) = (e(a, m), e(b, m)) {
+                        out.push(format!("`{m}`: energy grows from {:.3}e5 J ({} UAV) to {:.3}e5 J ({} UAVs): every UAV flies the whole corridor, so energy rises with the fleet while the mission time falls.", ea / 1e5, fmt_x(a), eb / 1e5, fmt_x(b)));
+                    }
+                }
+            }
+        }
+        Target::Fig3 => {
+            if let (Some(a), Some(b)) = (first, last) {
+                for m in &ms {
+                    if let (Some(ea), Some(eb)) = (e(a, m), e(b, m)) {
+                        out.push(format!("`{m}`: {} from {} to {} MDs.", pct(eb, ea), fmt_x(a), fmt_x(b)));
+                    }
+                }
+            }
+            out.push("The paper reports, at 40 MDs, DRL-SDR below GA, PSO, Greedy-offline, Greedy-online and DRL-S&C by 34.60, 30.65, 15.20, 5.48 and 2.16 %; DRL-SDR is not in this build, so those rows cannot be compared yet.".into());
+        }
+        Target::Fig4 | Target::Sensitivity => {
+            for &x in &xv {
+                if let (Some(free), Some(chain)) = (cell(cs, x, "greedy-offline"), cell(cs, x, "chain-offline")) {
+                    out.push(format!(
+                        "{} dB: keeping the links (`chain-offline`) costs {} over the disconnected `greedy-offline`, whose plans leave {:.1} link-slots infeasible on average.",
+                        fmt_x(x),
+                        pct(chain.energy.mean, free.energy.mean),
+                        free.infeasible_link_slots.mean
+                    ));
+                }
+            }
+            if exp.target == Target::Fig4 {
+                out.push("The paper: DRL-S&C about 2.2 % above DRL-SDR for most thresholds, DRL-S&C better above 10 dB, and Greedy-offline better than DRL-SDR at 14 dB. Neither DRL method is in this build; the rows above show the cost that keeping the ISAC links adds on these scenarios, which is what those findings rest on.".into());
+            }
+        }
+        Target::Fig2 => {}
+    }
+    out
+}
+
+/// Every run as CSV, in the grid's order.
+pub fn runs_csv(recs: &[Option<&RunRecord>]) -> String {
+    let mut w = csv::Writer::from_writer(Vec::new());
+    let _ = w.write_record([
+        "target",
+        "reading",
+        "instance",
+        "x",
+        "seed",
+        "method",
+        "connected",
+        "energy_j",
+        "mission_time_s",
+        "devices_collected",
+        "devices_total",
+        "violations",
+        "infeasible_link_slots",
+        "straight_line_j",
+        "target_s",
+        "target_met",
+        "status",
+    ]);
+    for r in recs.iter().flatten() {
+        let _ = w.write_record([
+            r.target.name().to_string(),
+            r.reading.clone(),
+            r.instance.clone(),
+            r.x.to_string(),
+            r.seed.to_string(),
+            r.method.clone(),
+            r.connected.to_string(),
+            r.energy_j.to_string(),
+            r.mission_time_s.map(|t| t.to_string()).unwrap_or_default(),
+            r.devices_collected.to_string(),
+            r.devices_total.to_string(),
+            r.violations.to_string(),
+            r.infeasible_link_slots.to_string(),
+            r.straight_line_j.to_string(),
+            r.target_s.map(|t| t.to_string()).unwrap_or_default(),
+            r.target_met().map(|m| m.to_string()).unwrap_or_default(),
+            r.status.clone(),
+        ]);
+    }
+    String::from_utf8(w.into_inner().unwrap_or_default()).unwrap_or_default()
+}
+
+/// The page for a target that needs a method this build lacks (Fig. 2).
+pub fn unavailable_page(target: Target, method: &str, why: &str) -> String {
+    format!("## {}\n\nNot reproduced: it needs `{method}`, which this build lacks ({why}).\n\n", target.title())
+}
+
+/// The reasons that hold whatever the numbers: what cannot reproduce.
+pub const CANNOT_REPRODUCE: &str = "\
+## What reproduces and what cannot
+
+- **The single-UAV row is below hover power.** The paper's DRL-SDR with one UAV uses
+  0.56e5 J over 352 s: 159 W on average, below the 168.48 W the Zeng model needs just
+  to hover. No schedule of this model can reach it; ours are above the model's floor by
+  construction (the verifier recomputes every slot's energy).
+- **A connected optimum cannot beat the disconnected one.** The energy is propulsion
+  only, and keeping the links is a constraint added to the disconnected problem, so its
+  optimum can never be lower. The paper's \"connected beats disconnected\" can only come
+  from weaker disconnected baselines; here `chain-offline` flies Greedy-offline's plan
+  with the links kept, so their difference is the price of the links alone.
+- **The ISAC power cost is a cliff.** Under the documented readings both UAVs fly at the
+  same altitude, the line of sight is the 0 deg sensing direction, and the sensing beams
+  (92 of the 100 mW) carry the link for free up to a distance, beyond which it is
+  infeasible: the link adds no energy until the chain must bend, then a lot. A smooth
+  rise of energy with the threshold, as in the paper's Fig. 4, needs another reading
+  (the sensitivity page runs three).
+- **DRL-SDR and DRL-S&C** are not in this build yet (tracker issue on DRL-SDR), so the
+  paper's own method and Fig. 2 are not reproduced; every other method is.
+";
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn statistics_of_a_few_seeds() {
+        let s = Stat::of(&[1.0, 2.0, 3.0]).unwrap();
+        assert_eq!((s.n, s.mean, s.sd, s.min, s.max), (3, 2.0, 1.0, 1.0, 3.0));
+        assert_eq!(s.show(1.0, 2), "2.00 ± 1.00");
+        assert_eq!(Stat::of(&[4.0]).unwrap().show(2.0, 1), "2.0");
+        assert!(Stat::of(&[]).is_none());
+    }
+}

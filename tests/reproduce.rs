@@ -1,0 +1,134 @@
+//! `dlrc reproduce`: the quick grid runs every available method on the
+//! faithful scenarios with every schedule verified, writes every output,
+//! and a reproduction killed with SIGKILL resumes without losing or
+//! repeating a run, writing the same bytes as an uninterrupted one.
+#![allow(clippy::disallowed_methods)]
+
+mod common;
+
+use common::{manifest_dir, run_dlrc};
+use dlrc::reproduce::{self, RunRecord, Target};
+use std::path::{Path, PathBuf};
+use std::time::{Duration, Instant};
+
+fn scratch(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("dlrc-reproduce-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    d
+}
+
+fn records(path: &Path) -> Vec<RunRecord> {
+    let text = std::fs::read_to_string(path).unwrap();
+    let (recs, bad) = reproduce::parse_results(&text);
+    assert_eq!(bad, 0, "{text}");
+    recs
+}
+
+fn grid_size(t: Target) -> usize {
+    reproduce::experiments(t, true).iter().map(|e| reproduce::jobs(e).unwrap().0.len()).sum()
+}
+
+#[test]
+fn the_quick_reproduction_verifies_every_schedule_and_writes_every_output() {
+    let out = scratch("all");
+    let (code, _, err) = run_dlrc(&["reproduce", "all", "--quick", "--out", out.to_str().unwrap()]);
+    assert_eq!(code, 0, "{err}");
+    for t in [Target::Table3, Target::Fig3, Target::Fig4, Target::Sensitivity] {
+        let dir = out.join(t.name());
+        let recs = records(&dir.join("runs.jsonl"));
+        assert_eq!(recs.len(), grid_size(t), "{}", t.name());
+        assert!(recs.iter().all(|r| r.verified()), "{}: {:?}", t.name(), recs.iter().find(|r| !r.verified()));
+        // Every available method of the scenario ran, chain-offline included.
+        if t != Target::Sensitivity {
+            for m in ["greedy-offline", "greedy-online", "chain-offline", "pso", "ga"] {
+                assert!(recs.iter().any(|r| r.method == m), "{}: no {m}", t.name());
+            }
+        }
+        let md = std::fs::read_to_string(dir.join(format!("{}.md", t.name()))).unwrap();
+        assert!(md.contains("schedules verify"), "{md}");
+        let csv = std::fs::read_to_string(dir.join("runs.csv")).unwrap();
+        assert_eq!(csv.lines().count(), recs.len() + 1);
+        for f in std::fs::read_dir(&dir).unwrap().flatten() {
+            let p = f.path();
+            if p.extension().is_some_and(|e| e == "svg") {
+                let svg = std::fs::read_to_string(&p).unwrap();
+                assert!(svg.starts_with("<svg") && svg.contains("</svg>") && svg.len() > 2000, "{}", p.display());
+            }
+        }
+    }
+    let page = std::fs::read_to_string(out.join("results.md")).unwrap();
+    for needle in ["Table III", "Fig. 3", "Fig. 4", "Sensitivity", "energy, paper", "below the hover power", "cannot"] {
+        assert!(page.contains(needle), "results.md lacks {needle:?}");
+    }
+    // Images are linked relative to the page.
+    assert!(page.contains("](fig4/fig4.svg)"), "{page}");
+    let _ = std::fs::remove_dir_all(&out);
+}
+
+#[test]
+fn fig2_alone_cannot_run_without_drl_sdr() {
+    let out = scratch("fig2");
+    let (code, _, err) = run_dlrc(&["reproduce", "fig2", "--out", out.to_str().unwrap()]);
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("mappo"), "{err}");
+}
+
+#[test]
+fn a_reproduction_killed_with_sigkill_resumes_and_loses_nothing() {
+    let killed = scratch("killed");
+    let results = killed.join("fig4").join("runs.jsonl");
+    let mut child = std::process::Command::new(env!("CARGO_BIN_EXE_dlrc"))
+        .args(["reproduce", "fig4", "--quick", "--threads", "1", "--out", killed.to_str().unwrap()])
+        .current_dir(manifest_dir())
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+    // Wait for the first finished run, then kill at once.
+    let t0 = Instant::now();
+    loop {
+        let lines = std::fs::read_to_string(&results).map(|t| t.matches('\n').count()).unwrap_or(0);
+        if lines >= 1 {
+            break;
+        }
+        assert!(child.try_wait().unwrap().is_none(), "dlrc ended before writing a run");
+        assert!(t0.elapsed() < Duration::from_secs(300), "no run finished in 5 minutes");
+        std::thread::sleep(Duration::from_millis(2));
+    }
+    child.kill().unwrap(); // SIGKILL
+    let status = child.wait().unwrap();
+    assert!(status.code().is_none(), "dlrc finished before it could be killed: {status}");
+    let before = records(&results);
+    let total = grid_size(Target::Fig4);
+    assert!(!before.is_empty() && before.len() < total, "{} of {total} runs before the kill", before.len());
+    // A write torn by the kill: half a record without its newline.
+    let line = reproduce::record_line(&before[0]);
+    let mut text = std::fs::read_to_string(&results).unwrap();
+    text.push_str(&line[..line.len() / 2]);
+    std::fs::write(&results, text).unwrap();
+
+    let (code, _, err) = run_dlrc(&["reproduce", "fig4", "--quick", "--out", killed.to_str().unwrap()]);
+    assert_eq!(code, 0, "{err}");
+    assert!(err.contains(&format!("{} already in", before.len())), "{err}");
+    assert!(err.contains("dropping 1 unreadable line"), "{err}");
+    let after = records(&results);
+    assert_eq!(after.len(), total, "every run once");
+    let mut keys: Vec<&str> = after.iter().map(|r| r.key.as_str()).collect();
+    keys.sort();
+    keys.dedup();
+    assert_eq!(keys.len(), total, "no run repeated");
+    assert_eq!(&after[..before.len()], &before[..], "finished runs are kept as they were");
+
+    // The same bytes as an uninterrupted reproduction.
+    let clean = scratch("clean");
+    let (code, _, err) =
+        run_dlrc(&["reproduce", "fig4", "--quick", "--threads", "2", "--out", clean.to_str().unwrap()]);
+    assert_eq!(code, 0, "{err}");
+    for f in ["fig4.md", "fig4.svg", "runs.csv"] {
+        let a = std::fs::read(killed.join("fig4").join(f)).unwrap();
+        let b = std::fs::read(clean.join("fig4").join(f)).unwrap();
+        assert!(a == b, "{f} differs between the resumed and the clean reproduction");
+    }
+    let _ = std::fs::remove_dir_all(&killed);
+    let _ = std::fs::remove_dir_all(&clean);
+}
