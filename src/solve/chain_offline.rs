@@ -18,7 +18,7 @@
 //! disconnected Greedy-offline, with the links kept.
 
 use super::greedy_offline::{self, Split};
-use super::links::{broken_link, close_in, los_reach, next_gap};
+use super::links::{broken_link, close_in, los_reach, next_gap, ranks};
 use super::plan::Flyer;
 use super::registry::Options;
 use super::{Method, MethodReport, RunStatus, collection_radius, dist};
@@ -119,7 +119,7 @@ impl Method for ChainOffline {
 enum Hold {
     /// The end whose move grows the gap more.
     PullingAway,
-    /// The end farther from the leader along the links ([`ranks`]).
+    /// The end farther from the leader along the links ([`ranks`](super::links::ranks)).
     FromLeader,
 }
 
@@ -150,7 +150,7 @@ fn fly_chain(
         flyer.propose(sim, &mut actions);
         if let Some(leash) = leash {
             if hold == Hold::FromLeader {
-                ranks(sim, &flyer, &mut rank);
+                ranks(sim, |u| flyer.has_work(u), &mut rank);
             }
             c.held += hold_within(sim, &mut actions, leash, &rank);
         }
@@ -175,33 +175,6 @@ fn fly_chain(
     c
 }
 
-/// Each UAV's distance along the links from the leader: the first active
-/// UAV that still has devices to visit (or the first active one). When a
-/// link binds, its end farther from the leader is held, so the leader
-/// always advances and the fleet cannot deadlock.
-fn ranks(sim: &Sim, flyer: &Flyer, rank: &mut [usize]) {
-    let m = sim.inst.uavs;
-    let leader = (0..m).find(|&u| sim.active(u) && flyer.has_work(u)).or_else(|| (0..m).find(|&u| sim.active(u)));
-    rank.fill(usize::MAX);
-    let Some(l) = leader else { return };
-    rank[l] = 0;
-    // Breadth-first over the links (at most M rounds).
-    for _ in 0..m {
-        let mut changed = false;
-        for &[a, b] in &sim.inst.edges {
-            for (x, y) in [(a, b), (b, a)] {
-                if rank[x] != usize::MAX && rank[x] + 1 < rank[y] {
-                    rank[y] = rank[x] + 1;
-                    changed = true;
-                }
-            }
-        }
-        if !changed {
-            break;
-        }
-    }
-}
-
 /// Builds Chain-offline from its options (the registry's entry).
 pub fn build(o: &Options) -> Box<dyn Method> {
     let split = match o.sym("split") {
@@ -214,8 +187,8 @@ pub fn build(o: &Options) -> Box<dyn Method> {
 
 /// Redirects the moves that would take a link beyond `leash` (see the
 /// module doc); returns how many moves it changed. Each pass holds back
-/// one end of every overlong link (the one farther from the leader, see
-/// [`ranks`]); a held end closes the gap, and the passes repeat while a
+/// one end of every overlong link (the one pulling away, or the one
+/// farther from the leader); a held end closes the gap, and the passes repeat while a
 /// link is still overlong.
 fn hold_within(sim: &Sim, actions: &mut [Action], leash: f64, rank: &[usize]) -> usize {
     let inst = sim.inst;

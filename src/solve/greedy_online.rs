@@ -62,12 +62,33 @@ impl Method for GreedyOnline {
                     stuck[u] = 0;
                 }
                 if target[u].is_none() && !late[u] {
-                    // nearest uncollected device no other UAV targets
-                    target[u] = (0..inst.devices.len())
-                        .filter(|&i| !sim.collected[i] && !target.contains(&Some(i)))
-                        .map(|i| (i, (dist(here, ground(inst, i)) - AIM * radius[i]).max(0.0)))
-                        .min_by(|a, b| a.1.total_cmp(&b.1).then(a.0.cmp(&b.0)))
-                        .map(|(i, _)| i);
+                    // The nearest uncollected device no other UAV targets,
+                    // among those within the links' line-of-sight reach
+                    // (less the reserve) of this UAV's chain neighbours where
+                    // there are any: a target beyond it would stall the chain.
+                    let within = |i: usize| {
+                        escort.is_none_or(|r| {
+                            let c = ground(inst, i);
+                            inst.edges.iter().all(|&[a, b]| {
+                                let k = if a == u {
+                                    b
+                                } else if b == u {
+                                    a
+                                } else {
+                                    return true;
+                                };
+                                !sim.active(k) || dist(c, [sim.pos[k][0], sim.pos[k][1]]) <= r / (1.0 + self.reserve)
+                            })
+                        })
+                    };
+                    let pick = |near: bool| {
+                        (0..inst.devices.len())
+                            .filter(|&i| !sim.collected[i] && !target.contains(&Some(i)) && (!near || within(i)))
+                            .map(|i| (i, (dist(here, ground(inst, i)) - AIM * radius[i]).max(0.0)))
+                            .min_by(|a, b| a.1.total_cmp(&b.1).then(a.0.cmp(&b.0)))
+                            .map(|(i, _)| i)
+                    };
+                    target[u] = pick(true).or_else(|| pick(false));
                 }
             }
             for u in 0..m {
@@ -186,16 +207,15 @@ pub const GIVE_UP_SLOTS: usize = 20;
 impl GreedyOnline {
     /// Turns moves that would break a link in the next slot; when no turn
     /// keeps it, both ends close in (hovering cannot repair a link: the
-    /// next slot's Rician draw differs). Returns whether a link is still
-    /// infeasible after the repair.
-    fn keep_links(&self, sim: &Sim, lower: &mut dyn LowerLayer, actions: &mut [Action], g: &mut [C]) -> bool {
+    /// next slot's Rician draw differs). Returns the number of repairs.
+    fn keep_links(&self, sim: &Sim, lower: &mut dyn LowerLayer, actions: &mut [Action], g: &mut [C]) -> usize {
         let inst = sim.inst;
         let mut guard = 0;
         let mut pulled = [None; crate::limits::MAX_UAVS];
         while let Some(e) = broken_link(sim, lower, actions, self.reserve, g) {
             guard += 1;
             if guard > 4 * inst.uavs {
-                return true;
+                return guard;
             }
             let [a, b] = inst.edges[e];
             // Move the end that is drifting away: the one whose move grows the gap more.
@@ -223,9 +243,9 @@ impl GreedyOnline {
                 }
             }
             if !fixed && !close_in(sim, actions, e, &mut pulled) {
-                return true;
+                return guard;
             }
         }
-        false
+        guard
     }
 }

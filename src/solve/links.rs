@@ -122,3 +122,30 @@ pub fn close_in(sim: &Sim, actions: &mut [Action], e: usize, pulled: &mut [Optio
     }
     true
 }
+
+/// Each UAV's distance along the links from the leader: the first active
+/// UAV that still has devices to visit (or the first active one). When a
+/// link binds, its end farther from the leader is held, so the leader
+/// always advances and the fleet cannot deadlock.
+pub fn ranks(sim: &Sim, has_work: impl Fn(usize) -> bool, rank: &mut [usize]) {
+    let m = sim.inst.uavs;
+    let leader = (0..m).find(|&u| sim.active(u) && has_work(u)).or_else(|| (0..m).find(|&u| sim.active(u)));
+    rank.fill(usize::MAX);
+    let Some(l) = leader else { return };
+    rank[l] = 0;
+    // Breadth-first over the links (at most M rounds).
+    for _ in 0..m {
+        let mut changed = false;
+        for &[a, b] in &sim.inst.edges {
+            for (x, y) in [(a, b), (b, a)] {
+                if rank[x] != usize::MAX && rank[x] + 1 < rank[y] {
+                    rank[y] = rank[x] + 1;
+                    changed = true;
+                }
+            }
+        }
+        if !changed {
+            break;
+        }
+    }
+}
