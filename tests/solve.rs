@@ -236,3 +236,33 @@ fn planners_keep_the_area_and_the_safe_distance_along_every_slot() {
         }
     }
 }
+
+/// P1's only time constraint is the horizon; the paper's 5-minute DLR
+/// timescale is a target each schedule reports as met or missed, and a
+/// mission beyond it still verifies.
+#[test]
+fn the_dlr_target_is_reported_not_enforced() {
+    let irs = compile("scenarios/paper/table3.dlr");
+    let one = irs.iter().find(|i| i.fleet.uavs == 1).unwrap();
+    assert_eq!(one.objective.mission_budget_s, one.objective.horizon_s);
+    assert_eq!(one.objective.target_s, Some(300.0));
+    let o = dlrc::solve::solve(one, "greedy-offline").unwrap();
+    let t = o.schedule.summary.mission_time_s.unwrap();
+    assert!(t > 300.0 && t <= 500.0, "one UAV on the faithful corridor needs about 400 s, got {t}");
+    assert!(o.report.ok(), "{:#?}", o.report.violations);
+    assert_eq!(o.schedule.instance.target_s, Some(300.0));
+    let md = dlrc::report::markdown(&o.schedule, &o.report, &o.method);
+    assert!(md.contains(&format!("Mission-time target: missed by {} s", t - 300.0)), "{md}");
+    let three = irs.iter().find(|i| i.fleet.uavs == 3).unwrap();
+    let o = dlrc::solve::solve(three, "greedy-offline").unwrap();
+    let md = dlrc::report::markdown(&o.schedule, &o.report, &o.method);
+    assert!(md.contains("Mission-time target: met"), "{md}");
+    // A hard budget is still available, and binds.
+    let loader = DirLoader { root: manifest_dir().to_path_buf() };
+    let set = [dlrc::Override::parse("objective.within=5 min").unwrap()];
+    let out = dlrc::compile("scenarios/paper/table3.dlr", &loader, &set);
+    let hard = out.instances.iter().find(|i| i.fleet.uavs == 1).unwrap();
+    assert_eq!(hard.objective.mission_budget_s, 300.0);
+    let o = dlrc::solve::solve(hard, "greedy-offline").unwrap();
+    assert!(o.schedule.summary.mission_time_s.unwrap() <= 300.0);
+}

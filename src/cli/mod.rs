@@ -42,7 +42,7 @@ pub(crate) static STOP: std::sync::atomic::AtomicBool = std::sync::atomic::Atomi
 
 /// Ctrl-C stops starting runs and lets those in progress finish; a second
 /// Ctrl-C stops at once.
-pub(crate) fn install_interrupt() {
+fn install_interrupt() {
     use std::sync::atomic::Ordering;
     let _ = ctrlc::set_handler(|| {
         if STOP.swap(true, Ordering::SeqCst) {
@@ -53,6 +53,17 @@ pub(crate) fn install_interrupt() {
         }
         term::err("interrupted: finishing and writing the runs in progress (Ctrl-C again stops at once)\n");
     });
+}
+
+/// The worker threads of `solve` and `reproduce` (0: one per core), with
+/// Ctrl-C installed; the exit code when they cannot start.
+pub(crate) fn worker_pool(threads: Option<usize>) -> Result<rayon::ThreadPool, i32> {
+    let pool = rayon::ThreadPoolBuilder::new().num_threads(threads.unwrap_or(0)).build().map_err(|e| {
+        errln!("error: cannot start worker threads: {e}");
+        EXIT_CANNOT_RUN
+    })?;
+    install_interrupt();
+    Ok(pool)
 }
 
 const SET_HELP: &str = "Override a scenario value with source syntax and units: `fleet.uavs=4`, `isac.sinr=>= 10 dB`, `fleet.uavs=sweep 1..3`";

@@ -9,8 +9,7 @@
 use super::io::{read_text, write_atomic, write_dir_atomic};
 use super::term;
 use super::{
-    EXIT_CANNOT_RUN, EXIT_INTERRUPTED, EXIT_INVALID, EXIT_OK, EXIT_VIOLATIONS, STOP, compile_file, install_interrupt,
-    report,
+    EXIT_CANNOT_RUN, EXIT_INTERRUPTED, EXIT_INVALID, EXIT_OK, EXIT_VIOLATIONS, STOP, compile_file, report, worker_pool,
 };
 use dlrc::ir::ScenarioIr;
 use dlrc::schedule::{InstanceData, Schedule};
@@ -118,14 +117,10 @@ pub fn run(args: SolveArgs) -> i32 {
             jobs.push(Job { ir: ir.clone(), method: m.to_string(), dir });
         }
     }
-    let pool = match rayon::ThreadPoolBuilder::new().num_threads(args.threads.unwrap_or(0)).build() {
+    let pool = match worker_pool(args.threads) {
         Ok(p) => p,
-        Err(e) => {
-            errln!("error: cannot start worker threads: {e}");
-            return EXIT_CANNOT_RUN;
-        }
+        Err(code) => return code,
     };
-    install_interrupt();
     let terminal = std::io::stderr().is_terminal();
     // One bar over all runs: each run owns 1000 ticks and reports its
     // fraction done (PSO and GA per iteration, the others when finished).

@@ -204,8 +204,9 @@ pub fn experiments(target: Target, quick: bool) -> Vec<Experiment> {
 #[derive(Clone, Debug)]
 pub struct Job {
     /// Identifies the run in the results file: target, reading, instance,
-    /// method and a fingerprint of the compiled instance, so a changed
-    /// scenario or option is never taken for a finished run.
+    /// method and a fingerprint of the compiled instance and the dlrc
+    /// version, so a changed scenario or option is never taken for a
+    /// finished run.
     pub key: String,
     pub target: Target,
     pub reading: &'static str,
@@ -273,7 +274,8 @@ pub fn jobs(exp: &Experiment) -> Result<(Vec<Job>, Vec<Skipped>), GridError> {
         }
         let x = sweep_value(ir, exp.x_param).unwrap_or(f64::NAN);
         let seed = sweep_value(ir, "devices.count.seed").map(|s| s as u64).unwrap_or(0);
-        let fingerprint = fnv1a(serde_json::to_string(ir).unwrap_or_default().as_bytes());
+        let fingerprint =
+            fnv1a(format!("{}{}", env!("CARGO_PKG_VERSION"), serde_json::to_string(ir).unwrap_or_default()).as_bytes());
         for m in ms {
             jobs.push(Job {
                 key: format!("{}|{}|{}|{m}|{fingerprint:016x}", exp.target.name(), exp.reading.name, ir.instance),

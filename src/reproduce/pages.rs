@@ -180,15 +180,11 @@ pub fn page(
     };
     let stem = stem(exp);
     let mut o = String::new();
-    let _ = writeln!(
-        o,
-        "## {}\n",
-        if exp.reading.name == "baseline" {
-            exp.target.title().to_string()
-        } else {
-            format!("{} — reading `{}`", exp.target.title(), exp.reading.name)
-        }
-    );
+    let heading = match exp.target {
+        Target::Sensitivity => format!("### Reading `{}`", exp.reading.name),
+        _ => format!("## {}", exp.target.title()),
+    };
+    let _ = writeln!(o, "{heading}\n");
     let _ = writeln!(
         o,
         "`{}`{}, {} layout seed{} (`devices.count.seed` {}){}; reading: {}.",
@@ -384,6 +380,64 @@ fn findings(exp: &Experiment, cs: &[Cell], ctx: Context) -> Vec<String> {
         Target::Fig2 => {}
     }
     out
+}
+
+/// The sensitivity study's summary: per reading, from which threshold
+/// keeping the links costs energy, how much at the highest threshold, and
+/// how many schedules verify, so that which finding depends on which
+/// reading is one table.
+pub fn sensitivity_summary(readings: &[(&Experiment, Vec<Cell>)]) -> String {
+    let mut o = String::new();
+    let _ = writeln!(
+        o,
+        "Which findings depend on which reading: the cost of keeping the links is `chain-offline` over `greedy-offline` (the same plan, with and without the links), mean over the layout seeds.\n"
+    );
+    let _ = writeln!(
+        o,
+        "| reading | the links first cost > 1 % at | cost at the highest threshold | disconnected link-slots infeasible there | schedules that verify |"
+    );
+    let _ = writeln!(o, "|---|---|---|---|---|");
+    for (exp, cs) in readings {
+        let xv = xs(cs);
+        let cost = |x: f64| {
+            let free = cell(cs, x, "greedy-offline")?;
+            let chain = cell(cs, x, "chain-offline")?;
+            Some((chain.energy.mean / free.energy.mean - 1.0, free.infeasible_link_slots.mean))
+        };
+        let onset = xv.iter().find(|&&x| cost(x).is_some_and(|c| c.0 > 0.01)).map(|x| format!("{} dB", fmt_x(*x)));
+        let top = xv.last().and_then(|&x| cost(x).map(|c| (x, c)));
+        let (runs, ok): (usize, usize) = cs.iter().fold((0, 0), |a, c| (a.0 + c.runs, a.1 + c.verified));
+        let _ = writeln!(
+            o,
+            "| `{}`: {} | {} | {} | {} | {ok} of {runs} |",
+            exp.reading.name,
+            exp.reading.doc,
+            onset.unwrap_or_else(|| "never".into()),
+            top.map(|(x, c)| format!("{:+.1} % at {} dB", 100.0 * c.0, fmt_x(x))).unwrap_or_else(|| "-".into()),
+            top.map(|(_, c)| format!("{:.1}", c.1)).unwrap_or_else(|| "-".into()),
+        );
+    }
+    let _ = writeln!(o);
+    for (exp, cs) in readings {
+        let failing: Vec<String> = methods(cs)
+            .into_iter()
+            .filter_map(|m| {
+                let (runs, ok) =
+                    cs.iter().filter(|c| c.method == m).fold((0, 0), |a, c| (a.0 + c.runs, a.1 + c.verified));
+                (ok < runs).then(|| format!("`{m}` ({} of {runs} fail)", runs - ok))
+            })
+            .collect();
+        if !failing.is_empty() {
+            let _ = writeln!(
+                o,
+                "- Under `{}`, schedules that fail the verifier: {}; the reports name each violation.",
+                exp.reading.name,
+                failing.join(", ")
+            );
+        }
+    }
+    let _ = writeln!(o);
+    o
 }
 
 /// Every run as CSV, in the grid's order.
