@@ -153,6 +153,17 @@ enum Command {
         #[arg(long, value_parser = clap::value_parser!(u16).range(1..=dlrc::limits::MAX_THREADS as i64))]
         threads: Option<u16>,
     },
+    /// Print the proven lower bound on the propulsion energy of every
+    /// feasible schedule, per instance (the MILP bound model, docs/milp.md),
+    /// beside the straight-line bound.
+    #[command(after_help = EXIT_CODES)]
+    Bound {
+        /// The scenario (`.dlr`).
+        #[arg(value_name = "FILE")]
+        file: PathBuf,
+        #[arg(long = "set", value_name = "PATH=VALUE", help = SET_HELP)]
+        set: Vec<String>,
+    },
     /// Re-check a schedule against every constraint of P1; exit 1 on any violation.
     #[command(after_help = EXIT_CODES)]
     Verify {
@@ -238,6 +249,7 @@ fn run() -> i32 {
         Command::Reproduce { target, quick, out, page, threads } => {
             reproduce::run(reproduce::ReproduceArgs { target, quick, out, page, threads: threads.map(usize::from) })
         }
+        Command::Bound { file, set } => solve::bound(&file, &set),
         Command::Verify { schedule, scenario, set } => solve::verify(&schedule, scenario.as_deref(), &set),
         Command::Isac { file, method, out } => solve::isac(
             &file,

@@ -225,7 +225,30 @@ pub fn run(args: SolveArgs) -> i32 {
         return EXIT_INTERRUPTED;
     }
     if jobs.len() > 1 {
-        let rows: Vec<dlrc::report::Row> = rows.into_iter().flatten().collect();
+        let mut rows: Vec<dlrc::report::Row> = rows.into_iter().flatten().collect();
+        // The proven bound, once per instance, when several methods are compared.
+        let methods: std::collections::BTreeSet<&str> = jobs.iter().map(|j| j.method.as_str()).collect();
+        if methods.len() > 1 && cfg!(feature = "milp") {
+            let t = Instant::now();
+            let mut done: Vec<(String, dlrc::report::LowerBound)> = Vec::new();
+            for j in &jobs {
+                if done.iter().any(|(k, _)| *k == j.ir.instance) {
+                    continue;
+                }
+                match instance_bound(&j.ir) {
+                    Ok(b) => done.push((j.ir.instance.clone(), b)),
+                    Err(e) => errln!("note: no lower bound: {e}"),
+                }
+            }
+            for r in &mut rows {
+                let key = jobs
+                    .iter()
+                    .find(|j| j.ir.instance == r.instance || j.ir.scenario == r.instance)
+                    .map(|j| &j.ir.instance);
+                r.lower_bound = key.and_then(|k| done.iter().find(|(i, _)| i == k)).map(|(_, b)| b.clone());
+            }
+            errln!("lower bounds of {} instance(s) in {:.2} s", done.len(), t.elapsed().as_secs_f64());
+        }
         let scenario = jobs.first().map(|j| j.ir.scenario.clone()).unwrap_or_default();
         let dir = out.join(&scenario);
         let files = [
@@ -298,6 +321,58 @@ fn write_outputs(dir: &Path, o: &Outcome) -> std::io::Result<()> {
     }
     let owned = ["schedule.json", "schedule.csv", "report.md", "trajectory.svg", "convergence.svg"];
     write_dir_atomic(dir, &files, &owned)
+}
+
+/// The MILP bound of an instance with the scenario's `milp` options, or
+/// why there is none in this build.
+pub fn instance_bound(ir: &ScenarioIr) -> Result<dlrc::report::LowerBound, String> {
+    #[cfg(feature = "milp")]
+    {
+        let spec = dlrc::solve::registry::method("milp").ok_or("no milp in the registry")?;
+        let o = dlrc::solve::registry::Options { spec, values: ir.solver.options.get("milp") };
+        let inst = dlrc::model::Instance::from_ir(ir);
+        let b = dlrc::solve::milp::bound(&inst, &dlrc::solve::milp::settings(&o));
+        Ok(dlrc::report::LowerBound { value_j: b.lower_bound_j, status: b.status.name(), gap: b.gap })
+    }
+    #[cfg(not(feature = "milp"))]
+    {
+        let _ = ir;
+        Err("the bound needs the `milp` feature (rebuild with `--features milp`)".into())
+    }
+}
+
+/// `dlrc bound FILE`: the proven lower bound of every instance.
+pub fn bound(file: &Path, set: &[String]) -> i32 {
+    let res = match compile_file(file, set) {
+        Ok(r) => r,
+        Err(code) => return code,
+    };
+    report(&res);
+    if res.has_errors() {
+        return EXIT_INVALID;
+    }
+    for ir in &res.instances {
+        let t = Instant::now();
+        let label =
+            if ir.instance.is_empty() { ir.scenario.clone() } else { format!("{} [{}]", ir.scenario, ir.instance) };
+        let straight = dlrc::model::Instance::from_ir(ir).straight_line_bound().energy_total_j;
+        match instance_bound(ir) {
+            Ok(b) => outln!(
+                "{label}: lower bound {:.1} J ({:.4}e5 J; MIP {}, gap {:.2e}); straight line {:.1} J ({:.2} s)",
+                b.value_j,
+                b.value_j / 1e5,
+                b.status,
+                b.gap,
+                straight,
+                t.elapsed().as_secs_f64()
+            ),
+            Err(e) => {
+                errln!("error: {e}");
+                return EXIT_CANNOT_RUN;
+            }
+        }
+    }
+    EXIT_OK
 }
 
 pub fn verify(path: &Path, scenario: Option<&Path>, set: &[String]) -> i32 {

@@ -325,6 +325,15 @@ pub fn target_verdict(target_s: Option<f64>, mission_s: Option<f64>) -> Option<S
     })
 }
 
+/// A proven lower bound on the energy of every feasible schedule of an
+/// instance (the MILP bound model), with the MIP's status and gap.
+#[derive(Clone, Debug, PartialEq)]
+pub struct LowerBound {
+    pub value_j: f64,
+    pub status: String,
+    pub gap: f64,
+}
+
 /// One line of a comparison: a method on an instance.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Row {
@@ -341,9 +350,18 @@ pub struct Row {
     pub straight_line_j: f64,
     /// The mission-time target (reported, not enforced).
     pub target_s: Option<f64>,
+    /// The instance's proven lower bound, when computed.
+    pub lower_bound: Option<LowerBound>,
 }
 
 impl Row {
+    /// `energy / lower bound - 1`, when the bound is known and positive.
+    pub fn gap_to_bound(&self) -> Option<f64> {
+        self.lower_bound
+            .as_ref()
+            .filter(|b| b.value_j > 0.0 && b.value_j.is_finite())
+            .map(|b| self.energy_j / b.value_j - 1.0)
+    }
     /// Whether the mission met its time target (`None` without one).
     pub fn target_met(&self) -> Option<bool> {
         self.target_s.map(|t| self.mission_time_s.is_some_and(|m| m <= t))
@@ -364,6 +382,7 @@ impl Row {
             violations: r.violations.len(),
             straight_line_j: s.summary.straight_line_energy_j,
             target_s: s.instance.target_s,
+            lower_bound: None,
         }
     }
 }
@@ -371,12 +390,14 @@ impl Row {
 /// The comparison table as markdown (energy in J and in 1e5 J like the paper).
 pub fn comparison_markdown(scenario: &str, rows: &[Row]) -> String {
     let mut o = String::new();
+    let bounds = rows.iter().any(|r| r.lower_bound.is_some());
     let _ = writeln!(o, "# {scenario}: method comparison\n");
     let _ = writeln!(
         o,
-        "| instance | method | links | energy (J) | energy (x1e5 J) | mission time (s) | time target | devices | constraints | straight line (x1e5 J) |"
+        "| instance | method | links | energy (J) | energy (x1e5 J) | mission time (s) | time target | devices | constraints | straight line (x1e5 J) |{}",
+        if bounds { " lower bound (x1e5 J) | gap to the bound |" } else { "" }
     );
-    let _ = writeln!(o, "|---|---|---|---|---|---|---|---|---|---|");
+    let _ = writeln!(o, "|---|---|---|---|---|---|---|---|---|---|{}", if bounds { "---|---|" } else { "" });
     for r in rows {
         let t = r.mission_time_s.map(|t| format!("{t}")).unwrap_or_else(|| "unfinished".into());
         let c = if r.violations == 0 { "all hold".to_string() } else { format!("{} violations", r.violations) };
@@ -386,9 +407,15 @@ pub fn comparison_markdown(scenario: &str, rows: &[Row]) -> String {
             (Some(false), Some(tt), Some(m)) => format!("missed by {} s", m - tt),
             (Some(false), ..) => "missed".to_string(),
         };
+        let bound = match (&r.lower_bound, r.gap_to_bound()) {
+            (Some(b), Some(g)) => format!(" {:.3} ({}) | {:+.1} % |", b.value_j / 1e5, b.status, 100.0 * g),
+            (Some(b), None) => format!(" - ({}) | - |", b.status),
+            (None, _) if bounds => " - | - |".to_string(),
+            (None, _) => String::new(),
+        };
         let _ = writeln!(
             o,
-            "| {} | {} | {} | {:.0} | {:.3} | {t} | {target} | {}/{} | {c} | {:.3} |",
+            "| {} | {} | {} | {:.0} | {:.3} | {t} | {target} | {}/{} | {c} | {:.3} |{bound}",
             r.instance,
             r.method,
             if r.connected { "connected" } else { "disconnected" },
@@ -397,6 +424,12 @@ pub fn comparison_markdown(scenario: &str, rows: &[Row]) -> String {
             r.devices_collected,
             r.devices_total,
             r.straight_line_j / 1e5
+        );
+    }
+    if bounds {
+        let _ = writeln!(
+            o,
+            "\nThe lower bound is proven for every feasible schedule of the instance (MILP bound model, docs/milp.md); the gap is `energy / bound - 1`."
         );
     }
     let _ = writeln!(o, "\n![energy per method per instance](comparison.svg)");
@@ -431,6 +464,8 @@ pub fn comparison_csv(rows: &[Row]) -> String {
             "straight_line_j",
             "target_s",
             "target_met",
+            "lower_bound_j",
+            "gap_to_bound",
         ]
         .map(String::from),
     );
@@ -453,6 +488,8 @@ pub fn comparison_csv(rows: &[Row]) -> String {
             r.straight_line_j.to_string(),
             r.target_s.map(|t| t.to_string()).unwrap_or_default(),
             r.target_met().map(|m| m.to_string()).unwrap_or_default(),
+            r.lower_bound.as_ref().map(|b| b.value_j.to_string()).unwrap_or_default(),
+            r.gap_to_bound().map(|g| g.to_string()).unwrap_or_default(),
         ]);
         let _ = w.write_record(&rec);
     }
@@ -518,6 +555,24 @@ pub fn comparison_svg(scenario: &str, rows: &[Row]) -> String {
                         .draw_series(bars)?
                         .label(m.to_string())
                         .legend(move |(x, y)| Rectangle::new([(x, y - 5), (x + 14, y + 5)], c.filled()));
+                }
+                // The proven lower bound of each instance, across its bars.
+                let lines: Vec<PathElement<(f64, f64)>> = instances
+                    .iter()
+                    .enumerate()
+                    .filter_map(|(i, name)| {
+                        let b = rows.iter().find(|r| r.instance == *name)?.lower_bound.as_ref()?;
+                        let y = b.value_j / 1e5;
+                        y.is_finite().then(|| {
+                            PathElement::new(vec![(i as f64 + 0.05, y), (i as f64 + 0.95, y)], BLACK.stroke_width(3))
+                        })
+                    })
+                    .collect();
+                if !lines.is_empty() {
+                    chart
+                        .draw_series(lines)?
+                        .label("proven lower bound")
+                        .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 14, y)], BLACK.stroke_width(3)));
                 }
                 chart
                     .configure_series_labels()

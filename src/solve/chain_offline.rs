@@ -90,7 +90,7 @@ impl Method for ChainOffline {
                 let plan = greedy_offline::plan(inst, cand.0, &radius);
                 let mut scratch = Sim::new(inst);
                 scratch.record = false;
-                fly_chain(&mut scratch, lower, &plan, &radius, leash, cand.1);
+                fly_chain(&mut scratch, lower, &plan, &radius, None, leash, cand.1);
                 let missed = scratch.collected.iter().filter(|c| !**c).count()
                     + scratch.arrival.iter().filter(|a| a.is_none()).count();
                 let score = (missed, scratch.energy_j.iter().sum::<f64>());
@@ -101,7 +101,7 @@ impl Method for ChainOffline {
         }
         let (split, hold) = best.map(|b| b.0).unwrap_or(candidates[0]);
         let plan = greedy_offline::plan(inst, split, &radius);
-        let c = fly_chain(sim, lower, &plan, &radius, leash, hold);
+        let c = fly_chain(sim, lower, &plan, &radius, None, leash, hold);
         report.notes.push(format!(
             "split {}, holding the end {}; the leash redirected {} UAV-slots; {} link repairs closed in; {} slots with a link left infeasible",
             if split == Split::Lanes { "lanes" } else { "nearest" },
@@ -116,7 +116,7 @@ impl Method for ChainOffline {
 
 /// Which end of a binding link the leash holds back.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
-enum Hold {
+pub(crate) enum Hold {
     /// The end whose move grows the gap more.
     PullingAway,
     /// The end farther from the leader along the links ([`ranks`](super::links::ranks)).
@@ -124,24 +124,25 @@ enum Hold {
 }
 
 /// What one flight of the chain did.
-struct Counts {
-    held: usize,
-    closed: usize,
-    broken: usize,
+pub(crate) struct Counts {
+    pub held: usize,
+    pub closed: usize,
+    pub broken: usize,
 }
 
-/// Flies `plan` with every chain link kept within `leash` (no leash: the
-/// plan as it is).
-fn fly_chain(
+/// Flies `plan` (with its pass points, if any) with every chain link kept
+/// within `leash` (no leash: the plan as it is).
+pub(crate) fn fly_chain(
     sim: &mut Sim,
     lower: &mut dyn LowerLayer,
     plan: &[Vec<usize>],
     radius: &[f64],
+    pass: Option<&[[f64; 2]]>,
     leash: Option<f64>,
     hold: Hold,
 ) -> Counts {
     let inst = sim.inst;
-    let mut flyer = Flyer::new(sim, plan, radius, None);
+    let mut flyer = Flyer::new(sim, plan, radius, pass);
     let mut actions = vec![Action::HOVER; inst.uavs];
     let mut g = vec![C::new(0.0, 0.0); inst.link.antennas];
     let mut rank = vec![0usize; inst.uavs];

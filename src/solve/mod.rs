@@ -6,6 +6,8 @@ pub mod ga;
 pub mod greedy_offline;
 pub mod greedy_online;
 pub mod links;
+#[cfg(feature = "milp")]
+pub mod milp;
 pub mod offline;
 pub mod plan;
 pub mod pso;

@@ -167,6 +167,33 @@ const DRL_SC_OPTIONS: &[OptSpec] = &[
     ),
 ];
 
+/// The options of the MILP models (`milp`, `milp-connected`, `dlrc bound`).
+pub const MILP_OPTIONS: &[OptSpec] = &[
+    qty("time_limit", Dim::TIME, 60.0, 0.0, 1e7, "HiGHS time limit per MIP"),
+    float("gap", 1e-3, 0.0, 1.0, "relative optimality gap at which HiGHS stops"),
+    int("threads", 1, 1, 256, "HiGHS threads (1: deterministic)"),
+    int("candidates", 3, 1, 16, "pass points per MD in the route model"),
+    int("neighbours", 8, 1, 10_000, "arcs kept from each pass point, to its nearest candidates"),
+];
+
+const MILP_CONNECTED_OPTIONS: &[OptSpec] = &[
+    qty("time_limit", Dim::TIME, 60.0, 0.0, 1e7, "HiGHS time limit per MIP"),
+    float("gap", 1e-3, 0.0, 1.0, "relative optimality gap at which HiGHS stops"),
+    int("threads", 1, 1, 256, "HiGHS threads (1: deterministic)"),
+    int("candidates", 3, 1, 16, "pass points per MD in the route model"),
+    int("neighbours", 8, 1, 10_000, "arcs kept from each pass point, to its nearest candidates"),
+    float("leash", 0.9, 0.05, 1.0, "share of the line-of-sight link reach the chain links are kept within"),
+];
+
+#[cfg(feature = "milp")]
+const MILP_BUILD: Build = Build::Ready(super::milp::build);
+#[cfg(not(feature = "milp"))]
+const MILP_BUILD: Build = Build::Feature("milp");
+#[cfg(feature = "milp")]
+const MILP_CONNECTED_BUILD: Build = Build::Ready(super::milp::build_connected);
+#[cfg(not(feature = "milp"))]
+const MILP_CONNECTED_BUILD: Build = Build::Feature("milp");
+
 /// How the offline plans share the devices among the UAVs.
 const SPLIT: OptSpec = sym(
     "split",
@@ -275,13 +302,17 @@ pub const METHODS: &[MethodSpec] = &[
         name: "milp",
         aliases: &[],
         connected: false,
-        doc: "MILP relaxation of the upper layer (good_lp)",
-        options: &[
-            qty("time_limit", Dim::TIME, 60.0, 0.0, 1e7, "solver time limit"),
-            float("gap", 1e-3, 0.0, 1.0, "relative optimality gap"),
-            int("waypoints", 20, 2, 10_000, "waypoints per UAV in the relaxation"),
-        ],
-        build: Build::Reserved,
+        doc: "MILP route model over pass points in the MDs' disks (good_lp + HiGHS), flown as a plan (disconnected)",
+        options: MILP_OPTIONS,
+        build: MILP_BUILD,
+    },
+    MethodSpec {
+        name: "milp-connected",
+        aliases: &[],
+        connected: true,
+        doc: "the MILP route plan flown with every chain link kept within a leash of its reach (connected)",
+        options: MILP_CONNECTED_OPTIONS,
+        build: MILP_CONNECTED_BUILD,
     },
 ];
 

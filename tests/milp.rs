@@ -1,0 +1,220 @@
+//! The MILP upper layer: the MIP matches brute force on tiny routing
+//! instances, the bound is below every method's verified energy (and a
+//! deliberately wrong bound is caught), the bound model is below the route
+//! model, and `milp` flies a verified golden schedule.
+#![cfg(feature = "milp")]
+#![allow(clippy::disallowed_methods)]
+
+mod common;
+
+use common::{DirLoader, manifest_dir};
+use dlrc::ir::ScenarioIr;
+use dlrc::model::Instance;
+use dlrc::solve::milp::{self, MipSettings, MipStatus, Routing};
+
+fn compile(path: &str, set: &[&str]) -> Vec<ScenarioIr> {
+    let loader = DirLoader { root: manifest_dir().to_path_buf() };
+    let set: Vec<dlrc::Override> = set.iter().map(|s| dlrc::Override::parse(s).unwrap()).collect();
+    let out = dlrc::compile(path, &loader, &set);
+    assert!(!out.has_errors(), "{:?}", out.diagnostics);
+    out.instances
+}
+
+const EXACT: MipSettings = MipSettings { time_limit_s: 60.0, gap: 0.0, threads: 1 };
+
+/// A tiny routing instance: `n` MDs with `k` candidates each at pseudo-random
+/// points, every arc kept.
+fn tiny(seed: u64, vehicles: usize, n: usize, k: usize, budget_s: f64) -> Routing {
+    let mut s = seed.wrapping_mul(0x9E37_79B9_7F4A_7C15) | 1;
+    let mut rnd = || {
+        s ^= s << 13;
+        s ^= s >> 7;
+        s ^= s << 17;
+        (s >> 11) as f64 / (1u64 << 53) as f64 * 1000.0
+    };
+    let pts: Vec<[f64; 2]> = (0..n * k).map(|_| [rnd(), rnd()]).collect();
+    let (st, go) = ([0.0, 1000.0], [1000.0, 0.0]);
+    let d = |a: [f64; 2], b: [f64; 2]| ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2)).sqrt();
+    let mut arcs = Vec::new();
+    for a in 0..n * k {
+        for b in 0..n * k {
+            if a / k != b / k {
+                arcs.push((a, b, d(pts[a], pts[b])));
+            }
+        }
+    }
+    Routing {
+        vehicles,
+        groups: (0..n).map(|i| (i * k..(i + 1) * k).collect()).collect(),
+        arcs,
+        from_start: pts.iter().map(|p| d(st, *p)).collect(),
+        to_goal: pts.iter().map(|p| d(*p, go)).collect(),
+        direct: d(st, go),
+        speed_m_s: 20.0,
+        budget_s,
+    }
+}
+
+/// Every assignment of MDs to vehicles, order and candidate: the optimum.
+fn brute_force(r: &Routing) -> Option<f64> {
+    let n = r.groups.len();
+    let len = |a: usize, b: usize| r.arcs.iter().find(|x| x.0 == a && x.1 == b).map(|x| x.2).unwrap();
+    let mut best: Option<f64> = None;
+    let mut perm: Vec<usize> = (0..n).collect();
+    // Heap's algorithm over the MD order.
+    fn permutations(k: usize, p: &mut Vec<usize>, f: &mut dyn FnMut(&[usize])) {
+        if k <= 1 {
+            f(p);
+            return;
+        }
+        for i in 0..k {
+            permutations(k - 1, p, f);
+            let j = if k % 2 == 0 { i } else { 0 };
+            p.swap(j, k - 1);
+        }
+    }
+    let m = r.vehicles;
+    permutations(n, &mut perm, &mut |order| {
+        // Cut the order into m consecutive (possibly empty) routes.
+        let mut cuts = vec![0usize; m - 1];
+        loop {
+            let mut bounds = vec![0];
+            bounds.extend(cuts.iter().copied());
+            bounds.push(n);
+            if bounds.windows(2).all(|w| w[0] <= w[1]) {
+                let k = r.groups[0].len();
+                for choice in 0..k.pow(n as u32) {
+                    let pick = |i: usize| r.groups[i][(choice / k.pow(i as u32)) % k];
+                    let mut total = 0.0;
+                    let mut ok = true;
+                    for w in bounds.windows(2) {
+                        let route = &order[w[0]..w[1]];
+                        if route.is_empty() {
+                            total += r.direct;
+                            continue;
+                        }
+                        let mut l = r.from_start[pick(route[0])] + r.to_goal[pick(route[route.len() - 1])];
+                        for s in route.windows(2) {
+                            l += len(pick(s[0]), pick(s[1]));
+                        }
+                        ok &= l / r.speed_m_s <= r.budget_s + 1e-9;
+                        total += l;
+                    }
+                    if ok && best.is_none_or(|b| total < b) {
+                        best = Some(total);
+                    }
+                }
+            }
+            // next cut vector
+            let mut i = 0;
+            while i < cuts.len() {
+                cuts[i] += 1;
+                if cuts[i] <= n {
+                    break;
+                }
+                cuts[i] = 0;
+                i += 1;
+            }
+            if i == cuts.len() {
+                break;
+            }
+        }
+    });
+    best
+}
+
+#[test]
+fn the_mip_matches_brute_force_on_tiny_instances() {
+    for (seed, m, n, k) in [(1, 1, 4, 1), (2, 1, 5, 2), (3, 2, 4, 2), (4, 2, 5, 1), (5, 2, 5, 2), (6, 1, 6, 1)] {
+        for budget in [1e9, 110.0] {
+            let r = tiny(seed, m, n, k, budget);
+            let bf = brute_force(&r);
+            let mip = milp::solve(&r, &EXACT);
+            match bf {
+                None => assert_eq!(mip.status, MipStatus::Infeasible, "seed {seed}: brute force finds no cover"),
+                Some(b) => {
+                    assert_eq!(mip.status, MipStatus::Optimal, "seed {seed} m {m} n {n} k {k} budget {budget}");
+                    let o = mip.objective_m.unwrap();
+                    assert!((o - b).abs() <= 1e-6 * b, "seed {seed} m {m} n {n} k {k}: MIP {o}, brute force {b}");
+                    assert!(mip.bound_m <= b * (1.0 + 1e-6));
+                    // The routes it returns cover every MD once.
+                    let mut seen: Vec<usize> = mip.routes.iter().flatten().map(|&c| c / k).collect();
+                    seen.sort();
+                    assert_eq!(seen, (0..n).collect::<Vec<_>>());
+                }
+            }
+        }
+    }
+}
+
+/// The bound is at most every method's verified energy on small instances
+/// of the paper corridor and the quickstart; the bound model is below the
+/// route model; and centre distances, a deliberately wrong bound, exceed a
+/// verified energy (so this test can fail).
+#[test]
+fn the_bound_is_below_every_verified_energy_and_a_wrong_one_is_caught() {
+    let mut instances = compile("scenarios/quickstart.dlr", &[]);
+    for seed in [3, 4] {
+        instances.extend(compile(
+            "scenarios/paper/table3.dlr",
+            &["devices.count=8", &format!("devices.count.seed={seed}"), "fleet.uavs=sweep [1, 2]"],
+        ));
+    }
+    let mut wrong_caught = false;
+    for ir in &instances {
+        let inst = Instance::from_ir(ir);
+        let b = milp::bound(&inst, &EXACT);
+        assert_eq!(b.status, MipStatus::Optimal);
+        let radius = milp::radii(&inst);
+        let (route, ..) = milp::route_model(&inst, &radius, 3, 1000);
+        let r = milp::solve(&route, &EXACT);
+        let k = milp::joules_per_metre(&inst);
+        assert!(b.lower_bound_j <= k * r.objective_m.unwrap() * (1.0 + 1e-9), "bound model above the route model");
+        // Centre distances: a tour through the centres (not a bound).
+        let mut centres = milp::bound_model(&inst, &vec![0.0; inst.devices.len()]);
+        centres.budget_s = 1e9;
+        let wrong = k * milp::solve(&centres, &EXACT).objective_m.unwrap();
+        for m in ["greedy-offline", "greedy-online", "chain-offline", "milp"] {
+            let o = dlrc::solve::solve(ir, m).unwrap();
+            assert!(o.report.ok(), "{m}: {:#?}", o.report.violations);
+            let e = o.schedule.summary.total_energy_j;
+            assert!(
+                b.lower_bound_j <= e,
+                "{} {m}: bound {} above the verified energy {e}",
+                ir.instance,
+                b.lower_bound_j
+            );
+            wrong_caught |= wrong > e;
+        }
+    }
+    assert!(wrong_caught, "the centre-distance tour should exceed some verified energy");
+}
+
+#[test]
+fn milp_flies_a_verified_golden_quickstart_schedule() {
+    let ir = &compile("scenarios/quickstart.dlr", &[])[0];
+    for m in ["milp", "milp-connected"] {
+        let o = dlrc::solve::solve(ir, m).unwrap();
+        assert!(o.report.ok(), "{m}: {:#?}", o.report.violations);
+        assert_eq!(o.schedule.connected, m == "milp-connected");
+        assert!(o.method.notes.iter().any(|n| n.contains("optimal")), "{:?}", o.method.notes);
+        if m == "milp" {
+            insta::assert_snapshot!("quickstart.milp.schedule", o.schedule.to_json());
+        }
+    }
+}
+
+#[test]
+fn a_budget_too_short_for_any_cover_is_infeasible_not_a_panic() {
+    let ir = &compile("scenarios/quickstart.dlr", &["objective.within=40 s"])[0];
+    let inst = Instance::from_ir(ir);
+    let b = milp::bound(&inst, &EXACT);
+    assert_eq!(b.status, MipStatus::Infeasible);
+    assert!(b.lower_bound_j.is_infinite());
+    let o = dlrc::solve::solve(ir, "milp").unwrap();
+    assert!(
+        matches!(o.method.status, dlrc::solve::RunStatus::GaveUp(ref w) if w.contains("infeasible")),
+        "{:?}",
+        o.method.status
+    );
+}
