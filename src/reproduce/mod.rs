@@ -110,8 +110,14 @@ pub const QUICK_SEEDS: &[u64] = &[7];
 pub const SENSITIVITY_METHODS: &[&str] = &["greedy-offline", "greedy-online", "chain-offline"];
 
 /// Smaller searches for `--quick` (the defaults are in docs/defaults.md).
-const QUICK_SEARCH: &[&str] =
-    &["solver.pso.particles=8", "solver.pso.iterations=8", "solver.ga.population=8", "solver.ga.generations=8"];
+const QUICK_SEARCH: &[&str] = &[
+    "solver.pso.particles=8",
+    "solver.pso.iterations=8",
+    "solver.ga.population=8",
+    "solver.ga.generations=8",
+    "solver.milp.time_limit=5 s",
+    "solver.milp-connected.time_limit=5 s",
+];
 
 /// The shipped paper scenarios, embedded so that `dlrc reproduce` runs
 /// from anywhere.
