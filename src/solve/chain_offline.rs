@@ -6,7 +6,7 @@
 //! Each slot it takes the plan flyer's moves and, for every link whose
 //! ends would end the slot beyond the leash, holds back one end (the one
 //! pulling away, or the one farther along the chain from the leader; see
-//! [`Hold`]): that UAV turns by the least angle (15-degree steps, up to a full
+//! `Hold`): that UAV turns by the least angle (15-degree steps, up to a full
 //! turn back) that keeps it inside the leash, so it slides along the leash
 //! instead of stopping; if no heading does, it flies straight at its
 //! partner. The moves then pass the safety gate, and each link is checked
