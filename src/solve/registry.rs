@@ -167,23 +167,27 @@ const DRL_SC_OPTIONS: &[OptSpec] = &[
     ),
 ];
 
-/// The options of the MILP models (`milp`, `milp-connected`, `dlrc bound`).
-pub const MILP_OPTIONS: &[OptSpec] = &[
-    qty("time_limit", Dim::TIME, 60.0, 0.0, 1e7, "HiGHS time limit per MIP"),
-    float("gap", 1e-3, 0.0, 1.0, "relative optimality gap at which HiGHS stops"),
-    int("threads", 1, 1, 256, "HiGHS threads (1: deterministic)"),
-    int("candidates", 3, 1, 16, "pass points per MD in the route model"),
-    int("neighbours", 8, 1, 10_000, "arcs kept from each pass point, to its nearest candidates"),
-];
+const MILP_TIME_LIMIT: OptSpec = qty("time_limit", Dim::TIME, 60.0, 0.0, 1e7, "HiGHS time limit per MIP");
+const MILP_GAP: OptSpec = float("gap", 1e-3, 0.0, 1.0, "relative optimality gap at which HiGHS stops");
+const MILP_THREADS: OptSpec = int("threads", 1, 1, 256, "HiGHS threads (1: deterministic)");
+const MILP_CANDIDATES: OptSpec = int("candidates", 3, 1, 16, "pass points per MD in the route model");
+const MILP_NEIGHBOURS: OptSpec =
+    int("neighbours", 8, 1, 10_000, "arcs kept from each pass point, to its nearest candidates");
+/// The share of the line-of-sight link reach a connected planner keeps the
+/// chain links within (chain-offline, milp-connected).
+const LEASH: OptSpec = float(
+    "leash",
+    0.9,
+    0.05,
+    1.0,
+    "share of the line-of-sight link reach the chain links are kept within (the Rician draw moves the reach by a few per cent)",
+);
 
-const MILP_CONNECTED_OPTIONS: &[OptSpec] = &[
-    qty("time_limit", Dim::TIME, 60.0, 0.0, 1e7, "HiGHS time limit per MIP"),
-    float("gap", 1e-3, 0.0, 1.0, "relative optimality gap at which HiGHS stops"),
-    int("threads", 1, 1, 256, "HiGHS threads (1: deterministic)"),
-    int("candidates", 3, 1, 16, "pass points per MD in the route model"),
-    int("neighbours", 8, 1, 10_000, "arcs kept from each pass point, to its nearest candidates"),
-    float("leash", 0.9, 0.05, 1.0, "share of the line-of-sight link reach the chain links are kept within"),
-];
+/// The options of the MILP models (`milp`, `milp-connected`, `dlrc bound`).
+pub const MILP_OPTIONS: &[OptSpec] = &[MILP_TIME_LIMIT, MILP_GAP, MILP_THREADS, MILP_CANDIDATES, MILP_NEIGHBOURS];
+
+const MILP_CONNECTED_OPTIONS: &[OptSpec] =
+    &[MILP_TIME_LIMIT, MILP_GAP, MILP_THREADS, MILP_CANDIDATES, MILP_NEIGHBOURS, LEASH];
 
 #[cfg(feature = "milp")]
 const MILP_BUILD: Build = Build::Ready(super::milp::build);
@@ -235,13 +239,7 @@ pub const METHODS: &[MethodSpec] = &[
         connected: true,
         doc: "flies Greedy-offline's plan keeping every chain link within a leash of its line-of-sight reach (dlrc, connected)",
         options: &[
-            float(
-                "leash",
-                0.9,
-                0.05,
-                1.0,
-                "share of the line-of-sight link reach the chain links are kept within (the Rician draw moves the reach by a few per cent)",
-            ),
+            LEASH,
             sym(
                 "split",
                 "best",
