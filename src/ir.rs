@@ -73,6 +73,19 @@ pub struct Corridor {
     pub area_m: [f64; 2],
     pub towers: Towers,
     pub lines: Lines,
+    /// Where the local frame sits on the Earth (`origin (lat, lon[, alt])`):
+    /// x is metres east and y metres north of it. Only exports use it.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub origin: Option<GeoOrigin>,
+}
+
+/// A geodetic origin on WGS84: latitude and longitude in radians, the
+/// ellipsoidal height of the local frame's ground in metres.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct GeoOrigin {
+    pub lat_rad: f64,
+    pub lon_rad: f64,
+    pub alt_m: f64,
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]

@@ -12,6 +12,7 @@
 #![allow(clippy::needless_range_loop)]
 
 pub mod diag;
+pub mod export;
 pub mod ir;
 pub mod isac;
 pub mod limits;

@@ -56,6 +56,10 @@ pub struct InstanceData {
     /// timescale); not a constraint.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub target_s: Option<f64>,
+    /// The geodetic origin of the local frame (x east, y north), when the
+    /// scenario gives one; exports need it.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub origin: Option<crate::ir::GeoOrigin>,
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -194,6 +198,7 @@ impl InstanceData {
             slots: inst.slots,
             mission_budget_s: inst.mission_budget_s,
             target_s: inst.target_s,
+            origin: inst.origin,
         }
     }
 }

@@ -4,6 +4,7 @@
 
 #[macro_use]
 mod term;
+mod export;
 mod io;
 mod reproduce;
 mod solve;
@@ -176,6 +177,29 @@ enum Command {
         #[arg(long = "set", value_name = "PATH=VALUE", help = SET_HELP)]
         set: Vec<String>,
     },
+    /// Export a verified schedule for the tools missions are flown and
+    /// viewed with: QGroundControl `.plan` files (one per UAV), GeoJSON, or
+    /// KML with a `gx:Track` per UAV (docs/export.md).
+    #[command(after_help = EXIT_CODES)]
+    Export {
+        /// The schedule (`schedule.json` written by `dlrc solve`).
+        #[arg(value_name = "SCHEDULE")]
+        schedule: PathBuf,
+        /// The format: qgc, geojson or kml.
+        #[arg(long, value_name = "FORMAT")]
+        to: String,
+        /// The geodetic origin of the local frame, `LAT,LON[,ALT]` in degrees
+        /// and metres (default: the scenario's `corridor { origin ... }`).
+        #[arg(long, value_name = "LAT,LON[,ALT]", allow_hyphen_values = true)]
+        origin: Option<String>,
+        /// Output: a directory for qgc (uav-1.plan, ...), a file otherwise
+        /// (default: beside the schedule, mission.geojson / mission.kml).
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// The mission's start time (RFC 3339), for the KML timestamps.
+        #[arg(long, value_name = "TIME", default_value = dlrc::export::DEFAULT_START)]
+        start: String,
+    },
     /// Solve a JSON array of lower-layer link instances (docs/isac.md).
     #[command(after_help = EXIT_CODES)]
     Isac {
@@ -248,6 +272,9 @@ fn run() -> i32 {
         }),
         Command::Reproduce { target, quick, out, page, threads } => {
             reproduce::run(reproduce::ReproduceArgs { target, quick, out, page, threads: threads.map(usize::from) })
+        }
+        Command::Export { schedule, to, origin, out, start } => {
+            export::run(export::ExportArgs { schedule, to, origin, out, start })
         }
         Command::Bound { file, set } => solve::bound(&file, &set),
         Command::Verify { schedule, scenario, set } => solve::verify(&schedule, scenario.as_deref(), &set),

@@ -53,6 +53,8 @@ pub struct Instance {
     pub mission_budget_s: f64,
     /// A mission time to report as met or missed (not a constraint).
     pub target_s: Option<f64>,
+    /// The geodetic origin of the local frame, for exports.
+    pub origin: Option<crate::ir::GeoOrigin>,
 }
 
 impl Instance {
@@ -130,6 +132,7 @@ impl Instance {
             slots: ir.objective.slots as usize,
             mission_budget_s: ir.objective.mission_budget_s,
             target_s: ir.objective.target_s,
+            origin: ir.corridor.origin,
         }
     }
 

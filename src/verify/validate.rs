@@ -48,6 +48,18 @@ pub(super) fn validate(s: &Schedule) -> Vec<String> {
             format!("`instance.target_s` is {t}; it must be a positive finite number"),
         );
     }
+    if let Some(o) = inst.origin {
+        let half = std::f64::consts::FRAC_PI_2;
+        bad(
+            &mut out,
+            o.lat_rad.is_finite() && o.lat_rad.abs() <= half && o.lon_rad.is_finite() && o.lon_rad.abs() <= 2.0 * half,
+            format!(
+                "`instance.origin` is ({}, {}) rad; a latitude lies in [-pi/2, pi/2] and a longitude in [-pi, pi]",
+                o.lat_rad, o.lon_rad
+            ),
+        );
+        bad(&mut out, o.alt_m.is_finite(), format!("`instance.origin.alt_m` is {}; it must be finite", o.alt_m));
+    }
     for (name, x) in positive {
         bad(&mut out, x.is_finite() && x > 0.0, format!("`{name}` is {x}; it must be a positive finite number"));
     }

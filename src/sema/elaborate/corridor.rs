@@ -53,8 +53,56 @@ impl Cx<'_> {
                 }
             }
         };
+        let origin = match f.get("origin") {
+            None => Some(None),
+            Some(s) => self.origin(&s, &path).map(Some),
+        };
         self.finish(std::mem::replace(f, Fields::new("", f.span, vec![])));
-        Some(Corridor { area_m: area?, towers: towers?, lines: lines? })
+        Some(Corridor { area_m: area?, towers: towers?, lines: lines?, origin: origin? })
+    }
+
+    /// `origin (lat, lon)` or `origin (lat, lon, alt)`: angles with their
+    /// unit (`47.4 deg`), the altitude a length.
+    fn origin(&mut self, s: &Stmt, path: &str) -> Option<crate::ir::GeoOrigin> {
+        let v = self.value(s, path, &[], None)?;
+        let items = match &v.val {
+            Val::Tuple(items) if items.len() == 2 || items.len() == 3 => items.clone(),
+            _ => {
+                self.err(
+                    Diagnostic::wrong_kind(
+                        v.span,
+                        format!("the origin is `(latitude, longitude[, altitude])`, found {}", v.describe()),
+                        "expected (lat, lon) or (lat, lon, alt)",
+                    )
+                    .with_help("write `origin (47.37 deg, 8.54 deg)` or `origin (47.37 deg, 8.54 deg, 410 m)`"),
+                );
+                return None;
+            }
+        };
+        let lat = self.read_q(&items[0], Dim::ANGLE, Bound::Any, "the latitude");
+        let lon = self.read_q(&items[1], Dim::ANGLE, Bound::Any, "the longitude");
+        let alt = match items.get(2) {
+            Some(a) => self.read_q(a, Dim::LENGTH, Bound::Any, "the altitude"),
+            None => Some(0.0),
+        };
+        let half = std::f64::consts::FRAC_PI_2;
+        if let Some(x) = lat
+            && !(-half..=half).contains(&x)
+        {
+            self.err(Diagnostic::out_of_range(items[0].span, "a latitude lies in [-90 deg, 90 deg]", "out of range"));
+            return None;
+        }
+        if let Some(x) = lon
+            && !(-2.0 * half..=2.0 * half).contains(&x)
+        {
+            self.err(Diagnostic::out_of_range(
+                items[1].span,
+                "a longitude lies in [-180 deg, 180 deg]",
+                "out of range",
+            ));
+            return None;
+        }
+        Some(crate::ir::GeoOrigin { lat_rad: lat?, lon_rad: lon?, alt_m: alt? })
     }
 
     pub(super) fn towers(&mut self, s: &Stmt, path: &str, seed: u64) -> Option<Towers> {

@@ -1,0 +1,114 @@
+//! `dlrc export`: a verified schedule to QGroundControl plans, GeoJSON or
+//! KML, georeferenced by the scenario's origin (or `--origin`).
+
+use super::io::{read_text, write_atomic};
+use super::{EXIT_CANNOT_RUN, EXIT_INVALID, EXIT_OK};
+use dlrc::export::{self, Format, Georef};
+use dlrc::ir::GeoOrigin;
+use dlrc::schedule::Schedule;
+use std::path::{Path, PathBuf};
+
+/// The arguments of `dlrc export`.
+pub struct ExportArgs {
+    pub schedule: PathBuf,
+    pub to: String,
+    pub origin: Option<String>,
+    pub out: Option<PathBuf>,
+    pub start: String,
+}
+
+/// `LAT,LON[,ALT]` in degrees (and metres).
+fn parse_origin(s: &str) -> Result<GeoOrigin, String> {
+    let parts: Vec<&str> = s.split(',').map(str::trim).collect();
+    let nums: Result<Vec<f64>, _> = parts.iter().map(|p| p.parse::<f64>()).collect();
+    let bad = || format!("`--origin {s}` must be `LAT,LON` or `LAT,LON,ALT` (degrees, metres), e.g. `47.37,8.54,410`");
+    let nums = nums.map_err(|_| bad())?;
+    if !(2..=3).contains(&nums.len()) || nums.iter().any(|x| !x.is_finite()) {
+        return Err(bad());
+    }
+    if nums[0].abs() > 90.0 || nums[1].abs() > 180.0 {
+        return Err(format!("`--origin {s}`: the latitude lies in [-90, 90] and the longitude in [-180, 180]"));
+    }
+    Ok(GeoOrigin {
+        lat_rad: nums[0].to_radians(),
+        lon_rad: nums[1].to_radians(),
+        alt_m: nums.get(2).copied().unwrap_or(0.0),
+    })
+}
+
+pub fn run(args: ExportArgs) -> i32 {
+    let Some(format) = Format::parse(&args.to) else {
+        errln!("error: unknown export format `{}`; formats: {}", args.to, Format::NAMES.join(", "));
+        return EXIT_CANNOT_RUN;
+    };
+    let start = match export::parse_start(&args.start) {
+        Ok(t) => t,
+        Err(e) => {
+            errln!("error: {e}");
+            return EXIT_CANNOT_RUN;
+        }
+    };
+    let text = match read_text(&args.schedule) {
+        Ok(t) => t,
+        Err(e) => {
+            errln!("error: {e}");
+            return EXIT_CANNOT_RUN;
+        }
+    };
+    let sched: Schedule = match serde_json::from_str(&text) {
+        Ok(s) => s,
+        Err(e) => {
+            errln!("error: {} is not a dlrc schedule: {e}", args.schedule.display());
+            return EXIT_INVALID;
+        }
+    };
+    // A plan leaves the machine only if it passes the verifier.
+    let r = dlrc::verify::verify(&sched, None);
+    if !r.ok() {
+        for v in r.violations.iter().take(5) {
+            errln!("violation: {v}");
+        }
+        errln!(
+            "error: {} fails verification ({} violation(s)); it is not exported (see `dlrc verify {}`)",
+            args.schedule.display(),
+            r.violations.len(),
+            args.schedule.display()
+        );
+        return EXIT_INVALID;
+    }
+    let origin = match (&args.origin, sched.instance.origin) {
+        (Some(s), _) => match parse_origin(s) {
+            Ok(o) => o,
+            Err(e) => {
+                errln!("error: {e}");
+                return EXIT_CANNOT_RUN;
+            }
+        },
+        (None, Some(o)) => o,
+        (None, None) => {
+            errln!("error: {}", export::ExportError::NoOrigin);
+            return EXIT_CANNOT_RUN;
+        }
+    };
+    let g = Georef { origin };
+    let dir = args.schedule.parent().map(Path::to_path_buf).unwrap_or_default();
+    let files: Vec<(PathBuf, String)> = match format {
+        Format::Qgc => {
+            let out = args.out.clone().unwrap_or(dir);
+            export::qgc_plans(&sched, &g)
+                .into_iter()
+                .map(|(id, t)| (out.join(format!("uav-{}.plan", id + 1)), t))
+                .collect()
+        }
+        Format::GeoJson => vec![(args.out.clone().unwrap_or(dir.join("mission.geojson")), export::geojson(&sched, &g))],
+        Format::Kml => vec![(args.out.clone().unwrap_or(dir.join("mission.kml")), export::kml(&sched, &g, start))],
+    };
+    for (path, text) in &files {
+        if let Err(e) = write_atomic(path, text.as_bytes()) {
+            errln!("error: cannot write {}: {e}", path.display());
+            return EXIT_CANNOT_RUN;
+        }
+        outln!("wrote {}", path.display());
+    }
+    EXIT_OK
+}

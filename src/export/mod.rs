@@ -1,0 +1,448 @@
+//! Exports of a schedule to the tools missions are flown and viewed with:
+//! QGroundControl `.plan` files (one mission per UAV), GeoJSON and KML
+//! (`gx:Track`, so Google Earth plays the mission back). Pure: a schedule
+//! and an origin in, text out; the CLI writes the files.
+//!
+//! The local frame of a scenario is east-north-up metres around its
+//! `corridor { origin (lat, lon[, alt]) }`; [`Georef`] converts with
+//! `map_3d` on WGS84.
+
+use crate::ir::GeoOrigin;
+use crate::schedule::{Schedule, UavTrack};
+use serde_json::{Value, json};
+
+/// The export formats.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Format {
+    Qgc,
+    GeoJson,
+    Kml,
+}
+
+impl Format {
+    pub const NAMES: [&'static str; 3] = ["qgc", "geojson", "kml"];
+
+    pub fn parse(s: &str) -> Option<Format> {
+        match s {
+            "qgc" | "plan" => Some(Format::Qgc),
+            "geojson" | "json" => Some(Format::GeoJson),
+            "kml" => Some(Format::Kml),
+            _ => None,
+        }
+    }
+}
+
+/// Local east-north-up metres to WGS84 and back.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Georef {
+    pub origin: GeoOrigin,
+}
+
+impl Georef {
+    /// `(latitude deg, longitude deg, ellipsoidal height m)` of a local
+    /// point `(east, north, up)`.
+    pub fn to_geodetic(&self, p: [f64; 3]) -> (f64, f64, f64) {
+        let o = self.origin;
+        let (lat, lon, h) =
+            map_3d::enu2geodetic(p[0], p[1], p[2], o.lat_rad, o.lon_rad, o.alt_m, map_3d::Ellipsoid::WGS84);
+        (lat.to_degrees(), lon.to_degrees(), h)
+    }
+
+    /// The local point `(east, north, up)` of a geodetic position (degrees).
+    pub fn to_local(&self, lat_deg: f64, lon_deg: f64, h: f64) -> [f64; 3] {
+        let o = self.origin;
+        let (e, n, u) = map_3d::geodetic2enu(
+            lat_deg.to_radians(),
+            lon_deg.to_radians(),
+            h,
+            o.lat_rad,
+            o.lon_rad,
+            o.alt_m,
+            map_3d::Ellipsoid::WGS84,
+        );
+        [e, n, u]
+    }
+}
+
+/// Why a schedule cannot be exported.
+#[derive(Clone, Debug, PartialEq)]
+pub enum ExportError {
+    NoOrigin,
+    BadStart(String),
+}
+
+impl std::fmt::Display for ExportError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            ExportError::NoOrigin => write!(
+                f,
+                "the schedule has no geographic origin; add `origin (47.37 deg, 8.54 deg)` (latitude, longitude[, altitude]) to the scenario's `corridor` block and solve again, or pass `--origin 47.37,8.54`"
+            ),
+            ExportError::BadStart(s) => {
+                write!(f, "`--start {s}` is not an RFC 3339 time (write it like `2026-06-01T09:00:00Z`)")
+            }
+        }
+    }
+}
+
+/// One point of a flight plan: where the UAV turns (or hovers), and how
+/// long it holds there.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Waypoint {
+    /// Local `[east, north, up]` metres.
+    pub position_m: [f64; 3],
+    /// Time the UAV reaches the point, from the mission start.
+    pub time_s: f64,
+    /// Hover time at the point (hover slots), in seconds.
+    pub hold_s: f64,
+}
+
+/// The flown slots of a track: up to the arrival at the goal.
+fn flown(u: &UavTrack) -> &[crate::schedule::SlotRow] {
+    let end = u.arrival_slot.unwrap_or(u.slots.len()).min(u.slots.len());
+    &u.slots[..end]
+}
+
+/// The waypoints of one UAV: the start, every point where the heading or
+/// the speed changes (a hover slot is a hold at the point it starts at),
+/// and the final position. Between two waypoints the UAV flies straight at
+/// constant speed, so flying the list reproduces the track.
+pub fn waypoints(u: &UavTrack, slot_s: f64) -> Vec<Waypoint> {
+    let rows = flown(u);
+    let mut out: Vec<Waypoint> = Vec::new();
+    // The motion of the previous slot: `None` = hover, `Some(heading)`.
+    let mut prev: Option<Option<f64>> = None;
+    for r in rows {
+        let motion = (r.speed_m_s > 0.0).then_some(r.heading_rad);
+        let t = r.t as f64 * slot_s;
+        let changed = match (prev, motion) {
+            (None, _) => true,
+            (Some(Some(a)), Some(b)) => (a - b).abs() > 1e-9,
+            (Some(a), b) => a.is_some() != b.is_some(),
+        };
+        let same_place = out.last().is_some_and(|w| dist(w.position_m, r.position_m) < 1e-6);
+        if changed && !same_place {
+            out.push(Waypoint { position_m: r.position_m, time_s: t, hold_s: 0.0 });
+        }
+        if motion.is_none()
+            && let Some(w) = out.last_mut()
+        {
+            w.hold_s += slot_s;
+        }
+        prev = Some(motion);
+    }
+    let end = u.final_position_m;
+    let t_end = rows.len() as f64 * slot_s;
+    if out.last().is_none_or(|w| dist(w.position_m, end) >= 1e-6) {
+        out.push(Waypoint { position_m: end, time_s: t_end, hold_s: 0.0 });
+    }
+    out
+}
+
+fn dist(a: [f64; 3], b: [f64; 3]) -> f64 {
+    ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2) + (a[2] - b[2]).powi(2)).sqrt()
+}
+
+/// MAVLink commands and frames used by the plans.
+mod mav {
+    pub const NAV_WAYPOINT: u32 = 16;
+    pub const NAV_LAND: u32 = 21;
+    pub const NAV_TAKEOFF: u32 = 22;
+    pub const DO_CHANGE_SPEED: u32 = 178;
+    /// `MAV_FRAME_GLOBAL_RELATIVE_ALT`: altitude above the home position.
+    pub const FRAME_RELATIVE_ALT: u32 = 3;
+    /// `MAV_FRAME_MISSION`, for commands without a position.
+    pub const FRAME_MISSION: u32 = 2;
+    /// `MAV_TYPE_QUADROTOR`.
+    pub const VEHICLE_QUADROTOR: u32 = 2;
+    /// `MAV_AUTOPILOT_PX4`.
+    pub const FIRMWARE_PX4: u32 = 12;
+}
+
+fn simple_item(id: usize, command: u32, frame: u32, params: [Value; 7]) -> Value {
+    let alt = params[6].clone();
+    let mut item = json!({
+        "type": "SimpleItem",
+        "autoContinue": true,
+        "command": command,
+        "doJumpId": id,
+        "frame": frame,
+        "params": params.to_vec(),
+    });
+    if frame == mav::FRAME_RELATIVE_ALT {
+        item["Altitude"] = alt;
+        item["AltitudeMode"] = json!(1);
+        item["AMSLAltAboveTerrain"] = Value::Null;
+    }
+    item
+}
+
+/// One QGroundControl `.plan` per UAV (QGC holds one mission per plan):
+/// takeoff at the start to the flight altitude, the cruise speed, a
+/// `NAV_WAYPOINT` at each waypoint (param 1 = hold time in seconds), and a
+/// land item at the last position. Altitudes are relative to home.
+pub fn qgc_plans(s: &Schedule, g: &Georef) -> Vec<(usize, String)> {
+    let inst = &s.instance;
+    let home = g.to_geodetic([inst.start_m[0], inst.start_m[1], 0.0]);
+    s.uavs
+        .iter()
+        .map(|u| {
+            let wps = waypoints(u, s.slot_s);
+            let mut items = Vec::new();
+            let mut id = 1;
+            let first = wps.first().map(|w| w.position_m).unwrap_or([inst.start_m[0], inst.start_m[1], 0.0]);
+            let (lat, lon, _) = g.to_geodetic([first[0], first[1], 0.0]);
+            let null = || Value::Null;
+            items.push(simple_item(
+                id,
+                mav::NAV_TAKEOFF,
+                mav::FRAME_RELATIVE_ALT,
+                [json!(0), json!(0), json!(0), null(), json!(lat), json!(lon), json!(inst.altitude_m)],
+            ));
+            id += 1;
+            items.push(simple_item(
+                id,
+                mav::DO_CHANGE_SPEED,
+                mav::FRAME_MISSION,
+                [json!(1), json!(inst.speed_m_s), json!(-1), json!(0), json!(0), json!(0), json!(0)],
+            ));
+            id += 1;
+            for w in &wps {
+                let (lat, lon, _) = g.to_geodetic([w.position_m[0], w.position_m[1], 0.0]);
+                items.push(simple_item(
+                    id,
+                    mav::NAV_WAYPOINT,
+                    mav::FRAME_RELATIVE_ALT,
+                    [json!(w.hold_s), json!(0), json!(0), null(), json!(lat), json!(lon), json!(w.position_m[2])],
+                ));
+                id += 1;
+            }
+            let last = wps.last().map(|w| w.position_m).unwrap_or(first);
+            let (lat, lon, _) = g.to_geodetic([last[0], last[1], 0.0]);
+            items.push(simple_item(
+                id,
+                mav::NAV_LAND,
+                mav::FRAME_RELATIVE_ALT,
+                [json!(0), json!(0), json!(0), null(), json!(lat), json!(lon), json!(0)],
+            ));
+            let plan = json!({
+                "fileType": "Plan",
+                "version": 1,
+                "groundStation": "QGroundControl",
+                "geoFence": { "circles": [], "polygons": [], "version": 2 },
+                "rallyPoints": { "points": [], "version": 2 },
+                "mission": {
+                    "version": 2,
+                    "firmwareType": mav::FIRMWARE_PX4,
+                    "vehicleType": mav::VEHICLE_QUADROTOR,
+                    "cruiseSpeed": inst.speed_m_s,
+                    "hoverSpeed": inst.speed_m_s,
+                    "plannedHomePosition": [home.0, home.1, home.2],
+                    "items": items,
+                },
+            });
+            let text = serde_json::to_string_pretty(&plan).unwrap_or_default() + "\n";
+            (u.id, text)
+        })
+        .collect()
+}
+
+/// Which UAV collected each device, and at which slot.
+fn collections(s: &Schedule) -> Vec<Option<(usize, usize)>> {
+    let mut out: Vec<Option<(usize, usize)>> = vec![None; s.instance.devices.len()];
+    let th = s.instance.md_sinr_threshold;
+    for u in &s.uavs {
+        for r in &u.slots {
+            if let (Some(d), Some(x)) = (r.device, r.sinr) {
+                let d = d as usize;
+                if x >= th && d < out.len() && out[d].is_none_or(|(_, t)| r.t < t) {
+                    out[d] = Some((u.id, r.t));
+                }
+            }
+        }
+    }
+    out
+}
+
+/// The positions of a track, slot by slot, with their times: the slot
+/// starts up to the arrival, then the final position.
+fn track_points(u: &UavTrack, slot_s: f64) -> Vec<([f64; 3], f64)> {
+    let rows = flown(u);
+    let mut pts: Vec<([f64; 3], f64)> = rows.iter().map(|r| (r.position_m, r.t as f64 * slot_s)).collect();
+    pts.push((u.final_position_m, rows.len() as f64 * slot_s));
+    pts
+}
+
+fn props(pairs: Vec<(&str, Value)>) -> geojson::JsonObject {
+    pairs.into_iter().map(|(k, v)| (k.to_string(), v)).collect()
+}
+
+fn feature(geometry: geojson::Geometry, properties: geojson::JsonObject) -> geojson::Feature {
+    geojson::Feature { geometry: Some(geometry), properties: Some(properties), ..Default::default() }
+}
+
+/// A GeoJSON FeatureCollection: one LineString per UAV (per-point times in
+/// `times_s`), a Point per device (who collected it and when), the towers
+/// and the lines. Positions are `[lon, lat, height]`, the height
+/// ellipsoidal (origin altitude plus the flight altitude).
+pub fn geojson(s: &Schedule, g: &Georef) -> String {
+    let pos = |p: [f64; 3]| {
+        let (lat, lon, h) = g.to_geodetic(p);
+        vec![lon, lat, h]
+    };
+    let inst = &s.instance;
+    let mut features = Vec::new();
+    for u in &s.uavs {
+        let pts = track_points(u, s.slot_s);
+        let line = geojson::Geometry::new_line_string(pts.iter().map(|(p, _)| pos(*p)));
+        features.push(feature(
+            line,
+            props(vec![
+                ("kind", json!("uav-track")),
+                ("uav", json!(u.id + 1)),
+                ("energy_j", json!(u.energy_j)),
+                ("arrival_s", json!(u.arrival_slot.map(|a| a as f64 * s.slot_s))),
+                ("times_s", json!(pts.iter().map(|(_, t)| *t).collect::<Vec<_>>())),
+            ]),
+        ));
+    }
+    for (d, c) in inst.devices.iter().zip(collections(s)) {
+        features.push(feature(
+            geojson::Geometry::new_point(pos(d.position_m)),
+            props(vec![
+                ("kind", json!("device")),
+                ("device", json!(d.id)),
+                ("collected_by_uav", json!(c.map(|(u, _)| u + 1))),
+                ("collected_at_s", json!(c.map(|(_, t)| t as f64 * s.slot_s))),
+            ]),
+        ));
+    }
+    for (k, t) in inst.towers_m.iter().enumerate() {
+        features.push(feature(
+            geojson::Geometry::new_point(pos([t[0], t[1], 0.0])),
+            props(vec![("kind", json!("tower")), ("tower", json!(k + 1))]),
+        ));
+    }
+    for l in &inst.lines {
+        let (Some(a), Some(b)) = (inst.towers_m.get(l[0]), inst.towers_m.get(l[1])) else { continue };
+        features.push(feature(
+            geojson::Geometry::new_line_string([pos([a[0], a[1], 0.0]), pos([b[0], b[1], 0.0])]),
+            props(vec![("kind", json!("line")), ("towers", json!([l[0] + 1, l[1] + 1]))]),
+        ));
+    }
+    let fc = geojson::FeatureCollection {
+        bbox: None,
+        features,
+        foreign_members: Some(props(vec![
+            ("scenario", json!(s.scenario)),
+            ("instance", json!(s.instance_name)),
+            ("method", json!(s.method)),
+            ("slot_s", json!(s.slot_s)),
+        ])),
+    };
+    serde_json::to_string_pretty(&fc).unwrap_or_default() + "\n"
+}
+
+/// Parses `--start` (RFC 3339) into the mission's start time.
+pub fn parse_start(s: &str) -> Result<chrono::DateTime<chrono::Utc>, ExportError> {
+    chrono::DateTime::parse_from_rfc3339(s)
+        .map(|t| t.with_timezone(&chrono::Utc))
+        .map_err(|_| ExportError::BadStart(s.to_string()))
+}
+
+/// The default mission start of KML tracks (any fixed instant would do;
+/// `--start` sets the real one).
+pub const DEFAULT_START: &str = "2026-01-01T00:00:00Z";
+
+fn element(name: &str, content: Option<String>, children: Vec<kml::types::Element>) -> kml::types::Element {
+    kml::types::Element { name: name.to_string(), attrs: Default::default(), content, children }
+}
+
+fn placemark(name: String, description: String, geometry: Option<kml::types::Geometry>) -> kml::Kml {
+    kml::Kml::Placemark(kml::types::Placemark {
+        name: Some(name),
+        description: Some(description),
+        geometry,
+        ..Default::default()
+    })
+}
+
+/// KML: a `gx:Track` per UAV (a `when` per point, coordinates relative to
+/// the ground), so Google Earth can play the mission back; the devices,
+/// towers and lines as placemarks.
+pub fn kml(s: &Schedule, g: &Georef, start: chrono::DateTime<chrono::Utc>) -> String {
+    use kml::types::{AltitudeMode, Coord, Geometry, LineString, Point};
+    let inst = &s.instance;
+    let mut elements = vec![kml::Kml::Element(element(
+        "name",
+        Some(if s.instance_name.is_empty() {
+            format!("{} - {}", s.scenario, s.method)
+        } else {
+            format!("{} [{}] - {}", s.scenario, s.instance_name, s.method)
+        }),
+        vec![],
+    ))];
+    for u in &s.uavs {
+        let pts = track_points(u, s.slot_s);
+        let mut children = vec![element("altitudeMode", Some("relativeToGround".into()), vec![])];
+        for (_, t) in &pts {
+            let at = start + chrono::Duration::milliseconds((t * 1000.0).round() as i64);
+            children.push(element("when", Some(at.to_rfc3339_opts(chrono::SecondsFormat::Millis, true)), vec![]));
+        }
+        for (p, _) in &pts {
+            let (lat, lon, _) = g.to_geodetic([p[0], p[1], 0.0]);
+            children.push(element("gx:coord", Some(format!("{lon} {lat} {}", p[2])), vec![]));
+        }
+        let mut track = element("gx:Track", None, children);
+        track.attrs.insert("xmlns:gx".into(), "http://www.google.com/kml/ext/2.2".into());
+        let kml::Kml::Placemark(mut pm) = placemark(format!("UAV {}", u.id + 1), format!("{:.1} J", u.energy_j), None)
+        else {
+            continue;
+        };
+        pm.children.push(track);
+        elements.push(kml::Kml::Placemark(pm));
+    }
+    let ground = |x: f64, y: f64| {
+        let (lat, lon, _) = g.to_geodetic([x, y, 0.0]);
+        Coord { x: lon, y: lat, z: Some(0.0) }
+    };
+    for (d, c) in inst.devices.iter().zip(collections(s)) {
+        let desc = match c {
+            Some((u, t)) => format!("collected by UAV {} at {} s", u + 1, t as f64 * s.slot_s),
+            None => "not collected".to_string(),
+        };
+        let pt = Point { coord: ground(d.position_m[0], d.position_m[1]), ..Default::default() };
+        elements.push(placemark(format!("MD {}", d.id), desc, Some(Geometry::Point(pt))));
+    }
+    for (k, t) in inst.towers_m.iter().enumerate() {
+        let pt = Point { coord: ground(t[0], t[1]), ..Default::default() };
+        elements.push(placemark(format!("tower {}", k + 1), String::new(), Some(Geometry::Point(pt))));
+    }
+    for l in &inst.lines {
+        let (Some(a), Some(b)) = (inst.towers_m.get(l[0]), inst.towers_m.get(l[1])) else { continue };
+        let ls = LineString {
+            coords: vec![ground(a[0], a[1]), ground(b[0], b[1])],
+            altitude_mode: AltitudeMode::ClampToGround,
+            ..Default::default()
+        };
+        elements.push(placemark(
+            format!("line {}-{}", l[0] + 1, l[1] + 1),
+            String::new(),
+            Some(Geometry::LineString(ls)),
+        ));
+    }
+    let doc = kml::Kml::KmlDocument(kml::KmlDocument {
+        version: kml::KmlVersion::V22,
+        attrs: [("xmlns".to_string(), "http://www.opengis.net/kml/2.2".to_string())].into_iter().collect(),
+        elements: vec![kml::Kml::Document { attrs: Default::default(), elements }],
+    });
+    let mut buf = Vec::new();
+    {
+        let mut w = kml::KmlWriter::<_, f64>::from_writer(&mut buf);
+        let _ = w.write(&doc);
+    }
+    let mut text = String::from("<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n");
+    text.push_str(&String::from_utf8_lossy(&buf));
+    text.push('\n');
+    text
+}

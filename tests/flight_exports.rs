@@ -1,0 +1,284 @@
+//! Flight-plan exports round-trip: the QGroundControl plans, the GeoJSON
+//! and the KML of a solved schedule parse back (with serde_json, the
+//! `geojson` crate and the `kml` crate), and their positions return to the
+//! schedule's local frame within 0.1 m.
+#![allow(clippy::disallowed_methods)]
+
+mod common;
+
+use common::{DirLoader, manifest_dir};
+use dlrc::export::{self, Georef};
+use dlrc::schedule::Schedule;
+
+fn solved(method: &str) -> Schedule {
+    let loader = DirLoader { root: manifest_dir().to_path_buf() };
+    let out = dlrc::compile("scenarios/quickstart.dlr", &loader, &[]);
+    assert!(!out.has_errors(), "{:?}", out.diagnostics);
+    let o = dlrc::solve::solve(&out.instances[0], method).unwrap();
+    assert!(o.report.ok());
+    o.schedule
+}
+
+fn georef(s: &Schedule) -> Georef {
+    Georef { origin: s.instance.origin.expect("the quickstart has an origin") }
+}
+
+fn close(a: [f64; 2], b: [f64; 2], what: &str) {
+    let d = ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2)).sqrt();
+    assert!(d < 0.1, "{what}: {a:?} vs {b:?} ({d} m apart)");
+}
+
+/// The slot-start positions up to the arrival, then the final position.
+fn track(s: &Schedule, uav: usize) -> Vec<[f64; 3]> {
+    let u = &s.uavs[uav];
+    let end = u.arrival_slot.unwrap_or(u.slots.len());
+    let mut p: Vec<[f64; 3]> = u.slots[..end].iter().map(|r| r.position_m).collect();
+    p.push(u.final_position_m);
+    p
+}
+
+#[test]
+fn qgc_plans_hold_the_waypoints_and_fly_the_track() {
+    for method in ["greedy-offline", "greedy-online"] {
+        let s = solved(method);
+        let g = georef(&s);
+        let plans = export::qgc_plans(&s, &g);
+        assert_eq!(plans.len(), s.uavs.len());
+        for (id, text) in &plans {
+            let plan: serde_json::Value = serde_json::from_str(text).unwrap();
+            // The format's documented top-level fields.
+            assert_eq!(plan["fileType"], "Plan");
+            assert_eq!(plan["version"], 1);
+            assert_eq!(plan["mission"]["version"], 2);
+            assert_eq!(plan["geoFence"]["version"], 2);
+            assert_eq!(plan["rallyPoints"]["version"], 2);
+            assert_eq!(plan["mission"]["plannedHomePosition"].as_array().unwrap().len(), 3);
+            let items = plan["mission"]["items"].as_array().unwrap();
+            for (k, it) in items.iter().enumerate() {
+                assert_eq!(it["type"], "SimpleItem");
+                assert_eq!(it["doJumpId"], k + 1);
+                assert_eq!(it["params"].as_array().unwrap().len(), 7);
+                assert!(it["command"].is_u64() && it["frame"].is_u64() && it["autoContinue"].is_boolean());
+            }
+            let cmd = |it: &serde_json::Value| it["command"].as_u64().unwrap();
+            assert_eq!(cmd(&items[0]), 22, "takeoff first");
+            assert_eq!(cmd(items.last().unwrap()), 21, "land last");
+            let wps: Vec<&serde_json::Value> = items.iter().filter(|it| cmd(it) == 16).collect();
+            let expect = export::waypoints(&s.uavs[*id], s.slot_s);
+            assert_eq!(wps.len(), expect.len(), "{method} UAV {id}: waypoint count");
+            let mut local = Vec::new();
+            for (it, w) in wps.iter().zip(&expect) {
+                let p = it["params"].as_array().unwrap();
+                let (lat, lon) = (p[4].as_f64().unwrap(), p[5].as_f64().unwrap());
+                let back = g.to_local(lat, lon, g.origin.alt_m);
+                close([back[0], back[1]], [w.position_m[0], w.position_m[1]], "waypoint");
+                assert!((p[6].as_f64().unwrap() - w.position_m[2]).abs() < 0.1, "relative altitude");
+                assert_eq!(p[0].as_f64().unwrap(), w.hold_s, "hold time");
+                local.push([back[0], back[1]]);
+            }
+            // Flying the plan straight from waypoint to waypoint passes
+            // through every slot position of the track.
+            let t = track(&s, *id);
+            assert!(t.len() >= 2);
+            close(local[0], [t[0][0], t[0][1]], "start");
+            close(*local.last().unwrap(), [t.last().unwrap()[0], t.last().unwrap()[1]], "end");
+            for p in &t {
+                let on = local.windows(2).any(|w| segment_distance(w[0], w[1], [p[0], p[1]]) < 0.1) || local.len() == 1;
+                assert!(on, "{method} UAV {id}: {p:?} is off the plan");
+            }
+            // Hover slots are holds.
+            let hover_s: f64 =
+                s.uavs[*id].slots.iter().take(t.len() - 1).filter(|r| r.speed_m_s == 0.0).count() as f64 * s.slot_s;
+            let held: f64 = expect.iter().map(|w| w.hold_s).sum();
+            assert_eq!(held, hover_s, "{method} UAV {id}: hold times");
+        }
+    }
+}
+
+fn segment_distance(a: [f64; 2], b: [f64; 2], p: [f64; 2]) -> f64 {
+    let (dx, dy) = (b[0] - a[0], b[1] - a[1]);
+    let l2 = dx * dx + dy * dy;
+    let t = if l2 == 0.0 { 0.0 } else { (((p[0] - a[0]) * dx + (p[1] - a[1]) * dy) / l2).clamp(0.0, 1.0) };
+    ((a[0] + t * dx - p[0]).powi(2) + (a[1] + t * dy - p[1]).powi(2)).sqrt()
+}
+
+#[test]
+fn a_hover_slot_becomes_a_hold_at_its_waypoint() {
+    let mut s = solved("greedy-offline");
+    let u = &mut s.uavs[0];
+    // Make slot 3 a hover in place: the rows after it are unchanged, so the
+    // waypoint at slot 3 holds one slot and a new one starts at slot 4.
+    u.slots[3].speed_m_s = 0.0;
+    u.slots[4].position_m = u.slots[3].position_m;
+    let w = export::waypoints(u, s.slot_s);
+    let at3 = w.iter().find(|w| w.time_s == 3.0).expect("a waypoint where the hover starts");
+    assert_eq!(at3.hold_s, 1.0);
+}
+
+#[test]
+fn geojson_round_trips() {
+    let s = solved("greedy-online");
+    let g = georef(&s);
+    let text = export::geojson(&s, &g);
+    let gj: geojson::GeoJson = text.parse().unwrap();
+    let geojson::GeoJson::FeatureCollection(fc) = gj else { panic!("not a FeatureCollection") };
+    let kind = |f: &geojson::Feature| f.properties.as_ref().unwrap()["kind"].as_str().unwrap().to_string();
+    let count = |k: &str| fc.features.iter().filter(|f| kind(f) == k).count();
+    assert_eq!(count("uav-track"), s.uavs.len());
+    assert_eq!(count("device"), s.instance.devices.len());
+    assert_eq!(count("tower"), s.instance.towers_m.len());
+    assert_eq!(count("line"), s.instance.lines.len());
+    for (k, f) in fc.features.iter().filter(|f| kind(f) == "uav-track").enumerate() {
+        let geojson::GeometryValue::LineString { coordinates } = &f.geometry.as_ref().unwrap().value else {
+            panic!("a track is a LineString")
+        };
+        let t = track(&s, k);
+        let times = f.properties.as_ref().unwrap()["times_s"].as_array().unwrap();
+        assert_eq!(coordinates.len(), t.len());
+        assert_eq!(times.len(), t.len());
+        for (i, (c, p)) in coordinates.iter().zip(&t).enumerate() {
+            let c = c.as_slice();
+            let back = g.to_local(c[1], c[0], c[2]);
+            close([back[0], back[1]], [p[0], p[1]], "track point");
+            assert!((back[2] - p[2]).abs() < 0.1, "height");
+            assert_eq!(times[i].as_f64().unwrap(), i as f64 * s.slot_s);
+        }
+    }
+    let collected = fc
+        .features
+        .iter()
+        .filter(|f| kind(f) == "device" && !f.properties.as_ref().unwrap()["collected_by_uav"].is_null())
+        .count();
+    assert_eq!(collected, s.summary.devices_collected);
+}
+
+#[test]
+fn kml_tracks_round_trip() {
+    let s = solved("greedy-online");
+    let g = georef(&s);
+    let start = export::parse_start("2026-06-01T09:00:00Z").unwrap();
+    let text = export::kml(&s, &g, start);
+    let doc: kml::Kml = text.parse().unwrap();
+    let mut placemarks = Vec::new();
+    collect_placemarks(&doc, &mut placemarks);
+    let tracks: Vec<&kml::types::Placemark> =
+        placemarks.iter().filter(|p| p.name.as_deref().is_some_and(|n| n.starts_with("UAV "))).copied().collect();
+    assert_eq!(tracks.len(), s.uavs.len());
+    assert_eq!(
+        placemarks.len(),
+        s.uavs.len() + s.instance.devices.len() + s.instance.towers_m.len() + s.instance.lines.len()
+    );
+    for (k, pm) in tracks.iter().enumerate() {
+        let tr = pm.children.iter().find(|c| c.name.rsplit(':').next() == Some("Track")).expect("a gx:Track");
+        let whens: Vec<&str> =
+            tr.children.iter().filter(|c| c.name == "when").map(|c| c.content.as_deref().unwrap()).collect();
+        let coords: Vec<&str> = tr
+            .children
+            .iter()
+            .filter(|c| c.name.rsplit(':').next() == Some("coord"))
+            .map(|c| c.content.as_deref().unwrap())
+            .collect();
+        let t = track(&s, k);
+        assert_eq!(whens.len(), t.len());
+        assert_eq!(coords.len(), t.len());
+        assert_eq!(whens[0], "2026-06-01T09:00:00.000Z");
+        assert_eq!(whens[1], "2026-06-01T09:00:01.000Z");
+        for (c, p) in coords.iter().zip(&t) {
+            let v: Vec<f64> = c.split_whitespace().map(|x| x.parse().unwrap()).collect();
+            let back = g.to_local(v[1], v[0], g.origin.alt_m);
+            close([back[0], back[1]], [p[0], p[1]], "track point");
+            assert!((v[2] - p[2]).abs() < 1e-9, "relative altitude");
+        }
+    }
+}
+
+fn collect_placemarks<'a>(k: &'a kml::Kml, out: &mut Vec<&'a kml::types::Placemark>) {
+    match k {
+        kml::Kml::KmlDocument(d) => d.elements.iter().for_each(|e| collect_placemarks(e, out)),
+        kml::Kml::Document { elements, .. } => elements.iter().for_each(|e| collect_placemarks(e, out)),
+        kml::Kml::Folder(f) => f.elements.iter().for_each(|e| collect_placemarks(e, out)),
+        kml::Kml::Placemark(p) => out.push(p),
+        _ => {}
+    }
+}
+
+#[test]
+fn the_georeference_round_trips_and_points_east_and_north() {
+    let g = Georef {
+        origin: dlrc::ir::GeoOrigin { lat_rad: 47.0f64.to_radians(), lon_rad: 8.0f64.to_radians(), alt_m: 400.0 },
+    };
+    let (lat, lon, _) = g.to_geodetic([1000.0, 0.0, 0.0]);
+    assert!(lon > 8.0 && (lat - 47.0).abs() < 1e-4, "east raises the longitude");
+    let (lat, lon, _) = g.to_geodetic([0.0, 1000.0, 0.0]);
+    assert!(lat > 47.0 && (lon - 8.0).abs() < 1e-9, "north raises the latitude");
+    // 1 km north is about 1/111 of a degree.
+    assert!((lat - 47.0 - 1000.0 / 111_200.0).abs() < 1e-4);
+    for p in [[0.0, 0.0, 0.0], [2500.0, -1800.0, 80.0], [-3000.0, 3000.0, 120.0]] {
+        let (lat, lon, h) = g.to_geodetic(p);
+        let q = g.to_local(lat, lon, h);
+        for i in 0..3 {
+            assert!((p[i] - q[i]).abs() < 1e-6, "{p:?} -> {q:?}");
+        }
+    }
+}
+
+fn temp_dir(name: &str) -> std::path::PathBuf {
+    let d = std::env::temp_dir().join(format!("dlrc-flight-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    d
+}
+
+/// `examples/quickstart-qgc/` holds the QGroundControl plans of the
+/// quickstart schedule (`dlrc solve scenarios/quickstart.dlr` then
+/// `dlrc export .../schedule.json --to qgc`); they are kept current.
+#[test]
+fn the_cli_exports_the_quickstart_plans_in_examples() {
+    let dir = temp_dir("cli");
+    let out = dir.to_string_lossy().to_string();
+    let (code, _, err) = common::run_dlrc(&["solve", "scenarios/quickstart.dlr", "--out", &out]);
+    assert_eq!(code, 0, "{err}");
+    let sched = dir.join("quickstart/schedule.json").to_string_lossy().to_string();
+    let plans = dir.join("plans").to_string_lossy().to_string();
+    let (code, stdout, err) = common::run_dlrc(&["export", &sched, "--to", "qgc", "--out", &plans]);
+    assert_eq!(code, 0, "{err}");
+    assert!(stdout.contains("uav-2.plan"), "{stdout}");
+    for k in [1, 2] {
+        let got = std::fs::read_to_string(dir.join(format!("plans/uav-{k}.plan"))).unwrap();
+        let want =
+            std::fs::read_to_string(manifest_dir().join(format!("examples/quickstart-qgc/uav-{k}.plan"))).unwrap();
+        assert_eq!(got, want, "examples/quickstart-qgc/uav-{k}.plan is out of date");
+    }
+    for to in ["geojson", "kml"] {
+        let (code, _, err) = common::run_dlrc(&["export", &sched, "--to", to]);
+        assert_eq!(code, 0, "{err}");
+    }
+    assert!(dir.join("quickstart/mission.geojson").is_file() && dir.join("quickstart/mission.kml").is_file());
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn an_export_without_origin_says_how_to_add_one() {
+    let dir = temp_dir("no-origin");
+    let out = dir.to_string_lossy().to_string();
+    let (code, _, err) = common::run_dlrc(&["solve", "scenarios/quickstart.dlr", "--out", &out]);
+    assert_eq!(code, 0, "{err}");
+    // The same schedule from a scenario without `origin`.
+    let path = dir.join("quickstart/schedule.json");
+    let mut v: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&path).unwrap()).unwrap();
+    assert!(v["instance"].as_object_mut().unwrap().remove("origin").is_some());
+    std::fs::write(&path, serde_json::to_string(&v).unwrap()).unwrap();
+    let sched = path.to_string_lossy().to_string();
+    let (code, _, err) = common::run_dlrc(&["export", &sched, "--to", "kml"]);
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("origin (") && err.contains("corridor") && err.contains("--origin"), "{err}");
+    // `--origin` supplies one; a bad one is a clear error.
+    let (code, _, err) = common::run_dlrc(&["export", &sched, "--to", "geojson", "--origin", "47.4,8.5"]);
+    assert_eq!(code, 0, "{err}");
+    let (code, _, err) = common::run_dlrc(&["export", &sched, "--to", "geojson", "--origin", "97,8.5"]);
+    assert_eq!(code, 2);
+    assert!(err.contains("latitude"), "{err}");
+    let (code, _, err) = common::run_dlrc(&["export", &sched, "--to", "gpx"]);
+    assert_eq!(code, 2);
+    assert!(err.contains("qgc, geojson, kml"), "{err}");
+    let _ = std::fs::remove_dir_all(&dir);
+}
