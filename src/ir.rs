@@ -35,6 +35,20 @@ pub struct ScenarioIr {
 }
 
 impl ScenarioIr {
+    /// A stable fingerprint of the compiled instance and the dlrc version
+    /// (FNV-1a, 64 bit, of the version and the IR's JSON; not a security
+    /// hash): results keyed by it are never taken for another scenario,
+    /// option or release.
+    pub fn fingerprint(&self) -> u64 {
+        let text = format!("{}{}", env!("CARGO_PKG_VERSION"), serde_json::to_string(self).unwrap_or_default());
+        let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+        for b in text.bytes() {
+            h ^= u64::from(b);
+            h = h.wrapping_mul(0x0100_0000_01b3);
+        }
+        h
+    }
+
     /// A file-system friendly name of the instance (`uavs-3`), or `""`.
     pub fn instance_dir(&self) -> String {
         self.sweep

@@ -8,6 +8,7 @@ mod export;
 mod io;
 mod reproduce;
 mod solve;
+mod sweep;
 
 use clap::{Parser, Subcommand, ValueEnum};
 use dlrc::diag::{self, Diagnostic};
@@ -127,6 +128,47 @@ enum Command {
         /// Worker threads for independent instances, 1 to 256 (results do not depend on it).
         #[arg(long, value_parser = clap::value_parser!(u16).range(1..=dlrc::limits::MAX_THREADS as i64))]
         threads: Option<u16>,
+        /// Run only shard I of K (0-based) of the instance x method grid,
+        /// skipping runs already finished in OUT; writes no comparison
+        /// (`--merge` does). For cluster sweeps (`dlrc sweep`).
+        #[arg(long, value_name = "I/K", value_parser = solve::Shard::parse, conflicts_with = "merge")]
+        shard: Option<solve::Shard>,
+        /// Solve nothing: merge the finished runs in OUT (of every shard) into
+        /// the comparison, re-verifying each; byte-identical to a local run.
+        #[arg(long)]
+        merge: bool,
+    },
+    /// Write a cluster job for a scenario's whole grid (instances x methods):
+    /// a Slurm job array whose tasks each run one shard (`solve --shard`),
+    /// and a dependent job that merges them (`solve --merge`).
+    #[command(after_help = EXIT_CODES)]
+    Sweep {
+        /// The scenario (`.dlr`).
+        #[arg(value_name = "FILE")]
+        file: PathBuf,
+        /// The scheduler to write for (only `slurm`).
+        #[arg(long, value_name = "SCHEDULER", default_value = "slurm")]
+        emit: String,
+        /// Tasks in the job array (default: one per run, at most 1000).
+        #[arg(long, value_name = "N", value_parser = clap::value_parser!(u32).range(1..=100_000))]
+        array_size: Option<u32>,
+        /// The results directory (shared by every task; the scripts go to OUT/slurm).
+        #[arg(long, default_value = "out")]
+        out: PathBuf,
+        /// The method (default: the scenario's `solver.method`).
+        #[arg(long)]
+        method: Option<String>,
+        /// Several methods, comma-separated, each once.
+        #[arg(long, value_delimiter = ',', conflicts_with = "method")]
+        methods: Vec<String>,
+        /// Run the methods of the scenario's `solver { compare [...] }`.
+        #[arg(long, conflicts_with_all = ["method", "methods"])]
+        compare: bool,
+        /// Master seed (overrides the scenario's `seed`).
+        #[arg(long)]
+        seed: Option<u64>,
+        #[arg(long = "set", value_name = "PATH=VALUE", help = SET_HELP)]
+        set: Vec<String>,
     },
     /// Reproduce the paper's evaluation: Table III, Fig. 3, Fig. 4 (Fig. 2
     /// needs DRL-SDR) and a sensitivity study over the readings, on the
@@ -260,16 +302,38 @@ fn run() -> i32 {
         }
     };
     match cli.command {
-        Command::Solve { file, method, methods, compare, out, seed, set, threads } => solve::run(solve::SolveArgs {
-            file,
-            method,
-            methods,
-            compare,
-            out,
-            seed,
-            set,
-            threads: threads.map(usize::from),
-        }),
+        Command::Solve { file, method, methods, compare, out, seed, set, threads, shard, merge } => {
+            solve::run(solve::SolveArgs {
+                file,
+                method,
+                methods,
+                compare,
+                out,
+                seed,
+                set,
+                threads: threads.map(usize::from),
+                shard,
+                merge,
+            })
+        }
+        Command::Sweep { file, emit, array_size, out, method, methods, compare, seed, set } => {
+            sweep::run(sweep::SweepArgs {
+                solve: solve::SolveArgs {
+                    file,
+                    method,
+                    methods,
+                    compare,
+                    out,
+                    seed,
+                    set,
+                    threads: None,
+                    shard: None,
+                    merge: false,
+                },
+                emit,
+                array_size: array_size.map(|n| n as usize),
+            })
+        }
         Command::Reproduce { target, quick, out, page, threads } => {
             reproduce::run(reproduce::ReproduceArgs { target, quick, out, page, threads: threads.map(usize::from) })
         }

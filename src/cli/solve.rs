@@ -21,8 +21,8 @@ use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::{Arc, mpsc};
 use std::time::{Duration, Instant};
 
-struct Job {
-    ir: ScenarioIr,
+pub(crate) struct Job {
+    pub(crate) ir: ScenarioIr,
     method: String,
     dir: PathBuf,
 }
@@ -37,6 +37,55 @@ pub struct SolveArgs {
     pub seed: Option<u64>,
     pub set: Vec<String>,
     pub threads: Option<usize>,
+    /// Run only shard `i` of `k` of the instance x method grid (`i/k`,
+    /// 0-based), skipping runs already finished in `out`; no comparison.
+    pub shard: Option<Shard>,
+    /// Solve nothing: merge the finished runs in `out` into the comparison.
+    pub merge: bool,
+}
+
+/// A shard of the run grid: runs `j` with `j % count == index`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Shard {
+    pub index: usize,
+    pub count: usize,
+}
+
+impl Shard {
+    /// `i/k` with `0 <= i < k`.
+    pub fn parse(s: &str) -> Result<Shard, String> {
+        let bad = || format!("`{s}` is not a shard: write `i/k` with 0 <= i < k, e.g. `0/8`");
+        let (i, k) = s.split_once('/').ok_or_else(bad)?;
+        let (index, count) =
+            (i.trim().parse::<usize>().map_err(|_| bad())?, k.trim().parse::<usize>().map_err(|_| bad())?);
+        if count == 0 || index >= count {
+            return Err(bad());
+        }
+        Ok(Shard { index, count })
+    }
+
+    pub fn owns(&self, job: usize) -> bool {
+        job % self.count == self.index
+    }
+}
+
+/// The key a finished run leaves in its directory (`run.json`): scenario,
+/// instance, method and the fingerprint of the compiled IR and the dlrc
+/// version, so a shard resubmitted after a change never keeps a stale run.
+fn run_key(j: &Job) -> String {
+    format!("{}|{}|{}|{:016x}", j.ir.scenario, j.ir.instance, j.method, j.ir.fingerprint())
+}
+
+fn run_record(j: &Job) -> String {
+    serde_json::to_string_pretty(&serde_json::json!({ "format": "dlrc-run/1", "key": run_key(j) })).unwrap_or_default()
+        + "\n"
+}
+
+/// Whether the run's directory already holds its finished result.
+fn finished_run(j: &Job) -> bool {
+    let Ok(text) = std::fs::read_to_string(j.dir.join("run.json")) else { return false };
+    let Ok(v) = serde_json::from_str::<serde_json::Value>(&text) else { return false };
+    v["key"].as_str() == Some(run_key(j).as_str()) && j.dir.join("schedule.json").is_file()
 }
 
 /// How often a plain progress line is printed when standard error is not a
@@ -82,31 +131,27 @@ fn method_list(ir: &ScenarioIr, args: &SolveArgs, first: bool) -> Result<Vec<&'s
     Ok(out)
 }
 
-pub fn run(args: SolveArgs) -> i32 {
-    let (file, out) = (args.file.as_path(), args.out.as_path());
+/// The grid of runs of `dlrc solve`: every instance with every method, in
+/// a fixed order (shards and the merge index into it); `Err` is the exit
+/// code after the message.
+pub(crate) fn grid(args: &SolveArgs) -> Result<Vec<Job>, i32> {
     let mut set = args.set.to_vec();
     if let Some(s) = args.seed {
         set.push(format!("seed={s}"));
     }
-    let res = match compile_file(file, &set) {
-        Ok(r) => r,
-        Err(code) => return code,
-    };
+    let res = compile_file(&args.file, &set)?;
     report(&res);
     if res.has_errors() {
-        return EXIT_INVALID;
+        return Err(EXIT_INVALID);
     }
     let mut jobs = Vec::new();
     for (k, ir) in res.instances.iter().enumerate() {
-        let list = match method_list(ir, &args, k == 0) {
-            Ok(l) => l,
-            Err(e) => {
-                errln!("error: {e}");
-                return EXIT_CANNOT_RUN;
-            }
-        };
+        let list = method_list(ir, args, k == 0).map_err(|e| {
+            errln!("error: {e}");
+            EXIT_CANNOT_RUN
+        })?;
         for m in list {
-            let mut dir = out.join(&ir.scenario);
+            let mut dir = args.out.join(&ir.scenario);
             let inst_dir = ir.instance_dir();
             if !inst_dir.is_empty() {
                 dir = dir.join(inst_dir);
@@ -117,6 +162,32 @@ pub fn run(args: SolveArgs) -> i32 {
             jobs.push(Job { ir: ir.clone(), method: m.to_string(), dir });
         }
     }
+    Ok(jobs)
+}
+
+pub fn run(args: SolveArgs) -> i32 {
+    let out = args.out.as_path();
+    let jobs = match grid(&args) {
+        Ok(j) => j,
+        Err(code) => return code,
+    };
+    if args.merge {
+        return merge(&jobs, out);
+    }
+    // The runs this invocation does: all, or one shard's that are not
+    // finished yet (a resubmitted shard loses nothing and repeats nothing).
+    let mut skipped = 0usize;
+    let todo: Vec<usize> = (0..jobs.len())
+        .filter(|&i| match args.shard {
+            None => true,
+            Some(sh) if !sh.owns(i) => false,
+            Some(_) if finished_run(&jobs[i]) => {
+                skipped += 1;
+                false
+            }
+            Some(_) => true,
+        })
+        .collect();
     let pool = match worker_pool(args.threads) {
         Ok(p) => p,
         Err(code) => return code,
@@ -125,27 +196,29 @@ pub fn run(args: SolveArgs) -> i32 {
     // One bar over all runs: each run owns 1000 ticks and reports its
     // fraction done (PSO and GA per iteration, the others when finished).
     let bar =
-        if terminal { indicatif::ProgressBar::new(1000 * jobs.len() as u64) } else { indicatif::ProgressBar::hidden() };
+        if terminal { indicatif::ProgressBar::new(1000 * todo.len() as u64) } else { indicatif::ProgressBar::hidden() };
     bar.set_style(
         indicatif::ProgressStyle::with_template("{bar:30} {percent:>3}% {elapsed_precise} {msg}")
             .unwrap_or(indicatif::ProgressStyle::default_bar()),
     );
-    bar.set_message(format!("{} run{}", jobs.len(), if jobs.len() == 1 { "" } else { "s" }));
+    bar.set_message(format!("{} run{}", todo.len(), if todo.len() == 1 { "" } else { "s" }));
     let started = Instant::now();
     let (tx, rx) = mpsc::channel::<(usize, Result<(Outcome, f64), SolveError>)>();
     let mut code = EXIT_OK;
     let mut rows: Vec<Option<dlrc::report::Row>> = vec![None; jobs.len()];
     let mut finished = 0usize;
     let mut written = 0usize;
+    let mut violated = false;
     std::thread::scope(|sc| {
-        let (jobs, bar) = (&jobs, &bar);
+        let (jobs, bar, todo) = (&jobs, &bar, &todo);
         let pool = &pool;
         sc.spawn(move || {
             pool.install(|| {
-                jobs.par_iter().enumerate().for_each_with(tx, |tx, (i, j)| {
+                todo.par_iter().for_each_with(tx, |tx, &i| {
                     if STOP.load(Ordering::SeqCst) {
                         return;
                     }
+                    let j = &jobs[i];
                     let t = Instant::now();
                     let done = Arc::new(AtomicU64::new(0));
                     let b = bar.clone();
@@ -173,7 +246,7 @@ pub fn run(args: SolveArgs) -> i32 {
                         last_note = Instant::now();
                         errln!(
                             "progress: {finished}/{} runs done, {:.0} s",
-                            jobs.len(),
+                            todo.len(),
                             started.elapsed().as_secs_f64()
                         );
                     }
@@ -183,26 +256,20 @@ pub fn run(args: SolveArgs) -> i32 {
             };
             finished += 1;
             let j = &jobs[i];
-            let label = if j.ir.instance.is_empty() {
-                j.ir.scenario.clone()
-            } else {
-                format!("{} [{}]", j.ir.scenario, j.ir.instance)
-            };
+            let label = label_of(&j.ir);
             let line = match r {
                 Err(e) => {
                     code = code.max(EXIT_CANNOT_RUN);
                     format!("{label} {}: {e}", j.method)
                 }
-                Ok((o, secs)) => match write_outputs(&j.dir, &o) {
+                Ok((o, secs)) => match write_outputs(&j.dir, &o, &run_record(j)) {
                     Err(e) => {
                         code = code.max(EXIT_CANNOT_RUN);
                         format!("{label} {}: solved, but cannot write {}: {e}", j.method, j.dir.display())
                     }
                     Ok(()) => {
                         written += 1;
-                        if !o.report.ok() {
-                            code = code.max(EXIT_VIOLATIONS);
-                        }
+                        violated |= !o.report.ok();
                         rows[i] = Some(dlrc::report::Row::from_schedule(&o.schedule, &o.report));
                         result_line(&label, &j.method, &o, secs, &j.dir)
                     }
@@ -216,59 +283,123 @@ pub fn run(args: SolveArgs) -> i32 {
         }
     });
     bar.finish_and_clear();
-    if STOP.load(Ordering::SeqCst) && finished < jobs.len() {
+    if STOP.load(Ordering::SeqCst) && finished < todo.len() {
         errln!(
             "interrupted: {finished} of {} runs completed ({written} written); {} not started; no comparison written",
-            jobs.len(),
-            jobs.len() - finished
+            todo.len(),
+            todo.len() - finished
         );
         return EXIT_INTERRUPTED;
     }
-    if jobs.len() > 1 {
-        let mut rows: Vec<dlrc::report::Row> = rows.into_iter().flatten().collect();
-        // The proven bound, once per instance, when several methods are compared.
-        let methods: std::collections::BTreeSet<&str> = jobs.iter().map(|j| j.method.as_str()).collect();
-        if methods.len() > 1 && cfg!(feature = "milp") {
-            let t = Instant::now();
-            let mut done: Vec<(String, dlrc::report::LowerBound)> = Vec::new();
-            for j in &jobs {
-                if done.iter().any(|(k, _)| *k == j.ir.instance) {
-                    continue;
-                }
-                match instance_bound(&j.ir) {
-                    Ok(b) => done.push((j.ir.instance.clone(), b)),
-                    Err(e) => errln!("note: no lower bound: {e}"),
-                }
-            }
-            for r in &mut rows {
-                let key = jobs
-                    .iter()
-                    .find(|j| j.ir.instance == r.instance || j.ir.scenario == r.instance)
-                    .map(|j| &j.ir.instance);
-                r.lower_bound = key.and_then(|k| done.iter().find(|(i, _)| i == k)).map(|(_, b)| b.clone());
-            }
-            errln!("lower bounds of {} instance(s) in {:.2} s", done.len(), t.elapsed().as_secs_f64());
-        }
-        let scenario = jobs.first().map(|j| j.ir.scenario.clone()).unwrap_or_default();
-        let dir = out.join(&scenario);
-        let files = [
-            ("comparison.md", dlrc::report::comparison_markdown(&scenario, &rows)),
-            ("comparison.csv", dlrc::report::comparison_csv(&rows)),
-            ("comparison.svg", dlrc::report::comparison_svg(&scenario, &rows)),
-        ];
-        for (name, text) in files {
-            if let Err(e) = write_atomic(&dir.join(name), text.as_bytes()) {
-                errln!("error: cannot write {}: {e}", dir.join(name).display());
-                code = code.max(EXIT_CANNOT_RUN);
-            }
-        }
+    if let Some(sh) = args.shard {
+        // A shard's violations are results, not failures: the merge
+        // reports them (and exits 3), so a dependent merge job still runs.
         errln!(
-            "{} runs in {:.2} s; comparison in {}",
+            "shard {}/{}: {written} run(s) written, {skipped} already finished, of {} in the grid ({:.2} s)",
+            sh.index,
+            sh.count,
             jobs.len(),
-            started.elapsed().as_secs_f64(),
-            dir.join("comparison.md").display()
+            started.elapsed().as_secs_f64()
         );
+        return code;
     }
+    if violated {
+        code = code.max(EXIT_VIOLATIONS);
+    }
+    if jobs.len() > 1 {
+        let rows: Vec<dlrc::report::Row> = rows.into_iter().flatten().collect();
+        code = code.max(write_comparison(&jobs, rows, out));
+        errln!("{} runs in {:.2} s", jobs.len(), started.elapsed().as_secs_f64());
+    }
+    code
+}
+
+fn label_of(ir: &ScenarioIr) -> String {
+    if ir.instance.is_empty() { ir.scenario.clone() } else { format!("{} [{}]", ir.scenario, ir.instance) }
+}
+
+/// `--merge`: the finished runs of every shard, re-verified against the
+/// scenario, into the comparison a local run writes (byte for byte).
+fn merge(jobs: &[Job], out: &Path) -> i32 {
+    let mut rows = Vec::new();
+    let mut missing = Vec::new();
+    let mut code = EXIT_OK;
+    for (i, j) in jobs.iter().enumerate() {
+        if !finished_run(j) {
+            missing.push(format!("{} {} (run {i}, in {})", label_of(&j.ir), j.method, j.dir.display()));
+            continue;
+        }
+        let sched: Schedule = match read_text(&j.dir.join("schedule.json"))
+            .and_then(|t| serde_json::from_str(&t).map_err(|e| e.to_string()))
+        {
+            Ok(s) => s,
+            Err(e) => {
+                errln!("error: {}: {e}", j.dir.join("schedule.json").display());
+                return EXIT_CANNOT_RUN;
+            }
+        };
+        let expected = InstanceData::from_instance(&dlrc::model::Instance::from_ir(&j.ir));
+        let r = dlrc::verify::verify(&sched, Some(&expected));
+        if !r.ok() {
+            code = EXIT_VIOLATIONS;
+        }
+        rows.push(dlrc::report::Row::from_schedule(&sched, &r));
+    }
+    if !missing.is_empty() {
+        errln!("error: {} of {} runs are not finished in {}:", missing.len(), jobs.len(), out.display());
+        for m in missing.iter().take(20) {
+            errln!("  {m}");
+        }
+        errln!("run the shards that own them again (`dlrc solve ... --shard i/k`; finished runs are skipped)");
+        return EXIT_CANNOT_RUN;
+    }
+    errln!("merged {} runs", jobs.len());
+    if jobs.len() > 1 {
+        code = code.max(write_comparison(jobs, rows, out));
+    }
+    code
+}
+
+/// The comparison of several runs: the proven bound once per instance
+/// (when several methods are compared), then comparison.{md,csv,svg}.
+fn write_comparison(jobs: &[Job], mut rows: Vec<dlrc::report::Row>, out: &Path) -> i32 {
+    let mut code = EXIT_OK;
+    let methods: std::collections::BTreeSet<&str> = jobs.iter().map(|j| j.method.as_str()).collect();
+    if methods.len() > 1 && cfg!(feature = "milp") {
+        let t = Instant::now();
+        let mut done: Vec<(String, dlrc::report::LowerBound)> = Vec::new();
+        for j in jobs {
+            if done.iter().any(|(k, _)| *k == j.ir.instance) {
+                continue;
+            }
+            match instance_bound(&j.ir) {
+                Ok(b) => done.push((j.ir.instance.clone(), b)),
+                Err(e) => errln!("note: no lower bound: {e}"),
+            }
+        }
+        for r in &mut rows {
+            let key = jobs
+                .iter()
+                .find(|j| j.ir.instance == r.instance || j.ir.scenario == r.instance)
+                .map(|j| &j.ir.instance);
+            r.lower_bound = key.and_then(|k| done.iter().find(|(i, _)| i == k)).map(|(_, b)| b.clone());
+        }
+        errln!("lower bounds of {} instance(s) in {:.2} s", done.len(), t.elapsed().as_secs_f64());
+    }
+    let scenario = jobs.first().map(|j| j.ir.scenario.clone()).unwrap_or_default();
+    let dir = out.join(&scenario);
+    let files = [
+        ("comparison.md", dlrc::report::comparison_markdown(&scenario, &rows)),
+        ("comparison.csv", dlrc::report::comparison_csv(&rows)),
+        ("comparison.svg", dlrc::report::comparison_svg(&scenario, &rows)),
+    ];
+    for (name, text) in files {
+        if let Err(e) = write_atomic(&dir.join(name), text.as_bytes()) {
+            errln!("error: cannot write {}: {e}", dir.join(name).display());
+            code = code.max(EXIT_CANNOT_RUN);
+        }
+    }
+    errln!("comparison in {}", dir.join("comparison.md").display());
     code
 }
 
@@ -296,7 +427,7 @@ fn result_line(label: &str, method: &str, o: &Outcome, secs: f64, dir: &Path) ->
 /// An instance's files, as one directory written atomically: the schedule
 /// (JSON and CSV), the report, the trajectory plot, and the convergence
 /// plot when the method recorded curves (PSO, GA).
-fn write_outputs(dir: &Path, o: &Outcome) -> std::io::Result<()> {
+fn write_outputs(dir: &Path, o: &Outcome, run: &str) -> std::io::Result<()> {
     let json = o.schedule.to_json();
     let csv = o.schedule.to_csv();
     let md = dlrc::report::markdown(&o.schedule, &o.report, &o.method);
@@ -308,6 +439,7 @@ fn write_outputs(dir: &Path, o: &Outcome) -> std::io::Result<()> {
         ("schedule.csv", csv.as_bytes()),
         ("report.md", md.as_bytes()),
         ("trajectory.svg", svg.as_bytes()),
+        ("run.json", run.as_bytes()),
     ];
     if let Some(c) = &conv {
         files.push(("convergence.svg", c.as_bytes()));
@@ -319,7 +451,7 @@ fn write_outputs(dir: &Path, o: &Outcome) -> std::io::Result<()> {
             files.push((a.name.as_str(), a.bytes.as_slice()));
         }
     }
-    let owned = ["schedule.json", "schedule.csv", "report.md", "trajectory.svg", "convergence.svg"];
+    let owned = ["schedule.json", "schedule.csv", "report.md", "trajectory.svg", "convergence.svg", "run.json"];
     write_dir_atomic(dir, &files, &owned)
 }
 

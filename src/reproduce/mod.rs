@@ -280,8 +280,7 @@ pub fn jobs(exp: &Experiment) -> Result<(Vec<Job>, Vec<Skipped>), GridError> {
         }
         let x = sweep_value(ir, exp.x_param).unwrap_or(f64::NAN);
         let seed = sweep_value(ir, "devices.count.seed").map(|s| s as u64).unwrap_or(0);
-        let fingerprint =
-            fnv1a(format!("{}{}", env!("CARGO_PKG_VERSION"), serde_json::to_string(ir).unwrap_or_default()).as_bytes());
+        let fingerprint = ir.fingerprint();
         for m in ms {
             jobs.push(Job {
                 key: format!("{}|{}|{}|{m}|{fingerprint:016x}", exp.target.name(), exp.reading.name, ir.instance),
@@ -300,16 +299,6 @@ pub fn jobs(exp: &Experiment) -> Result<(Vec<Job>, Vec<Skipped>), GridError> {
 /// The swept value of `param` as written (dB stay dB, counts stay counts).
 pub fn sweep_value(ir: &ScenarioIr, param: &str) -> Option<f64> {
     ir.sweep.iter().find(|p| p.parameter == param).map(|p| crate::report::written_number(p).0)
-}
-
-/// FNV-1a, 64 bit: a stable fingerprint (not a security hash).
-fn fnv1a(bytes: &[u8]) -> u64 {
-    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
-    for b in bytes {
-        h ^= u64::from(*b);
-        h = h.wrapping_mul(0x0100_0000_01b3);
-    }
-    h
 }
 
 /// One finished run, as the results file stores it.
