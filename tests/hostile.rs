@@ -128,7 +128,19 @@ fn instance_directories_are_written_whole_and_stale_temporaries_removed() {
     let mut files: Vec<String> =
         std::fs::read_dir(&inst).unwrap().map(|e| e.unwrap().file_name().to_string_lossy().into_owned()).collect();
     files.sort();
-    assert_eq!(files, ["report.md", "run.json", "schedule.csv", "schedule.json", "trajectory.svg"]);
+    assert_eq!(
+        files,
+        [
+            "report.md",
+            "run.json",
+            "schedule.csv",
+            "schedule.json",
+            "timeline.png",
+            "timeline.svg",
+            "trajectory.png",
+            "trajectory.svg"
+        ]
+    );
     // A second run replaces the set.
     schedule(&d);
     assert_eq!(std::fs::read_dir(&d).unwrap().count(), 1);

@@ -120,13 +120,13 @@ fn searches_return_their_history_and_the_report_plots_it() {
         let h = &o.method.history[0];
         assert_eq!(h.points.len(), steps + 1, "{m}: initial population plus one point per step");
         assert!(h.points.windows(2).all(|w| w[1][1] <= w[0][1]), "{m}: best-so-far never rises");
-        let svg = dlrc::report::convergence_svg("t", &o.method).expect("a plot");
+        let svg = dlrc::report::convergence("t", &o.method).expect("a plot").svg;
         assert!(svg.contains("<svg") && svg.contains(&h.name), "{m}");
         let md = dlrc::report::markdown(&o.schedule, &o.report, &o.method);
         assert!(md.contains("convergence.svg") && md.contains("iteration budget"), "{m}");
     }
     let o = dlrc::solve::solve(&ir, "greedy-offline").unwrap();
-    assert!(dlrc::report::convergence_svg("t", &o.method).is_none());
+    assert!(dlrc::report::convergence("t", &o.method).is_none());
 }
 
 #[test]

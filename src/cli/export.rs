@@ -1,11 +1,10 @@
 //! `dlrc export`: a verified schedule to QGroundControl plans, GeoJSON or
 //! KML, georeferenced by the scenario's origin (or `--origin`).
 
-use super::io::{read_text, write_atomic};
+use super::io::{ScheduleFileError, read_schedule, write_atomic};
 use super::{EXIT_CANNOT_RUN, EXIT_INVALID, EXIT_OK};
 use dlrc::export::{self, Format, Georef};
 use dlrc::ir::GeoOrigin;
-use dlrc::schedule::Schedule;
 use std::path::{Path, PathBuf};
 
 /// The arguments of `dlrc export`.
@@ -48,17 +47,14 @@ pub fn run(args: ExportArgs) -> i32 {
             return EXIT_CANNOT_RUN;
         }
     };
-    let text = match read_text(&args.schedule) {
-        Ok(t) => t,
-        Err(e) => {
+    let sched = match read_schedule(&args.schedule) {
+        Ok(s) => s,
+        Err(ScheduleFileError::Unreadable(e)) => {
             errln!("error: {e}");
             return EXIT_CANNOT_RUN;
         }
-    };
-    let sched: Schedule = match serde_json::from_str(&text) {
-        Ok(s) => s,
-        Err(e) => {
-            errln!("error: {} is not a dlrc schedule: {e}", args.schedule.display());
+        Err(ScheduleFileError::Malformed(e)) => {
+            errln!("error: {e}");
             return EXIT_INVALID;
         }
     };

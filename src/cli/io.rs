@@ -201,3 +201,18 @@ pub fn write_dir_atomic(dir: &Path, files: &[(&str, &[u8])], owned: &[&str]) -> 
     }
     res
 }
+
+/// Why a schedule file could not be read.
+pub enum ScheduleFileError {
+    /// The file cannot be read (missing, not a regular file, not UTF-8).
+    Unreadable(String),
+    /// It is read but is not a dlrc schedule.
+    Malformed(String),
+}
+
+/// Reads and parses a `schedule.json`.
+pub fn read_schedule(path: &Path) -> Result<dlrc::schedule::Schedule, ScheduleFileError> {
+    let text = read_text(path).map_err(ScheduleFileError::Unreadable)?;
+    serde_json::from_str(&text)
+        .map_err(|e| ScheduleFileError::Malformed(format!("{} is not a dlrc schedule: {e}", path.display())))
+}

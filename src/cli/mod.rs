@@ -98,6 +98,32 @@ enum IsacMethod {
     Full,
 }
 
+/// What `solve` and `sweep` run: the methods, the seed, the overrides.
+#[derive(clap::Args)]
+struct Grid {
+    /// The method (default: the scenario's `solver.method`).
+    #[arg(long)]
+    method: Option<String>,
+    /// Several methods, comma-separated, each once.
+    #[arg(long, value_delimiter = ',', conflicts_with = "method")]
+    methods: Vec<String>,
+    /// Run the methods of the scenario's `solver { compare [...] }`.
+    #[arg(long, conflicts_with_all = ["method", "methods"])]
+    compare: bool,
+    /// Master seed (overrides the scenario's `seed`).
+    #[arg(long)]
+    seed: Option<u64>,
+    #[arg(long = "set", value_name = "PATH=VALUE", help = SET_HELP)]
+    set: Vec<String>,
+}
+
+impl Grid {
+    fn solve_args(self, file: PathBuf, out: PathBuf) -> solve::SolveArgs {
+        let Grid { method, methods, compare, seed, set } = self;
+        solve::SolveArgs { file, method, methods, compare, out, seed, set, threads: None, shard: None, merge: false }
+    }
+}
+
 #[derive(Subcommand)]
 enum Command {
     /// Solve a scenario: every instance of its sweeps, with one method or
@@ -108,23 +134,11 @@ enum Command {
         /// The scenario (`.dlr`).
         #[arg(value_name = "FILE")]
         file: PathBuf,
-        /// The method (default: the scenario's `solver.method`).
-        #[arg(long)]
-        method: Option<String>,
-        /// Several methods, comma-separated, each once.
-        #[arg(long, value_delimiter = ',', conflicts_with = "method")]
-        methods: Vec<String>,
-        /// Run the methods of the scenario's `solver { compare [...] }`.
-        #[arg(long, conflicts_with_all = ["method", "methods"])]
-        compare: bool,
+        #[command(flatten)]
+        grid: Grid,
         /// Output directory.
         #[arg(long, default_value = "out")]
         out: PathBuf,
-        /// Master seed (overrides the scenario's `seed`).
-        #[arg(long)]
-        seed: Option<u64>,
-        #[arg(long = "set", value_name = "PATH=VALUE", help = SET_HELP)]
-        set: Vec<String>,
         /// Worker threads for independent instances, 1 to 256 (results do not depend on it).
         #[arg(long, value_parser = clap::value_parser!(u16).range(1..=dlrc::limits::MAX_THREADS as i64))]
         threads: Option<u16>,
@@ -155,20 +169,8 @@ enum Command {
         /// The results directory (shared by every task; the scripts go to OUT/slurm).
         #[arg(long, default_value = "out")]
         out: PathBuf,
-        /// The method (default: the scenario's `solver.method`).
-        #[arg(long)]
-        method: Option<String>,
-        /// Several methods, comma-separated, each once.
-        #[arg(long, value_delimiter = ',', conflicts_with = "method")]
-        methods: Vec<String>,
-        /// Run the methods of the scenario's `solver { compare [...] }`.
-        #[arg(long, conflicts_with_all = ["method", "methods"])]
-        compare: bool,
-        /// Master seed (overrides the scenario's `seed`).
-        #[arg(long)]
-        seed: Option<u64>,
-        #[arg(long = "set", value_name = "PATH=VALUE", help = SET_HELP)]
-        set: Vec<String>,
+        #[command(flatten)]
+        grid: Grid,
     },
     /// Reproduce the paper's evaluation: Table III, Fig. 3, Fig. 4 (Fig. 2
     /// needs DRL-SDR) and a sensitivity study over the readings, on the
@@ -302,38 +304,17 @@ fn run() -> i32 {
         }
     };
     match cli.command {
-        Command::Solve { file, method, methods, compare, out, seed, set, threads, shard, merge } => {
-            solve::run(solve::SolveArgs {
-                file,
-                method,
-                methods,
-                compare,
-                out,
-                seed,
-                set,
-                threads: threads.map(usize::from),
-                shard,
-                merge,
-            })
-        }
-        Command::Sweep { file, emit, array_size, out, method, methods, compare, seed, set } => {
-            sweep::run(sweep::SweepArgs {
-                solve: solve::SolveArgs {
-                    file,
-                    method,
-                    methods,
-                    compare,
-                    out,
-                    seed,
-                    set,
-                    threads: None,
-                    shard: None,
-                    merge: false,
-                },
-                emit,
-                array_size: array_size.map(|n| n as usize),
-            })
-        }
+        Command::Solve { file, grid, out, threads, shard, merge } => solve::run(solve::SolveArgs {
+            threads: threads.map(usize::from),
+            shard,
+            merge,
+            ..grid.solve_args(file, out)
+        }),
+        Command::Sweep { file, emit, array_size, out, grid } => sweep::run(sweep::SweepArgs {
+            solve: grid.solve_args(file, out),
+            emit,
+            array_size: array_size.map(|n| n as usize),
+        }),
         Command::Reproduce { target, quick, out, page, threads } => {
             reproduce::run(reproduce::ReproduceArgs { target, quick, out, page, threads: threads.map(usize::from) })
         }

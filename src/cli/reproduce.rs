@@ -238,7 +238,7 @@ fn run_target(t: Target, args: &ReproduceArgs, pool: &rayon::ThreadPool) -> Resu
     }
     // The outputs, from the records in the grid's order.
     let mut text = String::new();
-    let mut files: Vec<(String, String)> = Vec::new();
+    let mut files: Vec<(String, Vec<u8>)> = Vec::new();
     let mut ordered: Vec<Option<&RunRecord>> = Vec::new();
     if t == Target::Sensitivity {
         let cells: Vec<(&Experiment, Vec<pages::Cell>)> =
@@ -255,18 +255,22 @@ fn run_target(t: Target, args: &ReproduceArgs, pool: &rayon::ThreadPool) -> Resu
         let stem = pages::stem(&g.exp);
         let page = pages::page(&g.exp, &g.jobs, &recs, &g.skipped, ctx);
         let cells = pages::cells(&g.jobs, &recs);
-        files.push((format!("{stem}.svg"), pages::plot(&g.exp, &cells, false)));
+        let mut figure = |name: String, f: dlrc::report::Figure| {
+            files.push((format!("{name}.svg"), f.svg.into_bytes()));
+            files.push((format!("{name}.png"), f.png));
+        };
+        figure(stem.to_string(), pages::plot(&g.exp, &cells, false));
         if t == Target::Table3 {
-            files.push((format!("{stem}-time.svg"), pages::plot(&g.exp, &cells, true)));
+            figure(format!("{stem}-time"), pages::plot(&g.exp, &cells, true));
         }
         text.push_str(&page);
         ordered.extend(recs);
     }
-    files.push(("runs.csv".into(), pages::runs_csv(&ordered)));
-    files.push((format!("{}.md", t.name()), text.replacen("## ", "# ", 1)));
+    files.push(("runs.csv".into(), pages::runs_csv(&ordered).into_bytes()));
+    files.push((format!("{}.md", t.name()), text.replacen("## ", "# ", 1).into_bytes()));
     for (name, body) in &files {
         let p = dir.join(name);
-        if let Err(e) = write_atomic(&p, body.as_bytes()) {
+        if let Err(e) = write_atomic(&p, body) {
             errln!("error: cannot write {}: {e}", p.display());
             code = code.max(EXIT_CANNOT_RUN);
         }

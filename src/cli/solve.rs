@@ -6,13 +6,13 @@
 //! stops starting new runs, lets the ones in progress finish and be
 //! written, and says what was completed.
 
-use super::io::{read_text, write_atomic, write_dir_atomic};
+use super::io::{ScheduleFileError, read_schedule, read_text, write_atomic, write_dir_atomic};
 use super::term;
 use super::{
     EXIT_CANNOT_RUN, EXIT_INTERRUPTED, EXIT_INVALID, EXIT_OK, EXIT_VIOLATIONS, STOP, compile_file, report, worker_pool,
 };
 use dlrc::ir::ScenarioIr;
-use dlrc::schedule::{InstanceData, Schedule};
+use dlrc::schedule::InstanceData;
 use dlrc::solve::{self, Outcome, SolveError};
 use rayon::prelude::*;
 use std::io::IsTerminal;
@@ -329,12 +329,10 @@ fn merge(jobs: &[Job], out: &Path) -> i32 {
             missing.push(format!("{} {} (run {i}, in {})", label_of(&j.ir), j.method, j.dir.display()));
             continue;
         }
-        let sched: Schedule = match read_text(&j.dir.join("schedule.json"))
-            .and_then(|t| serde_json::from_str(&t).map_err(|e| e.to_string()))
-        {
+        let sched = match read_schedule(&j.dir.join("schedule.json")) {
             Ok(s) => s,
-            Err(e) => {
-                errln!("error: {}: {e}", j.dir.join("schedule.json").display());
+            Err(ScheduleFileError::Unreadable(e) | ScheduleFileError::Malformed(e)) => {
+                errln!("error: {e}");
                 return EXIT_CANNOT_RUN;
             }
         };
@@ -388,13 +386,19 @@ fn write_comparison(jobs: &[Job], mut rows: Vec<dlrc::report::Row>, out: &Path) 
     }
     let scenario = jobs.first().map(|j| j.ir.scenario.clone()).unwrap_or_default();
     let dir = out.join(&scenario);
-    let files = [
-        ("comparison.md", dlrc::report::comparison_markdown(&scenario, &rows)),
-        ("comparison.csv", dlrc::report::comparison_csv(&rows)),
-        ("comparison.svg", dlrc::report::comparison_svg(&scenario, &rows)),
+    let chart = dlrc::report::comparison(&scenario, &rows);
+    let mut files: Vec<(String, Vec<u8>)> = vec![
+        ("comparison.md".into(), dlrc::report::comparison_markdown(&scenario, &rows).into_bytes()),
+        ("comparison.csv".into(), dlrc::report::comparison_csv(&rows).into_bytes()),
+        ("comparison.svg".into(), chart.svg.into_bytes()),
+        ("comparison.png".into(), chart.png),
     ];
-    for (name, text) in files {
-        if let Err(e) = write_atomic(&dir.join(name), text.as_bytes()) {
+    for (name, f) in dlrc::report::sweep_plots(&scenario, &rows) {
+        files.push((format!("{name}.svg"), f.svg.into_bytes()));
+        files.push((format!("{name}.png"), f.png));
+    }
+    for (name, bytes) in &files {
+        if let Err(e) = write_atomic(&dir.join(name), bytes) {
             errln!("error: cannot write {}: {e}", dir.join(name).display());
             code = code.max(EXIT_CANNOT_RUN);
         }
@@ -431,18 +435,23 @@ fn write_outputs(dir: &Path, o: &Outcome, run: &str) -> std::io::Result<()> {
     let json = o.schedule.to_json();
     let csv = o.schedule.to_csv();
     let md = dlrc::report::markdown(&o.schedule, &o.report, &o.method);
-    let svg = dlrc::report::trajectory_svg(&o.schedule);
+    let traj = dlrc::report::trajectory(&o.schedule);
+    let timeline = dlrc::report::timeline(&o.schedule);
     let title = format!("{}: {}", o.schedule.scenario, o.schedule.method);
-    let conv = dlrc::report::convergence_svg(&title, &o.method);
+    let conv = dlrc::report::convergence(&title, &o.method);
     let mut files: Vec<(&str, &[u8])> = vec![
         ("schedule.json", json.as_bytes()),
         ("schedule.csv", csv.as_bytes()),
         ("report.md", md.as_bytes()),
-        ("trajectory.svg", svg.as_bytes()),
+        ("trajectory.svg", traj.svg.as_bytes()),
+        ("trajectory.png", traj.png.as_slice()),
+        ("timeline.svg", timeline.svg.as_bytes()),
+        ("timeline.png", timeline.png.as_slice()),
         ("run.json", run.as_bytes()),
     ];
     if let Some(c) = &conv {
-        files.push(("convergence.svg", c.as_bytes()));
+        files.push(("convergence.svg", c.svg.as_bytes()));
+        files.push(("convergence.png", c.png.as_slice()));
     }
     // A method's own files, under plain names that cannot leave the directory.
     for a in &o.method.artefacts {
@@ -451,9 +460,22 @@ fn write_outputs(dir: &Path, o: &Outcome, run: &str) -> std::io::Result<()> {
             files.push((a.name.as_str(), a.bytes.as_slice()));
         }
     }
-    let owned = ["schedule.json", "schedule.csv", "report.md", "trajectory.svg", "convergence.svg", "run.json"];
-    write_dir_atomic(dir, &files, &owned)
+    write_dir_atomic(dir, &files, &OWNED)
 }
+
+/// The files `write_outputs` may leave in a run's directory.
+const OWNED: [&str; 10] = [
+    "schedule.json",
+    "schedule.csv",
+    "report.md",
+    "trajectory.svg",
+    "trajectory.png",
+    "timeline.svg",
+    "timeline.png",
+    "convergence.svg",
+    "convergence.png",
+    "run.json",
+];
 
 /// The MILP bound of an instance with the scenario's `milp` options, or
 /// why there is none in this build.
@@ -508,17 +530,14 @@ pub fn bound(file: &Path, set: &[String]) -> i32 {
 }
 
 pub fn verify(path: &Path, scenario: Option<&Path>, set: &[String]) -> i32 {
-    let text = match read_text(path) {
-        Ok(t) => t,
-        Err(e) => {
+    let sched = match read_schedule(path) {
+        Ok(s) => s,
+        Err(ScheduleFileError::Unreadable(e)) => {
             errln!("error: {e}");
             return EXIT_CANNOT_RUN;
         }
-    };
-    let sched: Schedule = match serde_json::from_str(&text) {
-        Ok(s) => s,
-        Err(e) => {
-            outln!("violation: format: {} is not a dlrc schedule: {e}", path.display());
+        Err(ScheduleFileError::Malformed(e)) => {
+            outln!("violation: format: {e}");
             outln!("1 violation(s)");
             return EXIT_INVALID;
         }

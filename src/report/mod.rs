@@ -1,11 +1,18 @@
-//! Reports: `report.md` and `trajectory.svg` for a solved instance, built
+//! Reports: `report.md`, `trajectory.svg` and `timeline.svg` (each with a
+//! PNG) for a solved instance, and the comparison of several runs, built
 //! as strings (the CLI writes them). The plot uses plotters' SVG backend
 //! with an embedded font, so no system font library is needed.
 
 use crate::schedule::Schedule;
-use crate::solve::{MethodReport, RunStatus, Series};
+use crate::solve::{MethodReport, RunStatus};
 use crate::verify::Report;
 use plotters::prelude::*;
+
+mod figures;
+pub use figures::{
+    Figure, PlotSeries, TIGHT_MARGIN, comparison, convergence, equal_aspect, line_plot, mean_ci95, sweep_axis,
+    sweep_plots, timeline, trajectory,
+};
 use std::fmt::Write as _;
 
 static FONT: &[u8] = include_bytes!("../../assets/fonts/DejaVuSans.ttf");
@@ -49,83 +56,6 @@ pub fn collectors(s: &Schedule) -> Vec<Option<usize>> {
         }
     }
     out
-}
-
-/// The corridor, the devices coloured by collecting UAV, and every trajectory.
-pub fn trajectory_svg(s: &Schedule) -> String {
-    register_font();
-    let mut out = String::new();
-    {
-        let root = SVGBackend::with_string(&mut out, (900, 900)).into_drawing_area();
-        let _ = draw(&root, s);
-        let _ = root.present();
-    }
-    out
-}
-
-fn draw<'a>(
-    root: &DrawingArea<SVGBackend<'a>, plotters::coord::Shift>,
-    s: &Schedule,
-) -> Result<(), Box<dyn std::error::Error + 'a>> {
-    root.fill(&WHITE)?;
-    let inst = &s.instance;
-    let [w, h] = inst.area_m;
-    let title = if s.instance_name.is_empty() {
-        format!("{} - {}", s.scenario, s.method)
-    } else {
-        format!("{} [{}] - {}", s.scenario, s.instance_name, s.method)
-    };
-    let mut chart = ChartBuilder::on(root)
-        .caption(title, ("sans-serif", 22))
-        .margin(16)
-        .x_label_area_size(40)
-        .y_label_area_size(56)
-        .build_cartesian_2d(0.0..w, 0.0..h)?;
-    chart.configure_mesh().x_desc("x (m)").y_desc("y (m)").light_line_style(RGBColor(235, 235, 235)).draw()?;
-    // Lines and towers.
-    for l in &inst.lines {
-        let (a, b) = (inst.towers_m[l[0]], inst.towers_m[l[1]]);
-        chart
-            .draw_series(LineSeries::new(vec![(a[0], a[1]), (b[0], b[1])], RGBColor(150, 150, 150).stroke_width(2)))?;
-    }
-    chart
-        .draw_series(inst.towers_m.iter().map(|t| TriangleMarker::new((t[0], t[1]), 6, BLACK.filled())))?
-        .label("tower")
-        .legend(|(x, y)| TriangleMarker::new((x, y), 5, BLACK.filled()));
-    // Trajectories.
-    for u in &s.uavs {
-        let mut pts: Vec<(f64, f64)> = u.slots.iter().map(|r| (r.position_m[0], r.position_m[1])).collect();
-        pts.push((u.final_position_m[0], u.final_position_m[1]));
-        let c = uav_color(u.id);
-        chart
-            .draw_series(LineSeries::new(pts, c.stroke_width(2)))?
-            .label(format!("UAV {} ({:.1} kJ)", u.id + 1, u.energy_j / 1e3))
-            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], c.stroke_width(3)));
-    }
-    // Devices, coloured by the UAV that collected them.
-    let who = collectors(s);
-    chart.draw_series(inst.devices.iter().zip(&who).map(|(d, w)| {
-        let style = match w {
-            Some(m) => uav_color(*m).filled(),
-            None => RGBColor(120, 120, 120).stroke_width(2),
-        };
-        Circle::new((d.position_m[0], d.position_m[1]), 5, style)
-    }))?;
-    chart
-        .draw_series(std::iter::once(Circle::new((inst.start_m[0], inst.start_m[1]), 8, GREEN.filled())))?
-        .label("start")
-        .legend(|(x, y)| Circle::new((x, y), 5, GREEN.filled()));
-    chart
-        .draw_series(std::iter::once(Cross::new((inst.goal_m[0], inst.goal_m[1]), 9, RED.stroke_width(3))))?
-        .label("goal")
-        .legend(|(x, y)| Cross::new((x, y), 5, RED.stroke_width(2)));
-    chart
-        .configure_series_labels()
-        .border_style(BLACK)
-        .background_style(WHITE.mix(0.85))
-        .position(SeriesLabelPosition::UpperRight)
-        .draw()?;
-    Ok(())
 }
 
 fn kj(x: f64) -> String {
@@ -256,61 +186,11 @@ pub fn markdown(s: &Schedule, r: &Report, m: &MethodReport) -> String {
     if !m.history.is_empty() {
         let _ = writeln!(o, "![convergence](convergence.svg)\n");
     }
-    let _ = writeln!(o, "![trajectories](trajectory.svg)");
+    let _ = writeln!(
+        o,
+        "![trajectories](trajectory.svg)\n\n![slot by slot: collections, speeds, link distances, powers and margins](timeline.svg)"
+    );
     o
-}
-
-/// The method's recorded curves (e.g. PSO's and GA's best fitness per
-/// iteration), one panel; `None` when it recorded none.
-pub fn convergence_svg(title: &str, m: &MethodReport) -> Option<String> {
-    let series: Vec<&Series> = m.history.iter().filter(|h| h.points.len() > 1).collect();
-    if series.is_empty() {
-        return None;
-    }
-    register_font();
-    let xmax = series.iter().flat_map(|h| h.points.iter().map(|p| p[0])).fold(1.0, f64::max);
-    let ys = || series.iter().flat_map(|h| h.points.iter().map(|p| p[1])).filter(|y| y.is_finite());
-    let (ymin, ymax) = (ys().fold(f64::INFINITY, f64::min), ys().fold(f64::NEG_INFINITY, f64::max));
-    if !(ymin.is_finite() && ymax.is_finite()) {
-        return None;
-    }
-    let pad = ((ymax - ymin) * 0.08).max(ymax.abs() * 1e-6).max(1e-9);
-    let mut out = String::new();
-    {
-        let root = SVGBackend::with_string(&mut out, (900, 480)).into_drawing_area();
-        let _ = (|| -> Result<(), Box<dyn std::error::Error + '_>> {
-            root.fill(&WHITE)?;
-            let mut chart = ChartBuilder::on(&root)
-                .caption(title, ("sans-serif", 22))
-                .margin(16)
-                .x_label_area_size(50)
-                .y_label_area_size(90)
-                .build_cartesian_2d(0.0..xmax, (ymin - pad)..(ymax + pad))?;
-            chart
-                .configure_mesh()
-                .x_desc(series[0].x_label.as_str())
-                .y_desc(series[0].y_label.as_str())
-                .label_style(("sans-serif", 15))
-                .draw()?;
-            for (k, h) in series.iter().enumerate() {
-                let c = uav_color(k);
-                chart
-                    .draw_series(LineSeries::new(h.points.iter().map(|p| (p[0], p[1])), c.stroke_width(2)))?
-                    .label(h.name.as_str())
-                    .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], c.stroke_width(2)));
-            }
-            chart
-                .configure_series_labels()
-                .border_style(BLACK)
-                .background_style(WHITE.mix(0.85))
-                .label_font(("sans-serif", 15))
-                .position(SeriesLabelPosition::UpperRight)
-                .draw()?;
-            root.present()?;
-            Ok(())
-        })();
-    }
-    Some(out)
 }
 
 /// Whether the mission met its time target (the DLR timescale), and by how
@@ -433,6 +313,12 @@ pub fn comparison_markdown(scenario: &str, rows: &[Row]) -> String {
         );
     }
     let _ = writeln!(o, "\n![energy per method per instance](comparison.svg)");
+    if let Some(x) = sweep_axis(rows) {
+        let _ = writeln!(
+            o,
+            "\n![energy against {x}](comparison-energy.svg)\n\n![mission time against {x}](comparison-time.svg)"
+        );
+    }
     o
 }
 
@@ -506,201 +392,11 @@ pub fn written_number(p: &crate::ir::SweepPoint) -> (f64, String) {
     }
 }
 
-/// A grouped bar chart: energy (1e5 J) per method per instance.
-pub fn comparison_svg(scenario: &str, rows: &[Row]) -> String {
-    register_font();
-    let mut instances: Vec<&str> = Vec::new();
-    let mut methods: Vec<&str> = Vec::new();
-    for r in rows {
-        if !instances.contains(&r.instance.as_str()) {
-            instances.push(&r.instance);
-        }
-        if !methods.contains(&r.method.as_str()) {
-            methods.push(&r.method);
-        }
-    }
-    let ymax = rows.iter().map(|r| r.energy_j / 1e5).fold(0.0, f64::max) * 1.15 + 1e-9;
-    let mut out = String::new();
-    {
-        let root = SVGBackend::with_string(&mut out, (1000, 560)).into_drawing_area();
-        let _ =
-            (|| -> Result<(), Box<dyn std::error::Error + '_>> {
-                root.fill(&WHITE)?;
-                let n = instances.len() as f64;
-                let mut chart = ChartBuilder::on(&root)
-                    .caption(format!("{scenario}: total energy per method"), ("sans-serif", 22))
-                    .margin(16)
-                    .x_label_area_size(50)
-                    .y_label_area_size(60)
-                    .build_cartesian_2d(0.0..n, 0.0..ymax)?;
-                chart.configure_mesh().disable_x_mesh().x_labels(0).y_desc("energy (x1e5 J)").draw()?;
-                // Instance names above each group of bars.
-                chart.draw_series(instances.iter().enumerate().map(|(i, name)| {
-                    Text::new(name.to_string(), (i as f64 + 0.12, ymax * 0.96), ("sans-serif", 13))
-                }))?;
-                let k = methods.len().max(1) as f64;
-                for (mi, m) in methods.iter().enumerate() {
-                    let c = uav_color(mi);
-                    let bars: Vec<Rectangle<(f64, f64)>> = rows
-                        .iter()
-                        .filter(|r| r.method == *m)
-                        .filter_map(|r| {
-                            let i = instances.iter().position(|x| *x == r.instance)? as f64;
-                            let x0 = i + 0.1 + 0.8 * mi as f64 / k;
-                            let x1 = x0 + 0.8 / k * 0.9;
-                            Some(Rectangle::new([(x0, 0.0), (x1, r.energy_j / 1e5)], c.filled()))
-                        })
-                        .collect();
-                    chart
-                        .draw_series(bars)?
-                        .label(m.to_string())
-                        .legend(move |(x, y)| Rectangle::new([(x, y - 5), (x + 14, y + 5)], c.filled()));
-                }
-                // The proven lower bound of each instance, across its bars.
-                let lines: Vec<PathElement<(f64, f64)>> = instances
-                    .iter()
-                    .enumerate()
-                    .filter_map(|(i, name)| {
-                        let b = rows.iter().find(|r| r.instance == *name)?.lower_bound.as_ref()?;
-                        let y = b.value_j / 1e5;
-                        y.is_finite().then(|| {
-                            PathElement::new(vec![(i as f64 + 0.05, y), (i as f64 + 0.95, y)], BLACK.stroke_width(3))
-                        })
-                    })
-                    .collect();
-                if !lines.is_empty() {
-                    chart
-                        .draw_series(lines)?
-                        .label("proven lower bound")
-                        .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 14, y)], BLACK.stroke_width(3)));
-                }
-                chart
-                    .configure_series_labels()
-                    .border_style(BLACK)
-                    .background_style(WHITE.mix(0.85))
-                    .position(SeriesLabelPosition::UpperLeft)
-                    .draw()?;
-                root.present()?;
-                Ok(())
-            })();
-    }
-    out
-}
-
-/// One curve of [`line_plot_svg`]: per point `[x, mean, low, high]` (the
-/// error bar spans low..high), and the x values whose runs failed the
-/// verifier (drawn as red crosses).
-#[derive(Clone, Debug, PartialEq)]
-pub struct PlotSeries {
-    pub name: String,
-    pub points: Vec<[f64; 4]>,
-    pub invalid: Vec<f64>,
-}
-
-/// A line plot of numeric sweeps: one curve per series with its own
-/// colour, dash pattern and marker, error bars, invalid points marked, and
-/// the legend beside the plot (never over the data).
-pub fn line_plot_svg(title: &str, x_label: &str, y_label: &str, series: &[PlotSeries]) -> String {
-    register_font();
-    let pts = || series.iter().flat_map(|s| s.points.iter());
-    let finite = |v: f64| v.is_finite();
-    let xs = || pts().map(|p| p[0]).filter(|v| finite(*v));
-    let ys = || pts().flat_map(|p| [p[1], p[2], p[3]]).filter(|v| finite(*v));
-    let (x0, x1) = (xs().fold(f64::INFINITY, f64::min), xs().fold(f64::NEG_INFINITY, f64::max));
-    let (y0, y1) = (ys().fold(f64::INFINITY, f64::min), ys().fold(f64::NEG_INFINITY, f64::max));
-    let mut out = String::new();
-    if !(x0.is_finite() && y0.is_finite()) {
-        return out;
-    }
-    let xpad = ((x1 - x0) * 0.05).max(0.5);
-    let ypad = ((y1 - y0) * 0.1).max(y1.abs() * 0.02).max(1e-9);
-    {
-        let root = SVGBackend::with_string(&mut out, (1100, 560)).into_drawing_area();
-        let _ = (|| -> Result<(), Box<dyn std::error::Error + '_>> {
-            root.fill(&WHITE)?;
-            let (plot_area, legend_area) = root.split_horizontally(850);
-            let mut chart = ChartBuilder::on(&plot_area)
-                .caption(title, ("sans-serif", 24))
-                .margin(18)
-                .x_label_area_size(56)
-                .y_label_area_size(86)
-                .build_cartesian_2d((x0 - xpad)..(x1 + xpad), (y0 - ypad).max(0.0)..(y1 + ypad))?;
-            chart
-                .configure_mesh()
-                .x_desc(x_label)
-                .y_desc(y_label)
-                .label_style(("sans-serif", 17))
-                .axis_desc_style(("sans-serif", 19))
-                .draw()?;
-            for (k, s) in series.iter().enumerate() {
-                let c = uav_color(k);
-                let style = c.stroke_width(2);
-                let line: Vec<(f64, f64)> = s.points.iter().map(|p| (p[0], p[1])).collect();
-                match k % 3 {
-                    0 => {
-                        chart.draw_series(LineSeries::new(line.clone(), style))?;
-                    }
-                    1 => {
-                        chart.draw_series(DashedLineSeries::new(line.clone(), 10, 6, style))?;
-                    }
-                    _ => {
-                        chart.draw_series(DashedLineSeries::new(line.clone(), 3, 5, style))?;
-                    }
-                }
-                chart.draw_series(
-                    s.points.iter().map(|p| PathElement::new(vec![(p[0], p[2]), (p[0], p[3])], c.stroke_width(1))),
-                )?;
-                for &(x, y) in &line {
-                    match k % 4 {
-                        0 => chart.draw_series(std::iter::once(Circle::new((x, y), 5, c.filled())))?,
-                        1 => chart.draw_series(std::iter::once(TriangleMarker::new((x, y), 6, c.filled())))?,
-                        2 => chart.draw_series(std::iter::once(Rectangle::new(
-                            [(x, y), (x, y)],
-                            ShapeStyle { color: c.to_rgba(), filled: false, stroke_width: 9 },
-                        )))?,
-                        _ => chart.draw_series(std::iter::once(Cross::new((x, y), 6, c.stroke_width(3))))?,
-                    };
-                }
-                let bad: Vec<(f64, f64)> = line.iter().copied().filter(|(x, _)| s.invalid.contains(x)).collect();
-                chart.draw_series(bad.into_iter().map(|p| Cross::new(p, 11, RED.stroke_width(3))))?;
-            }
-            // The legend, beside the plot.
-            let font = ("sans-serif", 17).into_font();
-            for (k, s) in series.iter().enumerate() {
-                let c = uav_color(k);
-                let y = 70 + 30 * k as i32;
-                let seg = vec![(10, y), (50, y)];
-                match k % 3 {
-                    0 => legend_area.draw(&PathElement::new(seg, c.stroke_width(2)))?,
-                    1 => legend_area.draw(&plotters::element::DashedPathElement::new(seg, 10, 6, c.stroke_width(2)))?,
-                    _ => legend_area.draw(&plotters::element::DashedPathElement::new(seg, 3, 5, c.stroke_width(2)))?,
-                }
-                match k % 4 {
-                    0 => legend_area.draw(&Circle::new((30, y), 5, c.filled()))?,
-                    1 => legend_area.draw(&TriangleMarker::new((30, y), 6, c.filled()))?,
-                    2 => legend_area.draw(&Rectangle::new([(26, y - 4), (34, y + 4)], c.stroke_width(2)))?,
-                    _ => legend_area.draw(&Cross::new((30, y), 6, c.stroke_width(3)))?,
-                }
-                legend_area.draw(&Text::new(s.name.clone(), (58, y - 9), font.clone()))?;
-            }
-            if series.iter().any(|s| !s.invalid.is_empty()) {
-                let y = 70 + 30 * series.len() as i32;
-                legend_area.draw(&Cross::new((30, y), 8, RED.stroke_width(3)))?;
-                legend_area.draw(&Text::new("a run fails verification", (58, y - 9), font.clone()))?;
-            }
-            let y = 70 + 30 * (series.len() as i32 + 1);
-            legend_area.draw(&Text::new("bars: range over seeds", (10, y - 9), font.clone()))?;
-            root.present()?;
-            Ok(())
-        })();
-    }
-    out
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
     use crate::ir::SweepPoint;
+    use crate::solve::Series;
 
     #[test]
     fn swept_values_keep_their_written_unit() {
@@ -712,7 +408,7 @@ mod tests {
 
     #[test]
     fn a_method_without_curves_has_no_convergence_plot() {
-        assert!(convergence_svg("t", &MethodReport::finished()).is_none());
+        assert!(convergence("t", &MethodReport::finished()).is_none());
         let one = MethodReport {
             history: vec![Series {
                 name: "best".into(),
@@ -722,7 +418,7 @@ mod tests {
             }],
             ..MethodReport::finished()
         };
-        let svg = convergence_svg("t", &one).unwrap();
+        let svg = convergence("t", &one).unwrap().svg;
         assert!(svg.contains("iteration") && svg.contains("best"));
     }
 }

@@ -5,7 +5,7 @@
 //! writes the same bytes as an uninterrupted one.
 
 use super::{Experiment, Job, RunRecord, Target};
-use crate::report::{PlotSeries, line_plot_svg};
+use crate::report::{Figure, PlotSeries, line_plot};
 use std::fmt::Write as _;
 
 /// Mean, sample standard deviation, minimum and maximum of a few samples.
@@ -137,7 +137,7 @@ fn pct(a: f64, b: f64) -> String {
 /// The plot of a metric against the experiment's x: mean per method, with
 /// the seeds' range as error bars; points with a failed verification are
 /// marked.
-pub fn plot(exp: &Experiment, cs: &[Cell], time: bool) -> String {
+pub fn plot(exp: &Experiment, cs: &[Cell], time: bool) -> Figure {
     let series: Vec<PlotSeries> = methods(cs)
         .into_iter()
         .map(|m| PlotSeries {
@@ -157,7 +157,7 @@ pub fn plot(exp: &Experiment, cs: &[Cell], time: bool) -> String {
     let title =
         format!("{} ({}): {}", exp.target.name(), exp.reading.name, if time { "mission time" } else { "total energy" });
     let y = if time { "mission time (s)" } else { "total energy (x1e5 J)" };
-    line_plot_svg(&title, exp.x_label, y, &series)
+    line_plot(&title, exp.x_label, y, "range over seeds", &series).unwrap_or_default()
 }
 
 /// The Markdown page of one experiment: how it was run, the tables, the

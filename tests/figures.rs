@@ -1,0 +1,148 @@
+//! The figures: PNG beside every SVG (decodable, deterministic), equal
+//! aspect on the map, legends that name every mark, invalid runs marked,
+//! the timeline's link panels with their feasibility edge, numeric sweeps
+//! as line plots with a 95 % interval over seeds.
+#![allow(clippy::disallowed_methods)]
+
+mod common;
+
+use common::{DirLoader, manifest_dir};
+use dlrc::Override;
+use dlrc::report::{Figure, Row};
+
+fn compile(sets: &[&str]) -> Vec<dlrc::ir::ScenarioIr> {
+    let loader = DirLoader { root: manifest_dir().to_path_buf() };
+    let sets: Vec<Override> = sets.iter().map(|s| Override::parse(s).unwrap()).collect();
+    let out = dlrc::compile("scenarios/quickstart.dlr", &loader, &sets);
+    assert!(!out.has_errors(), "{:?}", out.diagnostics);
+    out.instances
+}
+
+fn png_size(f: &Figure) -> (u32, u32) {
+    let dec = png::Decoder::new(std::io::Cursor::new(f.png.as_slice()));
+    let reader = dec.read_info().expect("a PNG");
+    let info = reader.info();
+    (info.width, info.height)
+}
+
+fn svg_size(f: &Figure) -> (u32, u32) {
+    let num = |attr: &str| -> u32 {
+        let at = f.svg.find(&format!("{attr}=\"")).unwrap() + attr.len() + 2;
+        f.svg[at..].split('"').next().unwrap().parse().unwrap()
+    };
+    (num("width"), num("height"))
+}
+
+#[test]
+fn every_figure_has_a_png_of_its_size_and_both_are_deterministic() {
+    let ir = &compile(&["fleet.uavs=3"])[0];
+    let o = dlrc::solve::solve(ir, "greedy-online").unwrap();
+    let figs = [dlrc::report::trajectory(&o.schedule), dlrc::report::timeline(&o.schedule)];
+    for f in &figs {
+        assert!(f.svg.starts_with("<svg"));
+        assert_eq!(png_size(f), svg_size(f));
+    }
+    assert_eq!(dlrc::report::trajectory(&o.schedule), figs[0]);
+    assert_eq!(dlrc::report::timeline(&o.schedule), figs[1]);
+}
+
+#[test]
+fn the_map_keeps_equal_aspect_and_its_legend_names_every_mark() {
+    // A 3 km x 2 km area is drawn 3:2, not squeezed into a square.
+    let ir = &compile(&["corridor.area=3 km x 2 km", "fleet.uavs=3"])[0];
+    let o = dlrc::solve::solve(ir, "greedy-online").unwrap();
+    let f = dlrc::report::trajectory(&o.schedule);
+    for key in [
+        "tower",
+        "power line",
+        "UAV 1",
+        "UAV 3",
+        "device, collected",
+        "device, missed",
+        "start",
+        "goal",
+        "uplink",
+        "link tight",
+        "link infeasible",
+    ] {
+        assert!(f.svg.contains(key), "the legend lacks `{key}`");
+    }
+    let (xs, ys) = dlrc::report::equal_aspect(900, 700, 3000.0, 2000.0);
+    let (sx, sy) = (900.0 / (xs.end - xs.start), 700.0 / (ys.end - ys.start));
+    assert!((sx - sy).abs() < 1e-12, "{sx} px/m vs {sy} px/m");
+    assert!(xs.start <= 0.0 && xs.end >= 3000.0 && ys.start <= 0.0 && ys.end >= 2000.0);
+    assert_eq!((xs.start, xs.end), (0.0, 3000.0), "the wider axis is not padded");
+    let (w, h) = svg_size(&f);
+    assert!(w > h, "{w} x {h}");
+}
+
+#[test]
+fn the_timeline_draws_links_against_their_feasibility_edge() {
+    let ir = &compile(&["fleet.uavs=3"])[0];
+    let o = dlrc::solve::solve(ir, "greedy-online").unwrap();
+    let f = dlrc::report::timeline(&o.schedule);
+    for key in [
+        "link 1-2",
+        "link 2-3",
+        "feasibility edge",
+        "inter-UAV distance (m)",
+        "p_min (W)",
+        "power margin",
+        "time (s)",
+        "hovering",
+    ] {
+        assert!(f.svg.contains(key), "the timeline lacks `{key}`");
+    }
+    // One UAV has no links: only the slot chart.
+    let ir = &compile(&["fleet.uavs=1"])[0];
+    let o = dlrc::solve::solve(ir, "greedy-offline").unwrap();
+    let one = dlrc::report::timeline(&o.schedule);
+    assert!(!one.svg.contains("feasibility edge") && one.svg.contains("UAV 1"));
+    assert!(svg_size(&one).1 < svg_size(&f).1);
+}
+
+fn rows(sets: &[&str], methods: &[&str]) -> Vec<Row> {
+    let mut out = Vec::new();
+    for ir in compile(sets) {
+        for m in methods {
+            let o = dlrc::solve::solve(&ir, m).unwrap();
+            out.push(Row::from_schedule(&o.schedule, &o.report));
+        }
+    }
+    out
+}
+
+#[test]
+fn a_run_that_violates_a_constraint_is_marked_in_the_comparison() {
+    let mut rs = rows(&["fleet.uavs=sweep [1, 2]"], &["greedy-offline"]);
+    let clean = dlrc::report::comparison("q", &rs);
+    assert!(!clean.svg.contains("violates a constraint"));
+    rs[1].violations = 2;
+    let marked = dlrc::report::comparison("q", &rs);
+    assert!(marked.svg.contains("violates a constraint"));
+    assert!(marked.svg.contains("uavs=1") && marked.svg.contains("uavs=2"), "instances are labelled by their values");
+    assert_eq!(png_size(&marked), svg_size(&marked));
+}
+
+#[test]
+fn a_numeric_sweep_is_a_line_plot_with_a_95_percent_interval_over_seeds() {
+    let rs = rows(
+        &["fleet.uavs=sweep [1, 2, 3]", "devices.count.seed=sweep [5, 6, 7]"],
+        &["greedy-offline", "greedy-online"],
+    );
+    let plots = dlrc::report::sweep_plots("q", &rs);
+    let names: Vec<&str> = plots.iter().map(|(n, _)| n.as_str()).collect();
+    assert_eq!(names, ["comparison-energy", "comparison-time"]);
+    let svg = &plots[0].1.svg;
+    assert!(svg.contains("fleet.uavs") && svg.contains("95 % interval over seeds"), "x axis and band");
+    assert!(svg.contains("greedy-online") && !svg.contains("seed=5"), "seeds are averaged, not series");
+    assert!(dlrc::report::comparison_markdown("q", &rs).contains("comparison-energy.svg"));
+    // Seeds alone are not an axis.
+    let seeds_only = rows(&["devices.count.seed=sweep [5, 6]"], &["greedy-offline"]);
+    assert!(dlrc::report::sweep_plots("q", &seeds_only).is_empty());
+    // The interval: t(0.975, 2 dof) = 4.3027, sd 1, n 3.
+    let (m, h) = dlrc::report::mean_ci95(&[1.0, 2.0, 3.0]);
+    assert_eq!(m, 2.0);
+    assert!((h - 4.302_652_7 / 3f64.sqrt()).abs() < 1e-6, "{h}");
+    assert_eq!(dlrc::report::mean_ci95(&[4.0]), (4.0, 0.0));
+}
