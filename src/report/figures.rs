@@ -208,7 +208,7 @@ fn link_state(s: &Schedule, m: usize, t: usize) -> u8 {
 }
 
 /// The trajectory figure: the corridor at equal aspect, each UAV with its
-/// own colour, line style and turn markers, the uplinks of its collection
+/// own colour, line style and markers, the uplinks of its collection
 /// slots, the link state along the tracks, devices collected (in the
 /// collecting UAV's colour) and missed, and the legend beside the map.
 pub fn trajectory(s: &Schedule) -> Figure {
@@ -348,8 +348,12 @@ where
         let mut pts: Vec<(f64, f64)> = flown(s, u.id).iter().map(|r| (r.position_m[0], r.position_m[1])).collect();
         pts.push((u.final_position_m[0], u.final_position_m[1]));
         draw_line(&mut chart, pts, u.id, c)?;
-        for wp in crate::export::waypoints(u, s.slot_s) {
-            draw_marker(&mut chart, (wp.position_m[0], wp.position_m[1]), u.id, c, 5)?;
+        // Markers at ten evenly spaced points tell the tracks apart without
+        // a colour (and without hiding them).
+        let rows = flown(s, u.id);
+        let every = (rows.len() / 10).max(1);
+        for r in rows.iter().step_by(every) {
+            draw_marker(&mut chart, (r.position_m[0], r.position_m[1]), u.id, c, 5)?;
         }
     }
     // The link state along the tracks.
