@@ -218,3 +218,34 @@ fn a_budget_too_short_for_any_cover_is_infeasible_not_a_panic() {
         o.method.status
     );
 }
+
+/// Where the MDs' disks overlap (the paper's corridor), the full-set bound
+/// collapses to the straight line; the separated subsets lift it well above
+/// while staying below every verified energy.
+#[test]
+fn separated_subsets_lift_the_bound_where_disks_overlap() {
+    let ir = &compile("scenarios/paper/table3.dlr", &["fleet.uavs=1"])[0];
+    let inst = Instance::from_ir(ir);
+    let radius = milp::radii(&inst);
+    let mean_r = radius.iter().sum::<f64>() / radius.len() as f64;
+    for g in milp::BOUND_SEPARATIONS {
+        let sub = milp::separated_subset(&inst, &radius, g * mean_r);
+        assert!(!sub.is_empty());
+        for (a, &i) in sub.iter().enumerate() {
+            for &j in &sub[a + 1..] {
+                let (ci, cj) = (inst.devices[i].position_m, inst.devices[j].position_m);
+                let c = milp::clearance([ci[0], ci[1]], radius[i], [cj[0], cj[1]], radius[j]);
+                assert!(c >= g * mean_r && c > 0.0, "MDs {i} and {j}: clearance {c} < {}", g * mean_r);
+            }
+        }
+    }
+    let b = milp::bound(&inst, &EXACT);
+    let straight = inst.straight_line_bound().energy_total_j;
+    assert!(b.lower_bound_j > 1.4 * straight, "bound {} vs straight line {straight}", b.lower_bound_j);
+    assert!(b.devices < inst.devices.len() && b.tries.len() >= 4, "{:?}", b.tries);
+    for m in ["greedy-offline", "chain-offline"] {
+        let o = dlrc::solve::solve(ir, m).unwrap();
+        assert!(o.report.ok());
+        assert!(b.lower_bound_j <= o.schedule.summary.total_energy_j, "{m}");
+    }
+}

@@ -486,7 +486,13 @@ pub fn instance_bound(ir: &ScenarioIr) -> Result<dlrc::report::LowerBound, Strin
         let o = dlrc::solve::registry::Options { spec, values: ir.solver.options.get("milp") };
         let inst = dlrc::model::Instance::from_ir(ir);
         let b = dlrc::solve::milp::bound(&inst, &dlrc::solve::milp::settings(&o));
-        Ok(dlrc::report::LowerBound { value_j: b.lower_bound_j, status: b.status.name(), gap: b.gap })
+        let models = b
+            .tries
+            .iter()
+            .map(|(n, j, st)| format!("{n} MDs: {j:.1} J ({})", st.name()))
+            .collect::<Vec<_>>()
+            .join("; ");
+        Ok(dlrc::report::LowerBound { value_j: b.lower_bound_j, status: b.status.name(), gap: b.gap, models })
     }
     #[cfg(not(feature = "milp"))]
     {
@@ -512,13 +518,14 @@ pub fn bound(file: &Path, set: &[String]) -> i32 {
         let straight = dlrc::model::Instance::from_ir(ir).straight_line_bound().energy_total_j;
         match instance_bound(ir) {
             Ok(b) => outln!(
-                "{label}: lower bound {:.1} J ({:.4}e5 J; MIP {}, gap {:.2e}); straight line {:.1} J ({:.2} s)",
+                "{label}: lower bound {:.1} J ({:.4}e5 J; MIP {}, gap {:.2e}); straight line {:.1} J ({:.2} s)\n  models: {}",
                 b.value_j,
                 b.value_j / 1e5,
                 b.status,
                 b.gap,
                 straight,
-                t.elapsed().as_secs_f64()
+                t.elapsed().as_secs_f64(),
+                b.models
             ),
             Err(e) => {
                 errln!("error: {e}");

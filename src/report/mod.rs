@@ -212,6 +212,8 @@ pub struct LowerBound {
     pub value_j: f64,
     pub status: String,
     pub gap: f64,
+    /// The models tried (`30 MDs: 31526 J (optimal); 14 MDs: ...`).
+    pub models: String,
 }
 
 /// One line of a comparison: a method on an instance.
