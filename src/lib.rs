@@ -15,6 +15,7 @@ pub mod diag;
 pub mod export;
 pub mod ir;
 pub mod isac;
+pub mod learn;
 pub mod limits;
 pub mod model;
 pub mod report;
