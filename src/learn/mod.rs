@@ -4,5 +4,7 @@
 //! (`ppo`). Deterministic: every random draw comes from a seeded ChaCha
 //! stream passed in.
 
+pub mod env;
 pub mod nn;
 pub mod ppo;
+pub mod train;

@@ -6,6 +6,8 @@ pub mod ga;
 pub mod greedy_offline;
 pub mod greedy_online;
 pub mod links;
+#[cfg(feature = "mappo")]
+pub mod mappo;
 #[cfg(feature = "milp")]
 pub mod milp;
 pub mod offline;
@@ -135,7 +137,7 @@ pub fn method(ir: &ScenarioIr, name: &str) -> Result<Box<dyn Method>, SolveError
 /// The lower layer the scenario asks for. The compiler refuses `span` and
 /// `full` in a build without the `sdp` feature, so the fallback to the
 /// exact reduced form only serves IR written by hand.
-pub fn lower_layer(ir: &ScenarioIr) -> Box<dyn LowerLayer> {
+pub fn lower_layer(ir: &ScenarioIr) -> Box<dyn LowerLayer + Send> {
     use crate::ir::LowerForm;
     let l = &ir.solver.lower;
     match l.form {

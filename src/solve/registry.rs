@@ -189,6 +189,11 @@ pub const MILP_OPTIONS: &[OptSpec] = &[MILP_TIME_LIMIT, MILP_GAP, MILP_THREADS, 
 const MILP_CONNECTED_OPTIONS: &[OptSpec] =
     &[MILP_TIME_LIMIT, MILP_GAP, MILP_THREADS, MILP_CANDIDATES, MILP_NEIGHBOURS, LEASH];
 
+#[cfg(feature = "mappo")]
+const MAPPO_BUILD: Build = Build::Ready(super::mappo::build);
+#[cfg(not(feature = "mappo"))]
+const MAPPO_BUILD: Build = Build::Feature("mappo");
+
 #[cfg(feature = "milp")]
 const MILP_BUILD: Build = Build::Ready(super::milp::build);
 #[cfg(not(feature = "milp"))]
@@ -286,7 +291,7 @@ pub const METHODS: &[MethodSpec] = &[
         connected: true,
         doc: "MAPPO upper layer with the SDR lower layer (the paper's DRL-SDR)",
         options: MAPPO_OPTIONS,
-        build: Build::Reserved,
+        build: MAPPO_BUILD,
     },
     MethodSpec {
         name: "drl-sc",

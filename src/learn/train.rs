@@ -1,0 +1,368 @@
+//! MAPPO training over many environments: rollouts of whole episodes
+//! (each environment samples from its own seeded stream, so results do not
+//! depend on the thread count), GAE per agent, advantage normalisation,
+//! value normalisation, and epochs of shuffled minibatches.
+
+use super::env::{AgentAction, Env, EnvConfig, RewardTerms};
+use super::nn::{Mlp, Tape};
+use super::ppo::{Minibatch, Ppo, PpoConfig, UpdateStats, ValueNorm, gae, masked_log_softmax};
+use faer::Mat;
+use rand_chacha::ChaCha8Rng;
+use rand_chacha::rand_core::{RngCore, SeedableRng};
+use rayon::prelude::*;
+
+/// The learner's options (`solver mappo { ... }`; Table I where it gives them).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct TrainConfig {
+    pub hidden: usize,
+    pub minibatch: usize,
+    pub epochs: usize,
+    /// Environments stepped together; one episode each per iteration.
+    pub envs: usize,
+    pub gamma: f64,
+    pub lambda: f64,
+    pub seed: u64,
+    pub ppo: PpoConfig,
+    pub env: EnvConfig,
+}
+
+impl Default for TrainConfig {
+    fn default() -> Self {
+        TrainConfig {
+            hidden: 256,
+            minibatch: 256,
+            epochs: 5,
+            envs: 4,
+            gamma: 0.99,
+            lambda: 0.95,
+            seed: 1,
+            ppo: PpoConfig::default(),
+            env: EnvConfig::default(),
+        }
+    }
+}
+
+/// One episode's record.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct EpisodeStats {
+    pub episode: u64,
+    pub reward: RewardTerms,
+    pub energy_j: f64,
+    pub devices: usize,
+    pub landed: usize,
+    pub infeasible_link_slots: usize,
+    pub slots: usize,
+}
+
+/// One agent-step of a rollout.
+struct Sample {
+    obs: Vec<f32>,
+    state: Vec<f32>,
+    action: [u32; 3],
+    mask: Vec<bool>,
+    logp: f32,
+    value: f32,
+}
+
+/// The policy: actor and critic on f32, with the value normaliser.
+#[derive(Clone, Debug)]
+pub struct Policy {
+    pub ppo: Ppo<f32>,
+    pub vnorm: ValueNorm,
+}
+
+impl Policy {
+    pub fn new(obs_dim: usize, state_dim: usize, heads: [usize; 3], cfg: &TrainConfig) -> Self {
+        let mut rng = ChaCha8Rng::seed_from_u64(cfg.seed);
+        let h = cfg.hidden;
+        let total = heads.iter().sum();
+        // The agent id is part of the observation (the actor is shared).
+        let actor = Mlp::new(&[obs_dim, h, h, total], 0.01, &mut rng);
+        let critic = Mlp::new(&[state_dim, h, h, 1], 1.0, &mut rng);
+        Policy { ppo: Ppo::new(actor, critic, heads.to_vec(), cfg.ppo, cfg.minibatch), vnorm: ValueNorm::default() }
+    }
+}
+
+/// Samples one head from masked logits: greedy (`None`) or from the
+/// stream. A masked entry is never returned.
+pub fn sample_head(logits: &[f32], mask: &[bool], rng: Option<&mut ChaCha8Rng>, logp: &mut [f32]) -> (u32, f32) {
+    masked_log_softmax(logits, mask, logp);
+    let allowed = || logp.iter().enumerate().filter(|(k, _)| mask[*k]);
+    let pick = match rng {
+        None => allowed().max_by(|a, b| a.1.total_cmp(b.1).then(b.0.cmp(&a.0))).map(|(k, _)| k),
+        Some(r) => {
+            let u = ((r.next_u64() >> 11) as f64 / (1u64 << 53) as f64) as f32;
+            let mut acc = 0.0f32;
+            let mut last = None;
+            let mut chosen = None;
+            for (k, lp) in allowed() {
+                acc += lp.exp();
+                last = Some(k);
+                if chosen.is_none() && u < acc {
+                    chosen = Some(k);
+                }
+            }
+            chosen.or(last)
+        }
+    };
+    let k = pick.unwrap_or(0);
+    (k as u32, if mask.get(k).copied().unwrap_or(false) { logp[k] } else { 0.0 })
+}
+
+/// Runs one episode in `env` with `policy`, sampling from `rng` (or
+/// greedily), and returns its samples and stats.
+fn episode(
+    env: &mut Env<'_>,
+    policy: &Policy,
+    rng: Option<&mut ChaCha8Rng>,
+    collect: bool,
+) -> (Vec<Vec<Sample>>, Vec<f64>, EpisodeStats) {
+    episode_with(env, policy, rng, collect, &mut |_| {})
+}
+
+type Run = (Vec<Vec<Sample>>, Vec<f64>, EpisodeStats);
+
+fn episode_with(
+    env: &mut Env<'_>,
+    policy: &Policy,
+    rng: Option<&mut ChaCha8Rng>,
+    collect: bool,
+    after_step: &mut dyn FnMut(&Env<'_>),
+) -> Run {
+    let mut rng = rng;
+    env.reset();
+    let m = env.agents();
+    let heads = env.heads();
+    let total: usize = heads.iter().sum();
+    let (od, sd) = (env.obs_dim(), env.state_dim());
+    let actor = &policy.ppo.actor;
+    let critic = &policy.ppo.critic;
+    let mut atape = Tape::new(actor, m);
+    let mut ctape = Tape::new(critic, 1);
+    let mut obs = vec![0.0f64; od];
+    let mut state = vec![0.0f64; sd];
+    let mut masks = vec![false; total];
+    let mut logp = vec![0.0f32; total];
+    let mut joint = vec![AgentAction::default(); m];
+    let mut per_agent: Vec<Vec<Sample>> = (0..m).map(|_| Vec::new()).collect();
+    let mut rewards = Vec::new();
+    let mut stats = EpisodeStats::default();
+    loop {
+        env.state(&mut state);
+        let sf: Vec<f32> = state.iter().map(|x| *x as f32).collect();
+        for u in 0..m {
+            env.observe(u, &mut obs);
+            for (k, x) in obs.iter().enumerate() {
+                atape.input()[(k, u)] = *x as f32;
+            }
+        }
+        actor.forward(&mut atape);
+        let value = if collect {
+            for (k, x) in sf.iter().enumerate() {
+                ctape.input()[(k, 0)] = *x;
+            }
+            critic.forward(&mut ctape);
+            ctape.output()[(0, 0)]
+        } else {
+            0.0
+        };
+        for u in 0..m {
+            let (dm, rest) = masks.split_at_mut(heads[0]);
+            let (hm, sm) = rest.split_at_mut(heads[1]);
+            env.masks(u, &joint[..u], dm, hm, sm);
+            let col: Vec<f32> = (0..total).map(|k| atape.output()[(k, u)]).collect();
+            let mut lp = 0.0f32;
+            let mut off = 0;
+            let mut a = [0u32; 3];
+            for (h, &n) in heads.iter().enumerate() {
+                let (k, l) =
+                    sample_head(&col[off..off + n], &masks[off..off + n], rng.as_deref_mut(), &mut logp[off..off + n]);
+                a[h] = k;
+                lp += l;
+                off += n;
+            }
+            joint[u] = AgentAction { device: a[0], heading: a[1], speed: a[2] };
+            if collect {
+                env.observe(u, &mut obs);
+                per_agent[u].push(Sample {
+                    obs: obs.iter().map(|x| *x as f32).collect(),
+                    state: sf.clone(),
+                    action: a,
+                    mask: masks.clone(),
+                    logp: lp,
+                    value,
+                });
+            }
+        }
+        let out = env.step(&joint);
+        after_step(env);
+        stats.slots += 1;
+        let r = out.reward;
+        stats.reward.collect += r.collect;
+        stats.reward.qos += r.qos;
+        stats.reward.energy += r.energy;
+        stats.reward.distance += r.distance;
+        stats.reward.terminal += r.terminal;
+        stats.infeasible_link_slots += env.sim().links.iter().flatten().filter(|l| !l.outcome.feasible).count();
+        rewards.push(r.total());
+        if out.done || out.truncated {
+            break;
+        }
+    }
+    let sim = env.sim();
+    stats.energy_j = sim.energy_j.iter().sum();
+    stats.devices = sim.collected.iter().filter(|c| **c).count();
+    stats.landed = sim.arrival.iter().filter(|a| a.is_some()).count();
+    (per_agent, rewards, stats)
+}
+
+/// Runs the policy greedily under the masks (for `dlrc solve`) and
+/// returns the simulator actions of every slot, to be replayed on the
+/// simulator the schedule comes from, and the episode's stats.
+pub fn greedy_actions(env: &mut Env<'_>, policy: &Policy) -> (Vec<Vec<crate::sim::Action>>, EpisodeStats) {
+    let mut plan = Vec::new();
+    let (_, _, s) = episode_with(env, policy, None, false, &mut |e| plan.push(e.last_actions().to_vec()));
+    (plan, s)
+}
+
+/// The trainer: the policy, the learner's stream and the episode count.
+pub struct Trainer {
+    pub cfg: TrainConfig,
+    pub policy: Policy,
+    pub episodes: u64,
+    pub rng: ChaCha8Rng,
+}
+
+/// What one iteration (a rollout of `envs` episodes and the updates) gives.
+#[derive(Clone, Debug, Default)]
+pub struct Iteration {
+    pub episodes: Vec<EpisodeStats>,
+    pub update: UpdateStats,
+}
+
+impl Trainer {
+    pub fn new(env: &Env<'_>, cfg: TrainConfig) -> Self {
+        Trainer {
+            policy: Policy::new(env.obs_dim(), env.state_dim(), env.heads(), &cfg),
+            episodes: 0,
+            rng: ChaCha8Rng::seed_from_u64(cfg.seed ^ 0x5eed_1ea2),
+            cfg,
+        }
+    }
+
+    /// One iteration over `envs` (one episode each, in parallel), then the
+    /// PPO epochs. Each environment's stream is keyed by (seed, episode
+    /// number), so the result does not depend on the threads.
+    pub fn iterate(&mut self, envs: &mut [Env<'_>]) -> Iteration {
+        let base = self.episodes;
+        let seed = self.cfg.seed;
+        let policy = &self.policy;
+        let runs: Vec<(Vec<Vec<Sample>>, Vec<f64>, EpisodeStats)> = envs
+            .par_iter_mut()
+            .enumerate()
+            .map(|(k, env)| {
+                let mut rng = ChaCha8Rng::seed_from_u64(seed);
+                rng.set_stream(base + k as u64 + 1);
+                let (s, r, mut st) = episode(env, policy, Some(&mut rng), true);
+                st.episode = base + k as u64 + 1;
+                (s, r, st)
+            })
+            .collect();
+        self.episodes += envs.len() as u64;
+        // GAE per agent over each episode (the team reward, the critic's
+        // value in return units), then the normalisers.
+        let (g, l) = (self.cfg.gamma, self.cfg.lambda);
+        let mut samples: Vec<Sample> = Vec::new();
+        let mut advs: Vec<f64> = Vec::new();
+        let mut rets: Vec<f64> = Vec::new();
+        for (agents, rewards, _) in &runs {
+            let done_last = true;
+            for s in agents {
+                let mut values: Vec<f64> =
+                    s.iter().map(|x| self.policy.vnorm.denormalize(f64::from(x.value))).collect();
+                values.push(0.0);
+                let mut dones = vec![false; rewards.len()];
+                if let Some(d) = dones.last_mut() {
+                    *d = done_last;
+                }
+                let (a, r) = gae(rewards, &values, &dones, g, l);
+                advs.extend(a);
+                rets.extend(r);
+            }
+        }
+        let episodes: Vec<EpisodeStats> = runs.iter().map(|r| r.2).collect();
+        for (agents, _, _) in runs {
+            for s in agents {
+                samples.extend(s);
+            }
+        }
+        self.policy.vnorm.update(&rets);
+        let n = advs.len().max(1) as f64;
+        let mean = advs.iter().sum::<f64>() / n;
+        let sd = (advs.iter().map(|a| (a - mean).powi(2)).sum::<f64>() / n).sqrt().max(1e-8);
+        let adv_n: Vec<f32> = advs.iter().map(|a| ((a - mean) / sd) as f32).collect();
+        let ret_n: Vec<f32> = rets.iter().map(|r| self.policy.vnorm.normalize(*r) as f32).collect();
+        let update = self.update(&samples, &adv_n, &ret_n);
+        Iteration { episodes, update }
+    }
+
+    fn update(&mut self, samples: &[Sample], adv: &[f32], ret: &[f32]) -> UpdateStats {
+        let b = self.cfg.minibatch;
+        let Some(first) = samples.first() else { return UpdateStats::default() };
+        let (od, sd, total) = (first.obs.len(), first.state.len(), first.mask.len());
+        let mut obs = Mat::<f32>::zeros(od, b);
+        let mut state = Mat::<f32>::zeros(sd, b);
+        let mut actions = vec![0u32; 3 * b];
+        let mut masks = vec![false; total * b];
+        let (mut lp, mut av, mut rv, mut vv) = (vec![0f32; b], vec![0f32; b], vec![0f32; b], vec![0f32; b]);
+        let mut idx: Vec<usize> = (0..samples.len()).collect();
+        let mut last = UpdateStats::default();
+        let mut acc = UpdateStats::default();
+        let mut count = 0.0;
+        for _ in 0..self.cfg.epochs {
+            // Fisher-Yates with the learner's stream.
+            for i in (1..idx.len()).rev() {
+                let j = (self.rng.next_u64() % (i as u64 + 1)) as usize;
+                idx.swap(i, j);
+            }
+            for chunk in idx.chunks_exact(b) {
+                for (c, &s) in chunk.iter().enumerate() {
+                    let x = &samples[s];
+                    for (k, v) in x.obs.iter().enumerate() {
+                        obs[(k, c)] = *v;
+                    }
+                    for (k, v) in x.state.iter().enumerate() {
+                        state[(k, c)] = *v;
+                    }
+                    actions[3 * c..3 * c + 3].copy_from_slice(&x.action);
+                    masks[total * c..total * (c + 1)].copy_from_slice(&x.mask);
+                    lp[c] = x.logp;
+                    av[c] = adv[s];
+                    rv[c] = ret[s];
+                    vv[c] = x.value;
+                }
+                let mb = Minibatch {
+                    obs: obs.as_ref(),
+                    state: state.as_ref(),
+                    actions: &actions,
+                    masks: &masks,
+                    old_logp: &lp,
+                    advantages: &av,
+                    returns: &rv,
+                    old_values: &vv,
+                };
+                last = self.policy.ppo.update(&mb);
+                acc.policy_loss += last.policy_loss;
+                acc.value_loss += last.value_loss;
+                acc.entropy += last.entropy;
+                count += 1.0;
+            }
+        }
+        if count > 0.0 {
+            last.policy_loss = acc.policy_loss / count;
+            last.value_loss = acc.value_loss / count;
+            last.entropy = acc.entropy / count;
+        }
+        last
+    }
+}

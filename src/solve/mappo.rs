@@ -1,0 +1,121 @@
+//! `mappo` (alias `drl-sdr`), the paper's DRL-SDR: MAPPO trained on the
+//! instance (`learn::train`), then run greedily under the masks; its
+//! actions are replayed on the simulator the schedule comes from, so the
+//! schedule and its verification are those of every other method.
+
+use super::registry::Options;
+use super::{Method, MethodReport, Progress, RunStatus, Series};
+use crate::isac::LowerLayer;
+use crate::isac::reduced::{DEFAULT_MAX_ITERATIONS, DEFAULT_TOLERANCE, Reduced};
+use crate::learn::env::{Env, EnvConfig};
+use crate::learn::ppo::PpoConfig;
+use crate::learn::train::{TrainConfig, Trainer, greedy_actions};
+use crate::sim::{Action, Sim};
+
+pub struct Mappo {
+    cfg: TrainConfig,
+    episodes: usize,
+    progress: Option<Progress>,
+}
+
+/// Builds `mappo` from the scenario's `solver mappo { ... }`.
+pub fn build(o: &Options) -> Box<dyn Method> {
+    let cfg = TrainConfig {
+        hidden: o.int("hidden").max(1),
+        minibatch: o.int("minibatch").max(1),
+        epochs: o.int("epochs").max(1),
+        envs: o.int("envs").max(1),
+        gamma: o.num("discount"),
+        lambda: o.num("gae_lambda"),
+        seed: 1,
+        ppo: PpoConfig {
+            clip: o.num("clip"),
+            entropy_coef: o.num("entropy"),
+            actor_lr: o.num("actor_lr"),
+            critic_lr: o.num("critic_lr"),
+            ..PpoConfig::default()
+        },
+        env: EnvConfig { gamma: o.num("discount"), ..EnvConfig::default() },
+    };
+    Box::new(Mappo { cfg, episodes: o.int("episodes").max(1), progress: None })
+}
+
+impl Method for Mappo {
+    fn name(&self) -> &'static str {
+        "mappo"
+    }
+    fn connected(&self) -> bool {
+        true
+    }
+    fn set_progress(&mut self, p: Progress) {
+        self.progress = Some(p);
+    }
+    fn run(&mut self, sim: &mut Sim, lower: &mut dyn LowerLayer) -> MethodReport {
+        let inst = sim.inst;
+        let mut cfg = self.cfg;
+        // The scenario's seed keys the learner (initialisation, sampling,
+        // minibatch order), so `--seed` changes the training too.
+        cfg.seed = cfg.seed.wrapping_add(inst.seed.wrapping_mul(0x9e37_79b9_7f4a_7c15));
+        let mk = || -> Box<dyn LowerLayer + Send> { Box::new(Reduced::new(DEFAULT_TOLERANCE, DEFAULT_MAX_ITERATIONS)) };
+        let mut envs: Vec<Env> = (0..cfg.envs).map(|_| Env::new(inst, mk(), cfg.env)).collect();
+        let mut trainer = Trainer::new(&envs[0], cfg);
+        let iterations = self.episodes.div_ceil(cfg.envs);
+        let mut reward = Vec::with_capacity(iterations);
+        let mut value_loss = Vec::with_capacity(iterations);
+        for it in 0..iterations {
+            let r = trainer.iterate(&mut envs);
+            let n = r.episodes.len().max(1) as f64;
+            let x = trainer.episodes as f64;
+            reward.push([x, r.episodes.iter().map(|e| e.reward.total()).sum::<f64>() / n]);
+            value_loss.push([x, r.update.value_loss]);
+            if let Some(p) = &self.progress {
+                p((it + 1) as f64 / iterations as f64 * 0.99);
+            }
+        }
+        let mut eval = Env::new(inst, mk(), cfg.env);
+        let (plan, stats) = greedy_actions(&mut eval, &trainer.policy);
+        for acts in &plan {
+            if sim.done() {
+                break;
+            }
+            sim.step(acts, lower);
+        }
+        let hover = vec![Action::HOVER; inst.uavs];
+        while !sim.done() {
+            sim.step(&hover, lower);
+        }
+        let mut report = MethodReport::finished();
+        report.history.push(Series {
+            name: "episode reward".into(),
+            x_label: "episode".into(),
+            y_label: "reward".into(),
+            points: reward,
+        });
+        report.history.push(Series {
+            name: "value loss".into(),
+            x_label: "episode".into(),
+            y_label: "value loss".into(),
+            points: value_loss,
+        });
+        report.notes.push(format!(
+            "trained {} episodes in {} environments ({} iterations, hidden {}, {} actor and {} critic parameters); greedy run: {} of {} devices, {} of {} UAVs landed",
+            trainer.episodes,
+            cfg.envs,
+            iterations,
+            cfg.hidden,
+            trainer.policy.ppo.actor.parameters(),
+            trainer.policy.ppo.critic.parameters(),
+            stats.devices,
+            inst.devices.len(),
+            stats.landed,
+            inst.uavs
+        ));
+        if stats.landed < inst.uavs {
+            report.status = RunStatus::GaveUp(format!(
+                "the trained policy landed {} of {} UAVs within the budget (train longer: `solver mappo {{ episodes N }}`)",
+                stats.landed, inst.uavs
+            ));
+        }
+        report
+    }
+}
