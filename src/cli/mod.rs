@@ -9,6 +9,7 @@ mod io;
 mod reproduce;
 mod solve;
 mod sweep;
+mod train;
 
 use clap::{Parser, Subcommand, ValueEnum};
 use dlrc::diag::{self, Diagnostic};
@@ -151,6 +152,32 @@ enum Command {
         /// the comparison, re-verifying each; byte-identical to a local run.
         #[arg(long)]
         merge: bool,
+    },
+    /// Train MAPPO (the paper's DRL-SDR) on each instance of a scenario:
+    /// checkpoints (safetensors and JSON), train.csv and convergence.svg in
+    /// OUT/<scenario>/[instance], every --every episodes and at the end;
+    /// --resume goes on from the checkpoint, bit for bit.
+    #[command(after_help = EXIT_CODES)]
+    Train {
+        /// The scenario (`.dlr`).
+        #[arg(value_name = "FILE")]
+        file: PathBuf,
+        #[arg(long, default_value = "out/train")]
+        out: PathBuf,
+        /// Episodes in all (default: the scenario's `solver mappo { episodes }`).
+        #[arg(long)]
+        episodes: Option<u64>,
+        /// Master seed (overrides the scenario's `seed`; keys the learner).
+        #[arg(long)]
+        seed: Option<u64>,
+        /// Go on from OUT's checkpoint.
+        #[arg(long)]
+        resume: bool,
+        /// Write the checkpoint every N episodes (and at the end).
+        #[arg(long, default_value_t = 100)]
+        every: u64,
+        #[arg(long = "set", value_name = "PATH=VALUE", help = SET_HELP)]
+        set: Vec<String>,
     },
     /// Write a cluster job for a scenario's whole grid (instances x methods):
     /// a Slurm job array whose tasks each run one shard (`solve --shard`),
@@ -310,6 +337,9 @@ fn run() -> i32 {
             merge,
             ..grid.solve_args(file, out)
         }),
+        Command::Train { file, out, episodes, seed, resume, every, set } => {
+            train::run(train::TrainArgs { file, out, episodes, seed, resume, every, set })
+        }
         Command::Sweep { file, emit, array_size, out, grid } => sweep::run(sweep::SweepArgs {
             solve: grid.solve_args(file, out),
             emit,

@@ -4,6 +4,7 @@
 //! (`ppo`). Deterministic: every random draw comes from a seeded ChaCha
 //! stream passed in.
 
+pub mod checkpoint;
 pub mod env;
 pub mod nn;
 pub mod ppo;

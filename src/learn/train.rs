@@ -42,6 +42,30 @@ impl Default for TrainConfig {
     }
 }
 
+impl TrainConfig {
+    /// The options of `solver mappo { ... }` (each with its one default in
+    /// the registry); the seed is the scenario's, mixed.
+    pub fn from_options(o: &crate::solve::registry::Options, scenario_seed: u64) -> Self {
+        TrainConfig {
+            hidden: o.int("hidden").max(1),
+            minibatch: o.int("minibatch").max(1),
+            epochs: o.int("epochs").max(1),
+            envs: o.int("envs").max(1),
+            gamma: o.num("discount"),
+            lambda: o.num("gae_lambda"),
+            seed: 1u64.wrapping_add(scenario_seed.wrapping_mul(0x9e37_79b9_7f4a_7c15)),
+            ppo: PpoConfig {
+                clip: o.num("clip"),
+                entropy_coef: o.num("entropy"),
+                actor_lr: o.num("actor_lr"),
+                critic_lr: o.num("critic_lr"),
+                ..PpoConfig::default()
+            },
+            env: EnvConfig { gamma: o.num("discount"), ..EnvConfig::default() },
+        }
+    }
+}
+
 /// One episode's record.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct EpisodeStats {

@@ -7,8 +7,7 @@ use super::registry::Options;
 use super::{Method, MethodReport, Progress, RunStatus, Series};
 use crate::isac::LowerLayer;
 use crate::isac::reduced::{DEFAULT_MAX_ITERATIONS, DEFAULT_TOLERANCE, Reduced};
-use crate::learn::env::{Env, EnvConfig};
-use crate::learn::ppo::PpoConfig;
+use crate::learn::env::Env;
 use crate::learn::train::{TrainConfig, Trainer, greedy_actions};
 use crate::sim::{Action, Sim};
 
@@ -20,24 +19,7 @@ pub struct Mappo {
 
 /// Builds `mappo` from the scenario's `solver mappo { ... }`.
 pub fn build(o: &Options) -> Box<dyn Method> {
-    let cfg = TrainConfig {
-        hidden: o.int("hidden").max(1),
-        minibatch: o.int("minibatch").max(1),
-        epochs: o.int("epochs").max(1),
-        envs: o.int("envs").max(1),
-        gamma: o.num("discount"),
-        lambda: o.num("gae_lambda"),
-        seed: 1,
-        ppo: PpoConfig {
-            clip: o.num("clip"),
-            entropy_coef: o.num("entropy"),
-            actor_lr: o.num("actor_lr"),
-            critic_lr: o.num("critic_lr"),
-            ..PpoConfig::default()
-        },
-        env: EnvConfig { gamma: o.num("discount"), ..EnvConfig::default() },
-    };
-    Box::new(Mappo { cfg, episodes: o.int("episodes").max(1), progress: None })
+    Box::new(Mappo { cfg: TrainConfig::from_options(o, 0), episodes: o.int("episodes").max(1), progress: None })
 }
 
 impl Method for Mappo {
@@ -55,7 +37,7 @@ impl Method for Mappo {
         let mut cfg = self.cfg;
         // The scenario's seed keys the learner (initialisation, sampling,
         // minibatch order), so `--seed` changes the training too.
-        cfg.seed = cfg.seed.wrapping_add(inst.seed.wrapping_mul(0x9e37_79b9_7f4a_7c15));
+        cfg.seed = 1u64.wrapping_add(inst.seed.wrapping_mul(0x9e37_79b9_7f4a_7c15));
         let mk = || -> Box<dyn LowerLayer + Send> { Box::new(Reduced::new(DEFAULT_TOLERANCE, DEFAULT_MAX_ITERATIONS)) };
         let mut envs: Vec<Env> = (0..cfg.envs).map(|_| Env::new(inst, mk(), cfg.env)).collect();
         let mut trainer = Trainer::new(&envs[0], cfg);

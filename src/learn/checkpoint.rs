@@ -1,0 +1,166 @@
+//! Checkpoints of a trainer, as bytes (the CLI writes them): the weights
+//! and Adam's moments in safetensors (f32, little-endian, `[out, in]`), and
+//! a small JSON with the rest of the state: episodes, Adam's step counts,
+//! the value normaliser and the learner's stream. Loading one and going on
+//! gives the weights an uninterrupted run gives, bit for bit.
+
+use super::nn::{Adam, Grads, Mlp};
+use super::ppo::ValueNorm;
+use super::train::Trainer;
+use rand_chacha::ChaCha8Rng;
+use rand_chacha::rand_core::SeedableRng;
+use safetensors::tensor::{Dtype, SafeTensors, TensorView};
+use serde::{Deserialize, Serialize};
+
+pub const CHECKPOINT_FORMAT: &str = "dlrc-mappo/1";
+
+/// The JSON half of a checkpoint.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct State {
+    pub format: String,
+    /// The fingerprint of the scenario instance it was trained on.
+    pub instance: String,
+    pub episodes: u64,
+    pub actor_dims: Vec<usize>,
+    pub critic_dims: Vec<usize>,
+    pub heads: Vec<usize>,
+    pub actor_steps: u64,
+    pub critic_steps: u64,
+    pub value_norm: [f64; 4],
+    /// The learner's stream: seed (hex), stream, word position.
+    pub rng_seed: String,
+    pub rng_stream: u64,
+    pub rng_word_pos: String,
+}
+
+fn dims(net: &Mlp<f32>) -> Vec<usize> {
+    let mut d = vec![net.inputs()];
+    d.extend(net.layers.iter().map(|l| l.outputs()));
+    d
+}
+
+fn bytes_of(xs: impl Iterator<Item = f32>) -> Vec<u8> {
+    xs.flat_map(f32::to_le_bytes).collect()
+}
+
+/// Every tensor of a network-shaped set: (name, shape, bytes).
+fn tensors(prefix: &str, w: &[faer::Mat<f32>], b: &[Vec<f32>], out: &mut Vec<(String, Vec<usize>, Vec<u8>)>) {
+    for (l, (w, b)) in w.iter().zip(b).enumerate() {
+        // Row-major `[out, in]`.
+        let data = bytes_of((0..w.nrows()).flat_map(|i| (0..w.ncols()).map(move |j| (i, j))).map(|(i, j)| w[(i, j)]));
+        out.push((format!("{prefix}.{l}.weight"), vec![w.nrows(), w.ncols()], data));
+        out.push((format!("{prefix}.{l}.bias"), vec![b.len()], bytes_of(b.iter().copied())));
+    }
+}
+
+fn net_parts(net: &Mlp<f32>) -> (Vec<faer::Mat<f32>>, Vec<Vec<f32>>) {
+    (net.layers.iter().map(|l| l.w.clone()).collect(), net.layers.iter().map(|l| l.b.clone()).collect())
+}
+
+/// The checkpoint of a trainer: (safetensors bytes, JSON text).
+pub fn save(t: &Trainer, instance: &str) -> Result<(Vec<u8>, String), String> {
+    let p = &t.policy.ppo;
+    let mut ts = Vec::new();
+    let (aw, ab) = net_parts(&p.actor);
+    tensors("actor", &aw, &ab, &mut ts);
+    let (cw, cb) = net_parts(&p.critic);
+    tensors("critic", &cw, &cb, &mut ts);
+    for (name, opt) in [("actor_adam", &p.actor_opt), ("critic_adam", &p.critic_opt)] {
+        tensors(&format!("{name}.m"), &opt.m.w, &opt.m.b, &mut ts);
+        tensors(&format!("{name}.v"), &opt.v.w, &opt.v.b, &mut ts);
+    }
+    let views: Vec<(String, TensorView<'_>)> = ts
+        .iter()
+        .map(|(n, s, d)| TensorView::new(Dtype::F32, s.clone(), d).map(|v| (n.clone(), v)))
+        .collect::<Result<_, _>>()
+        .map_err(|e| e.to_string())?;
+    let st = safetensors::serialize(views, None).map_err(|e| e.to_string())?;
+    let v = t.policy.vnorm;
+    let state = State {
+        format: CHECKPOINT_FORMAT.into(),
+        instance: instance.into(),
+        episodes: t.episodes,
+        actor_dims: dims(&p.actor),
+        critic_dims: dims(&p.critic),
+        heads: p.heads.clone(),
+        actor_steps: p.actor_opt.t,
+        critic_steps: p.critic_opt.t,
+        value_norm: [v.beta, v.mean, v.mean_sq, v.debias],
+        rng_seed: t.rng.get_seed().iter().map(|b| format!("{b:02x}")).collect(),
+        rng_stream: t.rng.get_stream(),
+        rng_word_pos: t.rng.get_word_pos().to_string(),
+    };
+    let json = serde_json::to_string_pretty(&state).map_err(|e| e.to_string())? + "\n";
+    Ok((st, json))
+}
+
+fn load_set(st: &SafeTensors<'_>, prefix: &str, w: &mut [faer::Mat<f32>], b: &mut [Vec<f32>]) -> Result<(), String> {
+    for l in 0..w.len() {
+        let get = |name: String, n: usize| -> Result<Vec<f32>, String> {
+            let t = st.tensor(&name).map_err(|e| format!("{name}: {e}"))?;
+            if t.dtype() != Dtype::F32 || t.data().len() != 4 * n {
+                return Err(format!("{name}: expected {n} f32 values"));
+            }
+            Ok(t.data().chunks_exact(4).map(|c| f32::from_le_bytes([c[0], c[1], c[2], c[3]])).collect())
+        };
+        let (r, c) = (w[l].nrows(), w[l].ncols());
+        let ws = get(format!("{prefix}.{l}.weight"), r * c)?;
+        for i in 0..r {
+            for j in 0..c {
+                w[l][(i, j)] = ws[i * c + j];
+            }
+        }
+        b[l] = get(format!("{prefix}.{l}.bias"), b[l].len())?;
+    }
+    Ok(())
+}
+
+/// Restores a checkpoint into `t` (built for the same instance and
+/// options); says why when it does not fit.
+pub fn load(t: &mut Trainer, safetensors_bytes: &[u8], json: &str, instance: &str) -> Result<(), String> {
+    let state: State = serde_json::from_str(json).map_err(|e| format!("not a dlrc checkpoint state: {e}"))?;
+    if state.format != CHECKPOINT_FORMAT {
+        return Err(format!("checkpoint format `{}`, expected `{CHECKPOINT_FORMAT}`", state.format));
+    }
+    if state.instance != instance {
+        return Err("the checkpoint was trained on another scenario instance or other options".into());
+    }
+    let p = &mut t.policy.ppo;
+    if state.actor_dims != dims(&p.actor) || state.critic_dims != dims(&p.critic) || state.heads != p.heads {
+        return Err("the checkpoint's network sizes differ from the scenario's options".into());
+    }
+    let st = SafeTensors::deserialize(safetensors_bytes).map_err(|e| format!("not a safetensors file: {e}"))?;
+    let load_net = |net: &mut Mlp<f32>, prefix: &str| -> Result<(), String> {
+        let (mut w, mut b) = net_parts(net);
+        load_set(&st, prefix, &mut w, &mut b)?;
+        for (l, layer) in net.layers.iter_mut().enumerate() {
+            layer.w = w[l].clone();
+            layer.b = b[l].clone();
+        }
+        Ok(())
+    };
+    load_net(&mut p.actor, "actor")?;
+    load_net(&mut p.critic, "critic")?;
+    let load_opt = |opt: &mut Adam<f32>, name: &str, steps: u64| -> Result<(), String> {
+        let (m, v): (&mut Grads<f32>, &mut Grads<f32>) = (&mut opt.m, &mut opt.v);
+        load_set(&st, &format!("{name}.m"), &mut m.w, &mut m.b)?;
+        load_set(&st, &format!("{name}.v"), &mut v.w, &mut v.b)?;
+        opt.t = steps;
+        Ok(())
+    };
+    load_opt(&mut p.actor_opt, "actor_adam", state.actor_steps)?;
+    load_opt(&mut p.critic_opt, "critic_adam", state.critic_steps)?;
+    let [beta, mean, mean_sq, debias] = state.value_norm;
+    t.policy.vnorm = ValueNorm { beta, mean, mean_sq, debias };
+    let seed_bytes: Vec<u8> = (0..state.rng_seed.len() / 2)
+        .map(|i| u8::from_str_radix(&state.rng_seed[2 * i..2 * i + 2], 16))
+        .collect::<Result<_, _>>()
+        .map_err(|_| "a malformed stream seed".to_string())?;
+    let seed: [u8; 32] = seed_bytes.try_into().map_err(|_| "a stream seed of the wrong length".to_string())?;
+    let mut rng = ChaCha8Rng::from_seed(seed);
+    rng.set_stream(state.rng_stream);
+    rng.set_word_pos(state.rng_word_pos.parse::<u128>().map_err(|_| "a malformed stream position".to_string())?);
+    t.rng = rng;
+    t.episodes = state.episodes;
+    Ok(())
+}

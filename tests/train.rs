@@ -1,0 +1,81 @@
+//! `dlrc train`: a run killed with SIGKILL and resumed gives the same
+//! weights, optimiser state and train.csv episodes as an uninterrupted run.
+#![allow(clippy::disallowed_methods)]
+
+mod common;
+
+use common::{manifest_dir, run_dlrc};
+use std::path::{Path, PathBuf};
+
+const OPTS: [&str; 6] =
+    ["--set", "solver.mappo.hidden=16", "--set", "solver.mappo.envs=4", "--set", "solver.mappo.minibatch=64"];
+
+fn scratch(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("dlrc-train-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    d
+}
+
+fn train(out: &Path, episodes: &str, extra: &[&str]) -> (i32, String, String) {
+    let o = out.to_string_lossy().to_string();
+    let mut args = vec!["train", "scenarios/quickstart.dlr", "--episodes", episodes, "--every", "4", "--out", &o];
+    args.extend(OPTS);
+    args.extend(extra);
+    run_dlrc(&args)
+}
+
+fn episodes_in(csv: &Path) -> Vec<String> {
+    std::fs::read_to_string(csv).unwrap().lines().skip(1).map(|l| l.rsplit_once(',').unwrap().0.to_string()).collect()
+}
+
+#[test]
+fn a_killed_run_resumes_to_the_same_weights() {
+    let (clean, killed) = (scratch("clean"), scratch("killed"));
+    let (code, _, err) = train(&clean, "24", &[]);
+    assert_eq!(code, 0, "{err}");
+    // A real SIGKILL once the first checkpoint is on disk.
+    let o = killed.to_string_lossy().to_string();
+    let mut args = vec!["train", "scenarios/quickstart.dlr", "--episodes", "24", "--every", "4", "--out", &o];
+    args.extend(OPTS);
+    let mut child = std::process::Command::new(env!("CARGO_BIN_EXE_dlrc"))
+        .args(&args)
+        .current_dir(manifest_dir())
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+    let state = killed.join("quickstart/state.json");
+    let t0 = std::time::Instant::now();
+    while !state.is_file() && t0.elapsed().as_secs() < 120 {
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+    let _ = child.kill();
+    let _ = child.wait();
+    assert!(state.is_file(), "no checkpoint before the kill");
+    let (code, _, err) = train(&killed, "24", &["--resume"]);
+    assert_eq!(code, 0, "{err}");
+    for f in ["policy.safetensors", "state.json"] {
+        let a = std::fs::read(clean.join("quickstart").join(f)).unwrap();
+        let b = std::fs::read(killed.join("quickstart").join(f)).unwrap();
+        assert!(a == b, "{f} differs between the resumed and the uninterrupted run");
+    }
+    // train.csv: the same episodes (wall time aside).
+    assert_eq!(episodes_in(&clean.join("quickstart/train.csv")), episodes_in(&killed.join("quickstart/train.csv")));
+    assert!(clean.join("quickstart/convergence.svg").is_file());
+    // A checkpoint of other options is refused, not loaded.
+    let o = killed.to_string_lossy().to_string();
+    let (code, _, err) = run_dlrc(&[
+        "train",
+        "scenarios/quickstart.dlr",
+        "--episodes",
+        "28",
+        "--resume",
+        "--out",
+        &o,
+        "--set",
+        "solver.mappo.hidden=8",
+    ]);
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("cannot resume"), "{err}");
+    let _ = std::fs::remove_dir_all(&clean);
+    let _ = std::fs::remove_dir_all(&killed);
+}
