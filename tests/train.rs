@@ -79,3 +79,22 @@ fn a_killed_run_resumes_to_the_same_weights() {
     let _ = std::fs::remove_dir_all(&clean);
     let _ = std::fs::remove_dir_all(&killed);
 }
+
+#[test]
+fn several_seeds_train_apart_and_share_a_band_plot() {
+    let out = scratch("seeds");
+    let (code, stdout, err) = train(&out, "8", &["--seeds", "2"]);
+    assert_eq!(code, 0, "{err}");
+    assert!(stdout.contains("band over 2 seeds"), "{stdout}");
+    let q = out.join("quickstart");
+    for f in
+        ["convergence.svg", "convergence.png", "convergence-value-loss.svg", "seed-1/state.json", "seed-2/train.csv"]
+    {
+        assert!(q.join(f).is_file(), "{f} missing");
+    }
+    let a = std::fs::read(q.join("seed-1/policy.safetensors")).unwrap();
+    let b = std::fs::read(q.join("seed-2/policy.safetensors")).unwrap();
+    assert!(a != b, "two seeds trained the same weights");
+    assert!(std::fs::read_to_string(q.join("convergence.svg")).unwrap().contains("range over seeds"));
+    let _ = std::fs::remove_dir_all(&out);
+}

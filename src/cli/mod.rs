@@ -176,6 +176,10 @@ enum Command {
         /// Write the checkpoint every N episodes (and at the end).
         #[arg(long, default_value_t = 100)]
         every: u64,
+        /// Train this many learner seeds (OUT/.../seed-k each) and plot the
+        /// mean and range over them.
+        #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u64).range(1..=1000))]
+        seeds: u64,
         #[arg(long = "set", value_name = "PATH=VALUE", help = SET_HELP)]
         set: Vec<String>,
     },
@@ -337,8 +341,8 @@ fn run() -> i32 {
             merge,
             ..grid.solve_args(file, out)
         }),
-        Command::Train { file, out, episodes, seed, resume, every, set } => {
-            train::run(train::TrainArgs { file, out, episodes, seed, resume, every, set })
+        Command::Train { file, out, episodes, seed, resume, every, seeds, set } => {
+            train::run(train::TrainArgs { file, out, episodes, seed, resume, every, seeds, set })
         }
         Command::Sweep { file, emit, array_size, out, grid } => sweep::run(sweep::SweepArgs {
             solve: grid.solve_args(file, out),

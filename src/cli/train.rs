@@ -23,6 +23,8 @@ pub struct TrainArgs {
     pub seed: Option<u64>,
     pub resume: bool,
     pub every: u64,
+    /// Independent learner seeds (`DIR/seed-k` each, and the band plot).
+    pub seeds: u64,
     pub set: Vec<String>,
 }
 
@@ -49,6 +51,9 @@ fn row(e: &EpisodeStats, u: &dlrc::learn::ppo::UpdateStats, wall: f64) -> String
         wall
     )
 }
+
+/// One seed's smoothed (reward, value loss) curves.
+type Curves = (Vec<[f64; 2]>, Vec<[f64; 2]>);
 
 /// Moving mean over `w` points.
 fn smooth(points: &[[f64; 2]], w: usize) -> Vec<[f64; 2]> {
@@ -81,126 +86,170 @@ pub fn run(args: TrainArgs) -> i32 {
     for ir in &res.instances {
         let inst = dlrc::model::Instance::from_ir(ir);
         let o = dlrc::solve::registry::Options { spec, values: ir.solver.options.get("mappo") };
-        let cfg = TrainConfig::from_options(&o, inst.seed);
         let episodes = args.episodes.unwrap_or(o.int("episodes") as u64).max(1);
-        let mut dir = args.out.join(&ir.scenario);
+        let mut base = args.out.join(&ir.scenario);
         if !ir.instance_dir().is_empty() {
-            dir = dir.join(ir.instance_dir());
+            base = base.join(ir.instance_dir());
         }
-        let key = format!("{:016x}", ir.fingerprint());
-        let mut envs: Vec<Env> =
-            (0..cfg.envs).map(|_| Env::new(&inst, dlrc::solve::lower_layer(ir), cfg.env)).collect();
-        let mut t = Trainer::new(&envs[0], cfg);
-        let mut rows: Vec<String> = Vec::new();
-        let mut reward: Vec<[f64; 2]> = Vec::new();
-        let mut vloss: Vec<[f64; 2]> = Vec::new();
-        if args.resume && dir.join("state.json").is_file() {
-            let loaded = (|| -> Result<(), String> {
-                let json = read_text(&dir.join("state.json"))?;
-                let st = std::fs::read(dir.join("policy.safetensors")).map_err(|e| e.to_string())?;
-                checkpoint::load(&mut t, &st, &json, &key)?;
-                let csv = read_text(&dir.join("train.csv"))?;
-                for line in csv.lines().skip(1) {
-                    let f: Vec<&str> = line.split(',').collect();
-                    let ep: u64 = f.first().and_then(|x| x.parse().ok()).unwrap_or(u64::MAX);
-                    if ep <= t.episodes {
-                        reward.push([ep as f64, f.get(1).and_then(|x| x.parse().ok()).unwrap_or(f64::NAN)]);
-                        vloss.push([ep as f64, f.get(7).and_then(|x| x.parse().ok()).unwrap_or(f64::NAN)]);
-                        rows.push(line.to_string());
+        let seeds = args.seeds.max(1);
+        let mut curves: Vec<Curves> = Vec::new();
+        for k in 0..seeds {
+            let cfg = TrainConfig::from_options(&o, inst.seed.wrapping_add(k));
+            let dir = if seeds > 1 { base.join(format!("seed-{}", k + 1)) } else { base.clone() };
+            let key = format!("{:016x}", ir.fingerprint());
+            let mut envs: Vec<Env> =
+                (0..cfg.envs).map(|_| Env::new(&inst, dlrc::solve::lower_layer(ir), cfg.env)).collect();
+            let mut t = Trainer::new(&envs[0], cfg);
+            let mut rows: Vec<String> = Vec::new();
+            let mut reward: Vec<[f64; 2]> = Vec::new();
+            let mut vloss: Vec<[f64; 2]> = Vec::new();
+            if args.resume && dir.join("state.json").is_file() {
+                let loaded = (|| -> Result<(), String> {
+                    let json = read_text(&dir.join("state.json"))?;
+                    let st = std::fs::read(dir.join("policy.safetensors")).map_err(|e| e.to_string())?;
+                    checkpoint::load(&mut t, &st, &json, &key)?;
+                    let csv = read_text(&dir.join("train.csv"))?;
+                    for line in csv.lines().skip(1) {
+                        let f: Vec<&str> = line.split(',').collect();
+                        let ep: u64 = f.first().and_then(|x| x.parse().ok()).unwrap_or(u64::MAX);
+                        if ep <= t.episodes {
+                            reward.push([ep as f64, f.get(1).and_then(|x| x.parse().ok()).unwrap_or(f64::NAN)]);
+                            vloss.push([ep as f64, f.get(7).and_then(|x| x.parse().ok()).unwrap_or(f64::NAN)]);
+                            rows.push(line.to_string());
+                        }
                     }
-                }
-                Ok(())
-            })();
-            if let Err(e) = loaded {
-                errln!("error: cannot resume from {}: {e}", dir.display());
-                return EXIT_CANNOT_RUN;
-            }
-            errln!("resuming {} at episode {}", dir.display(), t.episodes);
-        }
-        let bar = if std::io::stderr().is_terminal() {
-            indicatif::ProgressBar::new(episodes)
-        } else {
-            indicatif::ProgressBar::hidden()
-        };
-        bar.set_style(
-            indicatif::ProgressStyle::with_template("{bar:30} {pos}/{len} episodes {elapsed_precise} {msg}")
-                .unwrap_or(indicatif::ProgressStyle::default_bar()),
-        );
-        bar.set_position(t.episodes.min(episodes));
-        let started = Instant::now();
-        let write = |t: &Trainer, rows: &[String], reward: &[[f64; 2]], vloss: &[[f64; 2]]| -> Result<(), String> {
-            let (st, json) = checkpoint::save(t, &key)?;
-            let mut csv = String::from(HEADER);
-            csv.push('\n');
-            for r in rows {
-                csv.push_str(r);
-                csv.push('\n');
-            }
-            let mut m = MethodReport::finished();
-            m.history.push(Series {
-                name: "episode reward (20-episode mean)".into(),
-                x_label: "episode".into(),
-                y_label: "reward".into(),
-                points: smooth(reward, 20),
-            });
-            m.history.push(Series {
-                name: "value loss (20-episode mean)".into(),
-                x_label: "episode".into(),
-                y_label: "value loss".into(),
-                points: smooth(vloss, 20),
-            });
-            let title = format!("{}: MAPPO training", ir.scenario);
-            let mut files: Vec<(&str, Vec<u8>)> =
-                vec![("policy.safetensors", st), ("state.json", json.into_bytes()), ("train.csv", csv.into_bytes())];
-            if let Some(f) = dlrc::report::convergence(&title, &m) {
-                files.push(("convergence.svg", f.svg.into_bytes()));
-                files.push(("convergence.png", f.png));
-            }
-            for (name, bytes) in files {
-                write_atomic(&dir.join(name), &bytes).map_err(|e| format!("{}: {e}", dir.join(name).display()))?;
-            }
-            Ok(())
-        };
-        while t.episodes < episodes {
-            if STOP.load(Ordering::SeqCst) {
-                let _ = write(&t, &rows, &reward, &vloss);
-                bar.finish_and_clear();
-                errln!("interrupted at episode {}; `dlrc train --resume` goes on from there", t.episodes);
-                return EXIT_INTERRUPTED;
-            }
-            let before = t.episodes;
-            let it = t.iterate(&mut envs);
-            let wall = started.elapsed().as_secs_f64();
-            for e in &it.episodes {
-                rows.push(row(e, &it.update, wall));
-                reward.push([e.episode as f64, e.reward.total()]);
-                vloss.push([e.episode as f64, it.update.value_loss]);
-            }
-            let n = it.episodes.len().max(1) as f64;
-            bar.set_position(t.episodes.min(episodes));
-            bar.set_message(format!(
-                "reward {:.1}, energy {:.0} J, devices {:.1}",
-                it.episodes.iter().map(|e| e.reward.total()).sum::<f64>() / n,
-                it.episodes.iter().map(|e| e.energy_j).sum::<f64>() / n,
-                it.episodes.iter().map(|e| e.devices as f64).sum::<f64>() / n
-            ));
-            let crossed = args.every > 0 && before / args.every != t.episodes / args.every;
-            if crossed || t.episodes >= episodes {
-                if let Err(e) = write(&t, &rows, &reward, &vloss) {
-                    errln!("error: cannot write the checkpoint: {e}");
+                    Ok(())
+                })();
+                if let Err(e) = loaded {
+                    errln!("error: cannot resume from {}: {e}", dir.display());
                     return EXIT_CANNOT_RUN;
                 }
+                errln!("resuming {} at episode {}", dir.display(), t.episodes);
             }
+            let bar = if std::io::stderr().is_terminal() {
+                indicatif::ProgressBar::new(episodes)
+            } else {
+                indicatif::ProgressBar::hidden()
+            };
+            bar.set_style(
+                indicatif::ProgressStyle::with_template("{bar:30} {pos}/{len} episodes {elapsed_precise} {msg}")
+                    .unwrap_or(indicatif::ProgressStyle::default_bar()),
+            );
+            bar.set_position(t.episodes.min(episodes));
+            let started = Instant::now();
+            let write = |t: &Trainer, rows: &[String], reward: &[[f64; 2]], vloss: &[[f64; 2]]| -> Result<(), String> {
+                let (st, json) = checkpoint::save(t, &key)?;
+                let mut csv = String::from(HEADER);
+                csv.push('\n');
+                for r in rows {
+                    csv.push_str(r);
+                    csv.push('\n');
+                }
+                let mut m = MethodReport::finished();
+                m.history.push(Series {
+                    name: "episode reward (20-episode mean)".into(),
+                    x_label: "episode".into(),
+                    y_label: "reward".into(),
+                    points: smooth(reward, 20),
+                });
+                m.history.push(Series {
+                    name: "value loss (20-episode mean)".into(),
+                    x_label: "episode".into(),
+                    y_label: "value loss".into(),
+                    points: smooth(vloss, 20),
+                });
+                let title = format!("{}: MAPPO training", ir.scenario);
+                let mut files: Vec<(&str, Vec<u8>)> = vec![
+                    ("policy.safetensors", st),
+                    ("state.json", json.into_bytes()),
+                    ("train.csv", csv.into_bytes()),
+                ];
+                if let Some(f) = dlrc::report::convergence(&title, &m) {
+                    files.push(("convergence.svg", f.svg.into_bytes()));
+                    files.push(("convergence.png", f.png));
+                }
+                for (name, bytes) in files {
+                    write_atomic(&dir.join(name), &bytes).map_err(|e| format!("{}: {e}", dir.join(name).display()))?;
+                }
+                Ok(())
+            };
+            while t.episodes < episodes {
+                if STOP.load(Ordering::SeqCst) {
+                    let _ = write(&t, &rows, &reward, &vloss);
+                    bar.finish_and_clear();
+                    errln!("interrupted at episode {}; `dlrc train --resume` goes on from there", t.episodes);
+                    return EXIT_INTERRUPTED;
+                }
+                let before = t.episodes;
+                let it = t.iterate(&mut envs);
+                let wall = started.elapsed().as_secs_f64();
+                for e in &it.episodes {
+                    rows.push(row(e, &it.update, wall));
+                    reward.push([e.episode as f64, e.reward.total()]);
+                    vloss.push([e.episode as f64, it.update.value_loss]);
+                }
+                let n = it.episodes.len().max(1) as f64;
+                bar.set_position(t.episodes.min(episodes));
+                bar.set_message(format!(
+                    "reward {:.1}, energy {:.0} J, devices {:.1}",
+                    it.episodes.iter().map(|e| e.reward.total()).sum::<f64>() / n,
+                    it.episodes.iter().map(|e| e.energy_j).sum::<f64>() / n,
+                    it.episodes.iter().map(|e| e.devices as f64).sum::<f64>() / n
+                ));
+                let crossed = args.every > 0 && before / args.every != t.episodes / args.every;
+                if crossed || t.episodes >= episodes {
+                    if let Err(e) = write(&t, &rows, &reward, &vloss) {
+                        errln!("error: cannot write the checkpoint: {e}");
+                        return EXIT_CANNOT_RUN;
+                    }
+                }
+            }
+            bar.finish_and_clear();
+            let last = reward.iter().rev().take(20).map(|p| p[1]).sum::<f64>() / reward.len().clamp(1, 20) as f64;
+            outln!(
+                "{}: trained {} episodes in {:.1} s; mean reward of the last 20: {last:.1} -> {}",
+                if ir.instance.is_empty() { ir.scenario.clone() } else { format!("{} [{}]", ir.scenario, ir.instance) },
+                t.episodes,
+                started.elapsed().as_secs_f64(),
+                dir.display()
+            );
+            curves.push((smooth(&reward, 20), smooth(&vloss, 20)));
         }
-        bar.finish_and_clear();
-        let last = reward.iter().rev().take(20).map(|p| p[1]).sum::<f64>() / reward.len().clamp(1, 20) as f64;
-        outln!(
-            "{}: trained {} episodes in {:.1} s; mean reward of the last 20: {last:.1} -> {}",
-            if ir.instance.is_empty() { ir.scenario.clone() } else { format!("{} [{}]", ir.scenario, ir.instance) },
-            t.episodes,
-            started.elapsed().as_secs_f64(),
-            dir.display()
-        );
+        if seeds > 1 {
+            for (name, value, label) in
+                [("convergence", true, "episode reward"), ("convergence-value-loss", false, "value loss")]
+            {
+                let f = band(&curves, value, &format!("{}: MAPPO training over {seeds} seeds", ir.scenario), label);
+                if let Some(f) = f {
+                    for (ext, bytes) in [("svg", f.svg.into_bytes()), ("png", f.png)] {
+                        let p = base.join(format!("{name}.{ext}"));
+                        if let Err(e) = write_atomic(&p, &bytes) {
+                            errln!("error: cannot write {}: {e}", p.display());
+                            return EXIT_CANNOT_RUN;
+                        }
+                    }
+                }
+            }
+            outln!("{}: the band over {seeds} seeds -> {}", ir.scenario, base.join("convergence.svg").display());
+        }
     }
     EXIT_OK
+}
+
+/// The mean over seeds of the smoothed curves, with the range over seeds,
+/// every 20 episodes.
+fn band(curves: &[Curves], reward: bool, title: &str, y: &str) -> Option<dlrc::report::Figure> {
+    let pick = |c: &Curves| if reward { c.0.clone() } else { c.1.clone() };
+    let n = curves.iter().map(|c| pick(c).len()).min().unwrap_or(0);
+    let mut points = Vec::new();
+    for i in (0..n).step_by(20).chain(n.checked_sub(1)) {
+        let v: Vec<f64> = curves.iter().map(|c| pick(c)[i][1]).collect();
+        let mean = v.iter().sum::<f64>() / v.len() as f64;
+        let (lo, hi) =
+            (v.iter().copied().fold(f64::INFINITY, f64::min), v.iter().copied().fold(f64::NEG_INFINITY, f64::max));
+        points.push([pick(&curves[0])[i][0], mean, lo, hi]);
+    }
+    points.dedup_by(|a, b| a[0] == b[0]);
+    let s = dlrc::report::PlotSeries { name: "20-episode mean".into(), points, invalid: Vec::new() };
+    dlrc::report::line_plot(title, "episode", y, "range over seeds", &[s])
 }

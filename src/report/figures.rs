@@ -765,7 +765,10 @@ where
         .margin(18)
         .x_label_area_size(56)
         .y_label_area_size(86)
-        .build_cartesian_2d((x0 - xpad)..(x1 + xpad), (y0 - ypad).max(0.0)..(y1 + ypad))?;
+        .build_cartesian_2d(
+            (x0 - xpad)..(x1 + xpad),
+            if y0 >= 0.0 { (y0 - ypad).max(0.0) } else { y0 - ypad }..(y1 + ypad),
+        )?;
     chart
         .configure_mesh()
         .x_desc(x_label)
