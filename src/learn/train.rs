@@ -340,6 +340,12 @@ impl Trainer {
         let mut masks = vec![false; total * b];
         let (mut lp, mut av, mut rv, mut vv) = (vec![0f32; b], vec![0f32; b], vec![0f32; b], vec![0f32; b]);
         let mut idx: Vec<usize> = (0..samples.len()).collect();
+        // Fewer samples than one minibatch: repeat them, so that a short
+        // rollout still updates (each sample at most ceil(b / n) times).
+        let n = idx.len();
+        for k in n..b {
+            idx.push(k % n);
+        }
         let mut last = UpdateStats::default();
         let mut acc = UpdateStats::default();
         let mut count = 0.0;
