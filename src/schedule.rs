@@ -203,7 +203,33 @@ impl InstanceData {
     }
 }
 
+impl UavTrack {
+    /// The slots flown: up to the arrival at the goal (all of them if the
+    /// UAV never arrives).
+    pub fn flown(&self) -> &[SlotRow] {
+        &self.slots[..self.arrival_slot.unwrap_or(self.slots.len()).min(self.slots.len())]
+    }
+}
+
 impl Schedule {
+    /// Which UAV collected each device, and at which slot: the first slot
+    /// whose uplink met the threshold (ties to the lower UAV id).
+    pub fn collections(&self) -> Vec<Option<(usize, usize)>> {
+        let mut out: Vec<Option<(usize, usize)>> = vec![None; self.instance.devices.len()];
+        let th = self.instance.md_sinr_threshold;
+        for u in &self.uavs {
+            for r in &u.slots {
+                if let (Some(d), Some(x)) = (r.device, r.sinr) {
+                    let d = d as usize;
+                    if x >= th && d < out.len() && out[d].is_none_or(|(_, t)| r.t < t) {
+                        out[d] = Some((u.id, r.t));
+                    }
+                }
+            }
+        }
+        out
+    }
+
     /// The schedule of a finished simulation (with `record` on).
     pub fn from_sim(sim: &Sim, method: &str, connected: bool, sensing: LinkOutcome) -> Schedule {
         let inst = sim.inst;

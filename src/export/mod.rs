@@ -97,18 +97,12 @@ pub struct Waypoint {
     pub hold_s: f64,
 }
 
-/// The flown slots of a track: up to the arrival at the goal.
-fn flown(u: &UavTrack) -> &[crate::schedule::SlotRow] {
-    let end = u.arrival_slot.unwrap_or(u.slots.len()).min(u.slots.len());
-    &u.slots[..end]
-}
-
 /// The waypoints of one UAV: the start, every point where the heading or
 /// the speed changes (a hover slot is a hold at the point it starts at),
 /// and the final position. Between two waypoints the UAV flies straight at
 /// constant speed, so flying the list reproduces the track.
 pub fn waypoints(u: &UavTrack, slot_s: f64) -> Vec<Waypoint> {
-    let rows = flown(u);
+    let rows = u.flown();
     let mut out: Vec<Waypoint> = Vec::new();
     // The motion of the previous slot: `None` = hover, `Some(heading)`.
     let mut prev: Option<Option<f64>> = None;
@@ -247,27 +241,10 @@ pub fn qgc_plans(s: &Schedule, g: &Georef) -> Vec<(usize, String)> {
         .collect()
 }
 
-/// Which UAV collected each device, and at which slot.
-fn collections(s: &Schedule) -> Vec<Option<(usize, usize)>> {
-    let mut out: Vec<Option<(usize, usize)>> = vec![None; s.instance.devices.len()];
-    let th = s.instance.md_sinr_threshold;
-    for u in &s.uavs {
-        for r in &u.slots {
-            if let (Some(d), Some(x)) = (r.device, r.sinr) {
-                let d = d as usize;
-                if x >= th && d < out.len() && out[d].is_none_or(|(_, t)| r.t < t) {
-                    out[d] = Some((u.id, r.t));
-                }
-            }
-        }
-    }
-    out
-}
-
 /// The positions of a track, slot by slot, with their times: the slot
 /// starts up to the arrival, then the final position.
 fn track_points(u: &UavTrack, slot_s: f64) -> Vec<([f64; 3], f64)> {
-    let rows = flown(u);
+    let rows = u.flown();
     let mut pts: Vec<([f64; 3], f64)> = rows.iter().map(|r| (r.position_m, r.t as f64 * slot_s)).collect();
     pts.push((u.final_position_m, rows.len() as f64 * slot_s));
     pts
@@ -306,7 +283,7 @@ pub fn geojson(s: &Schedule, g: &Georef) -> String {
             ]),
         ));
     }
-    for (d, c) in inst.devices.iter().zip(collections(s)) {
+    for (d, c) in inst.devices.iter().zip(s.collections()) {
         features.push(feature(
             geojson::Geometry::new_point(pos(d.position_m)),
             props(vec![
@@ -406,7 +383,7 @@ pub fn kml(s: &Schedule, g: &Georef, start: chrono::DateTime<chrono::Utc>) -> St
         let (lat, lon, _) = g.to_geodetic([x, y, 0.0]);
         Coord { x: lon, y: lat, z: Some(0.0) }
     };
-    for (d, c) in inst.devices.iter().zip(collections(s)) {
+    for (d, c) in inst.devices.iter().zip(s.collections()) {
         let desc = match c {
             Some((u, t)) => format!("collected by UAV {} at {} s", u + 1, t as f64 * s.slot_s),
             None => "not collected".to_string(),

@@ -183,12 +183,6 @@ fn title_of(s: &Schedule) -> String {
     }
 }
 
-/// The flown rows of UAV `m` (up to its arrival).
-fn flown(s: &Schedule, m: usize) -> &[crate::schedule::SlotRow] {
-    let u = &s.uavs[m];
-    &u.slots[..u.arrival_slot.unwrap_or(u.slots.len()).min(u.slots.len())]
-}
-
 /// The state of UAV `m`'s links in slot `t`: 0 fine, 1 tight, 2 infeasible.
 fn link_state(s: &Schedule, m: usize, t: usize) -> u8 {
     let mut worst = 0;
@@ -329,7 +323,8 @@ where
     let th = inst.md_sinr_threshold;
     for u in &s.uavs {
         let c = uav_color(u.id);
-        let rays: Vec<PathElement<(f64, f64)>> = flown(s, u.id)
+        let rays: Vec<PathElement<(f64, f64)>> = s.uavs[u.id]
+            .flown()
             .iter()
             .filter_map(|r| {
                 let d = inst.devices.get(r.device? as usize)?;
@@ -345,12 +340,12 @@ where
     }
     for u in &s.uavs {
         let c = uav_color(u.id);
-        let mut pts: Vec<(f64, f64)> = flown(s, u.id).iter().map(|r| (r.position_m[0], r.position_m[1])).collect();
+        let mut pts: Vec<(f64, f64)> = u.flown().iter().map(|r| (r.position_m[0], r.position_m[1])).collect();
         pts.push((u.final_position_m[0], u.final_position_m[1]));
         draw_line(&mut chart, pts, u.id, c)?;
         // Markers at ten evenly spaced points tell the tracks apart without
         // a colour (and without hiding them).
-        let rows = flown(s, u.id);
+        let rows = u.flown();
         let every = (rows.len() / 10).max(1);
         for r in rows.iter().step_by(every) {
             draw_marker(&mut chart, (r.position_m[0], r.position_m[1]), u.id, c, 5)?;
@@ -358,7 +353,7 @@ where
     }
     // The link state along the tracks.
     for u in &s.uavs {
-        for r in flown(s, u.id) {
+        for r in u.flown() {
             let p = (r.position_m[0], r.position_m[1]);
             match link_state(s, u.id, r.t) {
                 1 => chart.plotting_area().draw(&Circle::new(p, 3, ORANGE.filled()))?,
@@ -399,7 +394,7 @@ where
     root.fill(&WHITE)?;
     let inst = &s.instance;
     let th = inst.md_sinr_threshold;
-    let end_slot = (0..s.uavs.len()).map(|m| flown(s, m).len()).max().unwrap_or(0).max(1);
+    let end_slot = s.uavs.iter().map(|u| u.flown().len()).max().unwrap_or(0).max(1);
     let t_end = end_slot as f64 * s.slot_s;
     let (top, rest) = root.split_vertically(gantt_h);
     let (plot, legend) = top.split_horizontally(1050);
@@ -426,7 +421,7 @@ where
     for u in &s.uavs {
         let c = uav_color(u.id);
         let y = u.id as f64;
-        let rows = flown(s, u.id);
+        let rows = u.flown();
         let bars: Vec<Rectangle<(f64, f64)>> = rows
             .iter()
             .map(|r| {

@@ -41,21 +41,7 @@ pub fn uav_color(m: usize) -> RGBColor {
 
 /// Which UAV collected each device (first successful slot), if any.
 pub fn collectors(s: &Schedule) -> Vec<Option<usize>> {
-    let mut out = vec![None; s.instance.devices.len()];
-    let th = s.instance.md_sinr_threshold;
-    let mut first = vec![usize::MAX; out.len()];
-    for u in &s.uavs {
-        for r in &u.slots {
-            if let (Some(d), Some(x)) = (r.device, r.sinr) {
-                let d = d as usize;
-                if x >= th && d < out.len() && r.t < first[d] {
-                    first[d] = r.t;
-                    out[d] = Some(u.id);
-                }
-            }
-        }
-    }
-    out
+    s.collections().into_iter().map(|c| c.map(|(u, _)| u)).collect()
 }
 
 fn kj(x: f64) -> String {
