@@ -51,7 +51,11 @@ fn masks_follow_the_simulator() {
     env.reset();
     let [nd, nh, ns] = env.heads();
     assert_eq!((nd, ns), (inst.devices.len() + 1, 2));
-    assert_eq!(nh, inst.headings + 2, "compass headings plus towards the device and towards the goal");
+    assert_eq!(
+        nh,
+        inst.headings + 3,
+        "compass headings plus the nearest device of the lane, of any lane, and the goal"
+    );
     let (mut d, mut h, mut s) = (vec![false; nd], vec![false; nh], vec![false; ns]);
     // Observations are O(1) and the sizes add up.
     let mut obs = vec![0.0; env.obs_dim()];
@@ -65,7 +69,8 @@ fn masks_follow_the_simulator() {
         let mut joint = Vec::new();
         for u in 0..env.agents() {
             env.masks(u, &joint, &mut d, &mut h, &mut s);
-            assert!(d[nd - 1] && s[0], "\"none\" and hovering are always allowed");
+            assert!(d.iter().any(|x| *x) && (s[0] || s[1]), "some device choice and some speed are always allowed");
+            assert_eq!(d[nd - 1], !d[..nd - 1].iter().any(|x| *x), "\"none\" only when no device is collectable");
             for (i, allowed) in d.iter().enumerate().take(inst.devices.len()) {
                 if env.sim().collected[i] || joint.iter().any(|a: &AgentAction| a.device as usize == i) {
                     assert!(!allowed, "device {i} is collected or taken but allowed");
@@ -103,4 +108,77 @@ fn mappo_trains_and_its_schedule_verifies_on_any_thread_count() {
     assert!(a.method.history.iter().any(|h| h.name == "episode reward"));
     let b = run(2);
     assert_eq!(a.schedule.to_json(), b.schedule.to_json(), "thread count changed the schedule");
+}
+
+/// The budget mask lands every UAV in time whatever the policy does, and
+/// the link mask keeps every chain link feasible: uniformly random
+/// policies under the masks on the paper's corridor, 2 to 5 UAVs.
+#[test]
+fn a_random_policy_under_the_masks_lands_in_time_and_keeps_the_links() {
+    let loader = DirLoader { root: manifest_dir().to_path_buf() };
+    for (uavs, seed) in [(2, 1u64), (3, 2), (3, 3), (4, 4), (5, 5)] {
+        let sets = [dlrc::Override::parse(&format!("fleet.uavs={uavs}")).unwrap()];
+        let out = dlrc::compile("scenarios/paper/table3.dlr", &loader, &sets);
+        assert!(!out.has_errors(), "{:?}", out.diagnostics);
+        let ir = &out.instances[0];
+        let inst = dlrc::model::Instance::from_ir(ir);
+        let mut env = Env::new(&inst, dlrc::solve::lower_layer(ir), EnvConfig::default());
+        env.reset();
+        let [nd, nh, ns] = env.heads();
+        let (mut d, mut h, mut s) = (vec![false; nd], vec![false; nh], vec![false; ns]);
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        let mut lp = vec![0.0f32; nd.max(nh)];
+        let mut broken = 0;
+        loop {
+            let mut joint = Vec::new();
+            for u in 0..env.agents() {
+                env.masks(u, &joint, &mut d, &mut h, &mut s);
+                let (dev, _) = sample_head(&vec![0.0; nd], &d, Some(&mut rng), &mut lp[..nd]);
+                let (hd, _) = sample_head(&vec![0.0; nh], &h, Some(&mut rng), &mut lp[..nh]);
+                let (sp, _) = sample_head(&vec![0.0; ns], &s, Some(&mut rng), &mut lp[..ns]);
+                joint.push(AgentAction { device: dev, heading: hd, speed: sp });
+            }
+            let out = env.step(&joint);
+            broken += env.sim().links.iter().flatten().filter(|l| !l.outcome.feasible).count();
+            if out.done || out.truncated {
+                let sim = env.sim();
+                let p: Vec<_> = sim.pos.iter().map(|p| (p[0].round(), p[1].round())).collect();
+                assert!(out.done, "{uavs} UAVs: not every UAV landed by slot {} (positions {p:?})", sim.t);
+                break;
+            }
+        }
+        assert_eq!(broken, 0, "{uavs} UAVs: the link mask let {broken} link-slots break");
+    }
+}
+
+/// A small learning test: one UAV and three devices. From a fixed seed,
+/// PPO learns within 240 episodes a greedy policy that collects all three
+/// and lands, with a higher return and far less energy than the
+/// (near-uniform) initial policy's mean over 8 episodes.
+#[test]
+fn one_uav_learns_to_collect_three_devices_and_land() {
+    use dlrc::learn::train::{TrainConfig, Trainer, greedy_actions};
+    let ir = quickstart(&["fleet.uavs=1", "devices.count=3"]);
+    let inst = dlrc::model::Instance::from_ir(&ir);
+    assert_eq!(inst.devices.len(), 3);
+    let cfg = TrainConfig { hidden: 64, envs: 8, minibatch: 64, seed: 7, ..TrainConfig::default() };
+    let mut envs: Vec<Env> = (0..cfg.envs).map(|_| Env::new(&inst, dlrc::solve::lower_layer(&ir), cfg.env)).collect();
+    let mut t = Trainer::new(&envs[0], cfg);
+    let first = t.iterate(&mut envs);
+    let n = first.episodes.len() as f64;
+    let random: f64 = first.episodes.iter().map(|e| e.reward.total()).sum::<f64>() / n;
+    let random_j: f64 = first.episodes.iter().map(|e| e.energy_j).sum::<f64>() / n;
+    while t.episodes < 240 {
+        t.iterate(&mut envs);
+    }
+    let mut eval = Env::new(&inst, dlrc::solve::lower_layer(&ir), cfg.env);
+    let (_, s) = greedy_actions(&mut eval, &t.policy);
+    let learned = s.reward.total();
+    assert_eq!((s.devices, s.landed), (3, 1), "the learned policy collects every device and lands");
+    // Under the masks even the initial policy collects most devices and
+    // lands (2.75 of 3 on average, 24.4 kJ), so the margin is in the
+    // energy: the learned run takes at most 60 % of the initial policy's
+    // mean energy (12.8 kJ here) and its return is at least 4 higher.
+    assert!(learned > random + 4.0, "learned return {learned:.1} does not beat the initial policy's {random:.1} by 4");
+    assert!(s.energy_j < 0.6 * random_j, "learned {:.0} J against the initial policy's {random_j:.0} J", s.energy_j);
 }

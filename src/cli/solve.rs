@@ -336,7 +336,8 @@ fn merge(jobs: &[Job], out: &Path) -> i32 {
                 return EXIT_CANNOT_RUN;
             }
         };
-        let expected = InstanceData::from_instance(&dlrc::model::Instance::from_ir(&j.ir));
+        let expected =
+            InstanceData::from_instance(&dlrc::model::Instance::from_ir(&solve::method_ir(&j.ir, &j.method)));
         let r = dlrc::verify::verify(&sched, Some(&expected));
         if !r.ok() {
             code = EXIT_VIOLATIONS;
@@ -571,7 +572,7 @@ pub fn verify(path: &Path, scenario: Option<&Path>, set: &[String]) -> i32 {
                 );
                 return EXIT_INVALID;
             };
-            Some(InstanceData::from_instance(&dlrc::model::Instance::from_ir(ir)))
+            Some(InstanceData::from_instance(&dlrc::model::Instance::from_ir(&solve::method_ir(ir, &sched.method))))
         }
     };
     let r = dlrc::verify::verify(&sched, expected.as_ref());

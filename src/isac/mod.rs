@@ -252,7 +252,9 @@ pub fn min_eigenvalue_bound(p: &LinkProblem, rs: &[C]) -> Option<f64> {
         let scale: f64 = rs.iter().map(|x| x.norm_sqr()).sum::<f64>().sqrt();
         let e = e2.sqrt();
         if e <= 1e-9 * scale.max(f64::MIN_POSITIVE) {
-            let lo = hermitian_eigenvalues(&sm, r).first().copied().unwrap_or(0.0).min(0.0);
+            // An empty span (no sensing directions, no channel) leaves
+            // nothing to decompose: Rs is zero to within e.
+            let lo = if r == 0 { 0.0 } else { hermitian_eigenvalues(&sm, r).first().copied().unwrap_or(0.0).min(0.0) };
             return Some(lo - e);
         }
     }

@@ -7,13 +7,41 @@
 use crate::isac::LowerLayer;
 use crate::model::Instance;
 use crate::sim::{Action, Sim};
+use crate::solve::{AIM, collection_radius, links::los_reach};
 
 /// The environment's options (`solver mappo { ... }`; docs/methods.md).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct EnvConfig {
-    /// Beyond the paper: two more heading choices, towards the chosen
-    /// device and towards the goal (a compass alone costs path length).
+    /// Beyond the paper: three more heading choices (a compass alone costs
+    /// path length, and the nearest device is what most moves want):
+    /// towards the nearest uncollected device of the UAV's own lane that no
+    /// other UAV is heading for, towards the nearest such device of any
+    /// lane (each the nearest point of the device's collection disk), and
+    /// towards the goal. The lanes split the devices by their side of the
+    /// start-goal axis into equal contiguous groups, in chain order (the
+    /// split of Greedy-offline), so that neighbours in the chain work
+    /// neighbouring lanes.
     pub target_relative: bool,
+    /// Beyond the paper: mask the moves after which a chain link would be
+    /// longer than its line-of-sight reach shrunk by this share (0.1: kept
+    /// within 90 % of the reach, a reserve for the Rician draw); negative
+    /// turns the mask off and leaves the links to the `Rq` penalty. The
+    /// paper's constraint (links feasible every slot) is a constraint of
+    /// P1, and masking what breaks it is what the safe-distance mask does
+    /// for (g).
+    pub link_reserve: f64,
+    /// Mask the moves after which the goal can no longer be reached within
+    /// the mission budget (a constraint of P1); a UAV with no slack left
+    /// may only head for the goal.
+    pub keep_budget: bool,
+    /// Slots of the budget kept back until a UAV heads home, for the
+    /// turns and waits of UAVs converging on the goal.
+    pub budget_reserve_slots: usize,
+    /// Beyond the paper: "none" is masked while a device is collectable
+    /// (collecting costs no energy, and a schedule whose uplinks interfere
+    /// is thinned by the simulator), so that the greedy policy never
+    /// passes a device it could take.
+    pub always_collect: bool,
     /// `Rc`: reward per device collected.
     pub collect_reward: f64,
     /// `Rq`: penalty per inter-UAV link the lower layer finds infeasible.
@@ -35,6 +63,10 @@ impl Default for EnvConfig {
     fn default() -> Self {
         EnvConfig {
             target_relative: true,
+            link_reserve: 0.1,
+            keep_budget: true,
+            budget_reserve_slots: 10,
+            always_collect: true,
             collect_reward: 10.0,
             qos_penalty: 1.0,
             energy_penalty_per_kj: 0.1,
@@ -91,6 +123,15 @@ pub struct Env<'a> {
     budget_slots: usize,
     actions: Vec<Action>,
     sched: Vec<Option<u32>>,
+    /// Per device, the radius its uplink SINR meets the threshold within.
+    radius: Vec<f64>,
+    /// The chain links' line-of-sight reach shrunk by `link_reserve`
+    /// (infinite with the mask off).
+    keep_m: f64,
+    /// The device each UAV last headed for with "nearest device".
+    targets: Vec<Option<u32>>,
+    /// Per device, the lane (the UAV) it belongs to.
+    lane: Vec<usize>,
 }
 
 impl<'a> Env<'a> {
@@ -98,6 +139,12 @@ impl<'a> Env<'a> {
         let mut sim = Sim::new(inst);
         sim.record = false;
         let budget_slots = ((inst.mission_budget_s / inst.slot_s).floor() as usize).min(inst.slots);
+        let mut lower = lower;
+        let keep_m = if cfg.link_reserve >= 0.0 && !inst.edges.is_empty() {
+            los_reach(&sim, lower.as_mut()).map_or(0.0, |r| r / (1.0 + cfg.link_reserve))
+        } else {
+            f64::INFINITY
+        };
         Env {
             inst,
             sim,
@@ -106,6 +153,10 @@ impl<'a> Env<'a> {
             budget_slots,
             actions: vec![Action::HOVER; inst.uavs],
             sched: vec![None; inst.uavs],
+            radius: (0..inst.devices.len()).map(|i| collection_radius(inst, i, 1.0)).collect(),
+            keep_m,
+            targets: vec![None; inst.uavs],
+            lane: lanes(inst),
         }
     }
 
@@ -128,6 +179,50 @@ impl<'a> Env<'a> {
         self.sim = Sim::new(self.inst);
         self.sim.record = record;
         self.sim.evaluate_links = links;
+        self.targets.fill(None);
+    }
+
+    /// The slots UAV `u` needs to reach the goal from `p`.
+    fn slots_to_goal(&self, p: [f64; 3]) -> usize {
+        let g = self.inst.goal_m;
+        (libm::hypot(g[0] - p[0], g[1] - p[1]) / self.inst.step_m()).ceil() as usize
+    }
+
+    /// Slots to spare after heading straight for the goal from here (can be
+    /// negative: late).
+    fn slack(&self, u: usize) -> f64 {
+        self.budget_slots as f64 - self.sim.t as f64 - self.slots_to_goal(self.sim.pos[u]) as f64
+    }
+
+    /// The uncollected device nearest to UAV `u` (by the distance to its
+    /// collection disk) that no other UAV heads for, of its own lane first
+    /// when `own_lane`, and the point of the disk to aim at.
+    pub fn nearest_device(&self, u: usize, own_lane: bool) -> Option<(u32, [f64; 2])> {
+        if own_lane && let Some(x) = self.nearest_in(u, Some(u)) {
+            return Some(x);
+        }
+        self.nearest_in(u, None)
+    }
+
+    fn nearest_in(&self, u: usize, lane: Option<usize>) -> Option<(u32, [f64; 2])> {
+        let p = self.sim.pos[u];
+        let mut best: Option<(f64, usize)> = None;
+        for (i, d) in self.inst.devices.iter().enumerate() {
+            let taken = self.targets.iter().enumerate().any(|(v, t)| v != u && *t == Some(i as u32));
+            if self.sim.collected[i] || taken || lane.is_some_and(|l| self.lane[i] != l) {
+                continue;
+            }
+            let gap = libm::hypot(d.position_m[0] - p[0], d.position_m[1] - p[1]) - AIM * self.radius[i];
+            if best.is_none_or(|(b, _)| gap < b) {
+                best = Some((gap, i));
+            }
+        }
+        let (gap, i) = best?;
+        let d = self.inst.devices[i].position_m;
+        let (dx, dy) = (d[0] - p[0], d[1] - p[1]);
+        let r = libm::hypot(dx, dy);
+        let aim = if gap <= 0.0 || r <= 1e-9 { [d[0], d[1]] } else { [p[0] + dx * gap / r, p[1] + dy * gap / r] };
+        Some((i as u32, aim))
     }
 
     /// The simulator actions the last step applied (after the schedule was
@@ -149,11 +244,11 @@ impl<'a> Env<'a> {
     }
     /// Sizes of the three action heads.
     pub fn heads(&self) -> [usize; 3] {
-        [self.devices() + 1, self.inst.headings + if self.cfg.target_relative { 2 } else { 0 }, 2]
+        [self.devices() + 1, self.inst.headings + if self.cfg.target_relative { 3 } else { 0 }, 2]
     }
     pub fn obs_dim(&self) -> usize {
         let (m, n) = (self.agents(), self.devices());
-        2 + 2 + 1 + 3 * n + 2 + 2 * m.saturating_sub(1) + 1 + m
+        2 + 2 + 1 + 3 * n + 2 + 2 * m.saturating_sub(1) + 2 + m
     }
     pub fn state_dim(&self) -> usize {
         self.agents() * self.obs_dim() + 3 * self.devices()
@@ -161,7 +256,8 @@ impl<'a> Env<'a> {
 
     /// UAV `u`'s observation, normalised to O(1): heading (cos, sin),
     /// position, residual energy, every device's relative position and
-    /// collected flag, the landing point, the other UAVs, time, agent id.
+    /// collected flag, the landing point, the other UAVs, time, the slack
+    /// to the budget, agent id.
     pub fn observe(&self, u: usize, out: &mut [f64]) {
         let inst = self.inst;
         let [w, h] = inst.area_m;
@@ -196,6 +292,7 @@ impl<'a> Env<'a> {
             }
         }
         put(self.sim.t as f64 / self.budget_slots.max(1) as f64);
+        put(self.slack(u) / self.budget_slots.max(1) as f64);
         for v in 0..inst.uavs {
             put(if v == u { 1.0 } else { 0.0 });
         }
@@ -221,9 +318,14 @@ impl<'a> Env<'a> {
     /// The masks of UAV `u`, given the actions of the UAVs before it this
     /// slot (`before[v]` for `v < u`): devices collected, taken by an
     /// earlier UAV, or below the SINR threshold now are excluded ("none"
-    /// stays); headings whose move leaves the area or breaks the safe
-    /// distance are excluded, and flying when no heading is safe. A UAV
-    /// that has landed may only hover.
+    /// stays, unless `always_collect` and a device is left). Moves are excluded when they leave the area or break the
+    /// safe distance; when a chain link would end longer than its kept
+    /// reach (`link_reserve`; against the moves already fixed this slot and
+    /// the others where they are); and when the goal could no longer be
+    /// reached in the budget (`keep_budget`). Hovering is allowed unless it
+    /// would make the UAV late and a move is left; a UAV without slack may
+    /// only head for the goal (landing in time comes
+    /// before the link mask), and a UAV that has landed may only hover.
     pub fn masks(
         &self,
         u: usize,
@@ -249,6 +351,9 @@ impl<'a> Env<'a> {
                 device[i] = true;
             }
         }
+        if self.cfg.always_collect && device[..n].iter().any(|x| *x) {
+            device[n] = false;
+        }
         // The moves already fixed this slot, the others where they are.
         let mut ends = [None; crate::limits::MAX_UAVS];
         for v in 0..inst.uavs.min(ends.len()) {
@@ -260,14 +365,82 @@ impl<'a> Env<'a> {
             }
         }
         let m = inst.uavs.min(ends.len());
-        for (k, ok) in heading.iter_mut().enumerate() {
+        let goal = inst.goal3();
+        let remaining = self.budget_slots.saturating_sub(self.sim.t + 1);
+        let slack = self.slack(u);
+        let reserve = self.cfg.budget_reserve_slots as f64;
+        let late = self.cfg.keep_budget && slack <= reserve + 1.0;
+        // Out of the late phase the reserve is kept back; in it the whole
+        // budget counts.
+        let keep = if late { remaining } else { remaining.saturating_sub(self.cfg.budget_reserve_slots) };
+        let allow = |k: usize, links: bool| -> bool {
             let a = self.to_action(u, &AgentAction { device: n as u32, heading: k as u32, speed: 1 });
-            *ok = self.sim.safe_move(u, self.sim.next_position(u, &a), &ends[..m]);
+            let end = self.sim.next_position(u, &a);
+            let lands = crate::model::dist2(end, goal) <= 1e-12;
+            self.sim.safe_move(u, end, &ends[..m])
+                && (lands || !self.cfg.keep_budget || self.slots_to_goal(end) <= keep)
+                && (lands || !links || self.keeps_links(u, end, &ends[..m]))
+        };
+        if late {
+            // Home: straight for the goal; a turn (or hovering, while
+            // there is slack) only when that move is unsafe. Landing in
+            // time comes before the link mask.
+            let to_goal = self.goal_heading(u);
+            heading[to_goal] = allow(to_goal, false);
+            if !heading[to_goal] {
+                for k in 0..heading.len() {
+                    heading[k] = allow(k, false);
+                }
+            }
+        } else {
+            for k in 0..heading.len() {
+                heading[k] = allow(k, true);
+            }
         }
         speed[1] = heading.iter().any(|x| *x);
         if !speed[1] {
             heading[0] = true;
+        } else if self.cfg.keep_budget && (slack < 1.0 || late && heading.iter().filter(|x| **x).count() == 1) {
+            // Home without a detour: hovering would eat slack that a
+            // conflict later may need (or leave too few slots).
+            speed[0] = slack >= 1.0 && !heading[self.goal_heading(u)];
         }
+    }
+
+    /// The heading index that flies at the goal: the target-relative one,
+    /// or the compass heading nearest the goal's bearing.
+    fn goal_heading(&self, u: usize) -> usize {
+        let inst = self.inst;
+        let h = inst.headings.max(1);
+        if self.cfg.target_relative {
+            return h + 2;
+        }
+        let p = self.sim.pos[u];
+        let b = libm::atan2(inst.goal_m[1] - p[1], inst.goal_m[0] - p[0]).rem_euclid(std::f64::consts::TAU);
+        ((b / std::f64::consts::TAU * h as f64).round() as usize) % h
+    }
+
+    /// Whether every chain link of UAV `u` stays within the kept reach when
+    /// it ends at `end` and the others at `ends` (a link whose other end
+    /// is not flying is not needed).
+    fn keeps_links(&self, u: usize, end: [f64; 3], ends: &[Option<[f64; 3]>]) -> bool {
+        if !self.keep_m.is_finite() {
+            return true;
+        }
+        let keep2 = self.keep_m * self.keep_m;
+        self.inst.edges.iter().all(|&[a, b]| {
+            let other = if a == u {
+                b
+            } else if b == u {
+                a
+            } else {
+                return true;
+            };
+            match ends.get(other).copied().flatten() {
+                Some(q) if crate::model::dist2(q, self.inst.goal3()) > 1e-12 => crate::model::dist2(end, q) <= keep2,
+                _ => true,
+            }
+        })
     }
 
     /// The simulator action of an agent action.
@@ -284,9 +457,11 @@ impl<'a> Env<'a> {
         let near_goal = libm::hypot(inst.goal_m[0] - p[0], inst.goal_m[1] - p[1]) <= inst.step_m();
         let mv = if k < h && !near_goal {
             Action { device: None, heading_rad: std::f64::consts::TAU * k as f64 / h as f64, speed_m_s: inst.speed_m_s }
-        } else if k == h && (a.device as usize) < n && !near_goal {
-            let d = inst.devices[a.device as usize].position_m;
-            self.sim.towards(u, [d[0], d[1]])
+        } else if (k == h || k == h + 1) && !near_goal {
+            match self.nearest_device(u, k == h) {
+                Some((_, aim)) => self.sim.towards(u, aim),
+                None => self.sim.towards(u, inst.goal_m),
+            }
         } else {
             // Towards the goal, and onto it within one step (a compass move
             // within one step of the goal lands too).
@@ -299,8 +474,18 @@ impl<'a> Env<'a> {
     pub fn step(&mut self, joint: &[AgentAction]) -> StepOutcome {
         let inst = self.inst;
         let m = inst.uavs;
-        for (u, a) in joint.iter().enumerate().take(m) {
+        // Every move from the targets of the last slot (those the masks
+        // saw), then the new targets.
+        let h = inst.headings.max(1);
+        let mut targets = [None; crate::limits::MAX_UAVS];
+        for (u, a) in joint.iter().enumerate().take(m.min(targets.len())) {
             self.actions[u] = self.to_action(u, a);
+            let nearest =
+                self.cfg.target_relative && a.speed == 1 && (a.heading as usize == h || a.heading as usize == h + 1);
+            targets[u] = if nearest { self.nearest_device(u, a.heading as usize == h).map(|(i, _)| i) } else { None };
+        }
+        for (t, n) in self.targets.iter_mut().zip(targets) {
+            *t = n;
         }
         for (s, a) in self.sched.iter_mut().zip(&self.actions) {
             *s = a.device;
@@ -339,4 +524,25 @@ impl<'a> Env<'a> {
         }
         StepOutcome { reward: r, done, truncated }
     }
+}
+
+/// The lane of every device: the devices sorted by their signed offset
+/// from the start-goal axis and cut into one equal contiguous group per
+/// UAV (ties by index), lane 0 on the left of the axis.
+pub fn lanes(inst: &Instance) -> Vec<usize> {
+    let (s, g) = (inst.start_m, inst.goal_m);
+    let (ax, ay) = (g[0] - s[0], g[1] - s[1]);
+    let side = |i: usize| {
+        let p = inst.devices[i].position_m;
+        ax * (p[1] - s[1]) - ay * (p[0] - s[0])
+    };
+    let n = inst.devices.len();
+    let mut order: Vec<usize> = (0..n).collect();
+    order.sort_by(|&a, &b| side(b).total_cmp(&side(a)).then(a.cmp(&b)));
+    let m = inst.uavs.max(1);
+    let mut lane = vec![0; n];
+    for (k, &i) in order.iter().enumerate() {
+        lane[i] = k * m / n.max(1);
+    }
+    lane
 }

@@ -218,8 +218,8 @@ impl<T: Real> Grads<T> {
         let mut s = 0.0;
         for w in &self.w {
             for j in 0..w.ncols() {
-                for i in 0..w.nrows() {
-                    s += w[(i, j)].as_f64().powi(2);
+                for x in w.col_as_slice(j) {
+                    s += x.as_f64().powi(2);
                 }
             }
         }
@@ -232,8 +232,8 @@ impl<T: Real> Grads<T> {
     pub fn scale(&mut self, k: T) {
         for w in &mut self.w {
             for j in 0..w.ncols() {
-                for i in 0..w.nrows() {
-                    w[(i, j)] = w[(i, j)] * k;
+                for x in w.col_as_slice_mut(j) {
+                    *x = *x * k;
                 }
             }
         }
@@ -280,13 +280,12 @@ impl<T: Real> Adam<T> {
         };
         for (l, layer) in net.layers.iter_mut().enumerate() {
             let (gw, mw, vw) = (&g.w[l], &mut self.m.w[l], &mut self.v.w[l]);
+            // Column slices: contiguous, so the loop vectorises.
             for j in 0..layer.w.ncols() {
-                for i in 0..layer.w.nrows() {
-                    let (mut m, mut v, mut p) = (mw[(i, j)], vw[(i, j)], layer.w[(i, j)]);
-                    upd(&mut p, &mut m, &mut v, gw[(i, j)]);
-                    mw[(i, j)] = m;
-                    vw[(i, j)] = v;
-                    layer.w[(i, j)] = p;
+                let (p, m, v, g) =
+                    (layer.w.col_as_slice_mut(j), mw.col_as_slice_mut(j), vw.col_as_slice_mut(j), gw.col_as_slice(j));
+                for (((p, m), v), g) in p.iter_mut().zip(m.iter_mut()).zip(v.iter_mut()).zip(g) {
+                    upd(p, m, v, *g);
                 }
             }
             for i in 0..layer.b.len() {

@@ -549,7 +549,8 @@ where
 }
 
 /// The method's recorded curves (e.g. PSO's and GA's best fitness per
-/// iteration); `None` when it recorded none.
+/// iteration), one panel per quantity (y label), stacked; `None` when it
+/// recorded none.
 pub fn convergence(title: &str, m: &MethodReport) -> Option<Figure> {
     let series: Vec<&Series> = m.history.iter().filter(|h| h.points.len() > 1).collect();
     if series.is_empty() {
@@ -557,14 +558,34 @@ pub fn convergence(title: &str, m: &MethodReport) -> Option<Figure> {
     }
     let ys = || series.iter().flat_map(|h| h.points.iter().map(|p| p[1])).filter(|y| y.is_finite());
     ys().next()?;
-    Some(render!((1150, 520), draw_convergence(title, &series)))
+    let mut panels: Vec<Vec<&Series>> = Vec::new();
+    for h in series {
+        match panels.iter_mut().find(|p| p[0].y_label == h.y_label) {
+            Some(p) => p.push(h),
+            None => panels.push(vec![h]),
+        }
+    }
+    panels.retain(|p| p.iter().any(|h| h.points.iter().any(|q| q[1].is_finite())));
+    let n = panels.len() as u32;
+    Some(render!((1150, 520 * n), draw_panels(title, &panels)))
+}
+
+fn draw_panels<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, title: &str, panels: &[Vec<&Series>]) -> Res
+where
+    DB::ErrorType: 'static,
+{
+    root.fill(&WHITE)?;
+    let areas = root.split_evenly((panels.len().max(1), 1));
+    for (k, (area, series)) in areas.iter().zip(panels).enumerate() {
+        draw_convergence(area, if k == 0 { title } else { "" }, series)?;
+    }
+    Ok(())
 }
 
 fn draw_convergence<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, title: &str, series: &[&Series]) -> Res
 where
     DB::ErrorType: 'static,
 {
-    root.fill(&WHITE)?;
     let xmax = series.iter().flat_map(|h| h.points.iter().map(|p| p[0])).fold(1.0, f64::max);
     let ys = || series.iter().flat_map(|h| h.points.iter().map(|p| p[1])).filter(|y| y.is_finite());
     let (ymin, ymax) = (ys().fold(f64::INFINITY, f64::min), ys().fold(f64::NEG_INFINITY, f64::max));

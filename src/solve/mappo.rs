@@ -8,10 +8,24 @@ use super::{Method, MethodReport, Progress, RunStatus, Series};
 use crate::isac::LowerLayer;
 use crate::isac::reduced::{DEFAULT_MAX_ITERATIONS, DEFAULT_TOLERANCE, Reduced};
 use crate::learn::env::Env;
-use crate::learn::train::{TrainConfig, Trainer, greedy_actions};
+use crate::learn::train::{EpisodeStats, TrainConfig, Trainer, greedy_actions};
 use crate::sim::{Action, Sim};
 
+/// Iterations between evaluations of the greedy policy.
+pub const EVAL_EVERY_ITERATIONS: usize = 10;
+
+/// Whether greedy run `a` beats `b`: every UAV landed, then more devices,
+/// then fewer infeasible link-slots, then less energy.
+fn better(a: &EpisodeStats, b: &EpisodeStats, uavs: usize) -> bool {
+    let key = |s: &EpisodeStats| (s.landed == uavs, s.devices, std::cmp::Reverse(s.infeasible_link_slots));
+    match key(a).cmp(&key(b)) {
+        std::cmp::Ordering::Equal => a.energy_j < b.energy_j,
+        o => o == std::cmp::Ordering::Greater,
+    }
+}
+
 pub struct Mappo {
+    name: &'static str,
     cfg: TrainConfig,
     episodes: usize,
     progress: Option<Progress>,
@@ -19,12 +33,22 @@ pub struct Mappo {
 
 /// Builds `mappo` from the scenario's `solver mappo { ... }`.
 pub fn build(o: &Options) -> Box<dyn Method> {
-    Box::new(Mappo { cfg: TrainConfig::from_options(o, 0), episodes: o.int("episodes").max(1), progress: None })
+    build_named("mappo", o)
+}
+
+/// Builds `drl-sc` from `solver drl-sc { ... }`: the same learner, run on
+/// the instance of the separate-radar hardware ([`super::method_ir`]).
+pub fn build_drl_sc(o: &Options) -> Box<dyn Method> {
+    build_named("drl-sc", o)
+}
+
+fn build_named(name: &'static str, o: &Options) -> Box<dyn Method> {
+    Box::new(Mappo { name, cfg: TrainConfig::from_options(o, 0), episodes: o.int("episodes").max(1), progress: None })
 }
 
 impl Method for Mappo {
     fn name(&self) -> &'static str {
-        "mappo"
+        self.name
     }
     fn connected(&self) -> bool {
         true
@@ -44,18 +68,37 @@ impl Method for Mappo {
         let iterations = self.episodes.div_ceil(cfg.envs);
         let mut reward = Vec::with_capacity(iterations);
         let mut value_loss = Vec::with_capacity(iterations);
+        let mut greedy = Vec::new();
+        let mut eval = Env::new(inst, mk(), cfg.env);
+        // The greedy policy is evaluated every few iterations and at the
+        // end, and the best greedy run is the one flown (PPO's last policy
+        // is not always its best; the simulator is deterministic, so the
+        // run evaluated is the run flown).
+        let mut best: Option<(Vec<Vec<Action>>, EpisodeStats, u64)> = None;
         for it in 0..iterations {
             let r = trainer.iterate(&mut envs);
             let n = r.episodes.len().max(1) as f64;
             let x = trainer.episodes as f64;
             reward.push([x, r.episodes.iter().map(|e| e.reward.total()).sum::<f64>() / n]);
             value_loss.push([x, r.update.value_loss]);
+            if (it + 1) % EVAL_EVERY_ITERATIONS == 0 || it + 1 == iterations {
+                let (plan, stats) = greedy_actions(&mut eval, &trainer.policy);
+                greedy.push([x, stats.energy_j]);
+                if best.as_ref().is_none_or(|(_, b, _)| better(&stats, b, inst.uavs)) {
+                    best = Some((plan, stats, trainer.episodes));
+                }
+            }
             if let Some(p) = &self.progress {
                 p((it + 1) as f64 / iterations as f64 * 0.99);
             }
         }
-        let mut eval = Env::new(inst, mk(), cfg.env);
-        let (plan, stats) = greedy_actions(&mut eval, &trainer.policy);
+        let (plan, stats, at) = match best {
+            Some(b) => b,
+            None => {
+                let (p, s) = greedy_actions(&mut eval, &trainer.policy);
+                (p, s, trainer.episodes)
+            }
+        };
         for acts in &plan {
             if sim.done() {
                 break;
@@ -74,19 +117,26 @@ impl Method for Mappo {
             points: reward,
         });
         report.history.push(Series {
+            name: "greedy run energy".into(),
+            x_label: "episode".into(),
+            y_label: "energy (J)".into(),
+            points: greedy,
+        });
+        report.history.push(Series {
             name: "value loss".into(),
             x_label: "episode".into(),
             y_label: "value loss".into(),
             points: value_loss,
         });
         report.notes.push(format!(
-            "trained {} episodes in {} environments ({} iterations, hidden {}, {} actor and {} critic parameters); greedy run: {} of {} devices, {} of {} UAVs landed",
+            "trained {} episodes in {} environments ({} iterations, hidden {}, {} actor and {} critic parameters); the greedy run flown is the best of those evaluated every {} iterations (after episode {at}): {} of {} devices, {} of {} UAVs landed",
             trainer.episodes,
             cfg.envs,
             iterations,
             cfg.hidden,
             trainer.policy.ppo.actor.parameters(),
             trainer.policy.ppo.critic.parameters(),
+            EVAL_EVERY_ITERATIONS,
             stats.devices,
             inst.devices.len(),
             stats.landed,

@@ -175,6 +175,7 @@ pub fn solve_with_progress(
     method_name: &str,
     progress: Option<Progress>,
 ) -> Result<Outcome, SolveError> {
+    let ir = &method_ir(ir, method_name);
     let inst = Instance::from_ir(ir);
     let mut m = method(ir, method_name)?;
     if let Some(p) = progress {
@@ -188,6 +189,26 @@ pub fn solve_with_progress(
     let mut sim = Sim::new(&inst);
     let method = m.run(&mut sim, lower.as_mut());
     Ok(finish(&sim, m.name(), m.connected(), sensing, method))
+}
+
+/// The scenario as the method flies it: the scenario itself, except for
+/// `drl-sc` (DRL-S&C), whose separate radar changes the hardware. Its
+/// array only communicates (no beampattern rows: the sensing angles go),
+/// the radar's mass joins the payload and its power the circuit power
+/// (`solver drl-sc { radar_mass, radar_power }`). The schedule carries
+/// this instance, and is verified against it.
+pub fn method_ir<'a>(ir: &'a ScenarioIr, method_name: &str) -> std::borrow::Cow<'a, ScenarioIr> {
+    match registry::method(method_name) {
+        Some(spec) if spec.name == "drl-sc" => {
+            let o = registry::Options { spec, values: ir.solver.options.get(spec.name) };
+            let mut x = ir.clone();
+            x.fleet.payload_kg += o.num("radar_mass");
+            x.fleet.circuit_power_w += o.num("radar_power");
+            x.isac.sense_angles_rad.clear();
+            std::borrow::Cow::Owned(x)
+        }
+        _ => std::borrow::Cow::Borrowed(ir),
+    }
 }
 
 /// Turns a finished simulation into a verified schedule.

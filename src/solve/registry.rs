@@ -193,6 +193,10 @@ const MILP_CONNECTED_OPTIONS: &[OptSpec] =
 const MAPPO_BUILD: Build = Build::Ready(super::mappo::build);
 #[cfg(not(feature = "mappo"))]
 const MAPPO_BUILD: Build = Build::Feature("mappo");
+#[cfg(feature = "mappo")]
+const DRL_SC_BUILD: Build = Build::Ready(super::mappo::build_drl_sc);
+#[cfg(not(feature = "mappo"))]
+const DRL_SC_BUILD: Build = Build::Feature("mappo");
 
 #[cfg(feature = "milp")]
 const MILP_BUILD: Build = Build::Ready(super::milp::build);
@@ -297,9 +301,9 @@ pub const METHODS: &[MethodSpec] = &[
         name: "drl-sc",
         aliases: &[],
         connected: true,
-        doc: "MAPPO with a separate radar: extra payload and circuit power (paper baseline)",
+        doc: "MAPPO with a separate radar (the paper's DRL-S&C): the array only communicates, the radar adds payload and circuit power",
         options: DRL_SC_OPTIONS,
-        build: Build::Reserved,
+        build: DRL_SC_BUILD,
     },
     MethodSpec {
         name: "milp",
