@@ -40,13 +40,20 @@ impl ScenarioIr {
     /// hash): results keyed by it are never taken for another scenario,
     /// option or release.
     pub fn fingerprint(&self) -> u64 {
-        let text = format!("{}{}", env!("CARGO_PKG_VERSION"), serde_json::to_string(self).unwrap_or_default());
-        let mut h: u64 = 0xcbf2_9ce4_8422_2325;
-        for b in text.bytes() {
-            h ^= u64::from(b);
-            h = h.wrapping_mul(0x0100_0000_01b3);
-        }
-        h
+        fnv1a(&format!("{}{}", env!("CARGO_PKG_VERSION"), serde_json::to_string(self).unwrap_or_default()))
+    }
+
+    /// The fingerprint of one method's run: [`ScenarioIr::fingerprint`] of
+    /// the IR with only that method's options (and no default method or
+    /// comparison list), so that a new or changed option of one method
+    /// never invalidates the finished runs of another. `method` is the
+    /// registry name (aliases resolved by the caller).
+    pub fn run_fingerprint(&self, method: &str) -> u64 {
+        let mut ir = self.clone();
+        ir.solver.options.retain(|k, _| k == method);
+        ir.solver.method.clear();
+        ir.solver.compare.clear();
+        ir.fingerprint()
     }
 
     /// A file-system friendly name of the instance (`uavs-3`), or `""`.
@@ -314,4 +321,14 @@ pub struct Solver {
     /// Options of every method, defaults filled in.
     pub options: BTreeMap<String, BTreeMap<String, OptionValue>>,
     pub lower: LowerLayer,
+}
+
+/// FNV-1a, 64 bit.
+fn fnv1a(text: &str) -> u64 {
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    for b in text.bytes() {
+        h ^= u64::from(b);
+        h = h.wrapping_mul(0x0100_0000_01b3);
+    }
+    h
 }

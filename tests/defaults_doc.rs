@@ -39,6 +39,7 @@ fn every_method_option_default_is_documented() {
             let shown = match o.default {
                 OptDefault::Int(i) => i.to_string(),
                 OptDefault::Float(x) => format!("{x}"),
+                OptDefault::Symbol("") => "empty".to_string(),
                 OptDefault::Symbol(s) => format!("`{s}`"),
             };
             let alt = match o.default {

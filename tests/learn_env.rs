@@ -182,3 +182,52 @@ fn one_uav_learns_to_collect_three_devices_and_land() {
     assert!(learned > random + 4.0, "learned return {learned:.1} does not beat the initial policy's {random:.1} by 4");
     assert!(s.energy_j < 0.6 * random_j, "learned {:.0} J against the initial policy's {random_j:.0} J", s.energy_j);
 }
+
+/// The MDP's weights and switches are options of `solver mappo { ... }`
+/// whose registry defaults are the environment's defaults, and a scenario
+/// changes them.
+#[test]
+fn the_mdp_options_come_from_the_scenario() {
+    use dlrc::learn::train::TrainConfig;
+    use dlrc::solve::registry::{Options, method};
+    for name in ["mappo", "drl-sc"] {
+        let spec = method(name).unwrap();
+        let c = TrainConfig::from_options(&Options { spec, values: None }, 0);
+        assert_eq!(c.env, EnvConfig::default(), "{name}");
+    }
+    let ir = quickstart(&[
+        "solver.mappo.headings=compass",
+        "solver.mappo.energy_penalty=0.5",
+        "solver.mappo.link_reserve=-1",
+    ]);
+    let spec = method("mappo").unwrap();
+    let c = TrainConfig::from_options(&Options { spec, values: ir.solver.options.get("mappo") }, 0);
+    assert!(!c.env.target_relative);
+    assert_eq!(c.env.energy_penalty_per_kj, 0.5);
+    let inst = dlrc::model::Instance::from_ir(&ir);
+    let env = Env::new(&inst, dlrc::solve::lower_layer(&ir), c.env);
+    assert_eq!(env.heads()[1], inst.headings, "the compass alone");
+}
+
+/// DRL-S&C's hardware: the array only communicates (no sensing
+/// directions), the radar's mass joins the payload and its power the
+/// circuit power; every other method flies the scenario as written.
+#[test]
+fn drl_sc_flies_the_separate_radar_hardware() {
+    let ir = quickstart(&["solver.drl-sc.radar_mass=0.25kg"]);
+    let sc = dlrc::solve::method_ir(&ir, "drl-sc");
+    assert!(sc.isac.sense_angles_rad.is_empty() && !ir.isac.sense_angles_rad.is_empty());
+    assert_eq!(sc.fleet.payload_kg, ir.fleet.payload_kg + 0.25);
+    assert_eq!(sc.fleet.circuit_power_w, ir.fleet.circuit_power_w + 2.0);
+    assert_eq!(*dlrc::solve::method_ir(&ir, "mappo"), ir);
+}
+
+#[cfg(feature = "mappo")]
+#[test]
+fn drl_sc_trains_and_its_schedule_verifies_connected() {
+    let ir = quickstart(&["solver.drl-sc.episodes=400", "solver.drl-sc.hidden=64"]);
+    let o = dlrc::solve::solve(&ir, "drl-sc").unwrap();
+    assert!(o.report.ok(), "{:#?}", o.report.violations);
+    assert!(o.schedule.connected);
+    assert_eq!(o.schedule.summary.devices_collected, o.schedule.summary.devices_total);
+}

@@ -98,3 +98,30 @@ fn several_seeds_train_apart_and_share_a_band_plot() {
     assert!(std::fs::read_to_string(q.join("convergence.svg")).unwrap().contains("range over seeds"));
     let _ = std::fs::remove_dir_all(&out);
 }
+
+/// `solver mappo { checkpoint "DIR" }`: `dlrc solve` flies the policy that
+/// `dlrc train --out DIR` wrote (training no further when it has had its
+/// episodes), and refuses a checkpoint of other options.
+#[cfg(feature = "mappo")]
+#[test]
+fn solve_flies_a_trained_checkpoint() {
+    let (dir, out) = (scratch("ckpt"), scratch("ckpt-solve"));
+    let (code, _, err) = train(&dir, "240", &[]);
+    assert_eq!(code, 0, "{err}");
+    let ck = format!("solver.mappo.checkpoint=\"{}\"", dir.display());
+    let o = out.to_string_lossy().to_string();
+    let mut args = vec!["solve", "scenarios/quickstart.dlr", "--method", "mappo", "--out", &o, "--set", &ck];
+    args.extend(["--set", "solver.mappo.episodes=240"]);
+    args.extend(OPTS);
+    let (code, stdout, err) = run_dlrc(&args);
+    assert_eq!(code, 0, "{stdout}{err}");
+    let report = std::fs::read_to_string(out.join("quickstart/report.md")).unwrap();
+    assert!(report.contains("started from the checkpoint (trained 240 episodes); 0 more trained here"), "{report}");
+    // Other network sizes: refused, with the reason.
+    let mut bad = args.clone();
+    bad.extend(["--set", "solver.mappo.hidden=24"]);
+    let (code, stdout, err) = run_dlrc(&bad);
+    assert_eq!(code, 2, "{stdout}{err}");
+    assert!(format!("{stdout}{err}").contains("cannot use the checkpoint"), "{stdout}{err}");
+    let _ = (std::fs::remove_dir_all(&dir), std::fs::remove_dir_all(&out));
+}

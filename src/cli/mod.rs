@@ -180,6 +180,10 @@ enum Command {
         /// mean and range over them.
         #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u64).range(1..=1000))]
         seeds: u64,
+        /// The learning method: `mappo` (DRL-SDR) or `drl-sc` (its
+        /// separate-radar hardware and options).
+        #[arg(long, default_value = "mappo", value_parser = ["mappo", "drl-sdr", "drl-sc"])]
+        method: String,
         #[arg(long = "set", value_name = "PATH=VALUE", help = SET_HELP)]
         set: Vec<String>,
     },
@@ -341,8 +345,8 @@ fn run() -> i32 {
             merge,
             ..grid.solve_args(file, out)
         }),
-        Command::Train { file, out, episodes, seed, resume, every, seeds, set } => {
-            train::run(train::TrainArgs { file, out, episodes, seed, resume, every, seeds, set })
+        Command::Train { file, out, episodes, seed, resume, every, seeds, method, set } => {
+            train::run(train::TrainArgs { file, out, episodes, seed, resume, every, seeds, method, set })
         }
         Command::Sweep { file, emit, array_size, out, grid } => sweep::run(sweep::SweepArgs {
             solve: grid.solve_args(file, out),

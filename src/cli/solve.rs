@@ -70,10 +70,32 @@ impl Shard {
 }
 
 /// The key a finished run leaves in its directory (`run.json`): scenario,
-/// instance, method and the fingerprint of the compiled IR and the dlrc
-/// version, so a shard resubmitted after a change never keeps a stale run.
+/// instance, method and the run's fingerprint (the compiled IR with the
+/// method's options, and the dlrc version), so a shard resubmitted after a
+/// change never keeps a stale run.
 fn run_key(j: &Job) -> String {
-    format!("{}|{}|{}|{:016x}", j.ir.scenario, j.ir.instance, j.method, j.ir.fingerprint())
+    let name = solve::registry::method(&j.method).map_or(j.method.as_str(), |s| s.name);
+    format!("{}|{}|{}|{:016x}", j.ir.scenario, j.ir.instance, j.method, j.ir.run_fingerprint(name))
+}
+
+/// The checkpoint a learning run starts from, `solver <method> {
+/// checkpoint "DIR" }`: `DIR/<scenario>/[instance]/`, as `dlrc train
+/// --out DIR` writes it (DIR relative to the working directory, like
+/// `--out`); `None` without the option.
+fn checkpoint_of(j: &Job) -> Result<Option<solve::Checkpoint>, SolveError> {
+    let name = solve::registry::method(&j.method).map_or(j.method.as_str(), |s| s.name);
+    let dir = j.ir.solver.options.get(name).and_then(|o| o.get("checkpoint")).map(|v| v.as_str().to_string());
+    let Some(dir) = dir.filter(|d| !d.is_empty()) else { return Ok(None) };
+    let mut d = PathBuf::from(dir).join(&j.ir.scenario);
+    if !j.ir.instance_dir().is_empty() {
+        d = d.join(j.ir.instance_dir());
+    }
+    let read =
+        |f: &str| std::fs::read(d.join(f)).map_err(|e| SolveError::Checkpoint(format!("{}: {e}", d.join(f).display())));
+    let policy = read("policy.safetensors")?;
+    let state = String::from_utf8(read("state.json")?)
+        .map_err(|_| SolveError::Checkpoint(format!("{}: not UTF-8", d.join("state.json").display())))?;
+    Ok(Some(solve::Checkpoint { policy, state }))
 }
 
 fn run_record(j: &Job) -> String {
@@ -230,7 +252,8 @@ pub fn run(args: SolveArgs) -> i32 {
                         }
                     });
                     report(0.0);
-                    let r = solve::solve_with_progress(&j.ir, &j.method, Some(report.clone()))
+                    let r = checkpoint_of(j)
+                        .and_then(|c| solve::solve_with(&j.ir, &j.method, Some(report.clone()), c.as_ref()))
                         .map(|o| (o, t.elapsed().as_secs_f64()));
                     report(1.0);
                     let _ = tx.send((i, r));

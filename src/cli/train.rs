@@ -25,6 +25,8 @@ pub struct TrainArgs {
     pub every: u64,
     /// Independent learner seeds (`DIR/seed-k` each, and the band plot).
     pub seeds: u64,
+    /// `mappo` or `drl-sc` (an alias is resolved).
+    pub method: String,
     pub set: Vec<String>,
 }
 
@@ -79,13 +81,15 @@ pub fn run(args: TrainArgs) -> i32 {
     if res.has_errors() {
         return EXIT_INVALID;
     }
-    let Some(spec) = dlrc::solve::registry::method("mappo") else {
-        errln!("error: no mappo in the method registry");
+    let Some(spec) = dlrc::solve::registry::method(&args.method) else {
+        errln!("error: no `{}` in the method registry", args.method);
         return EXIT_CANNOT_RUN;
     };
     for ir in &res.instances {
+        // The instance as the method flies it (drl-sc: the radar's hardware).
+        let ir = &*dlrc::solve::method_ir(ir, spec.name);
         let inst = dlrc::model::Instance::from_ir(ir);
-        let o = dlrc::solve::registry::Options { spec, values: ir.solver.options.get("mappo") };
+        let o = dlrc::solve::registry::Options { spec, values: ir.solver.options.get(spec.name) };
         let episodes = args.episodes.unwrap_or(o.int("episodes") as u64).max(1);
         let mut base = args.out.join(&ir.scenario);
         if !ir.instance_dir().is_empty() {
@@ -96,7 +100,7 @@ pub fn run(args: TrainArgs) -> i32 {
         for k in 0..seeds {
             let cfg = TrainConfig::from_options(&o, inst.seed.wrapping_add(k));
             let dir = if seeds > 1 { base.join(format!("seed-{}", k + 1)) } else { base.clone() };
-            let key = format!("{:016x}", ir.fingerprint());
+            let key = dlrc::learn::checkpoint::learn_key(ir, spec.name);
             let mut envs: Vec<Env> =
                 (0..cfg.envs).map(|_| Env::new(&inst, dlrc::solve::lower_layer(ir), cfg.env)).collect();
             let mut t = Trainer::new(&envs[0], cfg);

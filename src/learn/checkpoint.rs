@@ -115,6 +115,19 @@ fn load_set(st: &SafeTensors<'_>, prefix: &str, w: &mut [faer::Mat<f32>], b: &mu
     Ok(())
 }
 
+/// The key a checkpoint of `method` (`mappo`, `drl-sc`) is trained
+/// under: the run fingerprint of the instance as the method flies it, its
+/// `checkpoint` and `episodes` options left out (a checkpoint is reused by
+/// a scenario that names it, and may be trained on).
+pub fn learn_key(ir: &crate::ir::ScenarioIr, method: &str) -> String {
+    let mut x = ir.clone();
+    if let Some(o) = x.solver.options.get_mut(method) {
+        o.remove("checkpoint");
+        o.remove("episodes");
+    }
+    format!("{:016x}", x.run_fingerprint(method))
+}
+
 /// Restores a checkpoint into `t` (built for the same instance and
 /// options); says why when it does not fit.
 pub fn load(t: &mut Trainer, safetensors_bytes: &[u8], json: &str, instance: &str) -> Result<(), String> {

@@ -280,6 +280,28 @@ impl<T: Real> Ppo<T> {
     }
 }
 
+/// What a PPO learner offers, on any backend (faer here, libtorch with
+/// feature `tch`): the losses of a minibatch (with `grad`, their gradients
+/// into the backend's buffers), and one update.
+pub trait PpoBackend {
+    /// (actor loss with the entropy bonus, critic loss times its
+    /// coefficient, statistics).
+    fn losses(&mut self, mb: &Minibatch<'_, f32>, grad: bool) -> (f64, f64, UpdateStats);
+    fn update(&mut self, mb: &Minibatch<'_, f32>) -> UpdateStats;
+}
+
+impl PpoBackend for Ppo<f32> {
+    fn losses(&mut self, mb: &Minibatch<'_, f32>, grad: bool) -> (f64, f64, UpdateStats) {
+        let mut stats = UpdateStats::default();
+        let a = self.actor_loss(mb, grad, &mut stats);
+        let c = self.critic_loss(mb, grad, &mut stats);
+        (a, c, stats)
+    }
+    fn update(&mut self, mb: &Minibatch<'_, f32>) -> UpdateStats {
+        Ppo::update(self, mb)
+    }
+}
+
 /// Scales `g` to norm at most `max`; returns the norm before.
 fn clip_norm<T: Real>(g: &mut Grads<T>, max: f64) -> f64 {
     let n = g.norm();

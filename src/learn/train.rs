@@ -61,7 +61,20 @@ impl TrainConfig {
                 critic_lr: o.num("critic_lr"),
                 ..PpoConfig::default()
             },
-            env: EnvConfig { gamma: o.num("discount"), ..EnvConfig::default() },
+            env: EnvConfig {
+                target_relative: o.sym("headings") != "compass",
+                link_reserve: o.num("link_reserve"),
+                keep_budget: o.sym("budget_mask") != "off",
+                budget_reserve_slots: o.int("budget_reserve"),
+                always_collect: o.sym("always_collect") != "off",
+                collect_reward: o.num("collect_reward"),
+                qos_penalty: o.num("qos_penalty"),
+                energy_penalty_per_kj: o.num("energy_penalty"),
+                distance_penalty_per_km: o.num("distance_penalty"),
+                goal_reward: o.num("goal_reward"),
+                missed_penalty: o.num("missed_penalty"),
+                gamma: o.num("discount"),
+            },
         }
     }
 }

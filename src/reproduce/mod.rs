@@ -210,9 +210,10 @@ pub fn experiments(target: Target, quick: bool) -> Vec<Experiment> {
 #[derive(Clone, Debug)]
 pub struct Job {
     /// Identifies the run in the results file: target, reading, instance,
-    /// method and a fingerprint of the compiled instance and the dlrc
-    /// version, so a changed scenario or option is never taken for a
-    /// finished run.
+    /// method and the run's fingerprint (the compiled instance with the
+    /// method's options, and the dlrc version), so a changed scenario or
+    /// option is never taken for a finished run, and another method's
+    /// options do not matter.
     pub key: String,
     pub target: Target,
     pub reading: &'static str,
@@ -280,8 +281,8 @@ pub fn jobs(exp: &Experiment) -> Result<(Vec<Job>, Vec<Skipped>), GridError> {
         }
         let x = sweep_value(ir, exp.x_param).unwrap_or(f64::NAN);
         let seed = sweep_value(ir, "devices.count.seed").map(|s| s as u64).unwrap_or(0);
-        let fingerprint = ir.fingerprint();
         for m in ms {
+            let fingerprint = ir.run_fingerprint(m);
             jobs.push(Job {
                 key: format!("{}|{}|{}|{m}|{fingerprint:016x}", exp.target.name(), exp.reading.name, ir.instance),
                 target: exp.target,

@@ -4,11 +4,13 @@
 //! schedule and its verification are those of every other method.
 
 use super::registry::Options;
-use super::{Method, MethodReport, Progress, RunStatus, Series};
+use super::{Checkpoint, Method, MethodReport, Progress, RunStatus, Series};
 use crate::isac::LowerLayer;
 use crate::isac::reduced::{DEFAULT_MAX_ITERATIONS, DEFAULT_TOLERANCE, Reduced};
+use crate::learn::checkpoint;
 use crate::learn::env::Env;
 use crate::learn::train::{EpisodeStats, TrainConfig, Trainer, greedy_actions};
+use crate::model::Instance;
 use crate::sim::{Action, Sim};
 
 /// Iterations between evaluations of the greedy policy.
@@ -29,6 +31,8 @@ pub struct Mappo {
     cfg: TrainConfig,
     episodes: usize,
     progress: Option<Progress>,
+    /// A trainer restored from a checkpoint.
+    restored: Option<Trainer>,
 }
 
 /// Builds `mappo` from the scenario's `solver mappo { ... }`.
@@ -43,7 +47,27 @@ pub fn build_drl_sc(o: &Options) -> Box<dyn Method> {
 }
 
 fn build_named(name: &'static str, o: &Options) -> Box<dyn Method> {
-    Box::new(Mappo { name, cfg: TrainConfig::from_options(o, 0), episodes: o.int("episodes").max(1), progress: None })
+    Box::new(Mappo {
+        name,
+        cfg: TrainConfig::from_options(o, 0),
+        episodes: o.int("episodes").max(1),
+        progress: None,
+        restored: None,
+    })
+}
+
+/// The lower layer the environments use (the exact reduced form).
+fn lower() -> Box<dyn LowerLayer + Send> {
+    Box::new(Reduced::new(DEFAULT_TOLERANCE, DEFAULT_MAX_ITERATIONS))
+}
+
+impl Mappo {
+    /// The learner's options, keyed by the scenario's seed (initialisation,
+    /// sampling, minibatch order), so that `--seed` changes the training
+    /// too; `dlrc train` keys the same way.
+    fn config(&self, inst: &Instance) -> TrainConfig {
+        TrainConfig { seed: 1u64.wrapping_add(inst.seed.wrapping_mul(0x9e37_79b9_7f4a_7c15)), ..self.cfg }
+    }
 }
 
 impl Method for Mappo {
@@ -56,16 +80,23 @@ impl Method for Mappo {
     fn set_progress(&mut self, p: Progress) {
         self.progress = Some(p);
     }
-    fn run(&mut self, sim: &mut Sim, lower: &mut dyn LowerLayer) -> MethodReport {
+    fn set_checkpoint(&mut self, inst: &Instance, c: &Checkpoint, key: &str) -> Result<(), String> {
+        let cfg = self.config(inst);
+        let mut t = Trainer::new(&Env::new(inst, lower(), cfg.env), cfg);
+        checkpoint::load(&mut t, &c.policy, &c.state, key)?;
+        self.restored = Some(t);
+        Ok(())
+    }
+    fn run(&mut self, sim: &mut Sim, lower_layer: &mut dyn LowerLayer) -> MethodReport {
         let inst = sim.inst;
-        let mut cfg = self.cfg;
-        // The scenario's seed keys the learner (initialisation, sampling,
-        // minibatch order), so `--seed` changes the training too.
-        cfg.seed = 1u64.wrapping_add(inst.seed.wrapping_mul(0x9e37_79b9_7f4a_7c15));
-        let mk = || -> Box<dyn LowerLayer + Send> { Box::new(Reduced::new(DEFAULT_TOLERANCE, DEFAULT_MAX_ITERATIONS)) };
+        let cfg = self.config(inst);
+        let mk = lower;
         let mut envs: Vec<Env> = (0..cfg.envs).map(|_| Env::new(inst, mk(), cfg.env)).collect();
-        let mut trainer = Trainer::new(&envs[0], cfg);
-        let iterations = self.episodes.div_ceil(cfg.envs);
+        let restored = self.restored.take();
+        let from = restored.as_ref().map(|t| t.episodes);
+        let mut trainer = restored.unwrap_or_else(|| Trainer::new(&envs[0], cfg));
+        let left = (self.episodes as u64).saturating_sub(trainer.episodes) as usize;
+        let iterations = left.div_ceil(cfg.envs);
         let mut reward = Vec::with_capacity(iterations);
         let mut value_loss = Vec::with_capacity(iterations);
         let mut greedy = Vec::new();
@@ -103,11 +134,11 @@ impl Method for Mappo {
             if sim.done() {
                 break;
             }
-            sim.step(acts, lower);
+            sim.step(acts, lower_layer);
         }
         let hover = vec![Action::HOVER; inst.uavs];
         while !sim.done() {
-            sim.step(&hover, lower);
+            sim.step(&hover, lower_layer);
         }
         let mut report = MethodReport::finished();
         report.history.push(Series {
@@ -128,6 +159,12 @@ impl Method for Mappo {
             y_label: "value loss".into(),
             points: value_loss,
         });
+        if let Some(e) = from {
+            report.notes.push(format!(
+                "started from the checkpoint (trained {e} episodes); {} more trained here",
+                trainer.episodes - e
+            ));
+        }
         report.notes.push(format!(
             "trained {} episodes in {} environments ({} iterations, hidden {}, {} actor and {} critic parameters); the greedy run flown is the best of those evaluated every {} iterations (after episode {at}): {} of {} devices, {} of {} UAVs landed",
             trainer.episodes,

@@ -36,6 +36,20 @@ pub trait Method {
     fn run(&mut self, sim: &mut Sim, lower: &mut dyn LowerLayer) -> MethodReport;
     /// Long-running methods report the fraction of their work done here.
     fn set_progress(&mut self, _progress: Progress) {}
+    /// Starts from a trained policy (`solver mappo { checkpoint }`); `key`
+    /// identifies the instance and options it must have been trained on.
+    fn set_checkpoint(&mut self, _inst: &Instance, _c: &Checkpoint, _key: &str) -> Result<(), String> {
+        Err(format!("`{}` takes no checkpoint", self.name()))
+    }
+}
+
+/// A trained policy to start from: the bytes of the `policy.safetensors`
+/// and `state.json` that `dlrc train` writes (the CLI reads them; the core
+/// does no IO).
+#[derive(Clone, Debug)]
+pub struct Checkpoint {
+    pub policy: Vec<u8>,
+    pub state: String,
 }
 
 /// How a method's run ended (the schedule's verdict is the verifier's).
@@ -111,6 +125,8 @@ pub enum SolveError {
     /// and why (a Cargo feature, or not implemented yet).
     Unavailable(String, String),
     UnknownMethod(String),
+    /// A checkpoint that does not fit the method or the instance, and why.
+    Checkpoint(String),
 }
 
 impl std::fmt::Display for SolveError {
@@ -118,6 +134,7 @@ impl std::fmt::Display for SolveError {
         match self {
             SolveError::Unavailable(m, why) => write!(f, "`{m}` cannot run in this build: {why}"),
             SolveError::UnknownMethod(m) => write!(f, "unknown method `{m}`"),
+            SolveError::Checkpoint(why) => write!(f, "cannot use the checkpoint: {why}"),
         }
     }
 }
@@ -175,11 +192,26 @@ pub fn solve_with_progress(
     method_name: &str,
     progress: Option<Progress>,
 ) -> Result<Outcome, SolveError> {
+    solve_with(ir, method_name, progress, None)
+}
+
+/// [`solve_with_progress`], starting from `checkpoint` (for the learning
+/// methods).
+pub fn solve_with(
+    ir: &ScenarioIr,
+    method_name: &str,
+    progress: Option<Progress>,
+    checkpoint: Option<&Checkpoint>,
+) -> Result<Outcome, SolveError> {
     let ir = &method_ir(ir, method_name);
     let inst = Instance::from_ir(ir);
     let mut m = method(ir, method_name)?;
     if let Some(p) = progress {
         m.set_progress(p);
+    }
+    if let Some(c) = checkpoint {
+        let key = crate::learn::checkpoint::learn_key(ir, m.name());
+        m.set_checkpoint(&inst, c, &key).map_err(SolveError::Checkpoint)?;
     }
     let mut lower = lower_layer(ir);
     let sensing = {

@@ -15,10 +15,22 @@ use std::collections::BTreeMap;
 /// The kind and range of an option value.
 #[derive(Clone, Copy, Debug)]
 pub enum OptKind {
-    Int { min: i64, max: i64 },
-    Float { min: f64, max: f64 },
-    Quantity { dim: Dim, min: f64, max: f64 },
+    Int {
+        min: i64,
+        max: i64,
+    },
+    Float {
+        min: f64,
+        max: f64,
+    },
+    Quantity {
+        dim: Dim,
+        min: f64,
+        max: f64,
+    },
     Symbol(&'static [&'static str]),
+    /// A string literal (a path, say); empty when not given.
+    Text,
 }
 
 #[derive(Clone, Copy, Debug)]
@@ -126,36 +138,63 @@ const fn float(name: &'static str, d: f64, min: f64, max: f64, doc: &'static str
 const fn qty(name: &'static str, dim: Dim, d: f64, min: f64, max: f64, doc: &'static str) -> OptSpec {
     OptSpec { name, kind: OptKind::Quantity { dim, min, max }, default: OptDefault::Float(d), doc }
 }
+const fn text(name: &'static str, doc: &'static str) -> OptSpec {
+    OptSpec { name, kind: OptKind::Text, default: OptDefault::Symbol(""), doc }
+}
 const fn sym(name: &'static str, d: &'static str, allowed: &'static [&'static str], doc: &'static str) -> OptSpec {
     OptSpec { name, kind: OptKind::Symbol(allowed), default: OptDefault::Symbol(d), doc }
 }
 
-const MAPPO_OPTIONS: &[OptSpec] = &[
-    int("episodes", 2000, 1, 10_000_000, "training episodes"),
-    int("envs", 8, 1, 4096, "environments stepped together"),
-    int("hidden", 256, 1, 65_536, "hidden layer width (paper Table I)"),
-    float("actor_lr", 1e-4, 0.0, 1.0, "actor learning rate (paper Table I)"),
-    float("critic_lr", 3e-4, 0.0, 1.0, "critic learning rate (paper Table I)"),
-    float("entropy", 0.01, 0.0, 10.0, "entropy coefficient (paper Table I)"),
-    int("minibatch", 256, 1, 1 << 24, "minibatch size (paper Table I)"),
-    int("epochs", 5, 1, 1000, "PPO epochs per update"),
-    float("clip", 0.2, 0.0, 1.0, "PPO clip ratio (paper Table I)"),
-    float("gae_lambda", 0.95, 0.0, 1.0, "GAE lambda (paper Table I)"),
-    float("discount", 0.99, 0.0, 1.0, "discount factor eta (paper Table I)"),
-];
+/// The options `mappo` and `drl-sc` share (the learner, the MDP's reward
+/// weights and its masks), followed by `extra`.
+macro_rules! learner_options {
+    ($($extra:expr),* $(,)?) => {
+        &[
+            int("episodes", 2000, 1, 10_000_000, "training episodes"),
+            int("envs", 8, 1, 4096, "environments stepped together"),
+            int("hidden", 256, 1, 65_536, "hidden layer width (paper Table I)"),
+            float("actor_lr", 1e-4, 0.0, 1.0, "actor learning rate (paper Table I)"),
+            float("critic_lr", 3e-4, 0.0, 1.0, "critic learning rate (paper Table I)"),
+            float("entropy", 0.01, 0.0, 10.0, "entropy coefficient (paper Table I)"),
+            int("minibatch", 256, 1, 1 << 24, "minibatch size (paper Table I)"),
+            int("epochs", 5, 1, 1000, "PPO epochs per update"),
+            float("clip", 0.2, 0.0, 1.0, "PPO clip ratio (paper Table I)"),
+            float("gae_lambda", 0.95, 0.0, 1.0, "GAE lambda (paper Table I)"),
+            float("discount", 0.99, 0.0, 1.0, "discount factor eta (paper Table I)"),
+            float("collect_reward", 10.0, 0.0, 1e6, "Rc: reward per device collected"),
+            float("qos_penalty", 1.0, 0.0, 1e6, "Rq: penalty per inter-UAV link-slot the lower layer finds infeasible"),
+            float("energy_penalty", 0.1, 0.0, 1e6, "Pe: penalty per kJ of propulsion energy"),
+            float("distance_penalty", 1.0, 0.0, 1e6, "Pd: potential-based shaping per km of distance to the goal"),
+            float("goal_reward", 10.0, 0.0, 1e6, "terminal reward per UAV that lands"),
+            float("missed_penalty", 10.0, 0.0, 1e6, "terminal penalty per device missed"),
+            sym(
+                "headings",
+                "targets",
+                &["targets", "compass"],
+                "the heading head: the compass alone (the paper), or with the nearest device of the lane, of any lane, and the goal",
+            ),
+            float(
+                "link_reserve",
+                0.1,
+                -1.0,
+                10.0,
+                "moves that take a chain link beyond its line-of-sight reach / (1 + this) are masked; negative: no link mask",
+            ),
+            sym("budget_mask", "on", &["on", "off"], "mask the moves after which the goal cannot be reached within the budget"),
+            int("budget_reserve", 10, 0, 1_000_000, "slots of the budget kept back until a UAV heads home"),
+            sym("always_collect", "on", &["on", "off"], "mask \"none\" while a device is collectable"),
+            text(
+                "checkpoint",
+                "a `dlrc train --out` directory whose policy `dlrc solve` flies (training on if `episodes` is more); empty: train afresh",
+            ),
+            $($extra),*
+        ]
+    };
+}
 
-const DRL_SC_OPTIONS: &[OptSpec] = &[
-    int("episodes", 2000, 1, 10_000_000, "training episodes"),
-    int("envs", 8, 1, 4096, "environments stepped together"),
-    int("hidden", 256, 1, 65_536, "hidden layer width"),
-    float("actor_lr", 1e-4, 0.0, 1.0, "actor learning rate"),
-    float("critic_lr", 3e-4, 0.0, 1.0, "critic learning rate"),
-    float("entropy", 0.01, 0.0, 10.0, "entropy coefficient"),
-    int("minibatch", 256, 1, 1 << 24, "minibatch size"),
-    int("epochs", 5, 1, 1000, "PPO epochs per update"),
-    float("clip", 0.2, 0.0, 1.0, "PPO clip ratio"),
-    float("gae_lambda", 0.95, 0.0, 1.0, "GAE lambda"),
-    float("discount", 0.99, 0.0, 1.0, "discount factor"),
+const MAPPO_OPTIONS: &[OptSpec] = learner_options![];
+
+const DRL_SC_OPTIONS: &[OptSpec] = learner_options![
     qty("radar_power", Dim::POWER, 2.0, 0.0, 1e4, "circuit power of the separate radar (paper: 2 W)"),
     qty(
         "radar_mass",

@@ -303,6 +303,17 @@ impl Cx<'_> {
             OptKind::Float { min, max } => self.bounded(v, Dim::NONE, min, max, &what).map(OptionValue::Float),
             OptKind::Quantity { dim, min, max } => self.bounded(v, dim, min, max, &what).map(OptionValue::Float),
             OptKind::Symbol(allowed) => self.read_symbol(v, allowed, &what).map(OptionValue::Text),
+            OptKind::Text => match &v.val {
+                Val::Str(t) => Some(OptionValue::Text(t.clone())),
+                _ => {
+                    self.err(Diagnostic::wrong_kind(
+                        v.span,
+                        format!("{what} is a string in quotes, found {}", v.describe()),
+                        "expected a string",
+                    ));
+                    None
+                }
+            },
         }
     }
 
