@@ -8,4 +8,6 @@ pub mod checkpoint;
 pub mod env;
 pub mod nn;
 pub mod ppo;
+#[cfg(feature = "tch")]
+pub mod torch;
 pub mod train;
