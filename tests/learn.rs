@@ -1,6 +1,8 @@
 //! The learner's core: gradients against finite differences (f64), masked
 //! heads, GAE, Adam, determinism, and a PPO update that learns a bandit.
 
+mod common;
+
 use dlrc::learn::nn::{Mlp, Real};
 use dlrc::learn::ppo::{Minibatch, Ppo, PpoConfig, UpdateStats, gae, masked_log_softmax};
 use faer::Mat;
@@ -55,21 +57,7 @@ fn data(p: &mut Ppo<f64>, seed: u64) -> Data {
     let mut r = || uniform(&mut rng);
     let obs = Mat::from_fn(6, b, |_, _| 2.0 * r() - 1.0);
     let state = Mat::from_fn(7, b, |_, _| 2.0 * r() - 1.0);
-    let total: usize = HEADS.iter().sum();
-    let mut masks = vec![false; b * total];
-    let mut actions = vec![0u32; b * HEADS.len()];
-    for j in 0..b {
-        let mut off = 0;
-        for (h, &n) in HEADS.iter().enumerate() {
-            for k in 0..n {
-                masks[j * total + off + k] = r() < 0.7;
-            }
-            let a = (r() * n as f64) as usize % n;
-            masks[j * total + off + a] = true;
-            actions[j * HEADS.len() + h] = a as u32;
-            off += n;
-        }
-    }
+    let (masks, actions) = common::masks_and_actions(b, &HEADS, &mut r);
     let adv: Vec<f64> = (0..b).map(|_| 2.0 * r() - 1.0).collect();
     let ret: Vec<f64> = (0..b).map(|_| 2.0 * r() - 1.0).collect();
     let old_v: Vec<f64> = (0..b).map(|_| 2.0 * r() - 1.0).collect();

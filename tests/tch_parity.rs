@@ -6,6 +6,8 @@
 #![cfg(feature = "tch")]
 #![allow(clippy::disallowed_methods)]
 
+mod common;
+
 use dlrc::learn::nn::Mlp;
 use dlrc::learn::ppo::{Minibatch, Ppo, PpoBackend, PpoConfig, masked_log_softmax};
 use dlrc::learn::torch::TchPpo;
@@ -61,20 +63,7 @@ fn setup(seed: u64) -> (Ppo<f32>, Data) {
     let mut r = || (rng.next_u64() >> 11) as f64 / (1u64 << 53) as f64;
     let obs = Mat::from_fn(od, B, |_, _| (2.0 * r() - 1.0) as f32);
     let state = Mat::from_fn(sd, B, |_, _| (2.0 * r() - 1.0) as f32);
-    let mut masks = vec![false; B * total];
-    let mut actions = vec![0u32; B * HEADS.len()];
-    for j in 0..B {
-        let mut off = 0;
-        for (k, &n) in HEADS.iter().enumerate() {
-            for i in 0..n {
-                masks[j * total + off + i] = r() < 0.7;
-            }
-            let a = (r() * n as f64) as usize % n;
-            masks[j * total + off + a] = true;
-            actions[j * HEADS.len() + k] = a as u32;
-            off += n;
-        }
-    }
+    let (masks, actions) = common::masks_and_actions(B, &HEADS, &mut r);
     let v = |r: &mut dyn FnMut() -> f64| (0..B).map(|_| (2.0 * r() - 1.0) as f32).collect::<Vec<f32>>();
     let (adv, ret, old_v) = (v(&mut r), v(&mut r), v(&mut r));
     let shift: Vec<f32> = (0..B).map(|_| (0.6 * (r() - 0.5)) as f32).collect();

@@ -61,3 +61,26 @@ pub fn run_dlrc(args: &[&str]) -> (i32, String, String) {
         String::from_utf8_lossy(&out.stderr).into(),
     )
 }
+
+/// Random masks and actions for a PPO minibatch of `b` samples with head
+/// sizes `heads`: each entry allowed with probability 0.7, the action of
+/// each head drawn among its entries and always allowed. `r` draws
+/// uniformly from [0, 1).
+pub fn masks_and_actions(b: usize, heads: &[usize], r: &mut dyn FnMut() -> f64) -> (Vec<bool>, Vec<u32>) {
+    let total: usize = heads.iter().sum();
+    let mut masks = vec![false; b * total];
+    let mut actions = vec![0u32; b * heads.len()];
+    for j in 0..b {
+        let mut off = 0;
+        for (h, &n) in heads.iter().enumerate() {
+            for k in 0..n {
+                masks[j * total + off + k] = r() < 0.7;
+            }
+            let a = (r() * n as f64) as usize % n;
+            masks[j * total + off + a] = true;
+            actions[j * heads.len() + h] = a as u32;
+            off += n;
+        }
+    }
+    (masks, actions)
+}
