@@ -4,7 +4,7 @@
 mod common;
 
 use dlrc::learn::nn::{Mlp, Real};
-use dlrc::learn::ppo::{Minibatch, Ppo, PpoConfig, UpdateStats, gae, masked_log_softmax};
+use dlrc::learn::ppo::{Ppo, PpoConfig, UpdateStats, gae, masked_log_softmax};
 use faer::Mat;
 use rand_chacha::ChaCha8Rng;
 use rand_chacha::rand_core::{RngCore, SeedableRng};
@@ -13,31 +13,7 @@ fn uniform(rng: &mut ChaCha8Rng) -> f64 {
     (rng.next_u64() >> 11) as f64 / (1u64 << 53) as f64
 }
 
-struct Data {
-    obs: Mat<f64>,
-    state: Mat<f64>,
-    actions: Vec<u32>,
-    masks: Vec<bool>,
-    old_logp: Vec<f64>,
-    adv: Vec<f64>,
-    ret: Vec<f64>,
-    old_v: Vec<f64>,
-}
-
-impl Data {
-    fn mb(&self) -> Minibatch<'_, f64> {
-        Minibatch {
-            obs: self.obs.as_ref(),
-            state: self.state.as_ref(),
-            actions: &self.actions,
-            masks: &self.masks,
-            old_logp: &self.old_logp,
-            advantages: &self.adv,
-            returns: &self.ret,
-            old_values: &self.old_v,
-        }
-    }
-}
+type Data = common::Data<f64>;
 
 const HEADS: [usize; 3] = [4, 3, 2];
 

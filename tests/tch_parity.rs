@@ -9,7 +9,7 @@
 mod common;
 
 use dlrc::learn::nn::Mlp;
-use dlrc::learn::ppo::{Minibatch, Ppo, PpoBackend, PpoConfig, masked_log_softmax};
+use dlrc::learn::ppo::{Ppo, PpoBackend, PpoConfig, masked_log_softmax};
 use dlrc::learn::torch::TchPpo;
 use faer::Mat;
 use rand_chacha::ChaCha8Rng;
@@ -26,31 +26,7 @@ fn device() -> tch::Device {
     }
 }
 
-struct Data {
-    obs: Mat<f32>,
-    state: Mat<f32>,
-    actions: Vec<u32>,
-    masks: Vec<bool>,
-    old_logp: Vec<f32>,
-    adv: Vec<f32>,
-    ret: Vec<f32>,
-    old_v: Vec<f32>,
-}
-
-impl Data {
-    fn mb(&self) -> Minibatch<'_, f32> {
-        Minibatch {
-            obs: self.obs.as_ref(),
-            state: self.state.as_ref(),
-            actions: &self.actions,
-            masks: &self.masks,
-            old_logp: &self.old_logp,
-            advantages: &self.adv,
-            returns: &self.ret,
-            old_values: &self.old_v,
-        }
-    }
-}
+type Data = common::Data<f32>;
 
 fn setup(seed: u64) -> (Ppo<f32>, Data) {
     let mut rng = ChaCha8Rng::seed_from_u64(seed);

@@ -84,3 +84,30 @@ pub fn masks_and_actions(b: usize, heads: &[usize], r: &mut dyn FnMut() -> f64) 
     }
     (masks, actions)
 }
+
+/// The owned data of one PPO minibatch (the learner and parity tests).
+pub struct Data<T: dlrc::learn::nn::Real> {
+    pub obs: faer::Mat<T>,
+    pub state: faer::Mat<T>,
+    pub actions: Vec<u32>,
+    pub masks: Vec<bool>,
+    pub old_logp: Vec<T>,
+    pub adv: Vec<T>,
+    pub ret: Vec<T>,
+    pub old_v: Vec<T>,
+}
+
+impl<T: dlrc::learn::nn::Real> Data<T> {
+    pub fn mb(&self) -> dlrc::learn::ppo::Minibatch<'_, T> {
+        dlrc::learn::ppo::Minibatch {
+            obs: self.obs.as_ref(),
+            state: self.state.as_ref(),
+            actions: &self.actions,
+            masks: &self.masks,
+            old_logp: &self.old_logp,
+            advantages: &self.adv,
+            returns: &self.ret,
+            old_values: &self.old_v,
+        }
+    }
+}
