@@ -4,7 +4,8 @@
 //! heading, position, energy, 30 MDs x (relative position, flag), landing
 //! point, 2 other UAVs, the collection vector, the agent id; critic input
 //! 492: the joint observations and the MD information); heads 31 MDs-or-none,
-//! 8 headings, 2 speeds.
+//! 8 headings, 2 speeds. With `--features tch`, the same update on
+//! libtorch's CPU with one thread beside it.
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use dlrc::learn::nn::Mlp;
@@ -48,6 +49,16 @@ fn update(c: &mut Criterion) {
         returns: &ret,
         old_values: &old_v,
     };
+    #[cfg(feature = "tch")]
+    {
+        // The same update on libtorch's CPU, one thread (feature `tch`).
+        use dlrc::learn::ppo::PpoBackend;
+        tch::set_num_threads(1);
+        let mut t = dlrc::learn::torch::TchPpo::from_ppo(&p, tch::Device::Cpu);
+        c.bench_function("mappo update on libtorch cpu, one thread: minibatch 256, hidden 256 (f32)", |bch| {
+            bch.iter(|| t.update(&mb))
+        });
+    }
     c.bench_function("mappo update: minibatch 256, hidden 256, actor + critic (f32)", |bch| bch.iter(|| p.update(&mb)));
 }
 

@@ -21,7 +21,13 @@ fn main() {
     let inst = dlrc::model::Instance::from_ir(ir);
     let cfg = TrainConfig { envs: 8, hidden: 128, ..TrainConfig::default() };
     let mut envs: Vec<Env> = (0..cfg.envs).map(|_| Env::new(&inst, dlrc::solve::lower_layer(ir), cfg.env)).collect();
-    let mut t = Trainer::new(&envs[0], cfg);
+    let mut t = match Trainer::new(&envs[0], cfg) {
+        Ok(t) => t,
+        Err(e) => {
+            eprintln!("error: {e}");
+            std::process::exit(2);
+        }
+    };
     let start = std::time::Instant::now();
     for it in 0..iters {
         let r = t.iterate(&mut envs);

@@ -163,7 +163,7 @@ fn one_uav_learns_to_collect_three_devices_and_land() {
     assert_eq!(inst.devices.len(), 3);
     let cfg = TrainConfig { hidden: 64, envs: 8, minibatch: 64, seed: 7, ..TrainConfig::default() };
     let mut envs: Vec<Env> = (0..cfg.envs).map(|_| Env::new(&inst, dlrc::solve::lower_layer(&ir), cfg.env)).collect();
-    let mut t = Trainer::new(&envs[0], cfg);
+    let mut t = Trainer::new(&envs[0], cfg).expect("the faer backend");
     let first = t.iterate(&mut envs);
     let n = first.episodes.len() as f64;
     let random: f64 = first.episodes.iter().map(|e| e.reward.total()).sum::<f64>() / n;

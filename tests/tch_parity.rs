@@ -1,16 +1,21 @@
 //! The libtorch backend against the hand-written faer learner (feature
 //! `tch`): the same weights give the same logits, values, losses and
 //! gradients to 1e-4 relative, and one update moves both to the same
-//! weights. Runs on the CPU; with CUDA present (`DLRC_TCH_CUDA=1`) the
-//! libtorch side runs on the GPU.
+//! weights; training with the updates on libtorch follows the faer
+//! learner, resumes from its checkpoint, and runs from `dlrc train
+//! --backend tch`. Runs on the CPU; with CUDA present (`DLRC_TCH_CUDA=1`)
+//! the libtorch side runs on the GPU.
 #![cfg(feature = "tch")]
 #![allow(clippy::disallowed_methods)]
 
 mod common;
 
+use dlrc::learn::checkpoint;
+use dlrc::learn::env::Env;
 use dlrc::learn::nn::Mlp;
 use dlrc::learn::ppo::{Ppo, PpoBackend, PpoConfig, masked_log_softmax};
 use dlrc::learn::torch::TchPpo;
+use dlrc::learn::train::{Backend, TchDevice, TrainConfig, Trainer};
 use faer::Mat;
 use rand_chacha::ChaCha8Rng;
 use rand_chacha::rand_core::{RngCore, SeedableRng};
@@ -169,4 +174,136 @@ fn libtorch_matches_the_faer_learner() {
             }
         }
     }
+}
+
+/// The quickstart scenario's instance (1 UAV, 3 devices) and small
+/// learner options on `backend`.
+fn small_training(backend: Backend) -> (dlrc::ir::ScenarioIr, TrainConfig) {
+    let loader = common::DirLoader { root: common::manifest_dir().to_path_buf() };
+    let sets: Vec<dlrc::Override> =
+        ["fleet.uavs=1", "devices.count=3"].iter().map(|s| dlrc::Override::parse(s).unwrap()).collect();
+    let out = dlrc::compile("scenarios/quickstart.dlr", &loader, &sets);
+    assert!(!out.has_errors(), "{:?}", out.diagnostics);
+    let cfg = TrainConfig { hidden: 32, envs: 2, minibatch: 64, epochs: 2, seed: 5, backend, ..TrainConfig::default() };
+    (out.instances[0].clone(), cfg)
+}
+
+fn tch_backend() -> Backend {
+    Backend::Tch(if device() == tch::Device::Cpu { TchDevice::Cpu } else { TchDevice::Auto })
+}
+
+/// Every weight and Adam moment of a trainer's policy, flattened.
+fn state_of(t: &Trainer) -> Vec<f32> {
+    let p = &t.policy.ppo;
+    let mut v: Vec<f32> = Vec::new();
+    for net in [&p.actor, &p.critic] {
+        for (w, b) in flat(net) {
+            v.extend(w);
+            v.extend(b);
+        }
+    }
+    for opt in [&p.actor_opt, &p.critic_opt] {
+        for g in [&opt.m, &opt.v] {
+            for (w, b) in grads_of(g) {
+                v.extend(w);
+                v.extend(b);
+            }
+        }
+    }
+    v
+}
+
+/// Training with the updates on libtorch: one iteration (a rollout of two
+/// episodes, then two epochs of minibatch updates) leaves the policy's
+/// weights and Adam moments where the faer learner leaves them, to 1e-4
+/// relative, and the step counts equal.
+#[test]
+fn training_on_libtorch_follows_the_faer_learner() {
+    let mut out = Vec::new();
+    for backend in [Backend::Faer, tch_backend()] {
+        let (ir, cfg) = small_training(backend);
+        let inst = dlrc::model::Instance::from_ir(&ir);
+        let mut envs: Vec<Env> =
+            (0..cfg.envs).map(|_| Env::new(&inst, dlrc::solve::lower_layer(&ir), cfg.env)).collect();
+        let mut t = Trainer::new(&envs[0], cfg).expect("the backend runs here");
+        t.iterate(&mut envs);
+        assert!(t.policy.ppo.actor_opt.t > 0, "{}: no update", t.backend());
+        out.push((t.backend(), t.policy.ppo.actor_opt.t, state_of(&t)));
+    }
+    assert_eq!(out[0].0, "faer");
+    assert!(out[1].0.starts_with("libtorch"), "{}", out[1].0);
+    assert_eq!(out[0].1, out[1].1, "Adam step counts");
+    let r = rel(&out[1].2, &out[0].2);
+    assert!(r < 1e-4, "weights and moments after one iteration: {r:.2e} relative");
+}
+
+/// A libtorch run checkpointed after one iteration and resumed (a fresh
+/// trainer, the checkpoint's bytes loaded, the moments handed to libtorch)
+/// ends where the uninterrupted run ends. On the CPU, bit for bit.
+#[test]
+fn a_libtorch_run_resumes_from_its_checkpoint() {
+    let (ir, cfg) = small_training(tch_backend());
+    let inst = dlrc::model::Instance::from_ir(&ir);
+    let mk =
+        || -> Vec<Env> { (0..cfg.envs).map(|_| Env::new(&inst, dlrc::solve::lower_layer(&ir), cfg.env)).collect() };
+    let mut envs = mk();
+    let mut whole = Trainer::new(&envs[0], cfg).unwrap();
+    whole.iterate(&mut envs);
+    whole.iterate(&mut envs);
+    let mut envs = mk();
+    let mut first = Trainer::new(&envs[0], cfg).unwrap();
+    first.iterate(&mut envs);
+    let (st, json) = checkpoint::save(&first, "key").unwrap();
+    drop(first);
+    let mut envs = mk();
+    let mut resumed = Trainer::new(&envs[0], cfg).unwrap();
+    checkpoint::load(&mut resumed, &st, &json, "key").unwrap();
+    resumed.iterate(&mut envs);
+    assert_eq!(resumed.episodes, whole.episodes);
+    let (a, b) = (state_of(&resumed), state_of(&whole));
+    if device() == tch::Device::Cpu {
+        assert!(a == b, "resumed and uninterrupted runs differ ({:.2e} relative)", rel(&a, &b));
+    } else {
+        assert!(rel(&a, &b) < 1e-4, "resumed and uninterrupted runs differ: {:.2e}", rel(&a, &b));
+    }
+}
+
+/// `dlrc train --backend tch` trains with the updates on libtorch and says
+/// so; `--device cuda` without a CUDA device is refused (exit 2).
+#[test]
+fn dlrc_train_runs_its_updates_on_libtorch() {
+    let out = std::env::temp_dir().join(format!("dlrc-tch-train-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&out);
+    let o = out.to_string_lossy().to_string();
+    let dev = if device() == tch::Device::Cpu { "cpu" } else { "auto" };
+    let args = [
+        "train",
+        "scenarios/quickstart.dlr",
+        "--episodes",
+        "8",
+        "--out",
+        &o,
+        "--backend",
+        "tch",
+        "--device",
+        dev,
+        "--set",
+        "solver.mappo.hidden=16",
+        "--set",
+        "solver.mappo.envs=4",
+        "--set",
+        "solver.mappo.minibatch=64",
+    ];
+    let (code, stdout, stderr) = common::run_dlrc(&args);
+    assert_eq!(code, 0, "{stderr}");
+    assert!(stdout.contains("updates on libtorch"), "{stdout}");
+    assert!(out.join("quickstart").join("policy.safetensors").is_file());
+    if !tch::Cuda::is_available() {
+        let mut args = args.to_vec();
+        args[9] = "cuda";
+        let (code, _, stderr) = common::run_dlrc(&args);
+        assert_eq!(code, 2, "{stderr}");
+        assert!(stderr.contains("no CUDA device"), "{stderr}");
+    }
+    let _ = std::fs::remove_dir_all(&out);
 }

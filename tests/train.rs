@@ -125,3 +125,15 @@ fn solve_flies_a_trained_checkpoint() {
     assert!(format!("{stdout}{err}").contains("cannot use the checkpoint"), "{stdout}{err}");
     let _ = (std::fs::remove_dir_all(&dir), std::fs::remove_dir_all(&out));
 }
+
+/// `--backend tch` in a build without the `tch` feature is refused with
+/// the rebuild to make (exit 2), before any training.
+#[cfg(not(feature = "tch"))]
+#[test]
+fn the_libtorch_backend_needs_its_feature() {
+    let out = scratch("no-tch");
+    let (code, _, err) = train(&out, "4", &["--backend", "tch"]);
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("--features tch"), "{err}");
+    assert!(!out.exists(), "nothing is written");
+}

@@ -184,6 +184,14 @@ enum Command {
         /// separate-radar hardware and options).
         #[arg(long, default_value = "mappo", value_parser = ["mappo", "drl-sdr", "drl-sc"])]
         method: String,
+        /// Where the PPO updates run (default: the scenario's `backend`):
+        /// pure Rust on faer, or libtorch (a build with `--features tch`).
+        #[arg(long, value_parser = ["faer", "tch"])]
+        backend: Option<String>,
+        /// libtorch's device for `--backend tch` (default: the scenario's
+        /// `device`, auto: CUDA when libtorch sees it, else the CPU).
+        #[arg(long, value_parser = ["auto", "cpu", "cuda"])]
+        device: Option<String>,
         #[arg(long = "set", value_name = "PATH=VALUE", help = SET_HELP)]
         set: Vec<String>,
     },
@@ -345,8 +353,20 @@ fn run() -> i32 {
             merge,
             ..grid.solve_args(file, out)
         }),
-        Command::Train { file, out, episodes, seed, resume, every, seeds, method, set } => {
-            train::run(train::TrainArgs { file, out, episodes, seed, resume, every, seeds, method, set })
+        Command::Train { file, out, episodes, seed, resume, every, seeds, method, backend, device, set } => {
+            train::run(train::TrainArgs {
+                file,
+                out,
+                episodes,
+                seed,
+                resume,
+                every,
+                seeds,
+                method,
+                backend,
+                device,
+                set,
+            })
         }
         Command::Sweep { file, emit, array_size, out, grid } => sweep::run(sweep::SweepArgs {
             solve: grid.solve_args(file, out),

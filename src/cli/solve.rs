@@ -148,6 +148,9 @@ fn method_list(ir: &ScenarioIr, args: &SolveArgs, first: bool) -> Result<Vec<&'s
         if out.contains(&spec.name) {
             return Err(format!("`{}` is listed twice in --methods (aliases included)", spec.name));
         }
+        if let Some(why) = spec.options_unavailable(ir.solver.options.get(spec.name)) {
+            return Err(why);
+        }
         out.push(spec.name);
     }
     Ok(out)

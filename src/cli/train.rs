@@ -27,6 +27,9 @@ pub struct TrainArgs {
     pub seeds: u64,
     /// `mappo` or `drl-sc` (an alias is resolved).
     pub method: String,
+    /// `--backend` and `--device`: the method's options of those names.
+    pub backend: Option<String>,
+    pub device: Option<String>,
     pub set: Vec<String>,
 }
 
@@ -73,6 +76,12 @@ pub fn run(args: TrainArgs) -> i32 {
     if let Some(s) = args.seed {
         set.push(format!("seed={s}"));
     }
+    let name = dlrc::solve::registry::method(&args.method).map_or(args.method.as_str(), |s| s.name);
+    for (option, value) in [("backend", &args.backend), ("device", &args.device)] {
+        if let Some(v) = value {
+            set.push(format!("solver.{name}.{option}={v}"));
+        }
+    }
     let res = match compile_file(&args.file, &set) {
         Ok(r) => r,
         Err(code) => return code,
@@ -85,6 +94,10 @@ pub fn run(args: TrainArgs) -> i32 {
         errln!("error: no `{}` in the method registry", args.method);
         return EXIT_CANNOT_RUN;
     };
+    if let Some(why) = res.instances.first().and_then(|ir| spec.options_unavailable(ir.solver.options.get(spec.name))) {
+        errln!("error: {why}");
+        return EXIT_CANNOT_RUN;
+    }
     for ir in &res.instances {
         // The instance as the method flies it (drl-sc: the radar's hardware).
         let ir = &*dlrc::solve::method_ir(ir, spec.name);
@@ -103,7 +116,13 @@ pub fn run(args: TrainArgs) -> i32 {
             let key = dlrc::learn::checkpoint::learn_key(ir, spec.name);
             let mut envs: Vec<Env> =
                 (0..cfg.envs).map(|_| Env::new(&inst, dlrc::solve::lower_layer(ir), cfg.env)).collect();
-            let mut t = Trainer::new(&envs[0], cfg);
+            let mut t = match Trainer::new(&envs[0], cfg) {
+                Ok(t) => t,
+                Err(e) => {
+                    errln!("error: {e}");
+                    return EXIT_CANNOT_RUN;
+                }
+            };
             let mut rows: Vec<String> = Vec::new();
             let mut reward: Vec<[f64; 2]> = Vec::new();
             let mut vloss: Vec<[f64; 2]> = Vec::new();
@@ -128,7 +147,7 @@ pub fn run(args: TrainArgs) -> i32 {
                     errln!("error: cannot resume from {}: {e}", dir.display());
                     return EXIT_CANNOT_RUN;
                 }
-                errln!("resuming {} at episode {}", dir.display(), t.episodes);
+                errln!("resuming {} at episode {} (updates on {})", dir.display(), t.episodes, t.backend());
             }
             let bar = if std::io::stderr().is_terminal() {
                 indicatif::ProgressBar::new(episodes)
@@ -211,10 +230,11 @@ pub fn run(args: TrainArgs) -> i32 {
             bar.finish_and_clear();
             let last = reward.iter().rev().take(20).map(|p| p[1]).sum::<f64>() / reward.len().clamp(1, 20) as f64;
             outln!(
-                "{}: trained {} episodes in {:.1} s; mean reward of the last 20: {last:.1} -> {}",
+                "{}: trained {} episodes in {:.1} s (updates on {}); mean reward of the last 20: {last:.1} -> {}",
                 if ir.instance.is_empty() { ir.scenario.clone() } else { format!("{} [{}]", ir.scenario, ir.instance) },
                 t.episodes,
                 started.elapsed().as_secs_f64(),
+                t.backend(),
                 dir.display()
             );
             curves.push((smooth(&reward, 20), smooth(&vloss, 20)));

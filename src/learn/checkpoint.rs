@@ -117,13 +117,17 @@ fn load_set(st: &SafeTensors<'_>, prefix: &str, w: &mut [faer::Mat<f32>], b: &mu
 
 /// The key a checkpoint of `method` (`mappo`, `drl-sc`) is trained
 /// under: the run fingerprint of the instance as the method flies it, its
-/// `checkpoint` and `episodes` options left out (a checkpoint is reused by
-/// a scenario that names it, and may be trained on).
+/// `checkpoint`, `episodes`, `backend` and `device` options left out (a
+/// checkpoint is reused by a scenario that names it, may be trained on,
+/// and one trained on a GPU is flown on faer).
 pub fn learn_key(ir: &crate::ir::ScenarioIr, method: &str) -> String {
     let mut x = ir.clone();
     if let Some(o) = x.solver.options.get_mut(method) {
         o.remove("checkpoint");
         o.remove("episodes");
+        // Where it was trained does not change what a checkpoint is.
+        o.remove("backend");
+        o.remove("device");
     }
     format!("{:016x}", x.run_fingerprint(method))
 }
@@ -175,5 +179,6 @@ pub fn load(t: &mut Trainer, safetensors_bytes: &[u8], json: &str, instance: &st
     rng.set_word_pos(state.rng_word_pos.parse::<u128>().map_err(|_| "a malformed stream position".to_string())?);
     t.rng = rng;
     t.episodes = state.episodes;
+    t.reload_backend();
     Ok(())
 }

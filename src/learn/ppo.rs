@@ -282,12 +282,20 @@ impl<T: Real> Ppo<T> {
 
 /// What a PPO learner offers, on any backend (faer here, libtorch with
 /// feature `tch`): the losses of a minibatch (with `grad`, their gradients
-/// into the backend's buffers), and one update.
+/// into the backend's buffers), one update, and the exchange of its whole
+/// state (weights, Adam's moments and step counts) with the faer learner,
+/// which the rollouts and the checkpoints use.
 pub trait PpoBackend {
     /// (actor loss with the entropy bonus, critic loss times its
     /// coefficient, statistics).
     fn losses(&mut self, mb: &Minibatch<'_, f32>, grad: bool) -> (f64, f64, UpdateStats);
     fn update(&mut self, mb: &Minibatch<'_, f32>) -> UpdateStats;
+    /// Takes the weights, Adam's moments and step counts of `from`.
+    fn load(&mut self, from: &Ppo<f32>);
+    /// Writes its weights, Adam's moments and step counts into `into`.
+    fn store(&self, into: &mut Ppo<f32>);
+    /// Where it runs, for reports (`faer`, `libtorch cpu`, `libtorch cuda:0`).
+    fn describe(&self) -> String;
 }
 
 impl PpoBackend for Ppo<f32> {
@@ -299,6 +307,24 @@ impl PpoBackend for Ppo<f32> {
     }
     fn update(&mut self, mb: &Minibatch<'_, f32>) -> UpdateStats {
         Ppo::update(self, mb)
+    }
+    fn load(&mut self, from: &Ppo<f32>) {
+        from.store_state(self);
+    }
+    fn store(&self, into: &mut Ppo<f32>) {
+        self.store_state(into);
+    }
+    fn describe(&self) -> String {
+        "faer".into()
+    }
+}
+
+impl Ppo<f32> {
+    fn store_state(&self, into: &mut Ppo<f32>) {
+        into.actor.clone_from(&self.actor);
+        into.critic.clone_from(&self.critic);
+        into.actor_opt.clone_from(&self.actor_opt);
+        into.critic_opt.clone_from(&self.critic_opt);
     }
 }
 

@@ -5,9 +5,71 @@
 //! entropy bonus on masked heads, clipped value loss), the same gradient
 //! clipping and Adam (eps 1e-5), on weights copied from an [`Mlp`].
 
-use super::nn::Mlp;
-use super::ppo::{Minibatch, PpoBackend, PpoConfig, UpdateStats};
+use super::nn::{Grads, Mlp};
+use super::ppo::{Minibatch, Ppo, PpoBackend, PpoConfig, UpdateStats};
+use super::train::TchDevice;
 use tch::{Device, Kind, Tensor};
+
+/// The libtorch device of a choice: `cuda` needs a CUDA device that
+/// libtorch sees; `auto` takes one when there is one, the CPU otherwise.
+pub fn device(choice: TchDevice) -> Result<Device, String> {
+    match choice {
+        TchDevice::Cpu => Ok(Device::Cpu),
+        TchDevice::Auto => Ok(Device::cuda_if_available()),
+        TchDevice::Cuda if tch::Cuda::is_available() => Ok(Device::Cuda(0)),
+        TchDevice::Cuda => {
+            Err("`device cuda`: libtorch sees no CUDA device (`device auto` falls back to the CPU)".into())
+        }
+    }
+}
+
+/// A faer matrix as a row-major `[rows, cols]` tensor on `device`.
+fn tensor_of(m: &faer::Mat<f32>, device: Device) -> Tensor {
+    let (o, i) = (m.nrows(), m.ncols());
+    let mut w = Vec::with_capacity(o * i);
+    for r in 0..o {
+        for c in 0..i {
+            w.push(m[(r, c)]);
+        }
+    }
+    Tensor::from_slice(&w).reshape([o as i64, i as i64]).to_device(device)
+}
+
+/// A tensor's values, row-major, on the host.
+fn host(t: &Tensor) -> Vec<f32> {
+    let t = t.detach().to_device(Device::Cpu).to_kind(Kind::Float).reshape([-1]);
+    Vec::<f32>::try_from(&t).unwrap_or_default()
+}
+
+/// Copies a row-major tensor into a faer matrix of its shape.
+fn into_mat(t: &Tensor, m: &mut faer::Mat<f32>) {
+    let xs = host(t);
+    let c = m.ncols();
+    for (k, x) in xs.into_iter().enumerate() {
+        m[(k / c, k % c)] = x;
+    }
+}
+
+/// Overwrites tensor `dst` (in place, keeping its gradient flag) with `src`.
+fn assign(dst: &Tensor, src: &Tensor) {
+    tch::no_grad(|| {
+        let mut d = dst.shallow_clone();
+        d.copy_(src);
+    });
+}
+
+/// The parameter-ordered tensors of a faer gradient-shaped set
+/// (`w0, b0, w1, b1, ...`).
+fn tensors_of(g: &Grads<f32>, device: Device) -> Vec<Tensor> {
+    g.w.iter().zip(&g.b).flat_map(|(w, b)| [tensor_of(w, device), Tensor::from_slice(b).to_device(device)]).collect()
+}
+
+fn store_set(ts: &[Tensor], g: &mut Grads<f32>) {
+    for (l, pair) in ts.chunks_exact(2).enumerate() {
+        into_mat(&pair[0], &mut g.w[l]);
+        g.b[l] = host(&pair[1]);
+    }
+}
 
 /// A dense ReLU network on libtorch: `(w [out, in], b [out])` per layer.
 pub struct TchNet {
@@ -21,19 +83,28 @@ impl TchNet {
             .layers
             .iter()
             .map(|l| {
-                let (o, i) = (l.w.nrows(), l.w.ncols());
-                let mut w = Vec::with_capacity(o * i);
-                for r in 0..o {
-                    for c in 0..i {
-                        w.push(l.w[(r, c)]);
-                    }
-                }
-                let w = Tensor::from_slice(&w).reshape([o as i64, i as i64]).to_device(device).set_requires_grad(true);
+                let w = tensor_of(&l.w, device).set_requires_grad(true);
                 let b = Tensor::from_slice(&l.b).to_device(device).set_requires_grad(true);
                 (w, b)
             })
             .collect();
         TchNet { layers }
+    }
+
+    /// Overwrites the weights with those of `m` (same shapes).
+    fn load(&self, m: &Mlp<f32>) {
+        for ((w, b), l) in self.layers.iter().zip(&m.layers) {
+            assign(w, &tensor_of(&l.w, w.device()));
+            assign(b, &Tensor::from_slice(&l.b).to_device(b.device()));
+        }
+    }
+
+    /// Writes the weights into `m` (same shapes).
+    fn store(&self, m: &mut Mlp<f32>) {
+        for ((w, b), l) in self.layers.iter().zip(&mut m.layers) {
+            into_mat(w, &mut l.w);
+            l.b = host(b);
+        }
     }
 
     /// `x` is `[batch, in]`; returns `[batch, out]`.
@@ -56,11 +127,7 @@ impl TchNet {
     /// Each layer's weight gradient (row-major `[out, in]`) and bias
     /// gradient, after a backward pass.
     pub fn grads(&self) -> Vec<(Vec<f32>, Vec<f32>)> {
-        let flat = |t: &Tensor| -> Vec<f32> {
-            let g = t.grad().to_device(Device::Cpu).to_kind(Kind::Float).reshape([-1]);
-            Vec::<f32>::try_from(&g).unwrap_or_default()
-        };
-        self.layers.iter().map(|(w, b)| (flat(w), flat(b))).collect()
+        self.layers.iter().map(|(w, b)| (host(&w.grad()), host(&b.grad()))).collect()
     }
 
     fn zero_grad(&self) {
@@ -77,7 +144,7 @@ impl TchNet {
 /// parameter tensors.
 struct TchAdam {
     lr: f64,
-    t: i32,
+    t: u64,
     m: Vec<Tensor>,
     v: Vec<Tensor>,
 }
@@ -88,11 +155,25 @@ impl TchAdam {
         TchAdam { lr, t: 0, m: z(), v: z() }
     }
 
+    /// Takes the moments and step count of the faer optimiser.
+    fn load(&mut self, from: &super::nn::Adam<f32>, device: Device) {
+        self.t = from.t;
+        self.m = tensors_of(&from.m, device);
+        self.v = tensors_of(&from.v, device);
+    }
+
+    fn store(&self, into: &mut super::nn::Adam<f32>) {
+        into.t = self.t;
+        store_set(&self.m, &mut into.m);
+        store_set(&self.v, &mut into.v);
+    }
+
     fn step(&mut self, net: &TchNet) {
         self.t += 1;
         let (b1, b2, eps) = (0.9f64, 0.999f64, 1e-5f64);
-        let c1 = 1.0 - b1.powi(self.t);
-        let c2 = 1.0 - b2.powi(self.t);
+        let t = i32::try_from(self.t).unwrap_or(i32::MAX);
+        let c1 = 1.0 - b1.powi(t);
+        let c2 = 1.0 - b2.powi(t);
         let step = self.lr * c2.sqrt() / c1;
         let e = eps * c2.sqrt();
         tch::no_grad(|| {
@@ -133,6 +214,14 @@ impl TchPpo {
             cfg,
             device,
         }
+    }
+
+    /// The faer learner's whole state (weights, Adam's moments and steps)
+    /// on `device`.
+    pub fn from_ppo(p: &Ppo<f32>, device: Device) -> Self {
+        let mut t = TchPpo::from_mlps(&p.actor, &p.critic, p.heads.clone(), p.cfg, device);
+        t.load(p);
+        t
     }
 
     fn columns(&self, m: faer::MatRef<'_, f32>) -> Tensor {
@@ -239,5 +328,27 @@ impl PpoBackend for TchPpo {
         self.actor_opt.step(&self.actor);
         self.critic_opt.step(&self.critic);
         stats
+    }
+
+    fn load(&mut self, from: &Ppo<f32>) {
+        self.actor.load(&from.actor);
+        self.critic.load(&from.critic);
+        self.actor_opt.load(&from.actor_opt, self.device);
+        self.critic_opt.load(&from.critic_opt, self.device);
+    }
+
+    fn store(&self, into: &mut Ppo<f32>) {
+        self.actor.store(&mut into.actor);
+        self.critic.store(&mut into.critic);
+        self.actor_opt.store(&mut into.actor_opt);
+        self.critic_opt.store(&mut into.critic_opt);
+    }
+
+    fn describe(&self) -> String {
+        match self.device {
+            Device::Cpu => "libtorch cpu".into(),
+            Device::Cuda(k) => format!("libtorch cuda:{k}"),
+            d => format!("libtorch {d:?}"),
+        }
     }
 }

@@ -5,7 +5,7 @@
 
 use super::env::{AgentAction, Env, EnvConfig, RewardTerms};
 use super::nn::{Mlp, Tape};
-use super::ppo::{Minibatch, Ppo, PpoConfig, UpdateStats, ValueNorm, gae, masked_log_softmax};
+use super::ppo::{Minibatch, Ppo, PpoBackend, PpoConfig, UpdateStats, ValueNorm, gae, masked_log_softmax};
 use faer::Mat;
 use rand_chacha::ChaCha8Rng;
 use rand_chacha::rand_core::{RngCore, SeedableRng};
@@ -24,6 +24,62 @@ pub struct TrainConfig {
     pub seed: u64,
     pub ppo: PpoConfig,
     pub env: EnvConfig,
+    /// Where the PPO updates run (the rollouts always run on faer).
+    pub backend: Backend,
+}
+
+/// Where the PPO updates run.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum Backend {
+    /// Pure Rust on faer: deterministic, bit-identical on resume.
+    #[default]
+    Faer,
+    /// libtorch (feature `tch`), on the device chosen.
+    Tch(TchDevice),
+}
+
+/// The libtorch device of [`Backend::Tch`].
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum TchDevice {
+    /// A CUDA device when libtorch sees one, the CPU otherwise.
+    #[default]
+    Auto,
+    Cpu,
+    /// A CUDA device, or an error when there is none.
+    Cuda,
+}
+
+impl Backend {
+    /// From the options `backend` (`faer`, `tch`) and `device` (`auto`,
+    /// `cpu`, `cuda`).
+    pub fn from_names(backend: &str, device: &str) -> Self {
+        match backend {
+            "tch" => Backend::Tch(match device {
+                "cpu" => TchDevice::Cpu,
+                "cuda" => TchDevice::Cuda,
+                _ => TchDevice::Auto,
+            }),
+            _ => Backend::Faer,
+        }
+    }
+
+    /// The learner that runs the updates off faer, or `None` for faer
+    /// itself (the policy's own learner).
+    fn learner(self, ppo: &Ppo<f32>) -> Result<Option<Box<dyn PpoBackend + Send>>, String> {
+        match self {
+            Backend::Faer => Ok(None),
+            #[cfg(feature = "tch")]
+            Backend::Tch(d) => {
+                let device = super::torch::device(d)?;
+                Ok(Some(Box::new(super::torch::TchPpo::from_ppo(ppo, device))))
+            }
+            #[cfg(not(feature = "tch"))]
+            Backend::Tch(_) => {
+                let _ = ppo;
+                Err("`backend tch` needs dlrc built with the `tch` feature (rebuild with `--features tch`)".into())
+            }
+        }
+    }
 }
 
 impl Default for TrainConfig {
@@ -38,6 +94,7 @@ impl Default for TrainConfig {
             seed: 1,
             ppo: PpoConfig::default(),
             env: EnvConfig::default(),
+            backend: Backend::Faer,
         }
     }
 }
@@ -75,6 +132,7 @@ impl TrainConfig {
                 missed_penalty: o.num("missed_penalty"),
                 gamma: o.num("discount"),
             },
+            backend: Backend::from_names(o.sym("backend"), o.sym("device")),
         }
     }
 }
@@ -263,11 +321,15 @@ pub fn greedy_actions(env: &mut Env<'_>, policy: &Policy) -> (Vec<Vec<crate::sim
 }
 
 /// The trainer: the policy, the learner's stream and the episode count.
+/// With [`Backend::Tch`] the updates run on libtorch and the weights come
+/// back to the policy after each iteration (the rollouts and checkpoints
+/// use the policy's faer networks).
 pub struct Trainer {
     pub cfg: TrainConfig,
     pub policy: Policy,
     pub episodes: u64,
     pub rng: ChaCha8Rng,
+    learner: Option<Box<dyn PpoBackend + Send>>,
 }
 
 /// What one iteration (a rollout of `envs` episodes and the updates) gives.
@@ -278,12 +340,29 @@ pub struct Iteration {
 }
 
 impl Trainer {
-    pub fn new(env: &Env<'_>, cfg: TrainConfig) -> Self {
-        Trainer {
-            policy: Policy::new(env.obs_dim(), env.state_dim(), env.heads(), &cfg),
+    /// A fresh trainer for `env`'s sizes; fails when the backend cannot
+    /// run here (no `tch` feature, no CUDA device for `device cuda`).
+    pub fn new(env: &Env<'_>, cfg: TrainConfig) -> Result<Self, String> {
+        let policy = Policy::new(env.obs_dim(), env.state_dim(), env.heads(), &cfg);
+        Ok(Trainer {
+            learner: cfg.backend.learner(&policy.ppo)?,
+            policy,
             episodes: 0,
             rng: ChaCha8Rng::seed_from_u64(cfg.seed ^ 0x5eed_1ea2),
             cfg,
+        })
+    }
+
+    /// Where the updates run (`faer`, `libtorch cpu`, `libtorch cuda:0`).
+    pub fn backend(&self) -> String {
+        self.learner.as_ref().map_or_else(|| "faer".into(), |l| l.describe())
+    }
+
+    /// Hands the policy's state to the backend after it was replaced (a
+    /// checkpoint loaded).
+    pub fn reload_backend(&mut self) {
+        if let Some(l) = &mut self.learner {
+            l.load(&self.policy.ppo);
         }
     }
 
@@ -394,12 +473,18 @@ impl Trainer {
                     returns: &rv,
                     old_values: &vv,
                 };
-                last = self.policy.ppo.update(&mb);
+                last = match &mut self.learner {
+                    Some(l) => l.update(&mb),
+                    None => self.policy.ppo.update(&mb),
+                };
                 acc.policy_loss += last.policy_loss;
                 acc.value_loss += last.value_loss;
                 acc.entropy += last.entropy;
                 count += 1.0;
             }
+        }
+        if let Some(l) = &self.learner {
+            l.store(&mut self.policy.ppo);
         }
         if count > 0.0 {
             last.policy_loss = acc.policy_loss / count;

@@ -82,7 +82,7 @@ impl Method for Mappo {
     }
     fn set_checkpoint(&mut self, inst: &Instance, c: &Checkpoint, key: &str) -> Result<(), String> {
         let cfg = self.config(inst);
-        let mut t = Trainer::new(&Env::new(inst, lower(), cfg.env), cfg);
+        let mut t = Trainer::new(&Env::new(inst, lower(), cfg.env), cfg)?;
         checkpoint::load(&mut t, &c.policy, &c.state, key)?;
         self.restored = Some(t);
         Ok(())
@@ -94,7 +94,18 @@ impl Method for Mappo {
         let mut envs: Vec<Env> = (0..cfg.envs).map(|_| Env::new(inst, mk(), cfg.env)).collect();
         let restored = self.restored.take();
         let from = restored.as_ref().map(|t| t.episodes);
-        let mut trainer = restored.unwrap_or_else(|| Trainer::new(&envs[0], cfg));
+        let mut trainer = match restored.map_or_else(|| Trainer::new(&envs[0], cfg), Ok) {
+            Ok(t) => t,
+            Err(why) => {
+                let hover = vec![Action::HOVER; inst.uavs];
+                while !sim.done() {
+                    sim.step(&hover, lower_layer);
+                }
+                let mut report = MethodReport::finished();
+                report.status = RunStatus::GaveUp(why);
+                return report;
+            }
+        };
         let left = (self.episodes as u64).saturating_sub(trainer.episodes) as usize;
         let iterations = left.div_ceil(cfg.envs);
         let mut reward = Vec::with_capacity(iterations);
@@ -166,13 +177,14 @@ impl Method for Mappo {
             ));
         }
         report.notes.push(format!(
-            "trained {} episodes in {} environments ({} iterations, hidden {}, {} actor and {} critic parameters); the greedy run flown is the best of those evaluated every {} iterations (after episode {at}): {} of {} devices, {} of {} UAVs landed",
+            "trained {} episodes in {} environments ({} iterations, hidden {}, {} actor and {} critic parameters, updates on {}); the greedy run flown is the best of those evaluated every {} iterations (after episode {at}): {} of {} devices, {} of {} UAVs landed",
             trainer.episodes,
             cfg.envs,
             iterations,
             cfg.hidden,
             trainer.policy.ppo.actor.parameters(),
             trainer.policy.ppo.critic.parameters(),
+            trainer.backend(),
             EVAL_EVERY_ITERATIONS,
             stats.devices,
             inst.devices.len(),

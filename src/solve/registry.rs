@@ -93,6 +93,15 @@ impl MethodSpec {
             Build::Reserved => Some("the name is reserved; the method is not implemented in this version".into()),
         }
     }
+    /// Why the scenario's options for the method cannot run in this build
+    /// (`backend tch` without the `tch` feature), if they cannot.
+    pub fn options_unavailable(&'static self, values: Option<&BTreeMap<String, OptionValue>>) -> Option<String> {
+        let o = Options { spec: self, values };
+        let tch = self.spec("backend").is_some() && o.sym("backend") == "tch";
+        (tch && !cfg!(feature = "tch")).then(|| {
+            format!("`solver {} {{ backend tch }}` needs the `tch` feature (rebuild with `--features tch`)", self.name)
+        })
+    }
     fn spec(&self, name: &str) -> Option<&'static OptSpec> {
         self.options.iter().find(|o| o.name == name)
     }
@@ -183,6 +192,18 @@ macro_rules! learner_options {
             sym("budget_mask", "on", &["on", "off"], "mask the moves after which the goal cannot be reached within the budget"),
             int("budget_reserve", 10, 0, 1_000_000, "slots of the budget kept back until a UAV heads home"),
             sym("always_collect", "on", &["on", "off"], "mask \"none\" while a device is collectable"),
+            sym(
+                "backend",
+                "faer",
+                &["faer", "tch"],
+                "where the PPO updates run: pure Rust on faer, or libtorch (feature `tch`); the rollouts run on faer",
+            ),
+            sym(
+                "device",
+                "auto",
+                &["auto", "cpu", "cuda"],
+                "libtorch's device for `backend tch`: a CUDA device when there is one (auto), the CPU, or CUDA only",
+            ),
             text(
                 "checkpoint",
                 "a `dlrc train --out` directory whose policy `dlrc solve` flies (training on if `episodes` is more); empty: train afresh",
