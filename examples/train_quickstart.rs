@@ -4,7 +4,7 @@
 //!     cargo run --release --example train_quickstart -- 200
 #![allow(clippy::disallowed_methods, clippy::disallowed_macros)]
 
-use dlrc::learn::env::Env;
+use dlrc::learn::env::VecEnv;
 use dlrc::learn::train::{TrainConfig, Trainer};
 
 struct Fs;
@@ -20,7 +20,7 @@ fn main() {
     let ir = &out.instances[0];
     let inst = dlrc::model::Instance::from_ir(ir);
     let cfg = TrainConfig { envs: 8, hidden: 128, ..TrainConfig::default() };
-    let mut envs: Vec<Env> = (0..cfg.envs).map(|_| Env::new(&inst, dlrc::solve::lower_layer(ir), cfg.env)).collect();
+    let mut envs = VecEnv::new(&inst, cfg.envs, || dlrc::solve::lower_layer(ir), cfg.env);
     let mut t = match Trainer::new(&envs[0], cfg) {
         Ok(t) => t,
         Err(e) => {

@@ -7,7 +7,7 @@
 mod common;
 
 use common::{DirLoader, manifest_dir};
-use dlrc::learn::env::{AgentAction, Env, EnvConfig};
+use dlrc::learn::env::{AgentAction, Env, EnvConfig, VecEnv};
 use dlrc::learn::train::sample_head;
 use proptest::prelude::*;
 use rand_chacha::ChaCha8Rng;
@@ -124,20 +124,10 @@ fn a_random_policy_under_the_masks_lands_in_time_and_keeps_the_links() {
         let inst = dlrc::model::Instance::from_ir(ir);
         let mut env = Env::new(&inst, dlrc::solve::lower_layer(ir), EnvConfig::default());
         env.reset();
-        let [nd, nh, ns] = env.heads();
-        let (mut d, mut h, mut s) = (vec![false; nd], vec![false; nh], vec![false; ns]);
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
-        let mut lp = vec![0.0f32; nd.max(nh)];
         let mut broken = 0;
         loop {
-            let mut joint = Vec::new();
-            for u in 0..env.agents() {
-                env.masks(u, &joint, &mut d, &mut h, &mut s);
-                let (dev, _) = sample_head(&vec![0.0; nd], &d, Some(&mut rng), &mut lp[..nd]);
-                let (hd, _) = sample_head(&vec![0.0; nh], &h, Some(&mut rng), &mut lp[..nh]);
-                let (sp, _) = sample_head(&vec![0.0; ns], &s, Some(&mut rng), &mut lp[..ns]);
-                joint.push(AgentAction { device: dev, heading: hd, speed: sp });
-            }
+            let joint = random_joint(&env, &mut rng);
             let out = env.step(&joint);
             broken += env.sim().links.iter().flatten().filter(|l| !l.outcome.feasible).count();
             if out.done || out.truncated {
@@ -161,8 +151,9 @@ fn one_uav_learns_to_collect_three_devices_and_land() {
     let ir = quickstart(&["fleet.uavs=1", "devices.count=3"]);
     let inst = dlrc::model::Instance::from_ir(&ir);
     assert_eq!(inst.devices.len(), 3);
-    let cfg = TrainConfig { hidden: 64, envs: 8, minibatch: 64, seed: 7, ..TrainConfig::default() };
-    let mut envs: Vec<Env> = (0..cfg.envs).map(|_| Env::new(&inst, dlrc::solve::lower_layer(&ir), cfg.env)).collect();
+    // From the plain initialisation (no lane prior): learning from scratch.
+    let cfg = TrainConfig { hidden: 64, envs: 8, minibatch: 64, seed: 7, prior: 0.0, ..TrainConfig::default() };
+    let mut envs = VecEnv::new(&inst, cfg.envs, || dlrc::solve::lower_layer(&ir), cfg.env);
     let mut t = Trainer::new(&envs[0], cfg).expect("the faer backend");
     let first = t.iterate(&mut envs);
     let n = first.episodes.len() as f64;
@@ -171,7 +162,7 @@ fn one_uav_learns_to_collect_three_devices_and_land() {
     while t.episodes < 240 {
         t.iterate(&mut envs);
     }
-    let mut eval = Env::new(&inst, dlrc::solve::lower_layer(&ir), cfg.env);
+    let mut eval = envs[0].sibling(dlrc::solve::lower_layer(&ir));
     let (_, s) = greedy_actions(&mut eval, &t.policy);
     let learned = s.reward.total();
     assert_eq!((s.devices, s.landed), (3, 1), "the learned policy collects every device and lands");
@@ -230,4 +221,66 @@ fn drl_sc_trains_and_its_schedule_verifies_connected() {
     assert!(o.report.ok(), "{:#?}", o.report.violations);
     assert!(o.schedule.connected);
     assert_eq!(o.schedule.summary.devices_collected, o.schedule.summary.devices_total);
+}
+
+/// A `VecEnv` steps its environments on rayon's pool: the outcomes and
+/// the simulators' states are the same on 1 and 4 threads, and those of
+/// the environments stepped one by one; its siblings share the first
+/// environment's lanes.
+#[test]
+fn a_vec_env_steps_alike_on_any_thread_count() {
+    let ir = quickstart(&["fleet.uavs=3"]);
+    let inst = dlrc::model::Instance::from_ir(&ir);
+    let cfg = EnvConfig::default();
+    let n = 5;
+    let run = |threads: usize| {
+        let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+        pool.install(|| {
+            let mut v = VecEnv::new(&inst, n, || dlrc::solve::lower_layer(&ir), cfg);
+            assert_eq!(v.len(), n);
+            assert!(v.iter().all(|e| e.lanes() == v[0].lanes()));
+            v.reset();
+            let mut rngs: Vec<ChaCha8Rng> = (0..n as u64).map(ChaCha8Rng::seed_from_u64).collect();
+            let mut log = Vec::new();
+            let mut out = vec![dlrc::learn::env::StepOutcome::default(); n];
+            for _ in 0..60 {
+                let mut joint = Vec::new();
+                for (e, rng) in v.iter().zip(&mut rngs) {
+                    joint.extend(random_joint(e, rng));
+                }
+                v.step(&joint, &mut out);
+                log.push((out.clone(), v.iter().map(|e| e.sim().pos.clone()).collect::<Vec<_>>()));
+            }
+            log
+        })
+    };
+    let one = run(1);
+    assert_eq!(one, run(4), "1 and 4 threads");
+    // One by one, outside the VecEnv.
+    let mut envs: Vec<Env> = (0..n).map(|_| Env::new(&inst, dlrc::solve::lower_layer(&ir), cfg)).collect();
+    let mut rngs: Vec<ChaCha8Rng> = (0..n as u64).map(ChaCha8Rng::seed_from_u64).collect();
+    for (t, (outs, pos)) in one.iter().enumerate() {
+        for (k, (e, rng)) in envs.iter_mut().zip(&mut rngs).enumerate() {
+            let joint = random_joint(e, rng);
+            assert_eq!(e.step(&joint), outs[k], "slot {t}, env {k}");
+            assert_eq!(&e.sim().pos, &pos[k]);
+        }
+    }
+}
+
+/// A joint action drawn uniformly under the masks.
+fn random_joint(env: &Env, rng: &mut ChaCha8Rng) -> Vec<AgentAction> {
+    let [nd, nh, ns] = env.heads();
+    let (mut d, mut h, mut s) = (vec![false; nd], vec![false; nh], vec![false; ns]);
+    let (zd, zh, zs) = (vec![0.0f32; nd], vec![0.0f32; nh], vec![0.0f32; ns]);
+    let mut lp = vec![0.0f32; nd.max(nh)];
+    let mut joint: Vec<AgentAction> = Vec::new();
+    for u in 0..env.agents() {
+        env.masks(u, &joint, &mut d, &mut h, &mut s);
+        let device = sample_head(&zd, &d, Some(rng), &mut lp[..nd]).0;
+        let heading = sample_head(&zh, &h, Some(rng), &mut lp[..nh]).0;
+        let speed = sample_head(&zs, &s, Some(rng), &mut lp[..ns]).0;
+        joint.push(AgentAction { device, heading, speed });
+    }
+    joint
 }

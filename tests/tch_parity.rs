@@ -11,7 +11,7 @@
 mod common;
 
 use dlrc::learn::checkpoint;
-use dlrc::learn::env::Env;
+use dlrc::learn::env::VecEnv;
 use dlrc::learn::nn::Mlp;
 use dlrc::learn::ppo::{Ppo, PpoBackend, PpoConfig, masked_log_softmax};
 use dlrc::learn::torch::TchPpo;
@@ -223,8 +223,7 @@ fn training_on_libtorch_follows_the_faer_learner() {
     for backend in [Backend::Faer, tch_backend()] {
         let (ir, cfg) = small_training(backend);
         let inst = dlrc::model::Instance::from_ir(&ir);
-        let mut envs: Vec<Env> =
-            (0..cfg.envs).map(|_| Env::new(&inst, dlrc::solve::lower_layer(&ir), cfg.env)).collect();
+        let mut envs = VecEnv::new(&inst, cfg.envs, || dlrc::solve::lower_layer(&ir), cfg.env);
         let mut t = Trainer::new(&envs[0], cfg).expect("the backend runs here");
         t.iterate(&mut envs);
         assert!(t.policy.ppo.actor_opt.t > 0, "{}: no update", t.backend());
@@ -244,8 +243,7 @@ fn training_on_libtorch_follows_the_faer_learner() {
 fn a_libtorch_run_resumes_from_its_checkpoint() {
     let (ir, cfg) = small_training(tch_backend());
     let inst = dlrc::model::Instance::from_ir(&ir);
-    let mk =
-        || -> Vec<Env> { (0..cfg.envs).map(|_| Env::new(&inst, dlrc::solve::lower_layer(&ir), cfg.env)).collect() };
+    let mk = || VecEnv::new(&inst, cfg.envs, || dlrc::solve::lower_layer(&ir), cfg.env);
     let mut envs = mk();
     let mut whole = Trainer::new(&envs[0], cfg).unwrap();
     whole.iterate(&mut envs);

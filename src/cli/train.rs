@@ -7,7 +7,7 @@
 use super::io::{read_text, write_atomic};
 use super::{EXIT_CANNOT_RUN, EXIT_INTERRUPTED, EXIT_INVALID, EXIT_OK, STOP, compile_file, report};
 use dlrc::learn::checkpoint;
-use dlrc::learn::env::Env;
+use dlrc::learn::env::VecEnv;
 use dlrc::learn::train::{EpisodeStats, TrainConfig, Trainer};
 use dlrc::solve::{MethodReport, Series};
 use std::io::IsTerminal;
@@ -114,8 +114,7 @@ pub fn run(args: TrainArgs) -> i32 {
             let cfg = TrainConfig::from_options(&o, inst.seed.wrapping_add(k));
             let dir = if seeds > 1 { base.join(format!("seed-{}", k + 1)) } else { base.clone() };
             let key = dlrc::learn::checkpoint::learn_key(ir, spec.name);
-            let mut envs: Vec<Env> =
-                (0..cfg.envs).map(|_| Env::new(&inst, dlrc::solve::lower_layer(ir), cfg.env)).collect();
+            let mut envs = VecEnv::new(&inst, cfg.envs, || dlrc::solve::lower_layer(ir), cfg.env);
             let mut t = match Trainer::new(&envs[0], cfg) {
                 Ok(t) => t,
                 Err(e) => {

@@ -7,7 +7,8 @@
 use crate::isac::LowerLayer;
 use crate::model::Instance;
 use crate::sim::{Action, Sim};
-use crate::solve::{AIM, collection_radius, links::los_reach};
+use crate::solve::greedy_offline::{self, Split};
+use crate::solve::{AIM, chain_offline, collection_radius, links::los_reach};
 
 /// The environment's options (`solver mappo { ... }`; docs/methods.md).
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -17,11 +18,10 @@ pub struct EnvConfig {
     /// towards the nearest uncollected device of the UAV's own lane that no
     /// other UAV is heading for, towards the nearest such device of any
     /// lane (each the nearest point of the device's collection disk), and
-    /// towards the goal. The lanes split the devices by their side of the
-    /// start-goal axis into equal contiguous groups, in chain order (the
-    /// split of Greedy-offline), so that neighbours in the chain work
-    /// neighbouring lanes.
+    /// towards the goal. The lanes are those of `lanes`.
     pub target_relative: bool,
+    /// How the devices are shared into the UAVs' lanes.
+    pub lanes: LaneRule,
     /// Beyond the paper: mask the moves after which a chain link would be
     /// longer than its line-of-sight reach shrunk by this share (0.1: kept
     /// within 90 % of the reach, a reserve for the Rician draw); negative
@@ -59,10 +59,29 @@ pub struct EnvConfig {
     pub gamma: f64,
 }
 
+/// How the devices are shared into lanes, one per UAV (beyond the paper:
+/// the prior of the "nearest device of my lane" heading).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum LaneRule {
+    /// By their side of the start-goal axis, in equal contiguous groups in
+    /// chain order (Greedy-offline's lanes), so that neighbours in the
+    /// chain work neighbouring lanes.
+    Lateral,
+    /// Greedy-offline's round-robin nearest-neighbour split: each UAV in
+    /// turn takes the device nearest its last one, so the UAVs sweep the
+    /// corridor together (for a link reach shorter than the lanes' spread).
+    Nearest,
+    /// The split chain-offline picks: each flown once in a scratch
+    /// simulation with the links kept within the env's kept reach; the one
+    /// that misses fewest devices and landings, then uses least energy.
+    Best,
+}
+
 impl Default for EnvConfig {
     fn default() -> Self {
         EnvConfig {
             target_relative: true,
+            lanes: LaneRule::Best,
             link_reserve: 0.1,
             keep_budget: true,
             budget_reserve_slots: 10,
@@ -145,6 +164,19 @@ impl<'a> Env<'a> {
         } else {
             f64::INFINITY
         };
+        let radius: Vec<f64> = (0..inst.devices.len()).map(|i| collection_radius(inst, i, 1.0)).collect();
+        let split = match cfg.lanes {
+            LaneRule::Lateral => Split::Lanes,
+            LaneRule::Nearest => Split::Nearest,
+            LaneRule::Best if inst.uavs > 1 && keep_m.is_finite() && keep_m > 0.0 => {
+                chain_offline::choose(inst, lower.as_mut(), &radius, keep_m, &[Split::Lanes, Split::Nearest]).0
+            }
+            LaneRule::Best => Split::Lanes,
+        };
+        let lane = match split {
+            Split::Lanes => lanes(inst),
+            Split::Nearest => plan_lanes(inst, Split::Nearest, &radius),
+        };
         Env {
             inst,
             sim,
@@ -153,11 +185,38 @@ impl<'a> Env<'a> {
             budget_slots,
             actions: vec![Action::HOVER; inst.uavs],
             sched: vec![None; inst.uavs],
-            radius: (0..inst.devices.len()).map(|i| collection_radius(inst, i, 1.0)).collect(),
+            radius,
             keep_m,
             targets: vec![None; inst.uavs],
-            lane: lanes(inst),
+            lane,
         }
+    }
+
+    /// Another environment of the same instance and options on `lower`,
+    /// sharing what `new` computed once (collection radii, the kept link
+    /// reach, the lanes), at the start of an episode.
+    pub fn sibling(&self, lower: Box<dyn LowerLayer + Send + 'a>) -> Self {
+        let mut sim = Sim::new(self.inst);
+        sim.record = self.sim.record;
+        sim.evaluate_links = self.sim.evaluate_links;
+        Env {
+            inst: self.inst,
+            sim,
+            lower,
+            cfg: self.cfg,
+            budget_slots: self.budget_slots,
+            actions: vec![Action::HOVER; self.inst.uavs],
+            sched: vec![None; self.inst.uavs],
+            radius: self.radius.clone(),
+            keep_m: self.keep_m,
+            targets: vec![None; self.inst.uavs],
+            lane: self.lane.clone(),
+        }
+    }
+
+    /// The lane (UAV) of every device.
+    pub fn lanes(&self) -> &[usize] {
+        &self.lane
     }
 
     pub fn instance(&self) -> &Instance {
@@ -524,6 +583,72 @@ impl<'a> Env<'a> {
         }
         StepOutcome { reward: r, done, truncated }
     }
+}
+
+/// `N` environments over one instance, stepped together on rayon's pool:
+/// each owns its simulator and lower layer, and they share what an
+/// environment computes once (built with [`Env::sibling`]). Each step is a
+/// function of its own environment's state and actions, so the results do
+/// not depend on the thread count. It derefs to the slice of environments
+/// that [`Trainer::iterate`](super::train::Trainer::iterate) rolls out.
+pub struct VecEnv<'a> {
+    envs: Vec<Env<'a>>,
+}
+
+impl<'a> VecEnv<'a> {
+    /// `n` (at least 1) environments, each on a lower layer from `lower`.
+    pub fn new(inst: &'a Instance, n: usize, lower: impl Fn() -> Box<dyn LowerLayer + Send>, cfg: EnvConfig) -> Self {
+        let first = Env::new(inst, lower(), cfg);
+        let mut envs = Vec::with_capacity(n.max(1));
+        for _ in 1..n.max(1) {
+            envs.push(first.sibling(lower()));
+        }
+        envs.insert(0, first);
+        VecEnv { envs }
+    }
+
+    /// Starts an episode in every environment.
+    pub fn reset(&mut self) {
+        use rayon::prelude::*;
+        self.envs.par_iter_mut().for_each(Env::reset);
+    }
+
+    /// One step of every environment: `joint` holds `len() x agents()`
+    /// actions, environment-major; `out[k]` gets environment `k`'s outcome.
+    pub fn step(&mut self, joint: &[AgentAction], out: &mut [StepOutcome]) {
+        use rayon::prelude::*;
+        let m = self.envs.first().map_or(0, Env::agents).max(1);
+        self.envs.par_iter_mut().zip(joint.par_chunks(m)).zip(out.par_iter_mut()).for_each(|((e, a), o)| {
+            *o = e.step(a);
+        });
+    }
+}
+
+impl<'a> std::ops::Deref for VecEnv<'a> {
+    type Target = [Env<'a>];
+    fn deref(&self) -> &[Env<'a>] {
+        &self.envs
+    }
+}
+
+impl<'a> std::ops::DerefMut for VecEnv<'a> {
+    fn deref_mut(&mut self) -> &mut [Env<'a>] {
+        &mut self.envs
+    }
+}
+
+/// The lane of every device: the UAV whose route of Greedy-offline's plan
+/// with `split` visits it.
+pub fn plan_lanes(inst: &Instance, split: Split, radius: &[f64]) -> Vec<usize> {
+    let mut lane = vec![0; inst.devices.len()];
+    for (u, route) in greedy_offline::plan(inst, split, radius).iter().enumerate() {
+        for &i in route {
+            if let Some(l) = lane.get_mut(i) {
+                *l = u;
+            }
+        }
+    }
+    lane
 }
 
 /// The lane of every device: the devices sorted by their signed offset

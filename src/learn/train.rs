@@ -3,7 +3,7 @@
 //! depend on the thread count), GAE per agent, advantage normalisation,
 //! value normalisation, and epochs of shuffled minibatches.
 
-use super::env::{AgentAction, Env, EnvConfig, RewardTerms};
+use super::env::{AgentAction, Env, EnvConfig, LaneRule, RewardTerms};
 use super::nn::{Mlp, Tape};
 use super::ppo::{Minibatch, Ppo, PpoBackend, PpoConfig, UpdateStats, ValueNorm, gae, masked_log_softmax};
 use faer::Mat;
@@ -24,6 +24,12 @@ pub struct TrainConfig {
     pub seed: u64,
     pub ppo: PpoConfig,
     pub env: EnvConfig,
+    /// Beyond the paper: a logit added at initialisation to the actor's
+    /// output bias for "nearest device of my lane" (with target-relative
+    /// headings) and for flying at `V`, so that the initial policy leans
+    /// towards the lane prior instead of a uniform draw; 0 is the plain
+    /// orthogonal initialisation. Training moves the biases as any weight.
+    pub prior: f64,
     /// Where the PPO updates run (the rollouts always run on faer).
     pub backend: Backend,
 }
@@ -94,6 +100,7 @@ impl Default for TrainConfig {
             seed: 1,
             ppo: PpoConfig::default(),
             env: EnvConfig::default(),
+            prior: 2.0,
             backend: Backend::Faer,
         }
     }
@@ -120,6 +127,11 @@ impl TrainConfig {
             },
             env: EnvConfig {
                 target_relative: o.sym("headings") != "compass",
+                lanes: match o.sym("lanes") {
+                    "lateral" => LaneRule::Lateral,
+                    "nearest" => LaneRule::Nearest,
+                    _ => LaneRule::Best,
+                },
                 link_reserve: o.num("link_reserve"),
                 keep_budget: o.sym("budget_mask") != "off",
                 budget_reserve_slots: o.int("budget_reserve"),
@@ -132,6 +144,7 @@ impl TrainConfig {
                 missed_penalty: o.num("missed_penalty"),
                 gamma: o.num("discount"),
             },
+            prior: o.num("prior"),
             backend: Backend::from_names(o.sym("backend"), o.sym("device")),
         }
     }
@@ -172,7 +185,18 @@ impl Policy {
         let h = cfg.hidden;
         let total = heads.iter().sum();
         // The agent id is part of the observation (the actor is shared).
-        let actor = Mlp::new(&[obs_dim, h, h, total], 0.01, &mut rng);
+        let mut actor = Mlp::new(&[obs_dim, h, h, total], 0.01, &mut rng);
+        let prior = cfg.prior as f32;
+        if prior != 0.0
+            && let Some(out) = actor.layers.last_mut()
+        {
+            // Heads: devices, headings (the lane heading first of the three
+            // target-relative ones, after the compass), speeds (fly last).
+            if cfg.env.target_relative && heads[1] >= 3 {
+                out.b[heads[0] + heads[1] - 3] += prior;
+            }
+            out.b[heads[0] + heads[1] + 1] += prior;
+        }
         let critic = Mlp::new(&[state_dim, h, h, 1], 1.0, &mut rng);
         Policy { ppo: Ppo::new(actor, critic, heads.to_vec(), cfg.ppo, cfg.minibatch), vnorm: ValueNorm::default() }
     }

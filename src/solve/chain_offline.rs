@@ -67,40 +67,15 @@ impl Method for ChainOffline {
             }
         }
         // With `split best`, each split is flown in a scratch simulation
-        // and the one that serves most devices, lands every UAV and uses
-        // least energy is flown for real: lanes suit a long leash, the
-        // round-robin split (the UAVs stay together) a short one.
+        // and the best one is flown for real (see `choose`).
         let splits = match self.split {
             Some(s) => vec![s],
             None => vec![Split::Lanes, Split::Nearest],
         };
-        // Which end of a binding link is held: the one pulling away (best
-        // while the leash binds now and then), or the one farther from the
-        // leader (the fleet then cannot deadlock under a short leash). Each
-        // combination with the splits is flown once in a scratch simulation
-        // when there is a choice; the best is flown for real.
-        let mut candidates = Vec::new();
-        for &split in &splits {
-            for hold in [Hold::PullingAway, Hold::FromLeader] {
-                candidates.push((split, hold));
-            }
-        }
-        let mut best: Option<((Split, Hold), (usize, f64))> = None;
-        if leash.is_some() {
-            for &cand in &candidates {
-                let plan = greedy_offline::plan(inst, cand.0, &radius);
-                let mut scratch = Sim::new(inst);
-                scratch.record = false;
-                fly_chain(&mut scratch, lower, &plan, &radius, None, leash, cand.1);
-                let missed = scratch.collected.iter().filter(|c| !**c).count()
-                    + scratch.arrival.iter().filter(|a| a.is_none()).count();
-                let score = (missed, scratch.energy_j.iter().sum::<f64>());
-                if best.is_none_or(|(_, b)| score.0 < b.0 || (score.0 == b.0 && score.1 < b.1)) {
-                    best = Some((cand, score));
-                }
-            }
-        }
-        let (split, hold) = best.map(|b| b.0).unwrap_or(candidates[0]);
+        let (split, hold) = match leash {
+            Some(l) => choose(inst, lower, &radius, l, &splits),
+            None => (splits[0], Hold::PullingAway),
+        };
         let plan = greedy_offline::plan(inst, split, &radius);
         let c = fly_chain(sim, lower, &plan, &radius, None, leash, hold);
         report.notes.push(format!(
@@ -113,6 +88,39 @@ impl Method for ChainOffline {
         ));
         report
     }
+}
+
+/// The split of Greedy-offline's plan and the hold rule chain-offline
+/// flies with `leash`: each combination is flown once in a scratch
+/// simulation, and the one that misses fewest devices and landings, then
+/// uses least energy, wins (first in `splits` order on ties). Lanes suit a
+/// long leash, the round-robin split (the UAVs stay together) a short one.
+/// Which end of a binding link is held: the one pulling away (best while
+/// the leash binds now and then), or the one farther from the leader (the
+/// fleet then cannot deadlock under a short leash).
+pub(crate) fn choose(
+    inst: &crate::model::Instance,
+    lower: &mut dyn LowerLayer,
+    radius: &[f64],
+    leash: f64,
+    splits: &[Split],
+) -> (Split, Hold) {
+    let mut best: Option<((Split, Hold), (usize, f64))> = None;
+    for &split in splits {
+        let plan = greedy_offline::plan(inst, split, radius);
+        for hold in [Hold::PullingAway, Hold::FromLeader] {
+            let mut scratch = Sim::new(inst);
+            scratch.record = false;
+            fly_chain(&mut scratch, lower, &plan, radius, None, Some(leash), hold);
+            let missed = scratch.collected.iter().filter(|c| !**c).count()
+                + scratch.arrival.iter().filter(|a| a.is_none()).count();
+            let score = (missed, scratch.energy_j.iter().sum::<f64>());
+            if best.is_none_or(|(_, b)| score.0 < b.0 || (score.0 == b.0 && score.1 < b.1)) {
+                best = Some(((split, hold), score));
+            }
+        }
+    }
+    best.map_or((Split::Lanes, Hold::PullingAway), |b| b.0)
 }
 
 /// Which end of a binding link the leash holds back.

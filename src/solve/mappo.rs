@@ -8,7 +8,7 @@ use super::{Checkpoint, Method, MethodReport, Progress, RunStatus, Series};
 use crate::isac::LowerLayer;
 use crate::isac::reduced::{DEFAULT_MAX_ITERATIONS, DEFAULT_TOLERANCE, Reduced};
 use crate::learn::checkpoint;
-use crate::learn::env::Env;
+use crate::learn::env::{Env, VecEnv};
 use crate::learn::train::{EpisodeStats, TrainConfig, Trainer, greedy_actions};
 use crate::model::Instance;
 use crate::sim::{Action, Sim};
@@ -91,7 +91,7 @@ impl Method for Mappo {
         let inst = sim.inst;
         let cfg = self.config(inst);
         let mk = lower;
-        let mut envs: Vec<Env> = (0..cfg.envs).map(|_| Env::new(inst, mk(), cfg.env)).collect();
+        let mut envs = VecEnv::new(inst, cfg.envs, mk, cfg.env);
         let restored = self.restored.take();
         let from = restored.as_ref().map(|t| t.episodes);
         let mut trainer = match restored.map_or_else(|| Trainer::new(&envs[0], cfg), Ok) {
@@ -111,12 +111,15 @@ impl Method for Mappo {
         let mut reward = Vec::with_capacity(iterations);
         let mut value_loss = Vec::with_capacity(iterations);
         let mut greedy = Vec::new();
-        let mut eval = Env::new(inst, mk(), cfg.env);
-        // The greedy policy is evaluated every few iterations and at the
+        let mut eval = envs[0].sibling(mk());
+        // The greedy policy is evaluated before training (the initial
+        // policy, or the checkpoint's), every few iterations and at the
         // end, and the best greedy run is the one flown (PPO's last policy
         // is not always its best; the simulator is deterministic, so the
         // run evaluated is the run flown).
-        let mut best: Option<(Vec<Vec<Action>>, EpisodeStats, u64)> = None;
+        let (plan, stats) = greedy_actions(&mut eval, &trainer.policy);
+        greedy.push([trainer.episodes as f64, stats.energy_j]);
+        let mut best = (plan, stats, trainer.episodes);
         for it in 0..iterations {
             let r = trainer.iterate(&mut envs);
             let n = r.episodes.len().max(1) as f64;
@@ -126,21 +129,15 @@ impl Method for Mappo {
             if (it + 1) % EVAL_EVERY_ITERATIONS == 0 || it + 1 == iterations {
                 let (plan, stats) = greedy_actions(&mut eval, &trainer.policy);
                 greedy.push([x, stats.energy_j]);
-                if best.as_ref().is_none_or(|(_, b, _)| better(&stats, b, inst.uavs)) {
-                    best = Some((plan, stats, trainer.episodes));
+                if better(&stats, &best.1, inst.uavs) {
+                    best = (plan, stats, trainer.episodes);
                 }
             }
             if let Some(p) = &self.progress {
                 p((it + 1) as f64 / iterations as f64 * 0.99);
             }
         }
-        let (plan, stats, at) = match best {
-            Some(b) => b,
-            None => {
-                let (p, s) = greedy_actions(&mut eval, &trainer.policy);
-                (p, s, trainer.episodes)
-            }
-        };
+        let (plan, stats, at) = best;
         for acts in &plan {
             if sim.done() {
                 break;
@@ -177,7 +174,7 @@ impl Method for Mappo {
             ));
         }
         report.notes.push(format!(
-            "trained {} episodes in {} environments ({} iterations, hidden {}, {} actor and {} critic parameters, updates on {}); the greedy run flown is the best of those evaluated every {} iterations (after episode {at}): {} of {} devices, {} of {} UAVs landed",
+            "trained {} episodes in {} environments ({} iterations, hidden {}, {} actor and {} critic parameters, updates on {}); the greedy run flown is the best of those evaluated before training and every {} iterations (after episode {at}): {} of {} devices, {} of {} UAVs landed",
             trainer.episodes,
             cfg.envs,
             iterations,

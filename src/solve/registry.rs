@@ -170,6 +170,13 @@ macro_rules! learner_options {
             float("clip", 0.2, 0.0, 1.0, "PPO clip ratio (paper Table I)"),
             float("gae_lambda", 0.95, 0.0, 1.0, "GAE lambda (paper Table I)"),
             float("discount", 0.99, 0.0, 1.0, "discount factor eta (paper Table I)"),
+            float(
+                "prior",
+                2.0,
+                -20.0,
+                20.0,
+                "logit added at initialisation to the lane heading and to flying (0: the plain initialisation)",
+            ),
             float("collect_reward", 10.0, 0.0, 1e6, "Rc: reward per device collected"),
             float("qos_penalty", 1.0, 0.0, 1e6, "Rq: penalty per inter-UAV link-slot the lower layer finds infeasible"),
             float("energy_penalty", 0.1, 0.0, 1e6, "Pe: penalty per kJ of propulsion energy"),
@@ -181,6 +188,12 @@ macro_rules! learner_options {
                 "targets",
                 &["targets", "compass"],
                 "the heading head: the compass alone (the paper), or with the nearest device of the lane, of any lane, and the goal",
+            ),
+            sym(
+                "lanes",
+                "best",
+                &["best", "lateral", "nearest"],
+                "the devices' lanes for \"nearest of my lane\": chain-offline's pick under the link reach, lateral lanes, or the round-robin nearest split",
             ),
             float(
                 "link_reserve",
