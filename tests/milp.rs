@@ -249,3 +249,25 @@ fn separated_subsets_lift_the_bound_where_disks_overlap() {
         assert!(b.lower_bound_j <= o.schedule.summary.total_energy_j, "{m}");
     }
 }
+
+/// The bound of drl-sc's hardware (the separate radar's mass in the
+/// payload) is above the ISAC hardware's, and `dlrc bound --method drl-sc`
+/// prints it; an unknown method is refused (exit 2).
+#[test]
+fn the_separate_radar_has_its_own_higher_bound() {
+    let ir = &compile("scenarios/quickstart.dlr", &[])[0];
+    let isac = milp::bound(&Instance::from_ir(ir), &EXACT).lower_bound_j;
+    let radar = milp::bound(&Instance::from_ir(&dlrc::solve::method_ir(ir, "drl-sc")), &EXACT).lower_bound_j;
+    assert!(radar > isac && radar.is_finite(), "drl-sc hardware {radar} J against {isac} J");
+    let number = |out: &str| -> f64 {
+        let s = out.split("lower bound ").nth(1).and_then(|r| r.split(' ').next()).unwrap_or("nan");
+        s.parse().unwrap_or(f64::NAN)
+    };
+    let (code, own, err) = common::run_dlrc(&["bound", "scenarios/quickstart.dlr"]);
+    assert_eq!(code, 0, "{err}");
+    let (code, sc, err) = common::run_dlrc(&["bound", "scenarios/quickstart.dlr", "--method", "drl-sc"]);
+    assert_eq!(code, 0, "{err}");
+    assert!((number(&own) - isac).abs() < 0.1 && (number(&sc) - radar).abs() < 0.1, "{own}\n{sc}");
+    let (code, _, err) = common::run_dlrc(&["bound", "scenarios/quickstart.dlr", "--method", "nonesuch"]);
+    assert_eq!(code, 2, "{err}");
+}

@@ -249,6 +249,11 @@ enum Command {
         /// The scenario (`.dlr`).
         #[arg(value_name = "FILE")]
         file: PathBuf,
+        /// The bound of the instance as this method flies it (drl-sc: with
+        /// its separate radar's mass and power); default the scenario's own
+        /// hardware.
+        #[arg(long, value_name = "NAME")]
+        method: Option<String>,
         #[arg(long = "set", value_name = "PATH=VALUE", help = SET_HELP)]
         set: Vec<String>,
     },
@@ -379,7 +384,7 @@ fn run() -> i32 {
         Command::Export { schedule, to, origin, out, start } => {
             export::run(export::ExportArgs { schedule, to, origin, out, start })
         }
-        Command::Bound { file, set } => solve::bound(&file, &set),
+        Command::Bound { file, method, set } => solve::bound(&file, method.as_deref(), &set),
         Command::Verify { schedule, scenario, set } => solve::verify(&schedule, scenario.as_deref(), &set),
         Command::Isac { file, method, out } => solve::isac(
             &file,

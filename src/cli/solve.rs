@@ -385,20 +385,31 @@ fn merge(jobs: &[Job], out: &Path) -> i32 {
     code
 }
 
-/// The comparison of several runs: the proven bound once per instance
-/// (when several methods are compared), then comparison.{md,csv,svg}.
+/// The hardware a method flies an instance on: "" for the scenario's own,
+/// the method's name when `solve::method_ir` changes it (drl-sc's radar).
+fn hardware_of(ir: &ScenarioIr, method: &str) -> String {
+    match dlrc::solve::method_ir(ir, method) {
+        std::borrow::Cow::Borrowed(_) => String::new(),
+        std::borrow::Cow::Owned(_) => method.to_string(),
+    }
+}
+
+/// The comparison of several runs: the proven bound once per instance and
+/// hardware (when several methods are compared; drl-sc's separate radar
+/// has its own, heavier, bound), then comparison.{md,csv,svg}.
 fn write_comparison(jobs: &[Job], mut rows: Vec<dlrc::report::Row>, out: &Path) -> i32 {
     let mut code = EXIT_OK;
     let methods: std::collections::BTreeSet<&str> = jobs.iter().map(|j| j.method.as_str()).collect();
     if methods.len() > 1 && cfg!(feature = "milp") {
         let t = Instant::now();
-        let mut done: Vec<(String, dlrc::report::LowerBound)> = Vec::new();
+        let mut done: Vec<((String, String), dlrc::report::LowerBound)> = Vec::new();
         for j in jobs {
-            if done.iter().any(|(k, _)| *k == j.ir.instance) {
+            let key = (j.ir.instance.clone(), hardware_of(&j.ir, &j.method));
+            if done.iter().any(|(k, _)| *k == key) {
                 continue;
             }
-            match instance_bound(&j.ir) {
-                Ok(b) => done.push((j.ir.instance.clone(), b)),
+            match instance_bound(&dlrc::solve::method_ir(&j.ir, &j.method)) {
+                Ok(b) => done.push((key, b)),
                 Err(e) => errln!("note: no lower bound: {e}"),
             }
         }
@@ -406,10 +417,10 @@ fn write_comparison(jobs: &[Job], mut rows: Vec<dlrc::report::Row>, out: &Path) 
             let key = jobs
                 .iter()
                 .find(|j| j.ir.instance == r.instance || j.ir.scenario == r.instance)
-                .map(|j| &j.ir.instance);
-            r.lower_bound = key.and_then(|k| done.iter().find(|(i, _)| i == k)).map(|(_, b)| b.clone());
+                .map(|j| (j.ir.instance.clone(), hardware_of(&j.ir, &r.method)));
+            r.lower_bound = key.and_then(|k| done.iter().find(|(i, _)| *i == k)).map(|(_, b)| b.clone());
         }
-        errln!("lower bounds of {} instance(s) in {:.2} s", done.len(), t.elapsed().as_secs_f64());
+        errln!("lower bounds of {} instance-hardware pair(s) in {:.2} s", done.len(), t.elapsed().as_secs_f64());
     }
     let scenario = jobs.first().map(|j| j.ir.scenario.clone()).unwrap_or_default();
     let dir = out.join(&scenario);
@@ -528,8 +539,18 @@ pub fn instance_bound(ir: &ScenarioIr) -> Result<dlrc::report::LowerBound, Strin
     }
 }
 
-/// `dlrc bound FILE`: the proven lower bound of every instance.
-pub fn bound(file: &Path, set: &[String]) -> i32 {
+/// `dlrc bound FILE [--method NAME]`: the proven lower bound of every
+/// instance, on the hardware `method` flies it with.
+pub fn bound(file: &Path, method: Option<&str>, set: &[String]) -> i32 {
+    if let Some(m) = method
+        && dlrc::solve::registry::method(m).is_none()
+    {
+        errln!(
+            "error: unknown method `{m}`; methods: {}",
+            dlrc::sema::methods::method_names().collect::<Vec<_>>().join(", ")
+        );
+        return EXIT_CANNOT_RUN;
+    }
     let res = match compile_file(file, set) {
         Ok(r) => r,
         Err(code) => return code,
@@ -539,6 +560,7 @@ pub fn bound(file: &Path, set: &[String]) -> i32 {
         return EXIT_INVALID;
     }
     for ir in &res.instances {
+        let ir = &*dlrc::solve::method_ir(ir, method.unwrap_or(""));
         let t = Instant::now();
         let label =
             if ir.instance.is_empty() { ir.scenario.clone() } else { format!("{} [{}]", ir.scenario, ir.instance) };
