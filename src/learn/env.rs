@@ -157,7 +157,6 @@ impl<'a> Env<'a> {
     pub fn new(inst: &'a Instance, lower: Box<dyn LowerLayer + Send + 'a>, cfg: EnvConfig) -> Self {
         let mut sim = Sim::new(inst);
         sim.record = false;
-        let budget_slots = ((inst.mission_budget_s / inst.slot_s).floor() as usize).min(inst.slots);
         let mut lower = lower;
         let keep_m = if cfg.link_reserve >= 0.0 && !inst.edges.is_empty() {
             los_reach(&sim, lower.as_mut()).map_or(0.0, |r| r / (1.0 + cfg.link_reserve))
@@ -177,12 +176,25 @@ impl<'a> Env<'a> {
             Split::Lanes => lanes(inst),
             Split::Nearest => plan_lanes(inst, Split::Nearest, &radius),
         };
+        Env::assemble(inst, sim, lower, cfg, radius, keep_m, lane)
+    }
+
+    /// An environment at the start of an episode, from what `new` computes.
+    fn assemble(
+        inst: &'a Instance,
+        sim: Sim<'a>,
+        lower: Box<dyn LowerLayer + Send + 'a>,
+        cfg: EnvConfig,
+        radius: Vec<f64>,
+        keep_m: f64,
+        lane: Vec<usize>,
+    ) -> Self {
         Env {
             inst,
             sim,
             lower,
             cfg,
-            budget_slots,
+            budget_slots: ((inst.mission_budget_s / inst.slot_s).floor() as usize).min(inst.slots),
             actions: vec![Action::HOVER; inst.uavs],
             sched: vec![None; inst.uavs],
             radius,
@@ -199,19 +211,7 @@ impl<'a> Env<'a> {
         let mut sim = Sim::new(self.inst);
         sim.record = self.sim.record;
         sim.evaluate_links = self.sim.evaluate_links;
-        Env {
-            inst: self.inst,
-            sim,
-            lower,
-            cfg: self.cfg,
-            budget_slots: self.budget_slots,
-            actions: vec![Action::HOVER; self.inst.uavs],
-            sched: vec![None; self.inst.uavs],
-            radius: self.radius.clone(),
-            keep_m: self.keep_m,
-            targets: vec![None; self.inst.uavs],
-            lane: self.lane.clone(),
-        }
+        Env::assemble(self.inst, sim, lower, self.cfg, self.radius.clone(), self.keep_m, self.lane.clone())
     }
 
     /// The lane (UAV) of every device.
@@ -599,12 +599,8 @@ impl<'a> VecEnv<'a> {
     /// `n` (at least 1) environments, each on a lower layer from `lower`.
     pub fn new(inst: &'a Instance, n: usize, lower: impl Fn() -> Box<dyn LowerLayer + Send>, cfg: EnvConfig) -> Self {
         let first = Env::new(inst, lower(), cfg);
-        let mut envs = Vec::with_capacity(n.max(1));
-        for _ in 1..n.max(1) {
-            envs.push(first.sibling(lower()));
-        }
-        envs.insert(0, first);
-        VecEnv { envs }
+        let siblings: Vec<Env<'a>> = (1..n.max(1)).map(|_| first.sibling(lower())).collect();
+        VecEnv { envs: std::iter::once(first).chain(siblings).collect() }
     }
 
     /// Starts an episode in every environment.
