@@ -8,8 +8,8 @@
 //! libtorch's CPU with one thread beside it.
 
 use criterion::{Criterion, criterion_group, criterion_main};
-use dlrc::learn::nn::Mlp;
-use dlrc::learn::ppo::{Minibatch, Ppo, PpoConfig};
+use dlrc::methods::mappo::nn::Mlp;
+use dlrc::methods::mappo::ppo::{Minibatch, Ppo, PpoConfig};
 use faer::Mat;
 use rand_chacha::ChaCha8Rng;
 use rand_chacha::rand_core::SeedableRng;
@@ -52,9 +52,9 @@ fn update(c: &mut Criterion) {
     #[cfg(feature = "tch")]
     {
         // The same update on libtorch's CPU, one thread (feature `tch`).
-        use dlrc::learn::ppo::PpoBackend;
+        use dlrc::methods::mappo::ppo::PpoBackend;
         tch::set_num_threads(1);
-        let mut t = dlrc::learn::torch::TchPpo::from_ppo(&p, tch::Device::Cpu);
+        let mut t = dlrc::methods::mappo::torch::TchPpo::from_ppo(&p, tch::Device::Cpu);
         c.bench_function("mappo update on libtorch cpu, one thread: minibatch 256, hidden 256 (f32)", |bch| {
             bch.iter(|| t.update(&mb))
         });
@@ -67,13 +67,13 @@ fn update(c: &mut Criterion) {
 /// through the reduced lower layer), the actions drawn uniformly under the
 /// masks. Elements are UAV-slots.
 fn env_steps(c: &mut Criterion) {
-    use dlrc::learn::env::{AgentAction, Env, EnvConfig};
-    use dlrc::learn::train::sample_head;
+    use dlrc::env::{AgentAction, Env, EnvConfig};
+    use dlrc::methods::mappo::train::sample_head;
     let text = "import \"std/paper/xie2026\"\nscenario bench extends xie2026.baseline { fleet { uavs 3 } }\n";
     let out = dlrc::compile_source("bench.dlr", text, &dlrc::source::MemoryLoader::default(), &[]);
     let ir = &out.instances[0];
     let inst = dlrc::model::Instance::from_ir(ir);
-    let mut env = Env::new(&inst, dlrc::solve::lower_layer(ir), EnvConfig::default());
+    let mut env = Env::new(&inst, dlrc::methods::lower_layer(ir), EnvConfig::default());
     let [nd, nh, ns] = env.heads();
     let (mut d, mut h, mut s) = (vec![false; nd], vec![false; nh], vec![false; ns]);
     let (zd, zh, zs) = (vec![0.0f32; nd], vec![0.0f32; nh], vec![0.0f32; ns]);

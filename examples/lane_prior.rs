@@ -6,7 +6,7 @@
 //!     cargo run --release --example lane_prior
 #![allow(clippy::disallowed_methods, clippy::disallowed_macros)]
 
-use dlrc::learn::env::{AgentAction, Env, EnvConfig, LaneRule};
+use dlrc::env::{AgentAction, Env, EnvConfig, LaneRule};
 
 fn main() {
     for m in 1..=5 {
@@ -19,7 +19,7 @@ fn main() {
         for rule in [LaneRule::Lateral, LaneRule::Nearest, LaneRule::Best] {
             let cfg = EnvConfig { lanes: rule, ..EnvConfig::default() };
             let started = std::time::Instant::now();
-            let mut env = Env::new(&inst, dlrc::solve::lower_layer(ir), cfg);
+            let mut env = Env::new(&inst, dlrc::methods::lower_layer(ir), cfg);
             let built = started.elapsed().as_secs_f64();
             let [nd, nh, ns] = env.heads();
             let (mut d, mut h, mut s) = (vec![false; nd], vec![false; nh], vec![false; ns]);

@@ -4,8 +4,8 @@
 //!     cargo run --release --example train_quickstart -- 200
 #![allow(clippy::disallowed_methods, clippy::disallowed_macros)]
 
-use dlrc::learn::env::VecEnv;
-use dlrc::learn::train::{TrainConfig, Trainer};
+use dlrc::env::VecEnv;
+use dlrc::methods::mappo::train::{TrainConfig, Trainer};
 
 struct Fs;
 impl dlrc::source::Loader for Fs {
@@ -20,7 +20,7 @@ fn main() {
     let ir = &out.instances[0];
     let inst = dlrc::model::Instance::from_ir(ir);
     let cfg = TrainConfig { envs: 8, hidden: 128, ..TrainConfig::default() };
-    let mut envs = VecEnv::new(&inst, cfg.envs, || dlrc::solve::lower_layer(ir), cfg.env);
+    let mut envs = VecEnv::new(&inst, cfg.envs, || dlrc::methods::lower_layer(ir), cfg.env);
     let mut t = match Trainer::new(&envs[0], cfg) {
         Ok(t) => t,
         Err(e) => {

@@ -11,21 +11,26 @@
 // hide the algebra.
 #![allow(clippy::needless_range_loop)]
 
+pub mod catalogue;
 pub mod diag;
+pub mod env;
 pub mod export;
 pub mod ir;
 pub mod isac;
-pub mod learn;
 pub mod limits;
+pub mod methods;
 pub mod model;
+pub mod outcome;
+pub mod plan;
 pub mod report;
 pub mod reproduce;
+pub mod runs;
 pub mod schedule;
 pub mod sema;
 pub mod sim;
-pub mod solve;
 pub mod source;
 pub mod syntax;
+pub mod units;
 pub mod verify;
 
 pub use sema::{CompileOutput, Override, compile, compile_source};

@@ -24,7 +24,7 @@ fn every_field_default_is_documented_as_the_code_has_it() {
 
 #[test]
 fn every_method_option_default_is_documented() {
-    use dlrc::solve::registry::{METHODS, OptDefault};
+    use dlrc::catalogue::{METHODS, OptDefault};
     let doc = doc();
     for m in METHODS {
         for o in m.options {

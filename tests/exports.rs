@@ -21,7 +21,7 @@ fn comparison_csv_of_a_product_sweep_has_numeric_sweep_columns() {
         .instances
         .iter()
         .map(|ir| {
-            let o = dlrc::solve::solve(ir, "greedy-offline").unwrap();
+            let o = dlrc::methods::solve(ir, "greedy-offline").unwrap();
             dlrc::report::Row::from_schedule(&o.schedule, &o.report)
         })
         .collect();
@@ -46,7 +46,7 @@ fn comparison_csv_of_a_product_sweep_has_numeric_sweep_columns() {
 fn schedule_csv_parses_back_with_empty_cells_for_no_device() {
     let loader = DirLoader { root: manifest_dir().to_path_buf() };
     let out = dlrc::compile("scenarios/quickstart.dlr", &loader, &[]);
-    let o = dlrc::solve::solve(&out.instances[0], "greedy-offline").unwrap();
+    let o = dlrc::methods::solve(&out.instances[0], "greedy-offline").unwrap();
     let text = o.schedule.to_csv();
     let mut rd = csv::Reader::from_reader(text.as_bytes());
     let n_rows: usize = o.schedule.uavs.iter().map(|u| u.slots.len()).sum();

@@ -36,7 +36,7 @@ fn svg_size(f: &Figure) -> (u32, u32) {
 #[test]
 fn every_figure_has_a_png_of_its_size_and_both_are_deterministic() {
     let ir = &compile(&["fleet.uavs=3"])[0];
-    let o = dlrc::solve::solve(ir, "greedy-online").unwrap();
+    let o = dlrc::methods::solve(ir, "greedy-online").unwrap();
     let figs = [dlrc::report::trajectory(&o.schedule), dlrc::report::timeline(&o.schedule)];
     for f in &figs {
         assert!(f.svg.starts_with("<svg"));
@@ -50,7 +50,7 @@ fn every_figure_has_a_png_of_its_size_and_both_are_deterministic() {
 fn the_map_keeps_equal_aspect_and_its_legend_names_every_mark() {
     // A 3 km x 2 km area is drawn 3:2, not squeezed into a square.
     let ir = &compile(&["corridor.area=3 km x 2 km", "fleet.uavs=3"])[0];
-    let o = dlrc::solve::solve(ir, "greedy-online").unwrap();
+    let o = dlrc::methods::solve(ir, "greedy-online").unwrap();
     let f = dlrc::report::trajectory(&o.schedule);
     for key in [
         "tower",
@@ -79,7 +79,7 @@ fn the_map_keeps_equal_aspect_and_its_legend_names_every_mark() {
 #[test]
 fn the_timeline_draws_links_against_their_feasibility_edge() {
     let ir = &compile(&["fleet.uavs=3"])[0];
-    let o = dlrc::solve::solve(ir, "greedy-online").unwrap();
+    let o = dlrc::methods::solve(ir, "greedy-online").unwrap();
     let f = dlrc::report::timeline(&o.schedule);
     for key in [
         "link 1-2",
@@ -95,7 +95,7 @@ fn the_timeline_draws_links_against_their_feasibility_edge() {
     }
     // One UAV has no links: only the slot chart.
     let ir = &compile(&["fleet.uavs=1"])[0];
-    let o = dlrc::solve::solve(ir, "greedy-offline").unwrap();
+    let o = dlrc::methods::solve(ir, "greedy-offline").unwrap();
     let one = dlrc::report::timeline(&o.schedule);
     assert!(!one.svg.contains("feasibility edge") && one.svg.contains("UAV 1"));
     assert!(svg_size(&one).1 < svg_size(&f).1);
@@ -105,7 +105,7 @@ fn rows(sets: &[&str], methods: &[&str]) -> Vec<Row> {
     let mut out = Vec::new();
     for ir in compile(sets) {
         for m in methods {
-            let o = dlrc::solve::solve(&ir, m).unwrap();
+            let o = dlrc::methods::solve(&ir, m).unwrap();
             out.push(Row::from_schedule(&o.schedule, &o.report));
         }
     }
@@ -117,7 +117,7 @@ fn a_run_that_violates_a_constraint_is_marked_in_the_comparison() {
     let mut rs = rows(&["fleet.uavs=sweep [1, 2]"], &["greedy-offline"]);
     let clean = dlrc::report::comparison("q", &rs);
     assert!(!clean.svg.contains("violates a constraint"));
-    rs[1].violations = 2;
+    rs[1].run.violations = 2;
     let marked = dlrc::report::comparison("q", &rs);
     assert!(marked.svg.contains("violates a constraint"));
     assert!(marked.svg.contains("uavs=1") && marked.svg.contains("uavs=2"), "instances are labelled by their values");

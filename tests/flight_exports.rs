@@ -14,7 +14,7 @@ fn solved(method: &str) -> Schedule {
     let loader = DirLoader { root: manifest_dir().to_path_buf() };
     let out = dlrc::compile("scenarios/quickstart.dlr", &loader, &[]);
     assert!(!out.has_errors(), "{:?}", out.diagnostics);
-    let o = dlrc::solve::solve(&out.instances[0], method).unwrap();
+    let o = dlrc::methods::solve(&out.instances[0], method).unwrap();
     assert!(o.report.ok());
     o.schedule
 }

@@ -3,8 +3,8 @@
 
 mod common;
 
-use dlrc::learn::nn::{Mlp, Real};
-use dlrc::learn::ppo::{Ppo, PpoConfig, UpdateStats, gae, masked_log_softmax};
+use dlrc::methods::mappo::nn::{Mlp, Real};
+use dlrc::methods::mappo::ppo::{Ppo, PpoConfig, UpdateStats, gae, masked_log_softmax};
 use faer::Mat;
 use rand_chacha::ChaCha8Rng;
 use rand_chacha::rand_core::{RngCore, SeedableRng};
@@ -48,7 +48,7 @@ fn data(p: &mut Ppo<f64>, seed: u64) -> Data {
 fn joint_logp(p: &mut Ppo<f64>, d: &Data) -> Vec<f64> {
     let b = p.batch();
     let total: usize = HEADS.iter().sum();
-    let mut tape = dlrc::learn::nn::Tape::new(&p.actor, b);
+    let mut tape = dlrc::methods::mappo::nn::Tape::new(&p.actor, b);
     tape.input().copy_from(d.obs.as_ref());
     p.actor.forward(&mut tape);
     let mut out = vec![0.0; b];
@@ -199,7 +199,7 @@ fn ppo_updates_learn_a_bandit() {
         };
         d.old_logp = joint_logp(p, &d);
         // P(head 0 = good) with heads 1, 2 at their sampled values.
-        let mut tape = dlrc::learn::nn::Tape::new(&p.actor, b);
+        let mut tape = dlrc::methods::mappo::nn::Tape::new(&p.actor, b);
         tape.input().copy_from(obs.as_ref());
         p.actor.forward(&mut tape);
         let mut lp = [0.0; 4];

@@ -7,8 +7,8 @@
 mod common;
 
 use common::{DirLoader, manifest_dir};
-use dlrc::learn::env::{AgentAction, Env, EnvConfig, VecEnv};
-use dlrc::learn::train::sample_head;
+use dlrc::env::{AgentAction, Env, EnvConfig, VecEnv};
+use dlrc::methods::mappo::train::sample_head;
 use proptest::prelude::*;
 use rand_chacha::ChaCha8Rng;
 use rand_chacha::rand_core::SeedableRng;
@@ -47,7 +47,7 @@ proptest! {
 fn masks_follow_the_simulator() {
     let ir = quickstart(&[]);
     let inst = dlrc::model::Instance::from_ir(&ir);
-    let mut env = Env::new(&inst, dlrc::solve::lower_layer(&ir), EnvConfig::default());
+    let mut env = Env::new(&inst, dlrc::methods::lower_layer(&ir), EnvConfig::default());
     env.reset();
     let [nd, nh, ns] = env.heads();
     assert_eq!((nd, ns), (inst.devices.len() + 1, 2));
@@ -99,7 +99,7 @@ fn mappo_trains_and_its_schedule_verifies_on_any_thread_count() {
     let ir = quickstart(&["solver.mappo.episodes=400", "solver.mappo.hidden=64"]);
     let run = |threads: usize| {
         let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
-        pool.install(|| dlrc::solve::solve(&ir, "mappo").unwrap())
+        pool.install(|| dlrc::methods::solve(&ir, "mappo").unwrap())
     };
     let a = run(1);
     assert!(a.report.ok(), "{:#?}", a.report.violations);
@@ -122,7 +122,7 @@ fn a_random_policy_under_the_masks_lands_in_time_and_keeps_the_links() {
         assert!(!out.has_errors(), "{:?}", out.diagnostics);
         let ir = &out.instances[0];
         let inst = dlrc::model::Instance::from_ir(ir);
-        let mut env = Env::new(&inst, dlrc::solve::lower_layer(ir), EnvConfig::default());
+        let mut env = Env::new(&inst, dlrc::methods::lower_layer(ir), EnvConfig::default());
         env.reset();
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
         let mut broken = 0;
@@ -147,13 +147,13 @@ fn a_random_policy_under_the_masks_lands_in_time_and_keeps_the_links() {
 /// (near-uniform) initial policy's mean over 8 episodes.
 #[test]
 fn one_uav_learns_to_collect_three_devices_and_land() {
-    use dlrc::learn::train::{TrainConfig, Trainer, greedy_actions};
+    use dlrc::methods::mappo::train::{TrainConfig, Trainer, greedy_actions};
     let ir = quickstart(&["fleet.uavs=1", "devices.count=3"]);
     let inst = dlrc::model::Instance::from_ir(&ir);
     assert_eq!(inst.devices.len(), 3);
     // From the plain initialisation (no lane prior): learning from scratch.
     let cfg = TrainConfig { hidden: 64, envs: 8, minibatch: 64, seed: 7, prior: 0.0, ..TrainConfig::default() };
-    let mut envs = VecEnv::new(&inst, cfg.envs, || dlrc::solve::lower_layer(&ir), cfg.env);
+    let mut envs = VecEnv::new(&inst, cfg.envs, || dlrc::methods::lower_layer(&ir), cfg.env);
     let mut t = Trainer::new(&envs[0], cfg).expect("the faer backend");
     let first = t.iterate(&mut envs);
     let n = first.episodes.len() as f64;
@@ -162,7 +162,7 @@ fn one_uav_learns_to_collect_three_devices_and_land() {
     while t.episodes < 240 {
         t.iterate(&mut envs);
     }
-    let mut eval = envs[0].sibling(dlrc::solve::lower_layer(&ir));
+    let mut eval = envs[0].sibling(dlrc::methods::lower_layer(&ir));
     let (_, s) = greedy_actions(&mut eval, &t.policy);
     let learned = s.reward.total();
     assert_eq!((s.devices, s.landed), (3, 1), "the learned policy collects every device and lands");
@@ -179,8 +179,8 @@ fn one_uav_learns_to_collect_three_devices_and_land() {
 /// changes them.
 #[test]
 fn the_mdp_options_come_from_the_scenario() {
-    use dlrc::learn::train::TrainConfig;
-    use dlrc::solve::registry::{Options, method};
+    use dlrc::catalogue::{Options, method};
+    use dlrc::methods::mappo::train::TrainConfig;
     for name in ["mappo", "drl-sc"] {
         let spec = method(name).unwrap();
         let c = TrainConfig::from_options(&Options { spec, values: None }, 0);
@@ -196,7 +196,7 @@ fn the_mdp_options_come_from_the_scenario() {
     assert!(!c.env.target_relative);
     assert_eq!(c.env.energy_penalty_per_kj, 0.5);
     let inst = dlrc::model::Instance::from_ir(&ir);
-    let env = Env::new(&inst, dlrc::solve::lower_layer(&ir), c.env);
+    let env = Env::new(&inst, dlrc::methods::lower_layer(&ir), c.env);
     assert_eq!(env.heads()[1], inst.headings, "the compass alone");
 }
 
@@ -206,18 +206,18 @@ fn the_mdp_options_come_from_the_scenario() {
 #[test]
 fn drl_sc_flies_the_separate_radar_hardware() {
     let ir = quickstart(&["solver.drl-sc.radar_mass=0.25kg"]);
-    let sc = dlrc::solve::method_ir(&ir, "drl-sc");
+    let sc = dlrc::catalogue::method("drl-sc").unwrap().flown(&ir);
     assert!(sc.isac.sense_angles_rad.is_empty() && !ir.isac.sense_angles_rad.is_empty());
     assert_eq!(sc.fleet.payload_kg, ir.fleet.payload_kg + 0.25);
     assert_eq!(sc.fleet.circuit_power_w, ir.fleet.circuit_power_w + 2.0);
-    assert_eq!(*dlrc::solve::method_ir(&ir, "mappo"), ir);
+    assert_eq!(*dlrc::catalogue::method("mappo").unwrap().flown(&ir), ir);
 }
 
 #[cfg(feature = "mappo")]
 #[test]
 fn drl_sc_trains_and_its_schedule_verifies_connected() {
     let ir = quickstart(&["solver.drl-sc.episodes=400", "solver.drl-sc.hidden=64"]);
-    let o = dlrc::solve::solve(&ir, "drl-sc").unwrap();
+    let o = dlrc::methods::solve(&ir, "drl-sc").unwrap();
     assert!(o.report.ok(), "{:#?}", o.report.violations);
     assert!(o.schedule.connected);
     assert_eq!(o.schedule.summary.devices_collected, o.schedule.summary.devices_total);
@@ -236,13 +236,13 @@ fn a_vec_env_steps_alike_on_any_thread_count() {
     let run = |threads: usize| {
         let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
         pool.install(|| {
-            let mut v = VecEnv::new(&inst, n, || dlrc::solve::lower_layer(&ir), cfg);
+            let mut v = VecEnv::new(&inst, n, || dlrc::methods::lower_layer(&ir), cfg);
             assert_eq!(v.len(), n);
             assert!(v.iter().all(|e| e.lanes() == v[0].lanes()));
             v.reset();
             let mut rngs: Vec<ChaCha8Rng> = (0..n as u64).map(ChaCha8Rng::seed_from_u64).collect();
             let mut log = Vec::new();
-            let mut out = vec![dlrc::learn::env::StepOutcome::default(); n];
+            let mut out = vec![dlrc::env::StepOutcome::default(); n];
             for _ in 0..60 {
                 let mut joint = Vec::new();
                 for (e, rng) in v.iter().zip(&mut rngs) {
@@ -257,7 +257,7 @@ fn a_vec_env_steps_alike_on_any_thread_count() {
     let one = run(1);
     assert_eq!(one, run(4), "1 and 4 threads");
     // One by one, outside the VecEnv.
-    let mut envs: Vec<Env> = (0..n).map(|_| Env::new(&inst, dlrc::solve::lower_layer(&ir), cfg)).collect();
+    let mut envs: Vec<Env> = (0..n).map(|_| Env::new(&inst, dlrc::methods::lower_layer(&ir), cfg)).collect();
     let mut rngs: Vec<ChaCha8Rng> = (0..n as u64).map(ChaCha8Rng::seed_from_u64).collect();
     for (t, (outs, pos)) in one.iter().enumerate() {
         for (k, (e, rng)) in envs.iter_mut().zip(&mut rngs).enumerate() {

@@ -9,8 +9,8 @@ mod common;
 
 use common::{DirLoader, manifest_dir};
 use dlrc::ir::ScenarioIr;
+use dlrc::methods::milp::{self, MipSettings, MipStatus, Routing};
 use dlrc::model::Instance;
-use dlrc::solve::milp::{self, MipSettings, MipStatus, Routing};
 
 fn compile(path: &str, set: &[&str]) -> Vec<ScenarioIr> {
     let loader = DirLoader { root: manifest_dir().to_path_buf() };
@@ -175,7 +175,7 @@ fn the_bound_is_below_every_verified_energy_and_a_wrong_one_is_caught() {
         centres.budget_s = 1e9;
         let wrong = k * milp::solve(&centres, &EXACT).objective_m.unwrap();
         for m in ["greedy-offline", "greedy-online", "chain-offline", "milp"] {
-            let o = dlrc::solve::solve(ir, m).unwrap();
+            let o = dlrc::methods::solve(ir, m).unwrap();
             assert!(o.report.ok(), "{m}: {:#?}", o.report.violations);
             let e = o.schedule.summary.total_energy_j;
             assert!(
@@ -194,7 +194,7 @@ fn the_bound_is_below_every_verified_energy_and_a_wrong_one_is_caught() {
 fn milp_flies_a_verified_golden_quickstart_schedule() {
     let ir = &compile("scenarios/quickstart.dlr", &[])[0];
     for m in ["milp", "milp-connected"] {
-        let o = dlrc::solve::solve(ir, m).unwrap();
+        let o = dlrc::methods::solve(ir, m).unwrap();
         assert!(o.report.ok(), "{m}: {:#?}", o.report.violations);
         assert_eq!(o.schedule.connected, m == "milp-connected");
         assert!(o.method.notes.iter().any(|n| n.contains("optimal")), "{:?}", o.method.notes);
@@ -211,9 +211,9 @@ fn a_budget_too_short_for_any_cover_is_infeasible_not_a_panic() {
     let b = milp::bound(&inst, &EXACT);
     assert_eq!(b.status, MipStatus::Infeasible);
     assert!(b.lower_bound_j.is_infinite());
-    let o = dlrc::solve::solve(ir, "milp").unwrap();
+    let o = dlrc::methods::solve(ir, "milp").unwrap();
     assert!(
-        matches!(o.method.status, dlrc::solve::RunStatus::GaveUp(ref w) if w.contains("infeasible")),
+        matches!(o.method.status, dlrc::outcome::RunStatus::GaveUp(ref w) if w.contains("infeasible")),
         "{:?}",
         o.method.status
     );
@@ -244,7 +244,7 @@ fn separated_subsets_lift_the_bound_where_disks_overlap() {
     assert!(b.lower_bound_j > 1.4 * straight, "bound {} vs straight line {straight}", b.lower_bound_j);
     assert!(b.devices < inst.devices.len() && b.tries.len() >= 4, "{:?}", b.tries);
     for m in ["greedy-offline", "chain-offline"] {
-        let o = dlrc::solve::solve(ir, m).unwrap();
+        let o = dlrc::methods::solve(ir, m).unwrap();
         assert!(o.report.ok());
         assert!(b.lower_bound_j <= o.schedule.summary.total_energy_j, "{m}");
     }
@@ -257,7 +257,8 @@ fn separated_subsets_lift_the_bound_where_disks_overlap() {
 fn the_separate_radar_has_its_own_higher_bound() {
     let ir = &compile("scenarios/quickstart.dlr", &[])[0];
     let isac = milp::bound(&Instance::from_ir(ir), &EXACT).lower_bound_j;
-    let radar = milp::bound(&Instance::from_ir(&dlrc::solve::method_ir(ir, "drl-sc")), &EXACT).lower_bound_j;
+    let radar =
+        milp::bound(&Instance::from_ir(&dlrc::catalogue::method("drl-sc").unwrap().flown(ir)), &EXACT).lower_bound_j;
     assert!(radar > isac && radar.is_finite(), "drl-sc hardware {radar} J against {isac} J");
     let number = |out: &str| -> f64 {
         let s = out.split("lower bound ").nth(1).and_then(|r| r.split(' ').next()).unwrap_or("nan");

@@ -17,7 +17,7 @@ fn compile(path: &str) -> Vec<dlrc::ir::ScenarioIr> {
 
 fn quickstart() -> Schedule {
     let ir = &compile("scenarios/quickstart.dlr")[0];
-    let o = dlrc::solve::solve(ir, "greedy-offline").expect("solve");
+    let o = dlrc::methods::solve(ir, "greedy-offline").expect("solve");
     assert!(o.report.ok(), "{:#?}", o.report.violations);
     o.schedule
 }
@@ -44,7 +44,7 @@ fn same_seed_gives_byte_identical_schedules() {
 fn every_paper_instance_verifies_with_greedy_offline() {
     for f in ["scenarios/paper/table3.dlr", "scenarios/paper/fig3-devices.dlr", "scenarios/paper/fig4-sinr.dlr"] {
         for ir in compile(f) {
-            let o = dlrc::solve::solve(&ir, "greedy-offline").unwrap();
+            let o = dlrc::methods::solve(&ir, "greedy-offline").unwrap();
             assert!(o.report.ok(), "{f} [{}]: {:#?}", ir.instance, o.report.violations);
             // The verifier and the simulator agree on the energy.
             assert!((o.report.recomputed_energy_j - o.schedule.summary.total_energy_j).abs() < 1e-6);
@@ -229,7 +229,7 @@ fn planners_keep_the_area_and_the_safe_distance_along_every_slot() {
     }
     for (f, ir) in runs {
         for m in ["greedy-offline", "greedy-online"] {
-            let o = dlrc::solve::solve(&ir, m).unwrap();
+            let o = dlrc::methods::solve(&ir, m).unwrap();
             let bad: Vec<_> =
                 o.report.violations.iter().filter(|v| matches!(v.kind, Kind::Area | Kind::SafeDistance)).collect();
             assert!(bad.is_empty(), "{f} [{}] {m}: {bad:#?}", ir.instance);
@@ -246,7 +246,7 @@ fn the_dlr_target_is_reported_not_enforced() {
     let one = irs.iter().find(|i| i.fleet.uavs == 1).unwrap();
     assert_eq!(one.objective.mission_budget_s, one.objective.horizon_s);
     assert_eq!(one.objective.target_s, Some(300.0));
-    let o = dlrc::solve::solve(one, "greedy-offline").unwrap();
+    let o = dlrc::methods::solve(one, "greedy-offline").unwrap();
     let t = o.schedule.summary.mission_time_s.unwrap();
     assert!(t > 300.0 && t <= 500.0, "one UAV on the faithful corridor needs about 400 s, got {t}");
     assert!(o.report.ok(), "{:#?}", o.report.violations);
@@ -254,7 +254,7 @@ fn the_dlr_target_is_reported_not_enforced() {
     let md = dlrc::report::markdown(&o.schedule, &o.report, &o.method);
     assert!(md.contains(&format!("Mission-time target: missed by {} s", t - 300.0)), "{md}");
     let three = irs.iter().find(|i| i.fleet.uavs == 3).unwrap();
-    let o = dlrc::solve::solve(three, "greedy-offline").unwrap();
+    let o = dlrc::methods::solve(three, "greedy-offline").unwrap();
     let md = dlrc::report::markdown(&o.schedule, &o.report, &o.method);
     assert!(md.contains("Mission-time target: met"), "{md}");
     // A hard budget is still available, and binds.
@@ -263,6 +263,6 @@ fn the_dlr_target_is_reported_not_enforced() {
     let out = dlrc::compile("scenarios/paper/table3.dlr", &loader, &set);
     let hard = out.instances.iter().find(|i| i.fleet.uavs == 1).unwrap();
     assert_eq!(hard.objective.mission_budget_s, 300.0);
-    let o = dlrc::solve::solve(hard, "greedy-offline").unwrap();
+    let o = dlrc::methods::solve(hard, "greedy-offline").unwrap();
     assert!(o.schedule.summary.mission_time_s.unwrap() <= 300.0);
 }

@@ -10,12 +10,12 @@
 
 mod common;
 
-use dlrc::learn::checkpoint;
-use dlrc::learn::env::VecEnv;
-use dlrc::learn::nn::Mlp;
-use dlrc::learn::ppo::{Ppo, PpoBackend, PpoConfig, masked_log_softmax};
-use dlrc::learn::torch::TchPpo;
-use dlrc::learn::train::{Backend, TchDevice, TrainConfig, Trainer};
+use dlrc::env::VecEnv;
+use dlrc::methods::mappo::checkpoint;
+use dlrc::methods::mappo::nn::Mlp;
+use dlrc::methods::mappo::ppo::{Ppo, PpoBackend, PpoConfig, masked_log_softmax};
+use dlrc::methods::mappo::torch::TchPpo;
+use dlrc::methods::mappo::train::{Backend, TchDevice, TrainConfig, Trainer};
 use faer::Mat;
 use rand_chacha::ChaCha8Rng;
 use rand_chacha::rand_core::{RngCore, SeedableRng};
@@ -51,7 +51,7 @@ fn setup(seed: u64) -> (Ppo<f32>, Data) {
     let mut d = Data { obs, state, actions, masks, old_logp: vec![0.0; B], adv, ret, old_v };
     // Old log-probabilities near the current ones, so both surrogate
     // branches (and both value branches) occur.
-    let mut tape = dlrc::learn::nn::Tape::new(&p.actor, B);
+    let mut tape = dlrc::methods::mappo::nn::Tape::new(&p.actor, B);
     tape.input().copy_from(d.obs.as_ref());
     p.actor.forward(&mut tape);
     let mut lp = vec![0.0f32; total];
@@ -94,7 +94,7 @@ fn flat(m: &Mlp<f32>) -> Vec<(Vec<f32>, Vec<f32>)> {
         .collect()
 }
 
-fn grads_of(g: &dlrc::learn::nn::Grads<f32>) -> Vec<(Vec<f32>, Vec<f32>)> {
+fn grads_of(g: &dlrc::methods::mappo::nn::Grads<f32>) -> Vec<(Vec<f32>, Vec<f32>)> {
     g.w.iter()
         .zip(&g.b)
         .map(|(w, b)| {
@@ -119,13 +119,13 @@ fn libtorch_matches_the_faer_learner() {
         let tl: Vec<f32> = Vec::try_from(tl.to_device(tch::Device::Cpu).reshape([-1])).unwrap();
         let tv: Vec<f32> = Vec::try_from(tv.to_device(tch::Device::Cpu)).unwrap();
         let total: usize = HEADS.iter().sum();
-        let mut tape = dlrc::learn::nn::Tape::new(&p.actor, B);
+        let mut tape = dlrc::methods::mappo::nn::Tape::new(&p.actor, B);
         tape.input().copy_from(d.obs.as_ref());
         p.actor.forward(&mut tape);
         let fl: Vec<f32> =
             (0..B).flat_map(|j| (0..total).map(move |k| (j, k))).map(|(j, k)| tape.output()[(k, j)]).collect();
         assert!(rel(&tl, &fl) < 1e-4, "logits differ: {}", rel(&tl, &fl));
-        let mut ctape = dlrc::learn::nn::Tape::new(&p.critic, B);
+        let mut ctape = dlrc::methods::mappo::nn::Tape::new(&p.critic, B);
         ctape.input().copy_from(d.state.as_ref());
         p.critic.forward(&mut ctape);
         let fv: Vec<f32> = (0..B).map(|j| ctape.output()[(0, j)]).collect();
@@ -156,7 +156,7 @@ fn libtorch_matches_the_faer_learner() {
         let (_, d2) = setup(seed);
         PpoBackend::update(&mut p, &d2.mb());
         t.update(&d2.mb());
-        let after = |n: &dlrc::learn::torch::TchNet| -> Vec<(Vec<f32>, Vec<f32>)> {
+        let after = |n: &dlrc::methods::mappo::torch::TchNet| -> Vec<(Vec<f32>, Vec<f32>)> {
             n.layers
                 .iter()
                 .map(|(w, b)| {
@@ -223,7 +223,7 @@ fn training_on_libtorch_follows_the_faer_learner() {
     for backend in [Backend::Faer, tch_backend()] {
         let (ir, cfg) = small_training(backend);
         let inst = dlrc::model::Instance::from_ir(&ir);
-        let mut envs = VecEnv::new(&inst, cfg.envs, || dlrc::solve::lower_layer(&ir), cfg.env);
+        let mut envs = VecEnv::new(&inst, cfg.envs, || dlrc::methods::lower_layer(&ir), cfg.env);
         let mut t = Trainer::new(&envs[0], cfg).expect("the backend runs here");
         t.iterate(&mut envs);
         assert!(t.policy.ppo.actor_opt.t > 0, "{}: no update", t.backend());
@@ -243,7 +243,7 @@ fn training_on_libtorch_follows_the_faer_learner() {
 fn a_libtorch_run_resumes_from_its_checkpoint() {
     let (ir, cfg) = small_training(tch_backend());
     let inst = dlrc::model::Instance::from_ir(&ir);
-    let mk = || VecEnv::new(&inst, cfg.envs, || dlrc::solve::lower_layer(&ir), cfg.env);
+    let mk = || VecEnv::new(&inst, cfg.envs, || dlrc::methods::lower_layer(&ir), cfg.env);
     let mut envs = mk();
     let mut whole = Trainer::new(&envs[0], cfg).unwrap();
     whole.iterate(&mut envs);

@@ -18,7 +18,7 @@ fn solved(path: &str, method: &str, k: usize) -> Schedule {
     let loader = DirLoader { root: manifest_dir().to_path_buf() };
     let out = dlrc::compile(path, &loader, &[]);
     assert!(!out.has_errors(), "{:?}", out.diagnostics);
-    dlrc::solve::solve(&out.instances[k], method).expect("solve").schedule
+    dlrc::methods::solve(&out.instances[k], method).expect("solve").schedule
 }
 
 fn quickstart() -> &'static Schedule {

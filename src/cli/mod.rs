@@ -4,12 +4,16 @@
 
 #[macro_use]
 mod term;
+mod bound;
 mod export;
 mod io;
+mod isac;
 mod reproduce;
+mod runner;
 mod solve;
 mod sweep;
 mod train;
+mod verify;
 
 use clap::{Parser, Subcommand, ValueEnum};
 use dlrc::diag::{self, Diagnostic};
@@ -384,9 +388,9 @@ fn run() -> i32 {
         Command::Export { schedule, to, origin, out, start } => {
             export::run(export::ExportArgs { schedule, to, origin, out, start })
         }
-        Command::Bound { file, method, set } => solve::bound(&file, method.as_deref(), &set),
-        Command::Verify { schedule, scenario, set } => solve::verify(&schedule, scenario.as_deref(), &set),
-        Command::Isac { file, method, out } => solve::isac(
+        Command::Bound { file, method, set } => bound::bound(&file, method.as_deref(), &set),
+        Command::Verify { schedule, scenario, set } => verify::verify(&schedule, scenario.as_deref(), &set),
+        Command::Isac { file, method, out } => isac::isac(
             &file,
             match method {
                 IsacMethod::Reduced => "reduced",
@@ -395,15 +399,9 @@ fn run() -> i32 {
             },
             out.as_deref(),
         ),
-        Command::Check { file, set } => {
-            let out = match compile_file(&file, &set) {
-                Ok(o) => o,
-                Err(code) => return code,
-            };
-            report(&out);
-            if out.has_errors() {
-                EXIT_INVALID
-            } else {
+        Command::Check { file, set } => match compile_checked(&file, &set) {
+            Err(code) => code,
+            Ok(out) => {
                 errln!(
                     "ok: {} ({} instance{})",
                     file.display(),
@@ -412,16 +410,12 @@ fn run() -> i32 {
                 );
                 EXIT_OK
             }
-        }
+        },
         Command::Compile { file, emit, out, set } => {
-            let res = match compile_file(&file, &set) {
+            let res = match compile_checked(&file, &set) {
                 Ok(o) => o,
                 Err(code) => return code,
             };
-            report(&res);
-            if res.has_errors() {
-                return EXIT_INVALID;
-            }
             let text = match emit {
                 Emit::Ron => {
                     ron::ser::to_string_pretty(&res.instances, ron::ser::PrettyConfig::new().indentor("  ".to_string()))
@@ -474,6 +468,17 @@ pub(crate) fn compile_file(file: &std::path::Path, set: &[String]) -> Result<Com
     }
     let root = io::path_key(file);
     Ok(dlrc::compile(&root, &io::FsLoader, &overrides))
+}
+
+/// Compiles `file` with `--set` overrides and prints the diagnostics;
+/// `Err` is the exit code when it cannot be used (unreadable, or errors).
+pub(crate) fn compile_checked(file: &std::path::Path, set: &[String]) -> Result<CompileOutput, i32> {
+    let res = compile_file(file, set)?;
+    report(&res);
+    if res.has_errors() {
+        return Err(EXIT_INVALID);
+    }
+    Ok(res)
 }
 
 pub(crate) fn report(out: &CompileOutput) {

@@ -7,15 +7,12 @@
 //! threads, or how many times the reproduction was interrupted.
 
 use super::io::{read_bounded, write_atomic};
-use super::{EXIT_CANNOT_RUN, EXIT_INTERRUPTED, EXIT_OK, EXIT_VIOLATIONS, STOP, worker_pool};
+use super::{EXIT_CANNOT_RUN, EXIT_INTERRUPTED, EXIT_OK, EXIT_VIOLATIONS, runner, worker_pool};
 use dlrc::reproduce::pages::{self, Context};
 use dlrc::reproduce::{self, Experiment, GridError, Job, RunRecord, Target};
-use rayon::prelude::*;
 use std::collections::HashSet;
 use std::io::Write;
 use std::path::{Path, PathBuf};
-use std::sync::atomic::Ordering;
-use std::sync::mpsc;
 use std::time::Instant;
 
 /// The arguments of `dlrc reproduce`.
@@ -60,7 +57,7 @@ pub fn run(args: ReproduceArgs) -> i32 {
     let prefix = image_prefix(&page_path, &args.out);
     for t in &targets {
         if let Some(m) = t.needs() {
-            let spec = dlrc::solve::registry::method(m);
+            let spec = dlrc::catalogue::method(m);
             if let Some(why) = spec.and_then(|s| s.unavailable_reason()) {
                 errln!("{}: not reproduced: it needs `{m}`: {why}", t.name());
                 sections.push(pages::unavailable_page(*t, m, &why));
@@ -178,24 +175,17 @@ fn run_target(t: Target, args: &ReproduceArgs, pool: &rayon::ThreadPool) -> Resu
             return Err(EXIT_CANNOT_RUN);
         }
     };
-    let (tx, rx) = mpsc::channel::<(usize, Result<(RunRecord, f64), String>)>();
     let mut code = EXIT_OK;
     let mut write_failed = None;
-    std::thread::scope(|sc| {
-        let todo = &todo;
-        sc.spawn(move || {
-            pool.install(|| {
-                todo.par_iter().enumerate().for_each_with(tx, |tx, (i, j)| {
-                    if STOP.load(Ordering::SeqCst) {
-                        return;
-                    }
-                    let t0 = Instant::now();
-                    let r = reproduce::run(j).map(|r| (r, t0.elapsed().as_secs_f64())).map_err(|e| e.to_string());
-                    let _ = tx.send((i, r));
-                });
-            });
-        });
-        for (i, r) in rx {
+    let task = |i: usize| {
+        let t0 = Instant::now();
+        reproduce::run(todo[i]).map(|r| (r, t0.elapsed().as_secs_f64())).map_err(|e| e.to_string())
+    };
+    runner::stream(
+        pool,
+        todo.len(),
+        task,
+        |i, r| {
             let j = todo[i];
             match r {
                 Err(e) => {
@@ -226,13 +216,14 @@ fn run_target(t: Target, args: &ReproduceArgs, pool: &rayon::ThreadPool) -> Resu
                     done.push(rec);
                 }
             }
-        }
-    });
+        },
+        || {},
+    );
     if let Some(e) = write_failed {
         errln!("error: cannot append to {}: {e}", results.display());
         return Err(EXIT_CANNOT_RUN);
     }
-    if STOP.load(Ordering::SeqCst) {
+    if runner::stopped() {
         errln!("interrupted: the finished runs are in {}; run the same command again to go on", results.display());
         return Err(EXIT_INTERRUPTED);
     }

@@ -4,13 +4,15 @@
 //! convergence plot, atomically. `--resume` goes on from the checkpoint:
 //! the weights are those of an uninterrupted run, bit for bit.
 
-use super::io::{read_text, write_atomic};
-use super::{EXIT_CANNOT_RUN, EXIT_INTERRUPTED, EXIT_INVALID, EXIT_OK, STOP, compile_file, report};
-use dlrc::learn::checkpoint;
-use dlrc::learn::env::VecEnv;
-use dlrc::learn::train::{EpisodeStats, TrainConfig, Trainer};
-use dlrc::solve::{MethodReport, Series};
+use super::io::{read_bounded, read_text, write_atomic};
+use super::{EXIT_CANNOT_RUN, EXIT_INTERRUPTED, EXIT_OK, STOP, compile_checked};
+use dlrc::catalogue;
+use dlrc::methods::mappo::checkpoint;
+use dlrc::methods::mappo::session::Session;
+use dlrc::methods::mappo::train::EpisodeStats;
+use dlrc::outcome::{MethodReport, Series};
 use std::io::IsTerminal;
+use std::ops::ControlFlow;
 use std::path::PathBuf;
 use std::sync::atomic::Ordering;
 use std::time::Instant;
@@ -35,7 +37,7 @@ pub struct TrainArgs {
 
 const HEADER: &str = "episode,reward,collect,qos,energy_term,distance,terminal,value_loss,policy_loss,entropy,energy_j,devices,landed,infeasible_link_slots,wall_s";
 
-fn row(e: &EpisodeStats, u: &dlrc::learn::ppo::UpdateStats, wall: f64) -> String {
+fn row(e: &EpisodeStats, u: &dlrc::methods::mappo::ppo::UpdateStats, wall: f64) -> String {
     let r = &e.reward;
     format!(
         "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{:.3}",
@@ -76,23 +78,18 @@ pub fn run(args: TrainArgs) -> i32 {
     if let Some(s) = args.seed {
         set.push(format!("seed={s}"));
     }
-    let name = dlrc::solve::registry::method(&args.method).map_or(args.method.as_str(), |s| s.name);
+    let Some(spec) = catalogue::method(&args.method) else {
+        errln!("error: no `{}` in the method catalogue", args.method);
+        return EXIT_CANNOT_RUN;
+    };
     for (option, value) in [("backend", &args.backend), ("device", &args.device)] {
         if let Some(v) = value {
-            set.push(format!("solver.{name}.{option}={v}"));
+            set.push(format!("solver.{}.{option}={v}", spec.name));
         }
     }
-    let res = match compile_file(&args.file, &set) {
+    let res = match compile_checked(&args.file, &set) {
         Ok(r) => r,
         Err(code) => return code,
-    };
-    report(&res);
-    if res.has_errors() {
-        return EXIT_INVALID;
-    }
-    let Some(spec) = dlrc::solve::registry::method(&args.method) else {
-        errln!("error: no `{}` in the method registry", args.method);
-        return EXIT_CANNOT_RUN;
     };
     if let Some(why) = res.instances.first().and_then(|ir| spec.options_unavailable(ir.solver.options.get(spec.name))) {
         errln!("error: {why}");
@@ -100,23 +97,19 @@ pub fn run(args: TrainArgs) -> i32 {
     }
     for ir in &res.instances {
         // The instance as the method flies it (drl-sc: the radar's hardware).
-        let ir = &*dlrc::solve::method_ir(ir, spec.name);
+        let ir = &*spec.flown(ir);
         let inst = dlrc::model::Instance::from_ir(ir);
-        let o = dlrc::solve::registry::Options { spec, values: ir.solver.options.get(spec.name) };
+        let o = catalogue::Options { spec, values: ir.solver.options.get(spec.name) };
         let episodes = args.episodes.unwrap_or(o.int("episodes") as u64).max(1);
-        let mut base = args.out.join(&ir.scenario);
-        if !ir.instance_dir().is_empty() {
-            base = base.join(ir.instance_dir());
-        }
+        let base = dlrc::runs::instance_dir(&args.out, ir);
+        let label = dlrc::runs::label_of(ir);
         let seeds = args.seeds.max(1);
         let mut curves: Vec<Curves> = Vec::new();
         for k in 0..seeds {
-            let cfg = TrainConfig::from_options(&o, inst.seed.wrapping_add(k));
             let dir = if seeds > 1 { base.join(format!("seed-{}", k + 1)) } else { base.clone() };
-            let key = dlrc::learn::checkpoint::learn_key(ir, spec.name);
-            let mut envs = VecEnv::new(&inst, cfg.envs, || dlrc::solve::lower_layer(ir), cfg.env);
-            let mut t = match Trainer::new(&envs[0], cfg) {
-                Ok(t) => t,
+            let key = checkpoint::learn_key(ir, spec.name);
+            let mut s = match Session::new(&inst, &o, &ir.solver.lower, key, k) {
+                Ok(s) => s,
                 Err(e) => {
                     errln!("error: {e}");
                     return EXIT_CANNOT_RUN;
@@ -128,13 +121,14 @@ pub fn run(args: TrainArgs) -> i32 {
             if args.resume && dir.join("state.json").is_file() {
                 let loaded = (|| -> Result<(), String> {
                     let json = read_text(&dir.join("state.json"))?;
-                    let st = std::fs::read(dir.join("policy.safetensors")).map_err(|e| e.to_string())?;
-                    checkpoint::load(&mut t, &st, &json, &key)?;
+                    let st = read_bounded(&dir.join("policy.safetensors"), MAX_CHECKPOINT_BYTES)
+                        .map_err(|e| format!("{}: {e}", dir.join("policy.safetensors").display()))?;
+                    s.restore(&st, &json)?;
                     let csv = read_text(&dir.join("train.csv"))?;
                     for line in csv.lines().skip(1) {
                         let f: Vec<&str> = line.split(',').collect();
                         let ep: u64 = f.first().and_then(|x| x.parse().ok()).unwrap_or(u64::MAX);
-                        if ep <= t.episodes {
+                        if ep <= s.episodes() {
                             reward.push([ep as f64, f.get(1).and_then(|x| x.parse().ok()).unwrap_or(f64::NAN)]);
                             vloss.push([ep as f64, f.get(7).and_then(|x| x.parse().ok()).unwrap_or(f64::NAN)]);
                             rows.push(line.to_string());
@@ -146,94 +140,88 @@ pub fn run(args: TrainArgs) -> i32 {
                     errln!("error: cannot resume from {}: {e}", dir.display());
                     return EXIT_CANNOT_RUN;
                 }
-                errln!("resuming {} at episode {} (updates on {})", dir.display(), t.episodes, t.backend());
+                errln!("resuming {} at episode {} (updates on {})", dir.display(), s.episodes(), s.trainer.backend());
             }
-            let bar = if std::io::stderr().is_terminal() {
-                indicatif::ProgressBar::new(episodes)
-            } else {
-                indicatif::ProgressBar::hidden()
-            };
+            let terminal = std::io::stderr().is_terminal();
+            let bar = if terminal { indicatif::ProgressBar::new(episodes) } else { indicatif::ProgressBar::hidden() };
             bar.set_style(
                 indicatif::ProgressStyle::with_template("{bar:30} {pos}/{len} episodes {elapsed_precise} {msg}")
                     .unwrap_or(indicatif::ProgressStyle::default_bar()),
             );
-            bar.set_position(t.episodes.min(episodes));
+            bar.set_position(s.episodes().min(episodes));
             let started = Instant::now();
-            let write = |t: &Trainer, rows: &[String], reward: &[[f64; 2]], vloss: &[[f64; 2]]| -> Result<(), String> {
-                let (st, json) = checkpoint::save(t, &key)?;
-                let mut csv = String::from(HEADER);
-                csv.push('\n');
-                for r in rows {
-                    csv.push_str(r);
-                    csv.push('\n');
-                }
-                let mut m = MethodReport::finished();
-                m.history.push(Series {
-                    name: "episode reward (20-episode mean)".into(),
-                    x_label: "episode".into(),
-                    y_label: "reward".into(),
-                    points: smooth(reward, 20),
-                });
-                m.history.push(Series {
-                    name: "value loss (20-episode mean)".into(),
-                    x_label: "episode".into(),
-                    y_label: "value loss".into(),
-                    points: smooth(vloss, 20),
-                });
-                let title = format!("{}: MAPPO training", ir.scenario);
-                let mut files: Vec<(&str, Vec<u8>)> = vec![
-                    ("policy.safetensors", st),
-                    ("state.json", json.into_bytes()),
-                    ("train.csv", csv.into_bytes()),
-                ];
-                if let Some(f) = dlrc::report::convergence(&title, &m) {
-                    files.push(("convergence.svg", f.svg.into_bytes()));
-                    files.push(("convergence.png", f.png));
-                }
-                for (name, bytes) in files {
-                    write_atomic(&dir.join(name), &bytes).map_err(|e| format!("{}: {e}", dir.join(name).display()))?;
-                }
-                Ok(())
+            let mut last_note = Instant::now();
+            let title = format!("{}: {} training", ir.scenario, spec.name);
+            let write = |s: &Session, rows: &[String], reward: &[[f64; 2]], vloss: &[[f64; 2]]| {
+                write_checkpoint(&dir, &title, s, rows, reward, vloss)
             };
-            while t.episodes < episodes {
-                if STOP.load(Ordering::SeqCst) {
-                    let _ = write(&t, &rows, &reward, &vloss);
-                    bar.finish_and_clear();
-                    errln!("interrupted at episode {}; `dlrc train --resume` goes on from there", t.episodes);
-                    return EXIT_INTERRUPTED;
-                }
-                let before = t.episodes;
-                let it = t.iterate(&mut envs);
+            let mut failed: Option<i32> = None;
+            s.train_to(episodes, |s, it| {
+                let before = s.log.len().checked_sub(2).map_or(s.started_at, |p| s.log[p].episodes);
                 let wall = started.elapsed().as_secs_f64();
                 for e in &it.episodes {
                     rows.push(row(e, &it.update, wall));
                     reward.push([e.episode as f64, e.reward.total()]);
                     vloss.push([e.episode as f64, it.update.value_loss]);
                 }
-                let n = it.episodes.len().max(1) as f64;
-                bar.set_position(t.episodes.min(episodes));
-                bar.set_message(format!(
-                    "reward {:.1}, energy {:.0} J, devices {:.1}",
-                    it.episodes.iter().map(|e| e.reward.total()).sum::<f64>() / n,
-                    it.episodes.iter().map(|e| e.energy_j).sum::<f64>() / n,
-                    it.episodes.iter().map(|e| e.devices as f64).sum::<f64>() / n
-                ));
-                let crossed = args.every > 0 && before / args.every != t.episodes / args.every;
-                if crossed || t.episodes >= episodes {
-                    if let Err(e) = write(&t, &rows, &reward, &vloss) {
-                        errln!("error: cannot write the checkpoint: {e}");
-                        return EXIT_CANNOT_RUN;
-                    }
+                let l = s.log.last().copied();
+                let best = s.evaluations.iter().map(|(_, st)| st.energy_j).fold(f64::INFINITY, f64::min);
+                let msg = l.map_or(String::new(), |l| {
+                    format!(
+                        "reward {:.1}, energy {:.0} J, devices {:.1}; best greedy run {best:.0} J",
+                        l.mean_reward, l.mean_energy_j, l.mean_devices
+                    )
+                });
+                bar.set_position(s.episodes().min(episodes));
+                bar.set_message(msg.clone());
+                if !terminal && last_note.elapsed() >= PROGRESS_EVERY {
+                    last_note = Instant::now();
+                    errln!("{label}: episode {}/{episodes}: {msg}", s.episodes());
                 }
-            }
+                if STOP.load(Ordering::SeqCst) {
+                    let _ = write(s, &rows, &reward, &vloss);
+                    failed = Some(EXIT_INTERRUPTED);
+                    return ControlFlow::Break(());
+                }
+                let crossed = args.every > 0 && before / args.every != s.episodes() / args.every;
+                if (crossed || s.episodes() >= episodes)
+                    && let Err(e) = write(s, &rows, &reward, &vloss)
+                {
+                    errln!("error: cannot write the checkpoint: {e}");
+                    failed = Some(EXIT_CANNOT_RUN);
+                    return ControlFlow::Break(());
+                }
+                ControlFlow::Continue(())
+            });
             bar.finish_and_clear();
+            match failed {
+                Some(EXIT_INTERRUPTED) => {
+                    errln!("interrupted at episode {}; `dlrc train --resume` goes on from there", s.episodes());
+                    return EXIT_INTERRUPTED;
+                }
+                Some(code) => return code,
+                None => {}
+            }
+            // Nothing to train (already at the target): still leave the files.
+            if s.log.is_empty()
+                && let Err(e) = write(&s, &rows, &reward, &vloss)
+            {
+                errln!("error: cannot write the checkpoint: {e}");
+                return EXIT_CANNOT_RUN;
+            }
             let last = reward.iter().rev().take(20).map(|p| p[1]).sum::<f64>() / reward.len().clamp(1, 20) as f64;
+            let trained = s.episodes() - s.started_at;
+            let best = s.best().clone();
             outln!(
-                "{}: trained {} episodes in {:.1} s (updates on {}); mean reward of the last 20: {last:.1} -> {}",
-                if ir.instance.is_empty() { ir.scenario.clone() } else { format!("{} [{}]", ir.scenario, ir.instance) },
-                t.episodes,
+                "{label}: trained {} episodes ({trained} in this run) in {:.1} s (updates on {}); mean reward of the last {} episodes: {last:.1}; best greedy run {:.0} J, {}/{} devices (after episode {}) -> {}",
+                s.episodes(),
                 started.elapsed().as_secs_f64(),
-                t.backend(),
+                s.trainer.backend(),
+                reward.len().clamp(1, 20),
+                best.stats.energy_j,
+                best.stats.devices,
+                inst.devices.len(),
+                best.episode,
                 dir.display()
             );
             curves.push((smooth(&reward, 20), smooth(&vloss, 20)));
@@ -242,7 +230,8 @@ pub fn run(args: TrainArgs) -> i32 {
             for (name, value, label) in
                 [("convergence", true, "episode reward"), ("convergence-value-loss", false, "value loss")]
             {
-                let f = band(&curves, value, &format!("{}: MAPPO training over {seeds} seeds", ir.scenario), label);
+                let f =
+                    band(&curves, value, &format!("{}: {} training over {seeds} seeds", ir.scenario, spec.name), label);
                 if let Some(f) = f {
                     for (ext, bytes) in [("svg", f.svg.into_bytes()), ("png", f.png)] {
                         let p = base.join(format!("{name}.{ext}"));
@@ -257,6 +246,44 @@ pub fn run(args: TrainArgs) -> i32 {
         }
     }
     EXIT_OK
+}
+
+/// How often a plain progress line is printed when standard error is not a
+/// terminal (there is no bar then).
+const PROGRESS_EVERY: std::time::Duration = std::time::Duration::from_secs(10);
+
+/// The largest checkpoint file read.
+const MAX_CHECKPOINT_BYTES: u64 = 1 << 32;
+
+/// The checkpoint, train.csv and the convergence plot, each atomically.
+fn write_checkpoint(
+    dir: &std::path::Path,
+    title: &str,
+    s: &Session,
+    rows: &[String],
+    reward: &[[f64; 2]],
+    vloss: &[[f64; 2]],
+) -> Result<(), String> {
+    let (st, json) = s.save()?;
+    let mut csv = String::from(HEADER);
+    csv.push('\n');
+    for r in rows {
+        csv.push_str(r);
+        csv.push('\n');
+    }
+    let mut m = MethodReport::finished();
+    m.history.push(Series::new("episode reward (20-episode mean)", "episode", "reward", smooth(reward, 20)));
+    m.history.push(Series::new("value loss (20-episode mean)", "episode", "value loss", smooth(vloss, 20)));
+    let mut files: Vec<(&str, Vec<u8>)> =
+        vec![("policy.safetensors", st), ("state.json", json.into_bytes()), ("train.csv", csv.into_bytes())];
+    if let Some(f) = dlrc::report::convergence(title, &m) {
+        files.push(("convergence.svg", f.svg.into_bytes()));
+        files.push(("convergence.png", f.png));
+    }
+    for (name, bytes) in files {
+        write_atomic(&dir.join(name), &bytes).map_err(|e| format!("{}: {e}", dir.join(name).display()))?;
+    }
+    Ok(())
 }
 
 /// The mean over seeds of the smoothed curves, with the range over seeds,

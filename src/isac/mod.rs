@@ -23,6 +23,7 @@ pub mod certify;
 pub mod full;
 pub mod linalg;
 pub mod reduced;
+pub mod select;
 
 use crate::model::channel::{quad, steering};
 use num_complex::Complex64 as C;

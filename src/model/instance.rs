@@ -145,6 +145,12 @@ impl Instance {
     pub fn start3(&self) -> [f64; 3] {
         [self.start_m[0], self.start_m[1], self.altitude_m]
     }
+    /// The mission budget in whole slots, at most the horizon: the slot
+    /// by which every UAV must have landed.
+    pub fn budget_slots(&self) -> usize {
+        ((self.mission_budget_s / self.slot_s).floor() as usize).min(self.slots)
+    }
+
     pub fn goal3(&self) -> [f64; 3] {
         [self.goal_m[0], self.goal_m[1], self.altitude_m]
     }

@@ -3,8 +3,8 @@
 //! as strings (the CLI writes them). The plot uses plotters' SVG backend
 //! with an embedded font, so no system font library is needed.
 
+use crate::outcome::{MethodReport, RunStatus};
 use crate::schedule::Schedule;
-use crate::solve::{MethodReport, RunStatus};
 use crate::verify::Report;
 use plotters::prelude::*;
 
@@ -191,35 +191,25 @@ pub fn target_verdict(target_s: Option<f64>, mission_s: Option<f64>) -> Option<S
     })
 }
 
-/// A proven lower bound on the energy of every feasible schedule of an
-/// instance (the MILP bound model), with the MIP's status and gap.
-#[derive(Clone, Debug, PartialEq)]
-pub struct LowerBound {
-    pub value_j: f64,
-    pub status: String,
-    pub gap: f64,
-    /// The models tried (`30 MDs: 31526 J (optimal); 14 MDs: ...`).
-    pub models: String,
-}
+pub use crate::outcome::LowerBound;
+use crate::outcome::RunSummary;
 
-/// One line of a comparison: a method on an instance.
+/// One line of a comparison: a method on an instance (its summary, which
+/// it derefs to), with the instance's sweep values and its bound.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Row {
-    pub instance: String,
+    pub run: RunSummary,
     /// The swept values of the instance.
     pub sweep: Vec<crate::ir::SweepPoint>,
-    pub method: String,
-    pub connected: bool,
-    pub energy_j: f64,
-    pub mission_time_s: Option<f64>,
-    pub devices_collected: usize,
-    pub devices_total: usize,
-    pub violations: usize,
-    pub straight_line_j: f64,
-    /// The mission-time target (reported, not enforced).
-    pub target_s: Option<f64>,
     /// The instance's proven lower bound, when computed.
     pub lower_bound: Option<LowerBound>,
+}
+
+impl std::ops::Deref for Row {
+    type Target = RunSummary;
+    fn deref(&self) -> &RunSummary {
+        &self.run
+    }
 }
 
 impl Row {
@@ -230,28 +220,15 @@ impl Row {
             .filter(|b| b.value_j > 0.0 && b.value_j.is_finite())
             .map(|b| self.energy_j / b.value_j - 1.0)
     }
-    /// Whether the mission met its time target (`None` without one).
-    pub fn target_met(&self) -> Option<bool> {
-        self.target_s.map(|t| self.mission_time_s.is_some_and(|m| m <= t))
-    }
-}
 
-impl Row {
+    /// The row of a verified schedule; `status` from the method's report
+    /// when there is one.
+    pub fn of(s: &Schedule, r: &Report, status: Option<&RunStatus>) -> Row {
+        Row { run: RunSummary::of(s, r, status), sweep: s.sweep.clone(), lower_bound: None }
+    }
+
     pub fn from_schedule(s: &Schedule, r: &Report) -> Row {
-        Row {
-            instance: if s.instance_name.is_empty() { s.scenario.clone() } else { s.instance_name.clone() },
-            sweep: s.sweep.clone(),
-            method: s.method.clone(),
-            connected: s.connected,
-            energy_j: s.summary.total_energy_j,
-            mission_time_s: s.summary.mission_time_s,
-            devices_collected: s.summary.devices_collected,
-            devices_total: s.summary.devices_total,
-            violations: r.violations.len(),
-            straight_line_j: s.summary.straight_line_energy_j,
-            target_s: s.instance.target_s,
-            lower_bound: None,
-        }
+        Row::of(s, r, None)
     }
 }
 
@@ -325,24 +302,8 @@ pub fn comparison_csv(rows: &[Row]) -> String {
     let mut w = csv::Writer::from_writer(Vec::new());
     let mut header: Vec<String> = vec!["instance".into()];
     header.extend(params.iter().map(|(n, u)| if u.is_empty() { n.clone() } else { format!("{n} [{u}]") }));
-    header.extend(
-        [
-            "method",
-            "connected",
-            "energy_j",
-            "energy_1e5_j",
-            "mission_time_s",
-            "devices_collected",
-            "devices_total",
-            "violations",
-            "straight_line_j",
-            "target_s",
-            "target_met",
-            "lower_bound_j",
-            "gap_to_bound",
-        ]
-        .map(String::from),
-    );
+    header.extend(RunSummary::CSV_COLUMNS.map(String::from));
+    header.extend(["energy_1e5_j", "lower_bound_j", "gap_to_bound"].map(String::from));
     let _ = w.write_record(&header);
     for r in rows {
         let mut rec: Vec<String> = vec![r.instance.clone()];
@@ -350,18 +311,9 @@ pub fn comparison_csv(rows: &[Row]) -> String {
             let v = r.sweep.iter().find(|p| p.parameter == *n).map(|p| written_number(p).0.to_string());
             rec.push(v.unwrap_or_default());
         }
+        rec.extend(r.csv_values());
         rec.extend([
-            r.method.clone(),
-            r.connected.to_string(),
-            r.energy_j.to_string(),
             (r.energy_j / 1e5).to_string(),
-            r.mission_time_s.map(|t| t.to_string()).unwrap_or_default(),
-            r.devices_collected.to_string(),
-            r.devices_total.to_string(),
-            r.violations.to_string(),
-            r.straight_line_j.to_string(),
-            r.target_s.map(|t| t.to_string()).unwrap_or_default(),
-            r.target_met().map(|m| m.to_string()).unwrap_or_default(),
             r.lower_bound.as_ref().map(|b| b.value_j.to_string()).unwrap_or_default(),
             r.gap_to_bound().map(|g| g.to_string()).unwrap_or_default(),
         ]);
@@ -384,7 +336,7 @@ pub fn written_number(p: &crate::ir::SweepPoint) -> (f64, String) {
 mod tests {
     use super::*;
     use crate::ir::SweepPoint;
-    use crate::solve::Series;
+    use crate::outcome::Series;
 
     #[test]
     fn swept_values_keep_their_written_unit() {

@@ -10,9 +10,11 @@
 
 pub mod pages;
 
+use crate::catalogue as registry;
 use crate::ir::ScenarioIr;
+use crate::methods::{self, SolveError};
+use crate::outcome::{Outcome, RunSummary};
 use crate::sema::{CompileOutput, Override};
-use crate::solve::{self, SolveError, registry};
 use crate::source::MemoryLoader;
 use serde::{Deserialize, Serialize};
 
@@ -302,68 +304,45 @@ pub fn sweep_value(ir: &ScenarioIr, param: &str) -> Option<f64> {
     ir.sweep.iter().find(|p| p.parameter == param).map(|p| crate::report::written_number(p).0)
 }
 
-/// One finished run, as the results file stores it.
+/// One finished run, as the results file stores it: where it sits in the
+/// grid, and its summary (which it derefs to).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct RunRecord {
     pub key: String,
     pub target: Target,
     pub reading: String,
-    pub instance: String,
     pub x: f64,
     pub seed: u64,
-    pub method: String,
-    pub connected: bool,
-    pub energy_j: f64,
-    pub mission_time_s: Option<f64>,
-    pub devices_collected: usize,
-    pub devices_total: usize,
-    /// Violations the verifier found (0: every constraint required holds).
-    pub violations: usize,
-    /// Link-slots the lower layer found infeasible (required only of
-    /// connected methods).
-    pub infeasible_link_slots: usize,
-    pub straight_line_j: f64,
-    pub target_s: Option<f64>,
-    /// How the method's run ended (`finished`, `iteration_limit`, ...).
-    pub status: String,
+    #[serde(flatten)]
+    pub run: RunSummary,
 }
 
-impl RunRecord {
-    pub fn verified(&self) -> bool {
-        self.violations == 0
-    }
-    pub fn target_met(&self) -> Option<bool> {
-        self.target_s.map(|t| self.mission_time_s.is_some_and(|m| m <= t))
+impl std::ops::Deref for RunRecord {
+    type Target = RunSummary;
+    fn deref(&self) -> &RunSummary {
+        &self.run
     }
 }
 
 /// Solves and verifies one run.
 pub fn run(job: &Job) -> Result<RunRecord, SolveError> {
-    let o = solve::solve(&job.ir, job.method)?;
-    let sm = &o.schedule.summary;
-    let status = match &o.method.status {
-        solve::RunStatus::GaveUp(why) => format!("gave_up: {why}"),
-        s => serde_json::to_value(s).ok().and_then(|v| v.as_str().map(String::from)).unwrap_or_default(),
-    };
-    Ok(RunRecord {
+    let o = methods::solve(&job.ir, job.method)?;
+    Ok(record(job, &o))
+}
+
+/// The record of a finished run of `job`.
+pub fn record(job: &Job, o: &Outcome) -> RunRecord {
+    RunRecord {
         key: job.key.clone(),
         target: job.target,
         reading: job.reading.to_string(),
-        instance: job.ir.instance.clone(),
         x: job.x,
         seed: job.seed,
-        method: job.method.to_string(),
-        connected: o.schedule.connected,
-        energy_j: sm.total_energy_j,
-        mission_time_s: sm.mission_time_s,
-        devices_collected: sm.devices_collected,
-        devices_total: sm.devices_total,
-        violations: o.report.violations.len(),
-        infeasible_link_slots: o.report.infeasible_link_slots,
-        straight_line_j: sm.straight_line_energy_j,
-        target_s: o.schedule.instance.target_s,
-        status,
-    })
+        run: RunSummary {
+            instance: job.ir.instance.clone(),
+            ..RunSummary::of(&o.schedule, &o.report, Some(&o.method.status))
+        },
+    }
 }
 
 /// Parses a results file: one record per line; a line that does not parse
@@ -433,20 +412,22 @@ mod tests {
             key: "k".into(),
             target: Target::Fig4,
             reading: "baseline".into(),
-            instance: "i".into(),
             x: 8.0,
             seed: 7,
-            method: "greedy-offline".into(),
-            connected: false,
-            energy_j: 1e5,
-            mission_time_s: Some(200.0),
-            devices_collected: 30,
-            devices_total: 30,
-            violations: 0,
-            infeasible_link_slots: 0,
-            straight_line_j: 9e4,
-            target_s: Some(300.0),
-            status: "finished".into(),
+            run: RunSummary {
+                instance: "i".into(),
+                method: "greedy-offline".into(),
+                connected: false,
+                energy_j: 1e5,
+                mission_time_s: Some(200.0),
+                devices_collected: 30,
+                devices_total: 30,
+                violations: 0,
+                infeasible_link_slots: 0,
+                straight_line_j: 9e4,
+                target_s: Some(300.0),
+                status: "finished".into(),
+            },
         };
         let line = record_line(&r);
         let text = format!("{line}{line}{}", &line[..line.len() / 2]);

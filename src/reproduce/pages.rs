@@ -5,6 +5,7 @@
 //! writes the same bytes as an uninterrupted one.
 
 use super::{Experiment, Job, RunRecord, Target};
+use crate::outcome::RunSummary;
 use crate::report::{Figure, PlotSeries, line_plot};
 use std::fmt::Write as _;
 
@@ -443,45 +444,19 @@ pub fn sensitivity_summary(readings: &[(&Experiment, Vec<Cell>)]) -> String {
 /// Every run as CSV, in the grid's order.
 pub fn runs_csv(recs: &[Option<&RunRecord>]) -> String {
     let mut w = csv::Writer::from_writer(Vec::new());
-    let _ = w.write_record([
-        "target",
-        "reading",
-        "instance",
-        "x",
-        "seed",
-        "method",
-        "connected",
-        "energy_j",
-        "mission_time_s",
-        "devices_collected",
-        "devices_total",
-        "violations",
-        "infeasible_link_slots",
-        "straight_line_j",
-        "target_s",
-        "target_met",
-        "status",
-    ]);
+    let mut header = vec!["target", "reading", "instance", "x", "seed"];
+    header.extend(RunSummary::CSV_COLUMNS);
+    let _ = w.write_record(&header);
     for r in recs.iter().flatten() {
-        let _ = w.write_record([
+        let mut rec = vec![
             r.target.name().to_string(),
             r.reading.clone(),
             r.instance.clone(),
             r.x.to_string(),
             r.seed.to_string(),
-            r.method.clone(),
-            r.connected.to_string(),
-            r.energy_j.to_string(),
-            r.mission_time_s.map(|t| t.to_string()).unwrap_or_default(),
-            r.devices_collected.to_string(),
-            r.devices_total.to_string(),
-            r.violations.to_string(),
-            r.infeasible_link_slots.to_string(),
-            r.straight_line_j.to_string(),
-            r.target_s.map(|t| t.to_string()).unwrap_or_default(),
-            r.target_met().map(|m| m.to_string()).unwrap_or_default(),
-            r.status.clone(),
-        ]);
+        ];
+        rec.extend(r.csv_values());
+        let _ = w.write_record(&rec);
     }
     String::from_utf8(w.into_inner().unwrap_or_default()).unwrap_or_default()
 }

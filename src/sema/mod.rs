@@ -8,11 +8,6 @@
 
 pub mod eval;
 pub mod fields;
-/// The method catalogue the language checks against: the solve layer's
-/// registry (names, options, defaults, whether a method is built).
-pub mod methods {
-    pub use crate::solve::registry::*;
-}
 mod merge;
 mod sweeps;
 pub mod units;

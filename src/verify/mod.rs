@@ -147,7 +147,7 @@ fn db(x: f64) -> f64 {
 /// Verifies `s`, its verdict stamp included. With `expected` (the instance
 /// compiled from the scenario), the schedule's instance section must match
 /// it. Which constraints are required comes from the method catalogue
-/// (`sema::methods`), never from the schedule's own `connected` flag.
+/// (`crate::catalogue`), never from the schedule's own `connected` flag.
 pub fn verify(s: &Schedule, expected: Option<&InstanceData>) -> Report {
     check(s, expected, true)
 }
@@ -205,7 +205,7 @@ fn check(s: &Schedule, expected: Option<&InstanceData>, stamp: bool) -> Report {
 
 /// Which constraints the schedule's method must meet (from the catalogue).
 fn required(s: &Schedule, r: &mut Report) {
-    match crate::sema::methods::method(&s.method) {
+    match crate::catalogue::method(&s.method) {
         Some(spec) => {
             r.links_required = spec.connected;
             if spec.connected != s.connected {

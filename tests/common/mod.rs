@@ -86,7 +86,7 @@ pub fn masks_and_actions(b: usize, heads: &[usize], r: &mut dyn FnMut() -> f64) 
 }
 
 /// The owned data of one PPO minibatch (the learner and parity tests).
-pub struct Data<T: dlrc::learn::nn::Real> {
+pub struct Data<T: dlrc::methods::mappo::nn::Real> {
     pub obs: faer::Mat<T>,
     pub state: faer::Mat<T>,
     pub actions: Vec<u32>,
@@ -97,9 +97,9 @@ pub struct Data<T: dlrc::learn::nn::Real> {
     pub old_v: Vec<T>,
 }
 
-impl<T: dlrc::learn::nn::Real> Data<T> {
-    pub fn mb(&self) -> dlrc::learn::ppo::Minibatch<'_, T> {
-        dlrc::learn::ppo::Minibatch {
+impl<T: dlrc::methods::mappo::nn::Real> Data<T> {
+    pub fn mb(&self) -> dlrc::methods::mappo::ppo::Minibatch<'_, T> {
+        dlrc::methods::mappo::ppo::Minibatch {
             obs: self.obs.as_ref(),
             state: self.state.as_ref(),
             actions: &self.actions,

@@ -3,9 +3,9 @@
 //! [`ScenarioIr`].
 
 use super::eval::{V, Val, path_str};
-use super::methods::{self, OptDefault, OptKind};
 use super::units::Dim;
 use super::{Cx, Def, DefKind, block_stmts, merge, show};
+use crate::catalogue::{self as methods, OptDefault, OptKind};
 use crate::diag::{Code, Diagnostic, Span, did_you_mean};
 use crate::ir::*;
 use crate::syntax::ast::*;

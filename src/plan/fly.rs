@@ -77,7 +77,7 @@ impl<'p> Flyer<'p> {
             sched: vec![None; inst.uavs],
             radius,
             pass,
-            budget_slots: ((inst.mission_budget_s / inst.slot_s).floor() as usize).min(inst.slots),
+            budget_slots: inst.budget_slots(),
         }
     }
 

@@ -1,94 +1,27 @@
-//! Chain-offline (dlrc's link-aware connected planner, beyond the paper):
-//! flies Greedy-offline's plan while keeping every chain link inside a
-//! leash, a share (`leash`, default 0.9) of the line-of-sight reach of a
-//! link under the scenario's ISAC requirements (`links::los_reach`).
-//!
-//! Each slot it takes the plan flyer's moves and, for every link whose
-//! ends would end the slot beyond the leash, holds back one end (the one
-//! pulling away, or the one farther along the chain from the leader; see
-//! `Hold`): that UAV turns by the least angle (15-degree steps, up to a full
-//! turn back) that keeps it inside the leash, so it slides along the leash
-//! instead of stopping; if no heading does, it flies straight at its
-//! partner. The moves then pass the safety gate, and each link is checked
-//! with the lower layer on the next slot's channel (the Rician draw moves
-//! the reach by a few per cent): a link that would still fail closes in,
-//! both ends flying towards each other. Hovering cannot repair a link, as
-//! the next draw differs; closing in shrinks the gap by up to `2 V tau`.
-//!
-//! It is the connected reference for DRL-SDR: the same plan as the
-//! disconnected Greedy-offline, with the links kept.
+//! The leash: flies a plan while keeping every chain link inside a share
+//! of the line-of-sight reach of a link (chain-offline, milp-connected,
+//! and the MDP's "best" lanes use it). Each slot it takes the plan
+//! flyer's moves and, for every link whose ends would end the slot beyond
+//! the leash, holds back one end (see [`Hold`]): that UAV turns by the
+//! least angle (15-degree steps, up to a full turn back) that keeps it
+//! inside the leash, so it slides along the leash instead of stopping; if
+//! no heading does, it flies straight at its partner. The moves then pass
+//! the safety gate, and each link is checked with the lower layer on the
+//! next slot's channel: a link that would still fail closes in, both ends
+//! flying towards each other.
 
-use super::greedy_offline::{self, Split};
-use super::links::{broken_link, close_in, los_reach, next_gap, ranks};
-use super::plan::Flyer;
-use super::registry::Options;
-use super::{Method, MethodReport, RunStatus, collection_radius, dist};
+use super::dist;
+use super::fly::Flyer;
+use super::links::{broken_link, close_in, next_gap, ranks};
+use super::split::{self, Split};
 use crate::isac::LowerLayer;
 use crate::sim::{Action, Sim};
 use num_complex::Complex64 as C;
-
-#[derive(Clone, Debug)]
-pub struct ChainOffline {
-    /// Share of the line-of-sight reach the links are kept within.
-    pub leash: f64,
-    /// The split of Greedy-offline's plan; `None`: the better of both.
-    pub split: Option<Split>,
-}
 
 /// Turn steps the leash tries on each side of the planned heading: 12 of
 /// 15 degrees reach a full turn back.
 const TURN_STEPS: usize = 12;
 const TURN_STEP_RAD: f64 = std::f64::consts::PI / 12.0;
-
-impl Method for ChainOffline {
-    fn name(&self) -> &'static str {
-        "chain-offline"
-    }
-    fn connected(&self) -> bool {
-        true
-    }
-    fn run(&mut self, sim: &mut Sim, lower: &mut dyn LowerLayer) -> MethodReport {
-        let inst = sim.inst;
-        let radius: Vec<f64> = (0..inst.devices.len()).map(|i| collection_radius(inst, i, 1.0)).collect();
-        let mut report = MethodReport::finished();
-        let reach = los_reach(sim, lower);
-        let leash = reach.map(|r| self.leash * r);
-        match reach {
-            Some(r) => report.notes.push(format!(
-                "line-of-sight link reach {r:.1} m at the SINR threshold; links kept within {:.1} m ({} of it)",
-                self.leash * r,
-                self.leash
-            )),
-            None => {
-                report.status = RunStatus::GaveUp(
-                    "no link meets the ISAC requirements even at 1 m (the sensing beams alone exceed the power cap)"
-                        .into(),
-                );
-            }
-        }
-        // With `split best`, each split is flown in a scratch simulation
-        // and the best one is flown for real (see `choose`).
-        let splits = match self.split {
-            Some(s) => vec![s],
-            None => vec![Split::Lanes, Split::Nearest],
-        };
-        let (split, hold) = match leash {
-            Some(l) => choose(inst, lower, &radius, l, &splits),
-            None => (splits[0], Hold::PullingAway),
-        };
-        let plan = greedy_offline::plan(inst, split, &radius);
-        let c = fly_chain(sim, lower, &plan, &radius, None, leash, hold);
-        report.notes.push(format!(
-            "split {}, holding the end {}; the leash redirected {} UAV-slots; {} link repairs closed in; {} slots with a link left infeasible",
-            if split == Split::Lanes { "lanes" } else { "nearest" },
-            if hold == Hold::PullingAway { "pulling away" } else { "farther from the leader" },
-            c.held,
-            c.closed,
-            c.broken
-        ));
-        report
-    }
-}
 
 /// The split of Greedy-offline's plan and the hold rule chain-offline
 /// flies with `leash`: each combination is flown once in a scratch
@@ -98,7 +31,7 @@ impl Method for ChainOffline {
 /// Which end of a binding link is held: the one pulling away (best while
 /// the leash binds now and then), or the one farther from the leader (the
 /// fleet then cannot deadlock under a short leash).
-pub(crate) fn choose(
+pub fn choose(
     inst: &crate::model::Instance,
     lower: &mut dyn LowerLayer,
     radius: &[f64],
@@ -107,7 +40,7 @@ pub(crate) fn choose(
 ) -> (Split, Hold) {
     let mut best: Option<((Split, Hold), (usize, f64))> = None;
     for &split in splits {
-        let plan = greedy_offline::plan(inst, split, radius);
+        let plan = split::plan(inst, split, radius);
         for hold in [Hold::PullingAway, Hold::FromLeader] {
             let mut scratch = Sim::new(inst);
             scratch.record = false;
@@ -125,7 +58,7 @@ pub(crate) fn choose(
 
 /// Which end of a binding link the leash holds back.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub(crate) enum Hold {
+pub enum Hold {
     /// The end whose move grows the gap more.
     PullingAway,
     /// The end farther from the leader along the links ([`ranks`](super::links::ranks)).
@@ -133,7 +66,7 @@ pub(crate) enum Hold {
 }
 
 /// What one flight of the chain did.
-pub(crate) struct Counts {
+pub struct Counts {
     pub held: usize,
     pub closed: usize,
     pub broken: usize,
@@ -141,7 +74,7 @@ pub(crate) struct Counts {
 
 /// Flies `plan` (with its pass points, if any) with every chain link kept
 /// within `leash` (no leash: the plan as it is).
-pub(crate) fn fly_chain(
+pub fn fly_chain(
     sim: &mut Sim,
     lower: &mut dyn LowerLayer,
     plan: &[Vec<usize>],
@@ -183,16 +116,6 @@ pub(crate) fn fly_chain(
         sim.step(&actions, lower);
     }
     c
-}
-
-/// Builds Chain-offline from its options (the registry's entry).
-pub fn build(o: &Options) -> Box<dyn Method> {
-    let split = match o.sym("split") {
-        "lanes" => Some(Split::Lanes),
-        "nearest" => Some(Split::Nearest),
-        _ => None,
-    };
-    Box::new(ChainOffline { leash: o.num("leash"), split })
 }
 
 /// Redirects the moves that would take a link beyond `leash` (see the

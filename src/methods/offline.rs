@@ -1,19 +1,62 @@
 //! What PSO-offline and GA-offline share: the plan they search over (which
 //! UAV serves which device, in which order, and where it passes each
-//! device inside its collection disk), its fitness by simulation, and the
-//! heuristic seed individual.
+//! device inside its collection disk), its fitness by simulation, the
+//! heuristic seed individual, and the one `Method` both are run as
+//! ([`Searched`]).
 
-use super::collection_radius;
-use super::greedy_offline::{self, Split};
-pub use super::plan::Plan;
+use super::method::Method;
 use crate::isac::LowerLayer;
 use crate::isac::reduced::Reduced;
 use crate::model::Instance;
+use crate::outcome::{MethodReport, Progress, RunStatus, Series};
+pub use crate::plan::fly::Plan;
+use crate::plan::split::{self, Split};
 use crate::sim::Sim;
 use rayon::prelude::*;
 
 /// Pass points lie inside the aimed share of the collection radius.
-use super::AIM as PASS;
+use crate::plan::AIM as PASS;
+
+/// Best fitness after each iteration (index 0: the initial population).
+pub type History = Vec<f64>;
+
+/// A search over plans (PSO, GA): what [`Searched`] needs of it.
+pub trait Search {
+    /// The curve's name and its x axis (`best fitness per iteration`,
+    /// `iteration`).
+    const CURVE: (&'static str, &'static str);
+    /// The fitness penalty per missed device.
+    fn miss_penalty(&self) -> f64;
+    /// The best plan found and the best-so-far curve, reporting the
+    /// fraction done to `progress`.
+    fn optimize(&self, prob: &Problem, progress: Option<&Progress>) -> (Plan, History);
+}
+
+/// A search run as a method: search a plan, fly it with the scenario's
+/// lower layer, and report the curve.
+pub struct Searched<S: Search> {
+    pub search: S,
+    pub progress: Option<Progress>,
+}
+
+impl<S: Search> Searched<S> {
+    pub fn boxed(search: S) -> Box<dyn Method>
+    where
+        S: 'static,
+    {
+        Box::new(Searched { search, progress: None })
+    }
+}
+
+impl<S: Search> Method for Searched<S> {
+    fn set_progress(&mut self, progress: Progress) {
+        self.progress = Some(progress);
+    }
+    fn run(&mut self, sim: &mut Sim, lower: &mut dyn LowerLayer) -> MethodReport {
+        let (search, progress) = (&self.search, self.progress.as_ref());
+        search_and_fly(sim, lower, search.miss_penalty(), S::CURVE, |p| search.optimize(p, progress))
+    }
+}
 
 /// Optimises a plan for `sim`'s instance with `optimize`, then flies the
 /// best plan in `sim` with the scenario's lower layer (what PSO and GA do
@@ -33,7 +76,7 @@ pub struct Problem<'a> {
 
 impl<'a> Problem<'a> {
     pub fn new(inst: &'a Instance, miss_penalty: f64) -> Self {
-        let radius = (0..inst.devices.len()).map(|i| collection_radius(inst, i, 1.0)).collect();
+        let radius = crate::plan::Radii::of(inst).into_vec();
         Problem { inst, radius, miss_penalty }
     }
 
@@ -53,7 +96,7 @@ impl<'a> Problem<'a> {
     /// records (the offline methods do not keep them).
     pub fn fly(&self, sim: &mut Sim, lower: &mut dyn LowerLayer, plan: &Plan) {
         let pass = self.pass_points(plan);
-        super::plan::fly(sim, lower, &plan.routes, &self.radius, Some(&pass));
+        crate::plan::fly::fly(sim, lower, &plan.routes, &self.radius, Some(&pass));
     }
 
     /// Simulated energy plus penalties: each missed device, each UAV that
@@ -82,7 +125,7 @@ impl<'a> Problem<'a> {
     /// each device on the side facing the start-goal line.
     pub fn seed_plan(&self) -> Plan {
         let inst = self.inst;
-        let routes = greedy_offline::plan(inst, Split::Lanes, &self.radius);
+        let routes = split::plan(inst, Split::Lanes, &self.radius);
         let (s, g) = (inst.start_m, inst.goal_m);
         let axis = [g[0] - s[0], g[1] - s[1]];
         let l2 = (axis[0] * axis[0] + axis[1] * axis[1]).max(1e-12);
@@ -109,7 +152,7 @@ pub fn search_and_fly(
     miss_penalty: f64,
     curve: (&str, &str),
     optimize: impl FnOnce(&Problem) -> (Plan, Vec<f64>),
-) -> super::MethodReport {
+) -> MethodReport {
     let mut history = Vec::new();
     fly_best(sim, lower, miss_penalty, |p| {
         let (plan, h) = optimize(p);
@@ -121,10 +164,10 @@ pub fn search_and_fly(
 
 /// The method report of a search: its best-so-far curve, ended by the
 /// iteration budget.
-pub fn search_report(name: &str, x_label: &str, history: &[f64]) -> super::MethodReport {
-    super::MethodReport {
-        status: super::RunStatus::IterationLimit,
-        history: vec![super::Series {
+pub fn search_report(name: &str, x_label: &str, history: &[f64]) -> MethodReport {
+    MethodReport {
+        status: RunStatus::IterationLimit,
+        history: vec![Series {
             name: name.to_string(),
             x_label: x_label.to_string(),
             y_label: "fitness (J + penalties)".to_string(),

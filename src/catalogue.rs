@@ -1,15 +1,14 @@
-//! The method registry: every upper-layer method a scenario may name, with
-//! its options and their documented defaults (docs/defaults.md lists the
-//! same table), whether it keeps the links, and how to build it. The
-//! compiler checks scenarios against it (`sema::methods` re-exports it),
-//! `dlrc solve` builds from it, and the verifier takes from it which
-//! constraints a method must meet. Adding a method is its own file (with a
-//! `build` function) plus one entry here; a backend behind a Cargo feature
-//! registers as `Build::Feature` when it is not built.
+//! The method catalogue, as plain data: every upper-layer method a
+//! scenario may name, with its options and their documented defaults
+//! (docs/defaults.md lists the same table), whether it keeps the links,
+//! the hardware it flies, and whether this build has it. The compiler
+//! checks scenarios against it, the verifier takes from it which
+//! constraints a method must meet, and `methods::build` constructs a
+//! method from its entry. It links no method: adding one is its own file
+//! in `src/methods/` plus one entry here and one arm in `methods::build`.
 
-use super::Method;
-use crate::ir::OptionValue;
-use crate::sema::units::Dim;
+use crate::ir::{OptionValue, ScenarioIr};
+use crate::units::Dim;
 use std::collections::BTreeMap;
 
 /// The kind and range of an option value.
@@ -56,42 +55,71 @@ pub struct MethodSpec {
     pub connected: bool,
     pub doc: &'static str,
     pub options: &'static [OptSpec],
-    pub build: Build,
+    /// Whether this build has the method.
+    pub availability: Availability,
+    /// The hardware the method flies.
+    pub hardware: Hardware,
 }
 
-/// How a method comes to be in this build.
-#[derive(Clone, Copy)]
-pub enum Build {
-    /// Built: constructs the method from the scenario's options.
-    Ready(fn(&Options) -> Box<dyn Method>),
+/// Whether a method is in this build.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Availability {
+    /// Built: `methods::build` constructs it.
+    Built,
     /// Provided by a Cargo feature this build lacks.
     Feature(&'static str),
     /// A name the language reserves for a method not written yet.
     Reserved,
 }
 
-impl std::fmt::Debug for Build {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        match self {
-            Build::Ready(_) => write!(f, "Ready"),
-            Build::Feature(x) => write!(f, "Feature({x})"),
-            Build::Reserved => write!(f, "Reserved"),
-        }
-    }
+/// The hardware a method flies an instance on.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Hardware {
+    /// The scenario's own: one ISAC array that senses and communicates.
+    OwnArray,
+    /// A separate radar (the paper's DRL-S&C): the array only
+    /// communicates (no beampattern rows), the radar's mass (the option
+    /// `mass`, SI) joins the payload and its power (the option `power`)
+    /// the circuit power.
+    SeparateRadar { mass: &'static str, power: &'static str },
 }
 
 impl MethodSpec {
     /// Whether this build can run the method.
     pub fn available(&self) -> bool {
-        matches!(self.build, Build::Ready(_))
+        self.availability == Availability::Built
     }
     /// Why the method cannot run here, if it cannot.
     pub fn unavailable_reason(&self) -> Option<String> {
-        match self.build {
-            Build::Ready(_) => None,
-            Build::Feature(f) => Some(format!("it needs the `{f}` feature (rebuild with `--features {f}`)")),
-            Build::Reserved => Some("the name is reserved; the method is not implemented in this version".into()),
+        match self.availability {
+            Availability::Built => None,
+            Availability::Feature(f) => Some(format!("it needs the `{f}` feature (rebuild with `--features {f}`)")),
+            Availability::Reserved => {
+                Some("the name is reserved; the method is not implemented in this version".into())
+            }
         }
+    }
+    /// The scenario as this method flies it: the scenario itself on its
+    /// own array; with a separate radar, the array only communicates (the
+    /// sensing angles go), the radar's mass joins the payload and its
+    /// power the circuit power. The schedule carries this instance, and is
+    /// verified against it.
+    pub fn flown<'a>(&'static self, ir: &'a ScenarioIr) -> std::borrow::Cow<'a, ScenarioIr> {
+        match self.hardware {
+            Hardware::OwnArray => std::borrow::Cow::Borrowed(ir),
+            Hardware::SeparateRadar { mass, power } => {
+                let o = Options { spec: self, values: ir.solver.options.get(self.name) };
+                let mut x = ir.clone();
+                x.fleet.payload_kg += o.num(mass);
+                x.fleet.circuit_power_w += o.num(power);
+                x.isac.sense_angles_rad.clear();
+                std::borrow::Cow::Owned(x)
+            }
+        }
+    }
+    /// Whether this method flies other hardware than the scenario's own.
+    pub fn own_hardware(&self) -> bool {
+        self.hardware == Hardware::OwnArray
     }
     /// Why the scenario's options for the method cannot run in this build
     /// (`backend tch` without the `tch` feature), if they cannot.
@@ -263,22 +291,14 @@ const MILP_CONNECTED_OPTIONS: &[OptSpec] =
     &[MILP_TIME_LIMIT, MILP_GAP, MILP_THREADS, MILP_CANDIDATES, MILP_NEIGHBOURS, LEASH];
 
 #[cfg(feature = "mappo")]
-const MAPPO_BUILD: Build = Build::Ready(super::mappo::build);
+const MAPPO: Availability = Availability::Built;
 #[cfg(not(feature = "mappo"))]
-const MAPPO_BUILD: Build = Build::Feature("mappo");
-#[cfg(feature = "mappo")]
-const DRL_SC_BUILD: Build = Build::Ready(super::mappo::build_drl_sc);
-#[cfg(not(feature = "mappo"))]
-const DRL_SC_BUILD: Build = Build::Feature("mappo");
+const MAPPO: Availability = Availability::Feature("mappo");
 
 #[cfg(feature = "milp")]
-const MILP_BUILD: Build = Build::Ready(super::milp::build);
+const MILP: Availability = Availability::Built;
 #[cfg(not(feature = "milp"))]
-const MILP_BUILD: Build = Build::Feature("milp");
-#[cfg(feature = "milp")]
-const MILP_CONNECTED_BUILD: Build = Build::Ready(super::milp::build_connected);
-#[cfg(not(feature = "milp"))]
-const MILP_CONNECTED_BUILD: Build = Build::Feature("milp");
+const MILP: Availability = Availability::Feature("milp");
 
 /// How the offline plans share the devices among the UAVs.
 const SPLIT: OptSpec = sym(
@@ -296,7 +316,8 @@ pub const METHODS: &[MethodSpec] = &[
         connected: false,
         doc: "plans each UAV's device order up front, then flies it (paper baseline, disconnected)",
         options: &[SPLIT],
-        build: Build::Ready(super::greedy_offline::build),
+        availability: Availability::Built,
+        hardware: Hardware::OwnArray,
     },
     MethodSpec {
         name: "greedy-online",
@@ -313,7 +334,8 @@ pub const METHODS: &[MethodSpec] = &[
                 "links are checked this share further away than the move takes them (beyond the paper: a reserve against the next Rician draws)",
             ),
         ],
-        build: Build::Ready(super::greedy_online::build),
+        availability: Availability::Built,
+        hardware: Hardware::OwnArray,
     },
     MethodSpec {
         name: "chain-offline",
@@ -329,7 +351,8 @@ pub const METHODS: &[MethodSpec] = &[
                 "Greedy-offline's split to fly: lanes, round-robin nearest neighbour, or the better of both (each flown once in a scratch simulation)",
             ),
         ],
-        build: Build::Ready(super::chain_offline::build),
+        availability: Availability::Built,
+        hardware: Hardware::OwnArray,
     },
     MethodSpec {
         name: "pso",
@@ -344,7 +367,8 @@ pub const METHODS: &[MethodSpec] = &[
             float("social", 1.49, 0.0, 10.0, "pull towards the swarm's best"),
             qty("miss_penalty", Dim::ENERGY, 1e5, 0.0, 1e15, "fitness penalty per missed device"),
         ],
-        build: Build::Ready(super::pso::build),
+        availability: Availability::Built,
+        hardware: Hardware::OwnArray,
     },
     MethodSpec {
         name: "ga",
@@ -360,7 +384,8 @@ pub const METHODS: &[MethodSpec] = &[
             int("elite", 2, 0, 1000, "individuals copied unchanged"),
             qty("miss_penalty", Dim::ENERGY, 1e5, 0.0, 1e15, "fitness penalty per missed device"),
         ],
-        build: Build::Ready(super::ga::build),
+        availability: Availability::Built,
+        hardware: Hardware::OwnArray,
     },
     MethodSpec {
         name: "mappo",
@@ -368,7 +393,8 @@ pub const METHODS: &[MethodSpec] = &[
         connected: true,
         doc: "MAPPO upper layer with the SDR lower layer (the paper's DRL-SDR)",
         options: MAPPO_OPTIONS,
-        build: MAPPO_BUILD,
+        availability: MAPPO,
+        hardware: Hardware::OwnArray,
     },
     MethodSpec {
         name: "drl-sc",
@@ -376,7 +402,8 @@ pub const METHODS: &[MethodSpec] = &[
         connected: true,
         doc: "MAPPO with a separate radar (the paper's DRL-S&C): the array only communicates, the radar adds payload and circuit power",
         options: DRL_SC_OPTIONS,
-        build: DRL_SC_BUILD,
+        availability: MAPPO,
+        hardware: Hardware::SeparateRadar { mass: "radar_mass", power: "radar_power" },
     },
     MethodSpec {
         name: "milp",
@@ -384,7 +411,8 @@ pub const METHODS: &[MethodSpec] = &[
         connected: false,
         doc: "MILP route model over pass points in the MDs' disks (good_lp + HiGHS), flown as a plan (disconnected)",
         options: MILP_OPTIONS,
-        build: MILP_BUILD,
+        availability: MILP,
+        hardware: Hardware::OwnArray,
     },
     MethodSpec {
         name: "milp-connected",
@@ -392,7 +420,8 @@ pub const METHODS: &[MethodSpec] = &[
         connected: true,
         doc: "the MILP route plan flown with every chain link kept within a leash of its reach (connected)",
         options: MILP_CONNECTED_OPTIONS,
-        build: MILP_CONNECTED_BUILD,
+        availability: MILP,
+        hardware: Hardware::OwnArray,
     },
 ];
 

@@ -2,13 +2,25 @@
 //! and the centralised state, a compound action per UAV (device, heading,
 //! speed) with a mask per head, and the reward `Rc + Rq + Pe + Pd` with
 //! terminal terms. The state sits behind methods; the simulator and the
-//! lower layer are owned per environment, so many step in parallel.
+//! lower layer are owned per environment, so many step in parallel
+//! ([`VecEnv`]).
+//!
+//! Its public surface is what a learner (or a Python binding) needs:
+//! [`Env::reset`], [`Env::observe`], [`Env::state`], [`Env::masks`],
+//! [`Env::step`], and the spaces' sizes ([`Env::obs_dim`],
+//! [`Env::state_dim`], [`Env::heads`], [`Env::agents`]). It sits beside
+//! the simulator and imports nothing above the planner kit.
+
+mod vec;
+pub use vec::VecEnv;
 
 use crate::isac::LowerLayer;
 use crate::model::Instance;
+use crate::plan::leash::choose;
+use crate::plan::links::los_reach;
+use crate::plan::split::{self, Split};
+use crate::plan::{AIM, Radii};
 use crate::sim::{Action, Sim};
-use crate::solve::greedy_offline::{self, Split};
-use crate::solve::{AIM, chain_offline, collection_radius, links::los_reach};
 
 /// The environment's options (`solver mappo { ... }`; docs/methods.md).
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -153,65 +165,89 @@ pub struct Env<'a> {
     lane: Vec<usize>,
 }
 
-impl<'a> Env<'a> {
-    pub fn new(inst: &'a Instance, lower: Box<dyn LowerLayer + Send + 'a>, cfg: EnvConfig) -> Self {
-        let mut sim = Sim::new(inst);
-        sim.record = false;
-        let mut lower = lower;
+/// What every environment of one instance and options shares, computed
+/// once: the collection radii, the chain links' line-of-sight reach shrunk
+/// by `link_reserve` (infinite with the link mask off), and the devices'
+/// lanes.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Layout {
+    pub radius: Radii,
+    pub keep_m: f64,
+    /// Per device, the lane (the UAV) it belongs to.
+    pub lanes: Vec<usize>,
+}
+
+impl Layout {
+    /// The layout of `inst` under `cfg`: the reach by bisection on
+    /// `lower`, and the lanes of `cfg.lanes` (`best` flies chain-offline's
+    /// splits in scratch simulations, once).
+    pub fn new(inst: &Instance, lower: &mut dyn LowerLayer, cfg: &EnvConfig) -> Layout {
+        let sim = Sim::new(inst);
         let keep_m = if cfg.link_reserve >= 0.0 && !inst.edges.is_empty() {
-            los_reach(&sim, lower.as_mut()).map_or(0.0, |r| r / (1.0 + cfg.link_reserve))
+            los_reach(&sim, lower).map_or(0.0, |r| r / (1.0 + cfg.link_reserve))
         } else {
             f64::INFINITY
         };
-        let radius: Vec<f64> = (0..inst.devices.len()).map(|i| collection_radius(inst, i, 1.0)).collect();
+        let radius = Radii::of(inst);
         let split = match cfg.lanes {
             LaneRule::Lateral => Split::Lanes,
             LaneRule::Nearest => Split::Nearest,
             LaneRule::Best if inst.uavs > 1 && keep_m.is_finite() && keep_m > 0.0 => {
-                chain_offline::choose(inst, lower.as_mut(), &radius, keep_m, &[Split::Lanes, Split::Nearest]).0
+                choose(inst, lower, &radius, keep_m, &[Split::Lanes, Split::Nearest]).0
             }
             LaneRule::Best => Split::Lanes,
         };
-        let lane = match split {
-            Split::Lanes => lanes(inst),
-            Split::Nearest => plan_lanes(inst, Split::Nearest, &radius),
-        };
-        Env::assemble(inst, sim, lower, cfg, radius, keep_m, lane)
+        let lanes = split::lanes_of(inst, split, &radius);
+        Layout { radius, keep_m, lanes }
+    }
+}
+
+impl<'a> Env<'a> {
+    /// An environment of `inst` on `lower`, computing its [`Layout`].
+    pub fn new(inst: &'a Instance, lower: Box<dyn LowerLayer + Send + 'a>, cfg: EnvConfig) -> Self {
+        let mut lower = lower;
+        let layout = Layout::new(inst, lower.as_mut(), &cfg);
+        Env::with_layout(inst, lower, cfg, layout)
     }
 
-    /// An environment at the start of an episode, from what `new` computes.
-    fn assemble(
+    /// An environment of `inst` on `lower` with a layout computed before
+    /// (shared by every environment of a training run).
+    pub fn with_layout(
         inst: &'a Instance,
-        sim: Sim<'a>,
         lower: Box<dyn LowerLayer + Send + 'a>,
         cfg: EnvConfig,
-        radius: Vec<f64>,
-        keep_m: f64,
-        lane: Vec<usize>,
+        layout: Layout,
     ) -> Self {
+        let mut sim = Sim::new(inst);
+        sim.record = false;
         Env {
             inst,
             sim,
             lower,
             cfg,
-            budget_slots: ((inst.mission_budget_s / inst.slot_s).floor() as usize).min(inst.slots),
+            budget_slots: inst.budget_slots(),
             actions: vec![Action::HOVER; inst.uavs],
             sched: vec![None; inst.uavs],
-            radius,
-            keep_m,
+            radius: layout.radius.into_vec(),
+            keep_m: layout.keep_m,
             targets: vec![None; inst.uavs],
-            lane,
+            lane: layout.lanes,
         }
     }
 
+    /// The layout this environment was built with.
+    pub fn layout(&self) -> Layout {
+        Layout { radius: Radii::from_vec(self.radius.clone()), keep_m: self.keep_m, lanes: self.lane.clone() }
+    }
+
     /// Another environment of the same instance and options on `lower`,
-    /// sharing what `new` computed once (collection radii, the kept link
-    /// reach, the lanes), at the start of an episode.
+    /// sharing what `new` computed once (its layout), at the start of an
+    /// episode.
     pub fn sibling(&self, lower: Box<dyn LowerLayer + Send + 'a>) -> Self {
-        let mut sim = Sim::new(self.inst);
-        sim.record = self.sim.record;
-        sim.evaluate_links = self.sim.evaluate_links;
-        Env::assemble(self.inst, sim, lower, self.cfg, self.radius.clone(), self.keep_m, self.lane.clone())
+        let mut e = Env::with_layout(self.inst, lower, self.cfg, self.layout());
+        e.sim.record = self.sim.record;
+        e.sim.evaluate_links = self.sim.evaluate_links;
+        e
     }
 
     /// The lane (UAV) of every device.
@@ -583,87 +619,4 @@ impl<'a> Env<'a> {
         }
         StepOutcome { reward: r, done, truncated }
     }
-}
-
-/// `N` environments over one instance, stepped together on rayon's pool:
-/// each owns its simulator and lower layer, and they share what an
-/// environment computes once (built with [`Env::sibling`]). Each step is a
-/// function of its own environment's state and actions, so the results do
-/// not depend on the thread count. It derefs to the slice of environments
-/// that [`Trainer::iterate`](super::train::Trainer::iterate) rolls out.
-pub struct VecEnv<'a> {
-    envs: Vec<Env<'a>>,
-}
-
-impl<'a> VecEnv<'a> {
-    /// `n` (at least 1) environments, each on a lower layer from `lower`.
-    pub fn new(inst: &'a Instance, n: usize, lower: impl Fn() -> Box<dyn LowerLayer + Send>, cfg: EnvConfig) -> Self {
-        let first = Env::new(inst, lower(), cfg);
-        let siblings: Vec<Env<'a>> = (1..n.max(1)).map(|_| first.sibling(lower())).collect();
-        VecEnv { envs: std::iter::once(first).chain(siblings).collect() }
-    }
-
-    /// Starts an episode in every environment.
-    pub fn reset(&mut self) {
-        use rayon::prelude::*;
-        self.envs.par_iter_mut().for_each(Env::reset);
-    }
-
-    /// One step of every environment: `joint` holds `len() x agents()`
-    /// actions, environment-major; `out[k]` gets environment `k`'s outcome.
-    pub fn step(&mut self, joint: &[AgentAction], out: &mut [StepOutcome]) {
-        use rayon::prelude::*;
-        let m = self.envs.first().map_or(0, Env::agents).max(1);
-        self.envs.par_iter_mut().zip(joint.par_chunks(m)).zip(out.par_iter_mut()).for_each(|((e, a), o)| {
-            *o = e.step(a);
-        });
-    }
-}
-
-impl<'a> std::ops::Deref for VecEnv<'a> {
-    type Target = [Env<'a>];
-    fn deref(&self) -> &[Env<'a>] {
-        &self.envs
-    }
-}
-
-impl<'a> std::ops::DerefMut for VecEnv<'a> {
-    fn deref_mut(&mut self) -> &mut [Env<'a>] {
-        &mut self.envs
-    }
-}
-
-/// The lane of every device: the UAV whose route of Greedy-offline's plan
-/// with `split` visits it.
-pub fn plan_lanes(inst: &Instance, split: Split, radius: &[f64]) -> Vec<usize> {
-    let mut lane = vec![0; inst.devices.len()];
-    for (u, route) in greedy_offline::plan(inst, split, radius).iter().enumerate() {
-        for &i in route {
-            if let Some(l) = lane.get_mut(i) {
-                *l = u;
-            }
-        }
-    }
-    lane
-}
-
-/// The lane of every device: the devices sorted by their signed offset
-/// from the start-goal axis and cut into one equal contiguous group per
-/// UAV (ties by index), lane 0 on the left of the axis.
-pub fn lanes(inst: &Instance) -> Vec<usize> {
-    let (s, g) = (inst.start_m, inst.goal_m);
-    let (ax, ay) = (g[0] - s[0], g[1] - s[1]);
-    let side = |i: usize| {
-        let p = inst.devices[i].position_m;
-        ax * (p[1] - s[1]) - ay * (p[0] - s[0])
-    };
-    let n = inst.devices.len();
-    let mut order: Vec<usize> = (0..n).collect();
-    order.sort_by(|&a, &b| side(b).total_cmp(&side(a)).then(a.cmp(&b)));
-    let m = inst.uavs.max(1);
-    let mut lane = vec![0; n];
-    for (k, &i) in order.iter().enumerate() {
-        lane[i] = k * m / n.max(1);
-    }
-    lane
 }

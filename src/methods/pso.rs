@@ -7,12 +7,11 @@
 //! is global-best PSO with inertia and velocity clamping; particle 0 starts
 //! at the Greedy-offline plan, the others at random.
 
-use super::offline::{Plan, Problem};
-use super::registry::Options;
-use super::{Method, MethodReport};
-use crate::isac::LowerLayer;
+use super::method::Method;
+use super::offline::{History, Plan, Problem, Search, Searched};
+use crate::catalogue::Options;
 use crate::model::rng::{Rng, mix};
-use crate::sim::Sim;
+use crate::outcome::Progress;
 use std::f64::consts::TAU;
 
 #[derive(Clone)]
@@ -23,8 +22,6 @@ pub struct Pso {
     pub cognitive: f64,
     pub social: f64,
     pub miss_penalty: f64,
-    /// Called with the fraction done after each iteration.
-    pub progress: Option<super::Progress>,
 }
 
 /// Velocity clamp: a fifth of each coordinate's range per iteration, the
@@ -36,9 +33,6 @@ pub const V0_SHARE: f64 = 0.1;
 /// A particle that hits its box bounces back at half its speed (a damped
 /// reflecting wall).
 pub const WALL_REBOUND: f64 = -0.5;
-
-/// Best fitness after each iteration (index 0: the initial swarm).
-pub type History = Vec<f64>;
 
 fn decode(x: &[f64], n: usize, m: usize) -> Plan {
     let mut order: Vec<usize> = (0..n).collect();
@@ -63,9 +57,13 @@ fn encode(p: &Plan, n: usize) -> Vec<f64> {
     x
 }
 
-impl Pso {
+impl Search for Pso {
+    const CURVE: (&'static str, &'static str) = ("best fitness per iteration", "iteration");
+    fn miss_penalty(&self) -> f64 {
+        self.miss_penalty
+    }
     /// Runs the swarm; returns the best plan and the best-so-far history.
-    pub fn optimize(&self, prob: &Problem) -> (Plan, History) {
+    fn optimize(&self, prob: &Problem, progress: Option<&Progress>) -> (Plan, History) {
         let inst = prob.inst;
         let (n, m) = (inst.devices.len(), inst.uavs);
         if n == 0 {
@@ -139,7 +137,7 @@ impl Pso {
                 gbest = pbest[gi].clone();
             }
             history.push(gfit);
-            if let Some(p) = &self.progress {
+            if let Some(p) = progress {
                 p(history.len() as f64 / (self.iterations + 1) as f64);
             }
         }
@@ -151,36 +149,14 @@ fn argmin(v: &[f64]) -> (usize, f64) {
     v.iter().enumerate().fold((0, f64::INFINITY), |(bi, bf), (i, &f)| if f < bf { (i, f) } else { (bi, bf) })
 }
 
-impl Method for Pso {
-    fn name(&self) -> &'static str {
-        "pso"
-    }
-    fn connected(&self) -> bool {
-        false
-    }
-    fn set_progress(&mut self, progress: super::Progress) {
-        self.progress = Some(progress);
-    }
-    fn run(&mut self, sim: &mut Sim, lower: &mut dyn LowerLayer) -> MethodReport {
-        super::offline::search_and_fly(
-            sim,
-            lower,
-            self.miss_penalty,
-            ("best fitness per iteration", "iteration"),
-            |p| self.optimize(p),
-        )
-    }
-}
-
-/// Builds PSO from its options (the registry's entry).
+/// Builds PSO from its options (the catalogue's entry).
 pub fn build(o: &Options) -> Box<dyn Method> {
-    Box::new(Pso {
+    Searched::boxed(Pso {
         particles: o.int("particles").max(2),
         iterations: o.int("iterations"),
         inertia: o.num("inertia"),
         cognitive: o.num("cognitive"),
         social: o.num("social"),
         miss_penalty: o.num("miss_penalty"),
-        progress: None,
     })
 }

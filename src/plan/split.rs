@@ -1,22 +1,13 @@
-//! Greedy-offline (the paper's baseline, "disconnected"): plan each UAV's
-//! devices and their order up front, then fly the plan, collecting each
-//! device as soon as its uplink works, and finish at the goal. It keeps the
-//! sensing requirement but not the inter-UAV links.
-//!
-//! Planning: the devices are split among the UAVs (lateral lanes of the
-//! corridor, or round-robin nearest neighbour), each UAV's group
-//! is ordered by nearest neighbour and improved by 2-opt on the path
-//! start -> devices -> goal. Flying: each UAV heads for the point of its
-//! next device's collection disk that lies closest to its way onward, so
-//! it collects in passing; if interference keeps a device from being
-//! collected it closes in on the device itself.
+//! The split of the devices among the UAVs and each UAV's visiting order:
+//! lateral lanes of the corridor or a round-robin nearest-neighbour split,
+//! each group ordered along the axis (or by nearest neighbour) and
+//! improved by 2-opt on the path start -> devices -> goal, priced in O(1)
+//! per move. Greedy-offline flies it as it is, chain-offline on a leash,
+//! the MILP and the search methods start from it, and the MDP's lanes are
+//! its groups.
 
-use super::plan::fly;
-use super::registry::Options;
-use super::{AIM, Method, MethodReport, collection_radius, dist, ground};
-use crate::isac::LowerLayer;
+use super::{AIM, dist, ground};
 use crate::model::Instance;
-use crate::sim::Sim;
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Split {
@@ -25,33 +16,6 @@ pub enum Split {
     Lanes,
     /// Round-robin nearest neighbour from the start.
     Nearest,
-}
-
-#[derive(Clone, Debug)]
-pub struct GreedyOffline {
-    pub split: Split,
-}
-
-impl Method for GreedyOffline {
-    fn name(&self) -> &'static str {
-        "greedy-offline"
-    }
-    fn connected(&self) -> bool {
-        false
-    }
-    fn run(&mut self, sim: &mut Sim, lower: &mut dyn LowerLayer) -> MethodReport {
-        let inst = sim.inst;
-        let radius: Vec<f64> = (0..inst.devices.len()).map(|i| collection_radius(inst, i, 1.0)).collect();
-        let plan = plan(inst, self.split, &radius);
-        fly(sim, lower, &plan, &radius, None);
-        MethodReport::finished()
-    }
-}
-
-/// Builds Greedy-offline from its options (the registry's entry).
-pub fn build(o: &Options) -> Box<dyn Method> {
-    let split = if o.sym("split") == "nearest" { Split::Nearest } else { Split::Lanes };
-    Box::new(GreedyOffline { split })
 }
 
 /// Rounds of 2-opt at most: each round is `O(n^2)` route evaluations, and
@@ -73,16 +37,8 @@ pub fn plan(inst: &Instance, split: Split, radius: &[f64]) -> Vec<Vec<usize>> {
     let mut groups: Vec<Vec<usize>> = vec![Vec::new(); m];
     match split {
         Split::Lanes => {
-            // Every UAV flies the whole corridor, so cutting it along the
-            // axis would waste flight; lanes across it share the detours.
-            let side = |i: usize| {
-                let p = ground(inst, i);
-                ((p[0] - s[0]) * axis[1] - (p[1] - s[1]) * axis[0]) / alen2.sqrt()
-            };
-            let mut by_side: Vec<usize> = (0..n).collect();
-            by_side.sort_by(|&a, &b| side(a).total_cmp(&side(b)).then(a.cmp(&b)));
-            for (k, &i) in by_side.iter().enumerate() {
-                groups[k * m / n.max(1)].push(i);
+            for (i, &l) in lanes(inst).iter().enumerate() {
+                groups[l].push(i);
             }
             for gr in &mut groups {
                 gr.sort_by(|&a, &b| proj(a).total_cmp(&proj(b)).then(a.cmp(&b)));
@@ -111,6 +67,47 @@ pub fn plan(inst: &Instance, split: Split, radius: &[f64]) -> Vec<Vec<usize>> {
         two_opt(inst, gr, radius);
     }
     groups
+}
+
+/// The lane of every device: the devices sorted by their signed offset
+/// from the start-goal axis and cut into one equal contiguous group per
+/// UAV (ties by index), lane 0 on the left of the axis. Every UAV flies
+/// the whole corridor, so cutting it along the axis would waste flight;
+/// lanes across it share the detours.
+pub fn lanes(inst: &Instance) -> Vec<usize> {
+    let (s, g) = (inst.start_m, inst.goal_m);
+    let axis = [g[0] - s[0], g[1] - s[1]];
+    let alen2 = (axis[0] * axis[0] + axis[1] * axis[1]).max(1e-12);
+    let side = |i: usize| {
+        let p = ground(inst, i);
+        ((p[0] - s[0]) * axis[1] - (p[1] - s[1]) * axis[0]) / alen2.sqrt()
+    };
+    let n = inst.devices.len();
+    let m = inst.uavs.max(1);
+    let mut by_side: Vec<usize> = (0..n).collect();
+    by_side.sort_by(|&a, &b| side(a).total_cmp(&side(b)).then(a.cmp(&b)));
+    let mut lane = vec![0; n];
+    for (k, &i) in by_side.iter().enumerate() {
+        lane[i] = k * m / n.max(1);
+    }
+    lane
+}
+
+/// The lane of every device under `split`: the UAV whose route of the
+/// plan visits it.
+pub fn lanes_of(inst: &Instance, split: Split, radius: &[f64]) -> Vec<usize> {
+    if split == Split::Lanes {
+        return lanes(inst);
+    }
+    let mut lane = vec![0; inst.devices.len()];
+    for (u, route) in plan(inst, split, radius).iter().enumerate() {
+        for &i in route {
+            if let Some(l) = lane.get_mut(i) {
+                *l = u;
+            }
+        }
+    }
+    lane
 }
 
 /// Length of start -> devices (each shortened by its radius) -> goal.

@@ -8,13 +8,11 @@
 //! the simulated energy plus penalties; individual 0 starts at the
 //! Greedy-offline plan, the others at random.
 
-use super::offline::{Plan, Problem};
-use super::pso::History;
-use super::registry::Options;
-use super::{Method, MethodReport};
-use crate::isac::LowerLayer;
+use super::method::Method;
+use super::offline::{History, Plan, Problem, Search, Searched};
+use crate::catalogue::Options;
 use crate::model::rng::{Rng, mix};
-use crate::sim::Sim;
+use crate::outcome::Progress;
 use std::f64::consts::TAU;
 
 /// Uniform crossover of the UAV cuts and the pass points: each gene from
@@ -39,8 +37,6 @@ pub struct Ga {
     pub tournament: usize,
     pub elite: usize,
     pub miss_penalty: f64,
-    /// Called with the fraction done after each iteration.
-    pub progress: Option<super::Progress>,
 }
 
 #[derive(Clone, Debug)]
@@ -122,8 +118,12 @@ fn ox(a: &[usize], b: &[usize], rng: &mut Rng) -> Vec<usize> {
     child
 }
 
-impl Ga {
-    pub fn optimize(&self, prob: &Problem) -> (Plan, History) {
+impl Search for Ga {
+    const CURVE: (&'static str, &'static str) = ("best fitness per generation", "generation");
+    fn miss_penalty(&self) -> f64 {
+        self.miss_penalty
+    }
+    fn optimize(&self, prob: &Problem, progress: Option<&Progress>) -> (Plan, History) {
         let inst = prob.inst;
         let (n, m) = (inst.devices.len(), inst.uavs);
         if n == 0 {
@@ -135,6 +135,17 @@ impl Ga {
             .collect();
         let mut fit = prob.fitness_all(&pop.iter().map(|c| c.plan(m)).collect::<Vec<_>>());
         let mut history = vec![fit.iter().copied().fold(f64::INFINITY, f64::min)];
+        // The best individual ever seen: with `elite 0` the last
+        // generation may have lost it, and the history reports it.
+        let mut best_ever = (f64::INFINITY, pop[0].clone());
+        let keep_best = |pop: &[Chrom], fit: &[f64], best: &mut (f64, Chrom)| {
+            for (c, &f) in pop.iter().zip(fit) {
+                if f < best.0 {
+                    *best = (f, c.clone());
+                }
+            }
+        };
+        keep_best(&pop, &fit, &mut best_ever);
         for _ in 0..self.generations {
             let mut idx: Vec<usize> = (0..pop.len()).collect();
             idx.sort_by(|&a, &b| fit[a].total_cmp(&fit[b]).then(a.cmp(&b)));
@@ -196,42 +207,24 @@ impl Ga {
             }
             pop = next;
             fit = prob.fitness_all(&pop.iter().map(|c| c.plan(m)).collect::<Vec<_>>());
+            keep_best(&pop, &fit, &mut best_ever);
             let best = fit.iter().copied().fold(f64::INFINITY, f64::min);
             history.push(best.min(*history.last().unwrap_or(&f64::INFINITY)));
-            if let Some(p) = &self.progress {
+            if let Some(p) = progress {
                 p(history.len() as f64 / (self.generations + 1) as f64);
             }
         }
-        let (bi, _) =
+        let (bi, bf) =
             fit.iter().enumerate().fold((0, f64::INFINITY), |(bi, bf), (i, &f)| if f < bf { (i, f) } else { (bi, bf) });
-        (pop[bi].plan(m), history)
+        // The last generation's best, unless an earlier one was better
+        // (only without elitism): the plan flown is the one the curve ends at.
+        if best_ever.0 < bf { (best_ever.1.plan(m), history) } else { (pop[bi].plan(m), history) }
     }
 }
 
-impl Method for Ga {
-    fn name(&self) -> &'static str {
-        "ga"
-    }
-    fn connected(&self) -> bool {
-        false
-    }
-    fn set_progress(&mut self, progress: super::Progress) {
-        self.progress = Some(progress);
-    }
-    fn run(&mut self, sim: &mut Sim, lower: &mut dyn LowerLayer) -> MethodReport {
-        super::offline::search_and_fly(
-            sim,
-            lower,
-            self.miss_penalty,
-            ("best fitness per generation", "generation"),
-            |p| self.optimize(p),
-        )
-    }
-}
-
-/// Builds GA from its options (the registry's entry).
+/// Builds GA from its options (the catalogue's entry).
 pub fn build(o: &Options) -> Box<dyn Method> {
-    Box::new(Ga {
+    Searched::boxed(Ga {
         population: o.int("population").max(2),
         generations: o.int("generations"),
         crossover: o.num("crossover"),
@@ -239,6 +232,5 @@ pub fn build(o: &Options) -> Box<dyn Method> {
         tournament: o.int("tournament").max(1),
         elite: o.int("elite"),
         miss_penalty: o.num("miss_penalty"),
-        progress: None,
     })
 }

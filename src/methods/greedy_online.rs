@@ -10,11 +10,13 @@
 //! layer; when a move would break a link, the UAV tries other headings and
 //! otherwise both ends of the link close in.
 
-use super::links::{broken_link, close_in, los_reach};
-use super::registry::Options;
-use super::{AIM, Method, MethodReport, RunStatus, collection_radius, dist, ground};
+use super::method::Method;
+use crate::catalogue::Options;
 use crate::isac::LowerLayer;
 use crate::model::dist2;
+use crate::outcome::{MethodReport, RunStatus};
+use crate::plan::links::{broken_link, close_in, los_reach};
+use crate::plan::{AIM, Radii, dist, ground};
 use crate::sim::{Action, Sim};
 use num_complex::Complex64 as C;
 
@@ -28,17 +30,11 @@ pub struct GreedyOnline {
 }
 
 impl Method for GreedyOnline {
-    fn name(&self) -> &'static str {
-        "greedy-online"
-    }
-    fn connected(&self) -> bool {
-        true
-    }
     fn run(&mut self, sim: &mut Sim, lower: &mut dyn LowerLayer) -> MethodReport {
         let inst = sim.inst;
         let m = inst.uavs;
-        let radius: Vec<f64> = (0..inst.devices.len()).map(|i| collection_radius(inst, i, 1.0)).collect();
-        let budget_slots = ((inst.mission_budget_s / inst.slot_s).floor() as usize).min(inst.slots);
+        let radius = Radii::of(inst);
+        let budget_slots = inst.budget_slots();
         let mut target: Vec<Option<usize>> = vec![None; m];
         let mut stuck = vec![0usize; m];
         let mut actions = vec![Action::HOVER; m];
@@ -177,7 +173,7 @@ impl Method for GreedyOnline {
     }
 }
 
-/// Builds Greedy-online from its options (the registry's entry).
+/// Builds Greedy-online from its options (the catalogue's entry).
 pub fn build(o: &Options) -> Box<dyn Method> {
     Box::new(GreedyOnline { headings_tried: o.int("headings_tried").max(1), reserve: o.num("link_reserve") })
 }

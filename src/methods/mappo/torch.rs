@@ -6,8 +6,7 @@
 //! clipping and Adam (eps 1e-5), on weights copied from an [`Mlp`].
 
 use super::nn::{Grads, Mlp};
-use super::ppo::{Minibatch, Ppo, PpoBackend, PpoConfig, UpdateStats};
-use super::train::TchDevice;
+use super::ppo::{Minibatch, Ppo, PpoBackend, PpoConfig, TchDevice, UpdateStats};
 use tch::{Device, Kind, Tensor};
 
 /// The libtorch device of a choice: `cuda` needs a CUDA device that

@@ -3,9 +3,10 @@
 //! depend on the thread count), GAE per agent, advantage normalisation,
 //! value normalisation, and epochs of shuffled minibatches.
 
-use super::env::{AgentAction, Env, EnvConfig, LaneRule, RewardTerms};
 use super::nn::{Mlp, Tape};
+pub use super::ppo::TchDevice;
 use super::ppo::{Minibatch, Ppo, PpoBackend, PpoConfig, UpdateStats, ValueNorm, gae, masked_log_softmax};
+use crate::env::{AgentAction, Env, EnvConfig, LaneRule, RewardTerms};
 use faer::Mat;
 use rand_chacha::ChaCha8Rng;
 use rand_chacha::rand_core::{RngCore, SeedableRng};
@@ -42,17 +43,6 @@ pub enum Backend {
     Faer,
     /// libtorch (feature `tch`), on the device chosen.
     Tch(TchDevice),
-}
-
-/// The libtorch device of [`Backend::Tch`].
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
-pub enum TchDevice {
-    /// A CUDA device when libtorch sees one, the CPU otherwise.
-    #[default]
-    Auto,
-    Cpu,
-    /// A CUDA device, or an error when there is none.
-    Cuda,
 }
 
 impl Backend {
@@ -109,7 +99,7 @@ impl Default for TrainConfig {
 impl TrainConfig {
     /// The options of `solver mappo { ... }` (each with its one default in
     /// the registry); the seed is the scenario's, mixed.
-    pub fn from_options(o: &crate::solve::registry::Options, scenario_seed: u64) -> Self {
+    pub fn from_options(o: &crate::catalogue::Options, scenario_seed: u64) -> Self {
         TrainConfig {
             hidden: o.int("hidden").max(1),
             minibatch: o.int("minibatch").max(1),

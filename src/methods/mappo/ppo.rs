@@ -398,3 +398,14 @@ impl ValueNorm {
         x * s + m
     }
 }
+
+/// The libtorch device of `Backend::Tch` (`train::Backend`).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum TchDevice {
+    /// A CUDA device when libtorch sees one, the CPU otherwise.
+    #[default]
+    Auto,
+    Cpu,
+    /// A CUDA device, or an error when there is none.
+    Cuda,
+}

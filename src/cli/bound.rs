@@ -1,0 +1,50 @@
+//! `dlrc bound`: the proven lower bound of every instance.
+
+use super::{EXIT_CANNOT_RUN, EXIT_OK, compile_checked};
+use dlrc::catalogue;
+use dlrc::runs;
+use std::path::Path;
+use std::time::Instant;
+
+/// `dlrc bound FILE [--method NAME]`: the proven lower bound of every
+/// instance, on the hardware `method` flies it with.
+pub fn bound(file: &Path, method: Option<&str>, set: &[String]) -> i32 {
+    let spec = match method.map(|m| (m, catalogue::method(m))) {
+        None => None,
+        Some((_, Some(s))) => Some(s),
+        Some((m, None)) => {
+            errln!(
+                "error: unknown method `{m}`; methods: {}",
+                catalogue::method_names().collect::<Vec<_>>().join(", ")
+            );
+            return EXIT_CANNOT_RUN;
+        }
+    };
+    let res = match compile_checked(file, set) {
+        Ok(r) => r,
+        Err(code) => return code,
+    };
+    for ir in &res.instances {
+        let ir = &*spec.map_or(std::borrow::Cow::Borrowed(ir), |s| s.flown(ir));
+        let t = Instant::now();
+        let label = runs::label_of(ir);
+        let straight = dlrc::model::Instance::from_ir(ir).straight_line_bound().energy_total_j;
+        match runs::bound(ir) {
+            Ok(b) => outln!(
+                "{label}: lower bound {:.1} J ({:.4}e5 J; MIP {}, gap {:.2e}); straight line {:.1} J ({:.2} s)\n  models: {}",
+                b.value_j,
+                b.value_j / 1e5,
+                b.status,
+                b.gap,
+                straight,
+                t.elapsed().as_secs_f64(),
+                b.models
+            ),
+            Err(e) => {
+                errln!("error: {e}");
+                return EXIT_CANNOT_RUN;
+            }
+        }
+    }
+    EXIT_OK
+}

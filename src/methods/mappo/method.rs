@@ -1,0 +1,135 @@
+//! `mappo` and `drl-sc` as methods (feature `mappo`).
+
+use super::session::{EVAL_EVERY_ITERATIONS, Session};
+use crate::catalogue::{MethodSpec, Options};
+use crate::ir;
+use crate::isac::LowerLayer;
+use crate::methods::method::{Checkpoint, Method};
+use crate::model::Instance;
+use crate::outcome::{MethodReport, Progress, RunStatus, Series};
+use crate::sim::{Action, Sim};
+use std::ops::ControlFlow;
+
+pub struct Mappo {
+    spec: &'static MethodSpec,
+    values: Option<std::collections::BTreeMap<String, ir::OptionValue>>,
+    lower: ir::LowerLayer,
+    episodes: u64,
+    progress: Option<Progress>,
+    /// A checkpoint to start from, with its key.
+    checkpoint: Option<(Checkpoint, String)>,
+}
+
+/// Builds `mappo` or `drl-sc` from the scenario's `solver <name> { ... }`
+/// and its lower layer (the environments train on it).
+pub fn build(o: &Options, lower: &ir::LowerLayer) -> Box<dyn Method> {
+    Box::new(Mappo {
+        spec: o.spec,
+        values: o.values.cloned(),
+        lower: lower.clone(),
+        episodes: o.int("episodes").max(1) as u64,
+        progress: None,
+        checkpoint: None,
+    })
+}
+
+fn hover_to_end(sim: &mut Sim, lower: &mut dyn LowerLayer) {
+    let hover = vec![Action::HOVER; sim.inst.uavs];
+    while !sim.done() {
+        sim.step(&hover, lower);
+    }
+}
+
+impl Method for Mappo {
+    fn set_progress(&mut self, p: Progress) {
+        self.progress = Some(p);
+    }
+    fn set_checkpoint(&mut self, inst: &Instance, c: &Checkpoint, key: &str) -> Result<(), String> {
+        // Checked now, so that a checkpoint that does not fit is an error
+        // of the solve, not a run that gives up.
+        let o = Options { spec: self.spec, values: self.values.as_ref() };
+        Session::check(inst, &o, &self.lower, key, &c.policy, &c.state)?;
+        self.checkpoint = Some((c.clone(), key.to_string()));
+        Ok(())
+    }
+    fn run(&mut self, sim: &mut Sim, lower_layer: &mut dyn LowerLayer) -> MethodReport {
+        let inst = sim.inst;
+        let o = Options { spec: self.spec, values: self.values.as_ref() };
+        let key = self.checkpoint.as_ref().map(|c| c.1.clone()).unwrap_or_default();
+        let mut session = match Session::new(inst, &o, &self.lower, key, 0) {
+            Ok(s) => s,
+            Err(why) => {
+                hover_to_end(sim, lower_layer);
+                let mut report = MethodReport::finished();
+                report.status = RunStatus::GaveUp(why);
+                return report;
+            }
+        };
+        if let Some((c, _)) = &self.checkpoint
+            && let Err(why) = session.restore(&c.policy, &c.state)
+        {
+            hover_to_end(sim, lower_layer);
+            let mut report = MethodReport::finished();
+            report.status = RunStatus::GaveUp(why);
+            return report;
+        }
+        let from = self.checkpoint.as_ref().map(|_| session.started_at);
+        let iterations = self.episodes.saturating_sub(session.episodes()).div_ceil(session.cfg.envs as u64).max(1);
+        let progress = self.progress.clone();
+        let mut done = 0u64;
+        session.train_to(self.episodes, |_, _| {
+            done += 1;
+            if let Some(p) = &progress {
+                p(done as f64 / iterations as f64 * 0.99);
+            }
+            ControlFlow::Continue(())
+        });
+        let best = session.best().clone();
+        for acts in &best.actions {
+            if sim.done() {
+                break;
+            }
+            sim.step(acts, lower_layer);
+        }
+        hover_to_end(sim, lower_layer);
+        let mut report = MethodReport::finished();
+        let curve = |f: fn(&super::session::Logged) -> f64| -> Vec<[f64; 2]> {
+            session.log.iter().map(|l| [l.episodes as f64, f(l)]).collect()
+        };
+        let greedy = session.evaluations.iter().map(|(e, s)| [*e as f64, s.energy_j]).collect();
+        report.history.push(Series::new("episode reward", "episode", "reward", curve(|l| l.mean_reward)));
+        report.history.push(Series::new("greedy run energy", "episode", "energy (J)", greedy));
+        report.history.push(Series::new("value loss", "episode", "value loss", curve(|l| l.value_loss)));
+        let trainer = &session.trainer;
+        if let Some(e) = from {
+            report.notes.push(format!(
+                "started from the checkpoint (trained {e} episodes); {} more trained here",
+                trainer.episodes - e
+            ));
+        }
+        let stats = best.stats;
+        report.notes.push(format!(
+            "trained {} episodes in {} environments ({} iterations, hidden {}, {} actor and {} critic parameters, updates on {}); the greedy run flown is the best of those evaluated before training and every {} iterations (after episode {}): {} of {} devices, {} of {} UAVs landed",
+            trainer.episodes,
+            session.cfg.envs,
+            session.log.len(),
+            session.cfg.hidden,
+            trainer.policy.ppo.actor.parameters(),
+            trainer.policy.ppo.critic.parameters(),
+            trainer.backend(),
+            EVAL_EVERY_ITERATIONS,
+            best.episode,
+            stats.devices,
+            inst.devices.len(),
+            stats.landed,
+            inst.uavs
+        ));
+        if stats.landed < inst.uavs {
+            report.status = RunStatus::GaveUp(format!(
+                "the trained policy landed {} of {} UAVs within the budget (train longer: `solver {} {{ episodes N }}`)",
+                stats.landed, inst.uavs, self.spec.name
+            ));
+        }
+        report
+    }
+}

@@ -1,0 +1,32 @@
+//! MAPPO, the paper's DRL-SDR (`mappo`, alias `drl-sdr`) and DRL-S&C
+//! (`drl-sc`, the same learner on the separate radar's hardware): pure
+//! Rust on faer, deterministic, every random draw from a seeded ChaCha
+//! stream passed in.
+//!
+//! - `nn`: dense networks with hand-written backward passes, Adam;
+//! - `ppo`: masked categorical heads, the clipped surrogate and value
+//!   losses, GAE, value normalisation, the `PpoBackend` trait;
+//! - `train`: rollouts over many environments in parallel, the update
+//!   epochs, the greedy run;
+//! - `torch` (feature `tch`): the same networks and losses on libtorch;
+//! - `checkpoint`: safetensors weights and moments, JSON state, the key;
+//! - `session`: the one training loop `dlrc solve` and `dlrc train` run.
+//!
+//! The method (feature `mappo`) trains on the instance through a
+//! [`session::Session`], then replays the best greedy run on the
+//! simulator the schedule comes from, so the schedule and its
+//! verification are those of every other method.
+
+pub mod checkpoint;
+pub mod nn;
+pub mod ppo;
+pub mod session;
+#[cfg(feature = "tch")]
+pub mod torch;
+pub mod train;
+
+#[cfg(feature = "mappo")]
+pub use method::build;
+
+#[cfg(feature = "mappo")]
+mod method;

@@ -1,0 +1,202 @@
+//! The one training loop: `dlrc solve --method mappo` (and drl-sc) and
+//! `dlrc train` both run a [`Session`]. It owns the environments (one
+//! layout computed once, on the scenario's lower layer), the trainer and
+//! the greedy evaluations: the greedy policy is run before training (the
+//! initial policy, or the checkpoint's), every [`EVAL_EVERY_ITERATIONS`]
+//! iterations and at the end, and the best greedy run is kept (PPO's last
+//! policy is not always its best; the simulator is deterministic, so the
+//! run evaluated is the run flown). Checkpoints go out and come in as
+//! bytes; the caller does the IO.
+
+use super::checkpoint;
+use super::train::{EpisodeStats, Iteration, TrainConfig, Trainer, greedy_actions};
+use crate::catalogue::Options;
+use crate::env::{Env, Layout, VecEnv};
+use crate::ir;
+use crate::isac::select::lower_layer;
+use crate::model::Instance;
+use crate::plan::Radii;
+use crate::sim::Action;
+use std::ops::ControlFlow;
+
+/// Iterations between evaluations of the greedy policy.
+pub const EVAL_EVERY_ITERATIONS: usize = 10;
+
+/// Whether greedy run `a` beats `b`: every UAV landed, then more devices,
+/// then fewer infeasible link-slots, then less energy.
+pub fn better(a: &EpisodeStats, b: &EpisodeStats, uavs: usize) -> bool {
+    let key = |s: &EpisodeStats| (s.landed == uavs, s.devices, std::cmp::Reverse(s.infeasible_link_slots));
+    match key(a).cmp(&key(b)) {
+        std::cmp::Ordering::Equal => a.energy_j < b.energy_j,
+        o => o == std::cmp::Ordering::Greater,
+    }
+}
+
+/// The best greedy run seen: its actions slot by slot, its stats, and the
+/// episode count of the policy that flew it.
+#[derive(Clone, Debug)]
+pub struct Best {
+    pub actions: Vec<Vec<Action>>,
+    pub stats: EpisodeStats,
+    pub episode: u64,
+}
+
+/// One iteration's summary: episodes trained after it, the mean episode
+/// reward and the value loss.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Logged {
+    pub episodes: u64,
+    pub mean_reward: f64,
+    pub mean_energy_j: f64,
+    pub mean_devices: f64,
+    pub value_loss: f64,
+}
+
+/// A training session on one instance.
+pub struct Session<'a> {
+    pub inst: &'a Instance,
+    /// The checkpoint key ([`checkpoint::learn_key`]).
+    pub key: String,
+    pub cfg: TrainConfig,
+    pub envs: VecEnv<'a>,
+    eval: Env<'a>,
+    pub trainer: Trainer,
+    /// The episode count the session started from (0, or a checkpoint's).
+    pub started_at: u64,
+    /// Every iteration of this session, in order.
+    pub log: Vec<Logged>,
+    /// Every greedy evaluation: (episodes trained, energy, stats).
+    pub evaluations: Vec<(u64, EpisodeStats)>,
+    best: Option<Best>,
+    since_eval: usize,
+}
+
+impl<'a> Session<'a> {
+    /// A fresh session: the learner's options `o`, the scenario's lower
+    /// layer `lower` (every environment gets its own), the checkpoint key,
+    /// and the learner seed's offset (`dlrc train --seeds`: 0, 1, ...). The
+    /// seed is the scenario's, so `--seed` changes the training too.
+    pub fn new(
+        inst: &'a Instance,
+        o: &Options,
+        lower: &ir::LowerLayer,
+        key: String,
+        seed_offset: u64,
+    ) -> Result<Self, String> {
+        let cfg = TrainConfig::from_options(o, inst.seed.wrapping_add(seed_offset));
+        let layout = Layout::new(inst, lower_layer(lower).as_mut(), &cfg.env);
+        let settings = lower.clone();
+        let mk = move || lower_layer(&settings);
+        let envs = VecEnv::with_layout(inst, cfg.envs, &mk, cfg.env, &layout);
+        let eval = Env::with_layout(inst, mk(), cfg.env, layout);
+        let trainer = Trainer::new(&envs[0], cfg)?;
+        Ok(Session {
+            inst,
+            key,
+            cfg,
+            envs,
+            eval,
+            trainer,
+            started_at: 0,
+            log: Vec::new(),
+            evaluations: Vec::new(),
+            best: None,
+            since_eval: 0,
+        })
+    }
+
+    /// Whether a checkpoint fits `inst` and the options `o` under `key`,
+    /// without the session's layout (no scratch flights): the networks'
+    /// sizes depend on the instance and the options only.
+    pub fn check(
+        inst: &Instance,
+        o: &Options,
+        lower: &ir::LowerLayer,
+        key: &str,
+        policy: &[u8],
+        state: &str,
+    ) -> Result<(), String> {
+        let cfg = TrainConfig::from_options(o, inst.seed);
+        let bare = Layout { radius: Radii::of(inst), keep_m: f64::INFINITY, lanes: vec![0; inst.devices.len()] };
+        let env = Env::with_layout(inst, lower_layer(lower), cfg.env, bare);
+        let mut t = Trainer::new(&env, cfg)?;
+        checkpoint::load(&mut t, policy, state, key)
+    }
+
+    /// Goes on from a checkpoint (`policy.safetensors` and `state.json`
+    /// bytes) trained under this session's key.
+    pub fn restore(&mut self, policy: &[u8], state: &str) -> Result<(), String> {
+        checkpoint::load(&mut self.trainer, policy, state, &self.key)?;
+        self.started_at = self.trainer.episodes;
+        self.best = None;
+        self.evaluations.clear();
+        Ok(())
+    }
+
+    /// The checkpoint's bytes: (`policy.safetensors`, `state.json`).
+    pub fn save(&self) -> Result<(Vec<u8>, String), String> {
+        checkpoint::save(&self.trainer, &self.key)
+    }
+
+    /// Episodes trained (a checkpoint's included).
+    pub fn episodes(&self) -> u64 {
+        self.trainer.episodes
+    }
+
+    /// Runs the greedy policy once and keeps the run when it is the best.
+    pub fn evaluate(&mut self) -> EpisodeStats {
+        let (actions, stats) = greedy_actions(&mut self.eval, &self.trainer.policy);
+        self.evaluations.push((self.trainer.episodes, stats));
+        if self.best.as_ref().is_none_or(|b| better(&stats, &b.stats, self.inst.uavs)) {
+            self.best = Some(Best { actions, stats, episode: self.trainer.episodes });
+        }
+        self.since_eval = 0;
+        stats
+    }
+
+    /// One iteration (a rollout in every environment, then the updates),
+    /// logged.
+    pub fn iterate(&mut self) -> Iteration {
+        let it = self.trainer.iterate(&mut self.envs);
+        let n = it.episodes.len().max(1) as f64;
+        let mean = |f: &dyn Fn(&EpisodeStats) -> f64| it.episodes.iter().map(f).sum::<f64>() / n;
+        self.log.push(Logged {
+            episodes: self.trainer.episodes,
+            mean_reward: mean(&|e| e.reward.total()),
+            mean_energy_j: mean(&|e| e.energy_j),
+            mean_devices: mean(&|e| e.devices as f64),
+            value_loss: it.update.value_loss,
+        });
+        self.since_eval += 1;
+        it
+    }
+
+    /// Trains until `episodes` are done: a greedy evaluation first (when
+    /// none was made yet), every [`EVAL_EVERY_ITERATIONS`] iterations and
+    /// after the last. `each` sees every iteration and may stop the loop
+    /// (then no final evaluation is made).
+    pub fn train_to(&mut self, episodes: u64, mut each: impl FnMut(&Session<'a>, &Iteration) -> ControlFlow<()>) {
+        if self.evaluations.is_empty() {
+            self.evaluate();
+        }
+        while self.trainer.episodes < episodes {
+            let it = self.iterate();
+            let last = self.trainer.episodes >= episodes;
+            if self.since_eval >= EVAL_EVERY_ITERATIONS || last {
+                self.evaluate();
+            }
+            if each(self, &it).is_break() {
+                return;
+            }
+        }
+    }
+
+    /// The best greedy run evaluated (the first evaluation runs now when
+    /// none was made).
+    pub fn best(&mut self) -> &Best {
+        if self.best.is_none() {
+            self.evaluate();
+        }
+        self.best.as_ref().expect("an evaluation was made")
+    }
+}

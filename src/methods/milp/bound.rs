@@ -1,0 +1,168 @@
+//! The bound model: one node per MD, arc costs the least distance between
+//! two collection disks. Every P1-feasible schedule flies at least this
+//! far, so the MIP's dual bound times `P(V)/V` is a lower bound on the
+//! propulsion energy of every feasible schedule (docs/milp.md proves it).
+
+use super::highs::solve_default as solve;
+use super::routing::{MipSettings, MipStatus, Routing, clearance};
+use crate::model::Instance;
+use crate::plan::{Radii, dist, ground};
+
+/// Each MD's collection disk radius (interference-free, at flight altitude)
+/// with a relative safety of 1e-9 so that the disk contains the region.
+pub fn radii(inst: &Instance) -> Vec<f64> {
+    Radii::of(inst).iter().map(|&r| r * (1.0 + 1e-9)).collect()
+}
+
+/// The bound model of an instance (one node per MD, clearance costs).
+pub fn bound_model(inst: &Instance, radius: &[f64]) -> Routing {
+    let all: Vec<usize> = (0..inst.devices.len()).collect();
+    bound_model_on(inst, radius, &all)
+}
+
+/// The bound model over a subset of the MDs (docs/milp.md: any subset
+/// gives a valid bound, since a feasible schedule visits the subset too and
+/// its path between two of them is at least their clearance).
+pub fn bound_model_on(inst: &Instance, radius: &[f64], subset: &[usize]) -> Routing {
+    let c: Vec<[f64; 2]> = subset.iter().map(|&i| ground(inst, i)).collect();
+    let r: Vec<f64> = subset.iter().map(|&i| radius[i]).collect();
+    let n = subset.len();
+    let mut arcs = Vec::with_capacity(n * n.saturating_sub(1));
+    for a in 0..n {
+        for b in 0..n {
+            if a != b {
+                arcs.push((a, b, clearance(c[a], r[a], c[b], r[b])));
+            }
+        }
+    }
+    Routing {
+        vehicles: inst.uavs,
+        groups: (0..n).map(|i| vec![i]).collect(),
+        arcs,
+        from_start: (0..n).map(|i| clearance(inst.start_m, 0.0, c[i], r[i])).collect(),
+        to_goal: (0..n).map(|i| clearance(c[i], r[i], inst.goal_m, 0.0)).collect(),
+        direct: dist(inst.start_m, inst.goal_m),
+        speed_m_s: inst.speed_m_s,
+        budget_s: inst.mission_budget_s.min(inst.slots as f64 * inst.slot_s),
+    }
+}
+
+/// MDs whose disks are pairwise at least `gap` apart (clearance), picked
+/// farthest first: the MD that forces the longest detour from the start to
+/// the goal, then each time the MD farthest (by least clearance) from those
+/// picked, while it is at least `gap` from all of them. Ties go to the
+/// lower index, so the subset is deterministic.
+pub fn separated_subset(inst: &Instance, radius: &[f64], gap: f64) -> Vec<usize> {
+    let n = inst.devices.len();
+    let c: Vec<[f64; 2]> = (0..n).map(|i| ground(inst, i)).collect();
+    let detour =
+        |i: usize| clearance(inst.start_m, 0.0, c[i], radius[i]) + clearance(c[i], radius[i], inst.goal_m, 0.0);
+    let Some(first) = (0..n).max_by(|&a, &b| detour(a).total_cmp(&detour(b)).then(b.cmp(&a))) else {
+        return Vec::new();
+    };
+    let mut picked = vec![first];
+    let mut near: Vec<f64> = (0..n).map(|i| clearance(c[i], radius[i], c[first], radius[first])).collect();
+    loop {
+        let best = (0..n).filter(|i| !picked.contains(i)).max_by(|&a, &b| near[a].total_cmp(&near[b]).then(b.cmp(&a)));
+        match best {
+            Some(k) if near[k] >= gap && near[k] > 0.0 => {
+                picked.push(k);
+                for i in 0..n {
+                    near[i] = near[i].min(clearance(c[i], radius[i], c[k], radius[k]));
+                }
+            }
+            _ => break,
+        }
+    }
+    picked.sort_unstable();
+    picked
+}
+
+/// The separations (in mean disk radii) of the subsets the bound tries;
+/// the bound is the largest of their dual bounds. The first (any positive
+/// clearance) is the full set when no two disks overlap.
+pub const BOUND_SEPARATIONS: [f64; 8] = [0.0, 0.25, 0.5, 1.0, 2.0, 4.0, 8.0, 16.0];
+
+/// The lower bound on the propulsion energy of every P1-feasible schedule
+/// of `inst` (J), with the MIP's status and gap.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Bound {
+    pub lower_bound_j: f64,
+    pub status: MipStatus,
+    /// The bound model's best cover (J), if found; the bound is below it.
+    pub incumbent_j: Option<f64>,
+    pub gap: f64,
+    pub columns: usize,
+    pub rows: usize,
+    /// How many MDs the model that gave the bound holds (all, or a
+    /// separated subset).
+    pub devices: usize,
+    /// Every model tried: (MDs, its bound in J, its status).
+    pub tries: Vec<(usize, f64, MipStatus)>,
+}
+
+/// Energy per metre at the fleet speed: `P(V) / V`.
+pub fn joules_per_metre(inst: &Instance) -> f64 {
+    inst.propulsion.power(inst.speed_m_s) / inst.speed_m_s
+}
+
+/// The proven lower bound of an instance (docs/milp.md): the bound model
+/// over every MD and over separated subsets of them, the largest dual
+/// bound, and never below the straight-line bound.
+pub fn bound(inst: &Instance, s: &MipSettings) -> Bound {
+    let radius = radii(inst);
+    let n = inst.devices.len();
+    let mean_r = if n == 0 { 0.0 } else { radius.iter().sum::<f64>() / n as f64 };
+    // Two overlapping disks cost nothing to hop between, so the full set is
+    // weak (and slow) where disks overlap: the subsets keep the MDs whose
+    // disks are apart (docs/milp.md, "Separated subsets").
+    let mut subsets: Vec<Vec<usize>> = Vec::new();
+    for g in BOUND_SEPARATIONS {
+        let sub = separated_subset(inst, &radius, g * mean_r);
+        if !sub.is_empty() && !subsets.contains(&sub) {
+            subsets.push(sub);
+        }
+    }
+    let k = joules_per_metre(inst);
+    let floor = inst.uavs as f64 * dist(inst.start_m, inst.goal_m);
+    let mut best: Option<Bound> = None;
+    let mut tries = Vec::new();
+    for sub in &subsets {
+        let r = bound_model_on(inst, &radius, sub);
+        let out = solve(&r, s);
+        // Every UAV flies at least start -> goal: the bound is never below it.
+        let lower = match out.status {
+            MipStatus::Infeasible => f64::INFINITY,
+            _ => out.bound_m.max(floor),
+        };
+        let b = Bound {
+            lower_bound_j: k * lower,
+            status: out.status,
+            incumbent_j: out.objective_m.map(|o| k * o),
+            gap: out.gap,
+            columns: out.columns,
+            rows: out.rows,
+            devices: sub.len(),
+            tries: Vec::new(),
+        };
+        tries.push((sub.len(), b.lower_bound_j, b.status.clone()));
+        if best.as_ref().is_none_or(|x| b.lower_bound_j > x.lower_bound_j) {
+            best = Some(b);
+        }
+        if best.as_ref().is_some_and(|x| x.lower_bound_j.is_infinite()) {
+            break;
+        }
+    }
+    let mut b = best.unwrap_or(Bound {
+        lower_bound_j: k * floor,
+        status: MipStatus::Optimal,
+        incumbent_j: None,
+        gap: 0.0,
+        columns: 0,
+        rows: 0,
+        devices: 0,
+        tries: Vec::new(),
+    });
+    b.tries = tries;
+    b
+}

@@ -1,0 +1,241 @@
+//! The MILP upper layer (feature `milp`): multi-vehicle close-enough
+//! routing over the MDs' collection disks, built with good_lp and solved by
+//! HiGHS. One formulation ([`Routing`], [`solve`]) serves two models:
+//!
+//! - the **bound model** ([`bound`]): one node per MD, arc costs the least
+//!   distance between two disks (centre distance minus both radii, at
+//!   least 0). Every P1-feasible schedule flies at least this far, so the
+//!   MIP's dual bound times `P(V)/V` is a lower bound on the propulsion
+//!   energy of every feasible schedule (docs/milp.md proves it);
+//! - the **route model** ([`Milp`]): `candidates` pass points per MD
+//!   inside its disk, arcs to the `neighbours` nearest candidates, flown
+//!   through the shared plan flyer (`milp`, disconnected) or with the
+//!   links kept by chain-offline's leash (`milp-connected`).
+//!
+//! Subtours are eliminated by a single-commodity flow (the start sends one
+//! unit per MD, each visited node keeps one), which needs O(arcs)
+//! constraints and gives a tighter LP relaxation than MTZ's big-M
+//! ordering; per-UAV time is bounded by arrival-time variables along the
+//! arcs (big-M, bounded by the budget), each UAV's path from the start to
+//! the goal within the budget.
+
+mod bound;
+mod highs;
+mod routing;
+
+pub use bound::{
+    BOUND_SEPARATIONS, Bound, bound, bound_model, bound_model_on, joules_per_metre, radii, separated_subset,
+};
+pub use highs::{Highs, solve_default as solve};
+pub use routing::{MipBackend, MipSettings, MipStatus, Routing, Solved, clearance};
+
+use super::method::Method;
+use crate::catalogue::Options;
+use crate::isac::LowerLayer;
+use crate::model::Instance;
+use crate::outcome::{MethodReport, NamedBound, RunStatus};
+use crate::plan::fly::fly;
+use crate::plan::leash::{Hold, fly_chain};
+use crate::plan::links::los_reach;
+use crate::plan::split::{self, Split};
+use crate::plan::{AIM, dist, ground};
+use crate::sim::Sim;
+
+/// The route model's candidates: per MD `k` pass points inside its aimed
+/// disk (the one nearest the straight start-goal line, then towards its
+/// nearest neighbours), and arcs to the `neighbours` nearest candidates.
+pub fn route_model(
+    inst: &Instance,
+    radius: &[f64],
+    k: usize,
+    neighbours: usize,
+) -> (Routing, Vec<[f64; 2]>, Vec<usize>) {
+    let n = inst.devices.len();
+    let c: Vec<[f64; 2]> = (0..n).map(|i| ground(inst, i)).collect();
+    let (s, g) = (inst.start_m, inst.goal_m);
+    let mut points = Vec::new();
+    let mut owner = Vec::new();
+    let mut groups = Vec::new();
+    for i in 0..n {
+        let r = AIM * radius[i];
+        let toward = |p: [f64; 2]| {
+            let d = dist(c[i], p);
+            if d <= r || d == 0.0 {
+                p
+            } else {
+                [c[i][0] + (p[0] - c[i][0]) * r / d, c[i][1] + (p[1] - c[i][1]) * r / d]
+            }
+        };
+        let mut mine = Vec::new();
+        // Nearest point of the start-goal segment.
+        let (dx, dy) = (g[0] - s[0], g[1] - s[1]);
+        let l2 = (dx * dx + dy * dy).max(1e-12);
+        let tt = (((c[i][0] - s[0]) * dx + (c[i][1] - s[1]) * dy) / l2).clamp(0.0, 1.0);
+        let mut cand = vec![toward([s[0] + tt * dx, s[1] + tt * dy])];
+        let mut near: Vec<usize> = (0..n).filter(|&j| j != i).collect();
+        near.sort_by(|&a, &b| dist(c[i], c[a]).total_cmp(&dist(c[i], c[b])).then(a.cmp(&b)));
+        for &j in near.iter().take(k.saturating_sub(1)) {
+            cand.push(toward(c[j]));
+        }
+        for p in cand {
+            if !points.iter().zip(&owner).any(|(q, &o): (&[f64; 2], &usize)| o == i && dist(*q, p) < 1e-6) {
+                mine.push(points.len());
+                points.push(p);
+                owner.push(i);
+            }
+        }
+        groups.push(mine);
+    }
+    let nodes = points.len();
+    let mut arcs = Vec::new();
+    for a in 0..nodes {
+        let mut others: Vec<usize> = (0..nodes).filter(|&b| owner[b] != owner[a]).collect();
+        others.sort_by(|&x, &y| dist(points[a], points[x]).total_cmp(&dist(points[a], points[y])).then(x.cmp(&y)));
+        for &b in others.iter().take(neighbours.max(1)) {
+            arcs.push((a, b, dist(points[a], points[b])));
+        }
+    }
+    // Keep arcs in both directions where either end chose the other.
+    let kept: std::collections::HashSet<(usize, usize)> = arcs.iter().map(|&(a, b, _)| (a, b)).collect();
+    let mut both: Vec<(usize, usize, f64)> = arcs.clone();
+    for &(a, b, l) in &arcs {
+        if !kept.contains(&(b, a)) {
+            both.push((b, a, l));
+        }
+    }
+    both.sort_by_key(|p| (p.0, p.1));
+    both.dedup_by(|p, q| p.0 == q.0 && p.1 == q.1);
+    let routing = Routing {
+        vehicles: inst.uavs,
+        groups,
+        arcs: both,
+        from_start: points.iter().map(|p| dist(s, *p)).collect(),
+        to_goal: points.iter().map(|p| dist(*p, g)).collect(),
+        direct: dist(s, g),
+        speed_m_s: inst.speed_m_s,
+        // A slot of slack per MD for the discrete steps.
+        budget_s: (inst.mission_budget_s.min(inst.slots as f64 * inst.slot_s) - n as f64 * inst.slot_s).max(0.0),
+    };
+    (routing, points, owner)
+}
+
+/// The MILP route model flown as a plan (`milp`) or with the links kept
+/// (`milp-connected`).
+#[derive(Clone, Debug)]
+pub struct Milp {
+    pub settings: MipSettings,
+    pub candidates: usize,
+    pub neighbours: usize,
+    /// `Some(leash)`: keep the links (milp-connected).
+    pub connected: Option<f64>,
+}
+
+impl Method for Milp {
+    fn run(&mut self, sim: &mut Sim, lower: &mut dyn LowerLayer) -> MethodReport {
+        let inst = sim.inst;
+        let radius = radii(inst);
+        let (routing, points, owner) = route_model(inst, &radius, self.candidates, self.neighbours);
+        let out = solve(&routing, &self.settings);
+        let mut report = MethodReport::finished();
+        let k = joules_per_metre(inst);
+        report.notes.push(format!(
+            "route model: {} pass points, {} arcs, {} columns, {} rows; {}, gap {:.2e}",
+            points.len(),
+            routing.arcs.len(),
+            out.columns,
+            out.rows,
+            out.status.name(),
+            out.gap
+        ));
+        if let Some(o) = out.objective_m {
+            report.bounds.push(NamedBound { name: "route_model_flight_j".into(), value: k * o, unit: "J".into() });
+        }
+        match out.status {
+            MipStatus::TimeLimit => report.status = RunStatus::TimeLimit,
+            MipStatus::Infeasible => {
+                let direct = routing.direct / inst.speed_m_s;
+                report.status = RunStatus::GaveUp(if direct > routing.budget_s {
+                    format!(
+                        "the route model is infeasible: the straight flight from the start to the goal takes {direct:.1} s, beyond the {} s budget",
+                        routing.budget_s
+                    )
+                } else {
+                    format!(
+                        "the route model is infeasible: no cover of the {} MDs by {} UAVs fits the {} s budget at {} m/s with these pass points",
+                        inst.devices.len(),
+                        inst.uavs,
+                        routing.budget_s,
+                        inst.speed_m_s
+                    )
+                })
+            }
+            MipStatus::Failed(ref w) => report.status = RunStatus::GaveUp(format!("HiGHS: {w}")),
+            MipStatus::Optimal => {}
+        }
+        // The plan: per UAV its MDs in order and the chosen pass points.
+        let mut pass: Vec<[f64; 2]> = (0..inst.devices.len()).map(|i| ground(inst, i)).collect();
+        let mut routes: Vec<Vec<usize>> = vec![Vec::new(); inst.uavs];
+        // Longer routes first, to the UAVs in index order (deterministic).
+        let mut rs = out.routes.clone();
+        rs.sort_by(|a, b| b.len().cmp(&a.len()).then(a.cmp(b)));
+        for (u, r) in rs.into_iter().take(inst.uavs).enumerate() {
+            for c in r {
+                routes[u].push(owner[c]);
+                pass[owner[c]] = points[c];
+            }
+        }
+        if out.objective_m.is_none() {
+            // No incumbent: fly Greedy-offline's plan so that a schedule exists.
+            routes = split::plan(inst, Split::Lanes, &radius);
+            pass = (0..inst.devices.len()).map(|i| ground(inst, i)).collect();
+            report.notes.push("no MIP incumbent: flew Greedy-offline's plan instead".into());
+        }
+        match self.connected {
+            None => fly(sim, lower, &routes, &radius, Some(&pass)),
+            Some(leash) => {
+                // The repair's cost: the plan flown without the links first.
+                let mut free = Sim::new(inst);
+                free.record = false;
+                free.evaluate_links = false;
+                fly(&mut free, lower, &routes, &radius, Some(&pass));
+                let e_free: f64 = free.energy_j.iter().sum();
+                let reach = los_reach(sim, lower);
+                let c =
+                    fly_chain(sim, lower, &routes, &radius, Some(&pass), reach.map(|r| leash * r), Hold::FromLeader);
+                let e: f64 = sim.energy_j.iter().sum();
+                report.notes.push(format!(
+                    "link repair: {:+.2} % energy over the same plan flown without the links ({} UAV-slots held, {} closings in)",
+                    100.0 * (e / e_free - 1.0),
+                    c.held,
+                    c.closed
+                ));
+            }
+        }
+        report
+    }
+}
+
+/// The HiGHS settings of a method's options.
+pub fn settings(o: &Options) -> MipSettings {
+    MipSettings { time_limit_s: o.num("time_limit"), gap: o.num("gap"), threads: o.int("threads").max(1) as u32 }
+}
+
+/// Builds `milp` (the catalogue's entry).
+pub fn build(o: &Options) -> Box<dyn Method> {
+    Box::new(Milp {
+        settings: settings(o),
+        candidates: o.int("candidates").max(1),
+        neighbours: o.int("neighbours").max(1),
+        connected: None,
+    })
+}
+
+/// Builds `milp-connected` (the catalogue's entry).
+pub fn build_connected(o: &Options) -> Box<dyn Method> {
+    Box::new(Milp {
+        settings: settings(o),
+        candidates: o.int("candidates").max(1),
+        neighbours: o.int("neighbours").max(1),
+        connected: Some(o.num("leash")),
+    })
+}

@@ -1,0 +1,204 @@
+//! What a run of a method produces besides its schedule: how it ended,
+//! the curves it recorded, the bounds it proved, its notes and its files;
+//! and a finished solve (the verified schedule with both reports). The
+//! report writers and the reproduction read these; no method is linked.
+
+use crate::schedule::Schedule;
+use crate::verify::Report;
+use serde::Serialize;
+
+/// How a method's run ended (the schedule's verdict is the verifier's).
+#[derive(Clone, Debug, PartialEq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum RunStatus {
+    /// The method ran to its own end.
+    Finished,
+    /// Its iteration budget ended the search (PSO, GA).
+    IterationLimit,
+    /// Its time limit ended the search.
+    TimeLimit,
+    /// It stopped early for a stated reason.
+    GaveUp(String),
+}
+
+impl RunStatus {
+    /// The status as the results file writes it (`finished`,
+    /// `iteration_limit`, `gave_up: why`).
+    pub fn label(&self) -> String {
+        match self {
+            RunStatus::Finished => "finished".into(),
+            RunStatus::IterationLimit => "iteration_limit".into(),
+            RunStatus::TimeLimit => "time_limit".into(),
+            RunStatus::GaveUp(why) => format!("gave_up: {why}"),
+        }
+    }
+}
+
+/// One curve a method records (e.g. best fitness per iteration).
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Series {
+    pub name: String,
+    pub x_label: String,
+    pub y_label: String,
+    pub points: Vec<[f64; 2]>,
+}
+
+impl Series {
+    pub fn new(name: &str, x_label: &str, y_label: &str, points: Vec<[f64; 2]>) -> Self {
+        Series { name: name.into(), x_label: x_label.into(), y_label: y_label.into(), points }
+    }
+}
+
+/// A bound a method proves or reports (e.g. a MIP's dual bound).
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct NamedBound {
+    pub name: String,
+    pub value: f64,
+    pub unit: String,
+}
+
+/// A file a method wants written beside its schedule (a checkpoint, a
+/// solver log); the CLI writes it into the instance directory.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Artefact {
+    /// A plain file name (no directories).
+    pub name: String,
+    #[serde(skip)]
+    pub bytes: Vec<u8>,
+}
+
+/// What a method returns besides the schedule it flew.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct MethodReport {
+    pub status: RunStatus,
+    pub history: Vec<Series>,
+    pub bounds: Vec<NamedBound>,
+    pub notes: Vec<String>,
+    pub artefacts: Vec<Artefact>,
+}
+
+impl MethodReport {
+    pub fn finished() -> Self {
+        MethodReport {
+            status: RunStatus::Finished,
+            history: Vec::new(),
+            bounds: Vec::new(),
+            notes: Vec::new(),
+            artefacts: Vec::new(),
+        }
+    }
+}
+
+/// A progress callback: the fraction done, in `[0, 1]`.
+pub type Progress = std::sync::Arc<dyn Fn(f64) + Send + Sync>;
+
+/// A finished solve: the verified schedule, the verifier's report and the
+/// method's own report.
+#[derive(Clone, Debug)]
+pub struct Outcome {
+    pub schedule: Schedule,
+    pub report: Report,
+    pub method: MethodReport,
+}
+
+/// A proven lower bound on the energy of every feasible schedule of an
+/// instance (the MILP bound model), with the MIP's status and gap.
+#[derive(Clone, Debug, PartialEq)]
+pub struct LowerBound {
+    pub value_j: f64,
+    pub status: String,
+    pub gap: f64,
+    /// The models tried (`30 MDs: 31526 J (optimal); 14 MDs: ...`).
+    pub models: String,
+}
+
+/// What one finished run comes to: the numbers a comparison, a results
+/// file and a results page are made of (`report::Row` and
+/// `reproduce::RunRecord` carry one, with what each adds).
+#[derive(Clone, Debug, PartialEq, Serialize, serde::Deserialize)]
+pub struct RunSummary {
+    /// The instance's name (its sweep values), or the scenario's without a sweep.
+    pub instance: String,
+    pub method: String,
+    pub connected: bool,
+    pub energy_j: f64,
+    pub mission_time_s: Option<f64>,
+    pub devices_collected: usize,
+    pub devices_total: usize,
+    /// Violations the verifier found (0: every constraint required holds).
+    pub violations: usize,
+    /// Link-slots the lower layer found infeasible (required only of
+    /// connected methods).
+    #[serde(default)]
+    pub infeasible_link_slots: usize,
+    pub straight_line_j: f64,
+    /// The mission-time target (reported, not enforced).
+    pub target_s: Option<f64>,
+    /// How the method's run ended ([`RunStatus::label`]; empty when the
+    /// method's report is not at hand, as in a merge).
+    #[serde(default)]
+    pub status: String,
+}
+
+impl RunSummary {
+    /// The summary of a verified schedule; `status` from the method's
+    /// report when there is one.
+    pub fn of(s: &Schedule, r: &Report, status: Option<&RunStatus>) -> RunSummary {
+        RunSummary {
+            instance: if s.instance_name.is_empty() { s.scenario.clone() } else { s.instance_name.clone() },
+            method: s.method.clone(),
+            connected: s.connected,
+            energy_j: s.summary.total_energy_j,
+            mission_time_s: s.summary.mission_time_s,
+            devices_collected: s.summary.devices_collected,
+            devices_total: s.summary.devices_total,
+            violations: r.violations.len(),
+            infeasible_link_slots: r.infeasible_link_slots,
+            straight_line_j: s.summary.straight_line_energy_j,
+            target_s: s.instance.target_s,
+            status: status.map(RunStatus::label).unwrap_or_default(),
+        }
+    }
+    pub fn verified(&self) -> bool {
+        self.violations == 0
+    }
+    /// Whether the mission met its time target (`None` without one).
+    pub fn target_met(&self) -> Option<bool> {
+        self.target_s.map(|t| self.mission_time_s.is_some_and(|m| m <= t))
+    }
+
+    /// The CSV columns of a summary, after the instance (every CSV that
+    /// lists runs writes these, in this order).
+    pub const CSV_COLUMNS: [&'static str; 12] = [
+        "method",
+        "connected",
+        "energy_j",
+        "mission_time_s",
+        "devices_collected",
+        "devices_total",
+        "violations",
+        "infeasible_link_slots",
+        "straight_line_j",
+        "target_s",
+        "target_met",
+        "status",
+    ];
+
+    /// The values of [`Self::CSV_COLUMNS`].
+    pub fn csv_values(&self) -> [String; 12] {
+        [
+            self.method.clone(),
+            self.connected.to_string(),
+            self.energy_j.to_string(),
+            self.mission_time_s.map(|t| t.to_string()).unwrap_or_default(),
+            self.devices_collected.to_string(),
+            self.devices_total.to_string(),
+            self.violations.to_string(),
+            self.infeasible_link_slots.to_string(),
+            self.straight_line_j.to_string(),
+            self.target_s.map(|t| t.to_string()).unwrap_or_default(),
+            self.target_met().map(|m| m.to_string()).unwrap_or_default(),
+            self.status.clone(),
+        ]
+    }
+}

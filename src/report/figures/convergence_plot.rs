@@ -1,0 +1,83 @@
+//! Convergence: the curves a method records, one panel per quantity.
+
+use super::style::*;
+use crate::outcome::{MethodReport, Series};
+use crate::report::{register_font, uav_color};
+use plotters::coord::Shift;
+use plotters::prelude::*;
+
+/// The method's recorded curves (e.g. PSO's and GA's best fitness per
+/// iteration), one panel per quantity (y label), stacked; `None` when it
+/// recorded none.
+pub fn convergence(title: &str, m: &MethodReport) -> Option<Figure> {
+    let series: Vec<&Series> = m.history.iter().filter(|h| h.points.len() > 1).collect();
+    if series.is_empty() {
+        return None;
+    }
+    let ys = || series.iter().flat_map(|h| h.points.iter().map(|p| p[1])).filter(|y| y.is_finite());
+    ys().next()?;
+    let mut panels: Vec<Vec<&Series>> = Vec::new();
+    for h in series {
+        match panels.iter_mut().find(|p| p[0].y_label == h.y_label) {
+            Some(p) => p.push(h),
+            None => panels.push(vec![h]),
+        }
+    }
+    panels.retain(|p| p.iter().any(|h| h.points.iter().any(|q| q[1].is_finite())));
+    let n = panels.len() as u32;
+    Some(render!((1150, 520 * n), draw_panels(title, &panels)))
+}
+
+pub(super) fn draw_panels<DB: DrawingBackend>(
+    root: &DrawingArea<DB, Shift>,
+    title: &str,
+    panels: &[Vec<&Series>],
+) -> Res
+where
+    DB::ErrorType: 'static,
+{
+    root.fill(&WHITE)?;
+    let areas = root.split_evenly((panels.len().max(1), 1));
+    for (k, (area, series)) in areas.iter().zip(panels).enumerate() {
+        draw_convergence(area, if k == 0 { title } else { "" }, series)?;
+    }
+    Ok(())
+}
+
+pub(super) fn draw_convergence<DB: DrawingBackend>(
+    root: &DrawingArea<DB, Shift>,
+    title: &str,
+    series: &[&Series],
+) -> Res
+where
+    DB::ErrorType: 'static,
+{
+    let xmax = series.iter().flat_map(|h| h.points.iter().map(|p| p[0])).fold(1.0, f64::max);
+    let ys = || series.iter().flat_map(|h| h.points.iter().map(|p| p[1])).filter(|y| y.is_finite());
+    let (ymin, ymax) = (ys().fold(f64::INFINITY, f64::min), ys().fold(f64::NEG_INFINITY, f64::max));
+    let pad = ((ymax - ymin) * 0.08).max(ymax.abs() * 1e-6).max(1e-9);
+    let (plot, legend) = root.split_horizontally(880);
+    let mut chart = ChartBuilder::on(&plot)
+        .caption(title, ("sans-serif", TITLE))
+        .margin(16)
+        .x_label_area_size(55)
+        .y_label_area_size(100)
+        .build_cartesian_2d(0.0..xmax, (ymin - pad)..(ymax + pad))?;
+    chart
+        .configure_mesh()
+        .x_desc(series[0].x_label.as_str())
+        .y_desc(series[0].y_label.as_str())
+        .label_style(("sans-serif", LABEL))
+        .axis_desc_style(("sans-serif", AXIS))
+        .draw()?;
+    for (k, h) in series.iter().enumerate() {
+        draw_line(&mut chart, h.points.iter().map(|p| (p[0], p[1])).collect(), k, uav_color(k))?;
+    }
+    let keys: Vec<(Key, String)> = series
+        .iter()
+        .enumerate()
+        .map(|(k, h)| (Key::Series { k, color: uav_color(k), marker: false }, h.name.clone()))
+        .collect();
+    draw_legend(&legend, 70, &keys)?;
+    Ok(())
+}

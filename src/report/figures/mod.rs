@@ -1,0 +1,24 @@
+//! The figures: each is drawn once by a function generic over the plotters
+//! backend, then rendered as SVG (for papers) and as PNG (for slides).
+//! Every figure keeps its legend outside the data, uses 16-26 px fonts,
+//! and tells series apart by line style and marker as well as colour. One
+//! file per figure; `style` holds what they share, `stats` the statistics.
+
+mod comparison_bars;
+mod convergence_plot;
+mod lines;
+mod stats;
+#[macro_use]
+mod style;
+mod sweep;
+mod timeline_plot;
+mod trajectory_map;
+
+pub use comparison_bars::comparison;
+pub use convergence_plot::convergence;
+pub use lines::{PlotSeries, line_plot};
+pub use stats::mean_ci95;
+pub use style::{Figure, TIGHT_MARGIN, equal_aspect};
+pub use sweep::{sweep_axis, sweep_plots};
+pub use timeline_plot::timeline;
+pub use trajectory_map::trajectory;
