@@ -161,3 +161,23 @@ fn chain_offline_keeps_the_links_that_the_disconnected_plan_breaks() {
     assert!(chain.schedule.summary.total_energy_j > free.schedule.summary.total_energy_j);
     assert!(chain.method.notes.iter().any(|n| n.contains("line-of-sight link reach")), "{:?}", chain.method.notes);
 }
+
+/// Without elitism the last generation can lose the best plan; GA flies
+/// the best it has seen, the one its curve ends at.
+#[test]
+fn ga_without_elitism_flies_the_best_plan_its_curve_reports() {
+    let ir = compile("scenarios/paper/table3.dlr").into_iter().find(|i| i.fleet.uavs == 2).unwrap();
+    let inst = Instance::from_ir(&ir);
+    let prob = Problem::new(&inst, 1e5);
+    let ga = dlrc::methods::ga::Ga {
+        population: 8,
+        generations: 12,
+        crossover: 0.9,
+        mutation: 0.9,
+        tournament: 2,
+        elite: 0,
+        miss_penalty: 1e5,
+    };
+    let (plan, h) = ga.optimize(&prob, None);
+    assert_eq!(prob.fitness(&plan), *h.last().unwrap(), "the plan flown is the curve's best: {h:?}");
+}
