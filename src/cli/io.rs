@@ -66,6 +66,10 @@ pub fn read_text(path: &Path) -> Result<String, String> {
     String::from_utf8(bytes).map_err(|_| format!("cannot read {}: it is not UTF-8 text", path.display()))
 }
 
+/// The largest checkpoint file `solve` and `train --resume` read (the
+/// weights of the largest network the catalogue allows, with room).
+pub const MAX_CHECKPOINT_BYTES: u64 = 1 << 32;
+
 /// Largest JSON input `verify` and `isac` read.
 pub const MAX_INPUT_BYTES: u64 = 1 << 30;
 

@@ -72,16 +72,12 @@ impl SolveArgs {
     }
 }
 
-/// The largest checkpoint file read (weights of the largest network the
-/// catalogue allows, with room).
-const MAX_CHECKPOINT_BYTES: u64 = 1 << 32;
-
 /// The checkpoint a learning run starts from, read through the bounded
 /// reader; `None` without the option.
 fn checkpoint_of(r: &Run) -> Result<Option<Checkpoint>, SolveError> {
     let Some(d) = r.checkpoint_dir() else { return Ok(None) };
     let read = |f: &str| {
-        read_bounded(&d.join(f), MAX_CHECKPOINT_BYTES)
+        read_bounded(&d.join(f), super::io::MAX_CHECKPOINT_BYTES)
             .map_err(|e| SolveError::Checkpoint(format!("{}: {e}", d.join(f).display())))
     };
     let policy = read("policy.safetensors")?;

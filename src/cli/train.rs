@@ -121,7 +121,7 @@ pub fn run(args: TrainArgs) -> i32 {
             if args.resume && dir.join("state.json").is_file() {
                 let loaded = (|| -> Result<(), String> {
                     let json = read_text(&dir.join("state.json"))?;
-                    let st = read_bounded(&dir.join("policy.safetensors"), MAX_CHECKPOINT_BYTES)
+                    let st = read_bounded(&dir.join("policy.safetensors"), super::io::MAX_CHECKPOINT_BYTES)
                         .map_err(|e| format!("{}: {e}", dir.join("policy.safetensors").display()))?;
                     s.restore(&st, &json)?;
                     let csv = read_text(&dir.join("train.csv"))?;
@@ -251,9 +251,6 @@ pub fn run(args: TrainArgs) -> i32 {
 /// How often a plain progress line is printed when standard error is not a
 /// terminal (there is no bar then).
 const PROGRESS_EVERY: std::time::Duration = std::time::Duration::from_secs(10);
-
-/// The largest checkpoint file read.
-const MAX_CHECKPOINT_BYTES: u64 = 1 << 32;
 
 /// The checkpoint, train.csv and the convergence plot, each atomically.
 fn write_checkpoint(
