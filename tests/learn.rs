@@ -181,7 +181,7 @@ fn ppo_updates_learn_a_bandit() {
     let cfg = PpoConfig { actor_lr: 3e-3, critic_lr: 3e-3, ..PpoConfig::default() };
     let mut p = Ppo::new(actor, critic, HEADS.to_vec(), cfg, b);
     let total: usize = HEADS.iter().sum();
-    let ctx = |j: usize| if j % 2 == 0 { 1.0 } else { -1.0 };
+    let ctx = |j: usize| if j.is_multiple_of(2) { 1.0 } else { -1.0 };
     let obs = Mat::from_fn(6, b, |i, j| if i == 0 { ctx(j) } else { 0.0 });
     let state = Mat::from_fn(7, b, |i, j| if i == 0 { ctx(j) } else { 0.0 });
     let masks = vec![true; b * total];

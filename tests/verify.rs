@@ -190,11 +190,11 @@ fn apply(v: &mut Value, e: &Edit, count: &mut usize, target: usize) -> bool {
         }
         Value::Object(o) => o.values_mut().any(|x| apply(x, e, count, target)),
         leaf => {
-            if here == target {
-                if let Edit::Number(_, val) = e {
-                    *leaf = val.clone();
-                    return true;
-                }
+            if here == target
+                && let Edit::Number(_, val) = e
+            {
+                *leaf = val.clone();
+                return true;
             }
             false
         }

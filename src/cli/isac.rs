@@ -26,11 +26,11 @@ pub fn isac(path: &Path, method: &str, out: Option<&Path>) -> i32 {
         if let Err(e) = p {
             errln!("error: {}: {e}", path.display());
             bad = true;
-        } else if let Ok(inst) = p {
-            if let Err(e) = dlrc::isac::batch::fits(inst, method) {
-                errln!("error: {}: {e}", path.display());
-                bad = true;
-            }
+        } else if let Ok(inst) = p
+            && let Err(e) = dlrc::isac::batch::fits(inst, method)
+        {
+            errln!("error: {}: {e}", path.display());
+            bad = true;
         }
     }
     if bad {

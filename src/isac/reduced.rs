@@ -391,38 +391,38 @@ impl LowerLayer for Reduced {
     /// holds cannot lower the minimum). Otherwise the full reduced solve.
     fn solve(&mut self, p: &LinkProblem) -> LinkOutcome {
         self.from_cache = false;
-        if let Some(g) = p.channel {
-            if p.directions > 0 {
-                let hit = self.sense.as_ref().is_some_and(|c| {
-                    c.antennas == p.antennas
-                        && c.threshold == p.beampattern_threshold_w
-                        && c.steering.as_slice() == &p.steering[..p.directions * p.antennas]
-                });
-                if !hit {
-                    self.cache_sensing(p);
-                }
-                if let Some(c) = &self.sense {
-                    if matches!(c.outcome.status, Status::Optimal) {
-                        let l = p.antennas;
-                        let mut v = 0.0;
-                        for col in 0..c.r {
-                            let mut s = C::new(0.0, 0.0);
-                            for i in 0..l {
-                                s += c.factor[i * c.r + col].conj() * g[i];
-                            }
-                            v += s.norm_sqr();
-                        }
-                        if v >= p.sinr_threshold * p.noise_w * (1.0 + 1e-9) {
-                            self.from_cache = true;
-                            return LinkOutcome::new(
-                                c.outcome.status,
-                                c.outcome.p_min_w,
-                                c.outcome.p_lower_w,
-                                p.max_power_w,
-                                0,
-                            );
-                        }
+        if let Some(g) = p.channel
+            && p.directions > 0
+        {
+            let hit = self.sense.as_ref().is_some_and(|c| {
+                c.antennas == p.antennas
+                    && c.threshold == p.beampattern_threshold_w
+                    && c.steering.as_slice() == &p.steering[..p.directions * p.antennas]
+            });
+            if !hit {
+                self.cache_sensing(p);
+            }
+            if let Some(c) = &self.sense
+                && matches!(c.outcome.status, Status::Optimal)
+            {
+                let l = p.antennas;
+                let mut v = 0.0;
+                for col in 0..c.r {
+                    let mut s = C::new(0.0, 0.0);
+                    for i in 0..l {
+                        s += c.factor[i * c.r + col].conj() * g[i];
                     }
+                    v += s.norm_sqr();
+                }
+                if v >= p.sinr_threshold * p.noise_w * (1.0 + 1e-9) {
+                    self.from_cache = true;
+                    return LinkOutcome::new(
+                        c.outcome.status,
+                        c.outcome.p_min_w,
+                        c.outcome.p_lower_w,
+                        p.max_power_w,
+                        0,
+                    );
                 }
             }
         }

@@ -137,10 +137,10 @@ impl Method for GreedyOnline {
                     None
                 };
                 // two UAVs on one device: the later one looks for another
-                if let Some(i) = sched[u] {
-                    if (0..u).any(|k| sched[k] == Some(i)) {
-                        sched[u] = None;
-                    }
+                if let Some(i) = sched[u]
+                    && (0..u).any(|k| sched[k] == Some(i))
+                {
+                    sched[u] = None;
                 }
             }
             sim.resolve_schedule(&mut sched);

@@ -451,10 +451,10 @@ impl Cx<'_> {
                 return self.eval_let(module, &name.name, span);
             }
             [alias, name] => {
-                if let Some(target) = self.import_target(module, &alias.name) {
-                    if self.modules[target].lets.contains_key(&name.name) {
-                        return self.eval_let(target, &name.name, span);
-                    }
+                if let Some(target) = self.import_target(module, &alias.name)
+                    && self.modules[target].lets.contains_key(&name.name)
+                {
+                    return self.eval_let(target, &name.name, span);
                 }
             }
             _ => {}

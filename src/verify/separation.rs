@@ -20,15 +20,15 @@ pub(super) fn check(s: &Schedule, tr: &Tracks, r: &mut Report) {
                 else {
                     continue;
                 };
-                if let Some(d) = closest_unexempt(a0, a1, b0, b1, &zones) {
-                    if d < dmin * (1.0 - REL) - 1e-9 {
-                        r.add(
-                            Kind::SafeDistance,
-                            Some(a),
-                            Some(t),
-                            format!("UAV {} and UAV {} come within {d:.3} m of each other (< {dmin} m)", a + 1, b + 1),
-                        );
-                    }
+                if let Some(d) = closest_unexempt(a0, a1, b0, b1, &zones)
+                    && d < dmin * (1.0 - REL) - 1e-9
+                {
+                    r.add(
+                        Kind::SafeDistance,
+                        Some(a),
+                        Some(t),
+                        format!("UAV {} and UAV {} come within {d:.3} m of each other (< {dmin} m)", a + 1, b + 1),
+                    );
                 }
             }
         }

@@ -11,14 +11,14 @@ pub(super) fn check(s: &Schedule, tr: &Tracks, r: &mut Report) {
         None
     };
     r.recomputed_mission_time_s = mission;
-    if let Some(mt) = mission {
-        if mt > inst.mission_budget_s * (1.0 + REL) {
-            r.add(
-                Kind::Budget,
-                None,
-                None,
-                format!("mission time {mt} s exceeds the budget of {} s", inst.mission_budget_s),
-            );
-        }
+    if let Some(mt) = mission
+        && mt > inst.mission_budget_s * (1.0 + REL)
+    {
+        r.add(
+            Kind::Budget,
+            None,
+            None,
+            format!("mission time {mt} s exceeds the budget of {} s", inst.mission_budget_s),
+        );
     }
 }
