@@ -101,6 +101,12 @@ pub enum Code {
     MethodNotBuilt,
     /// A setting that has no effect.
     NoEffect,
+    /// No schedule can meet the scenario (the flight is longer than the time allowed).
+    Infeasible,
+    /// A device that no UAV position or time allows to collect.
+    Uncollectable,
+    /// An inter-UAV link that no chain can keep (reach below separation).
+    Unlinkable,
 }
 
 impl Code {
@@ -137,6 +143,9 @@ impl Code {
             UnusedSweep => "W0003",
             NoEffect => "W0004",
             MethodNotBuilt => "W0005",
+            Infeasible => "E0407",
+            Uncollectable => "W0006",
+            Unlinkable => "W0007",
         }
     }
     pub fn severity(self) -> Severity {

@@ -21,7 +21,9 @@ pub mod limits;
 pub mod methods;
 pub mod model;
 pub mod outcome;
+pub mod paper;
 pub mod plan;
+pub mod precheck;
 pub mod report;
 pub mod reproduce;
 pub mod runs;
@@ -33,4 +35,19 @@ pub mod syntax;
 pub mod units;
 pub mod verify;
 
-pub use sema::{CompileOutput, Override, compile, compile_source};
+pub use sema::{CompileOutput, FieldSpans, Override};
+
+/// Compiles the file at `root`: the front-end ([`sema::compile`]), then the
+/// feasibility pre-checks ([`precheck`]).
+pub fn compile(root: &str, loader: &dyn source::Loader, overrides: &[Override]) -> CompileOutput {
+    let mut out = sema::compile(root, loader, overrides);
+    precheck::attach(&mut out);
+    out
+}
+
+/// [`compile`] on source text given directly (the root file need not exist).
+pub fn compile_source(name: &str, text: &str, loader: &dyn source::Loader, overrides: &[Override]) -> CompileOutput {
+    let mut out = sema::compile_source(name, text, loader, overrides);
+    precheck::attach(&mut out);
+    out
+}

@@ -66,3 +66,61 @@ fn compile_writes_atomically_to_out_and_applies_set() {
     assert_eq!(code, 2, "{err}");
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// A run that cannot finish says why on its solve line, from the
+/// compiler's pre-checks.
+#[test]
+fn a_failed_run_names_its_cause() {
+    let dir = std::env::temp_dir().join(format!("dlrc-cli-cause-{}", std::process::id()));
+    let d = dir.to_string_lossy().into_owned();
+    let args = ["solve", "scenarios/quickstart.dlr", "--method", "chain-offline", "--out", &d];
+    let (code, out, err) = dlrc(&[&args[..], &["--set", "isac.sinr=>= 60 dB"]].concat());
+    assert_eq!(code, 3, "{err}");
+    assert!(err.contains("W0007"), "{err}");
+    assert!(
+        out.contains("0/8 devices") && out.contains("cause: the link reaches 3.7 m, below the 10 m separation"),
+        "{out}"
+    );
+    let (code, out, _) = dlrc(&args);
+    assert_eq!(code, 0);
+    assert!(!out.contains("cause:"), "{out}");
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// `--help` starts a newcomer off, and `solve --help` lists the methods.
+#[test]
+fn help_starts_here_and_names_the_methods() {
+    let (code, out, _) = dlrc(&["--help"]);
+    assert_eq!(code, 0);
+    assert!(out.contains("Start here:") && out.contains("dlrc solve scenarios/quickstart.dlr"), "{out}");
+    let (_, out, _) = dlrc(&["solve", "--help"]);
+    for m in dlrc::catalogue::METHODS {
+        assert!(out.contains(m.name), "`{}` missing from solve --help:\n{out}", m.name);
+    }
+}
+
+/// A method this build lacks is one line per command, not a box.
+#[test]
+fn an_unbuilt_method_is_one_line() {
+    let (code, _, err) = dlrc(&["check", "scenarios/paper/table3.dlr"]);
+    assert_eq!(code, 0, "{err}");
+    for l in err.lines().filter(|l| l.contains("W0005")) {
+        assert!(l.starts_with("std/") || l.contains(".dlr:"), "{l}");
+    }
+    assert!(!err.contains("╭─"), "a box in:\n{err}");
+}
+
+/// `--no-bound` writes the comparison without the proven bounds.
+#[test]
+fn no_bound_skips_the_bounds() {
+    let dir = std::env::temp_dir().join(format!("dlrc-cli-nobound-{}", std::process::id()));
+    let d = dir.to_string_lossy().into_owned();
+    let args = ["solve", "scenarios/quickstart.dlr", "--methods", "greedy-offline,chain-offline", "--out", &d];
+    let (code, _, err) = dlrc(&[&args[..], &["--no-bound"]].concat());
+    assert_eq!(code, 0, "{err}");
+    assert!(!err.contains("lower bounds of"), "{err}");
+    let md = std::fs::read_to_string(dir.join("quickstart/comparison.md")).unwrap();
+    assert!(!md.contains("lower bound"), "{md}");
+    assert!(md.contains("| method | metric |"), "{md}");
+    let _ = std::fs::remove_dir_all(&dir);
+}

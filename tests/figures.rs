@@ -136,7 +136,7 @@ fn a_numeric_sweep_is_a_line_plot_with_a_95_percent_interval_over_seeds() {
     let svg = &plots[0].1.svg;
     assert!(svg.contains("fleet.uavs") && svg.contains("95 % interval over seeds"), "x axis and band");
     assert!(svg.contains("greedy-online") && !svg.contains("seed=5"), "seeds are averaged, not series");
-    assert!(dlrc::report::comparison_markdown("q", &rs).contains("comparison-energy.svg"));
+    assert!(dlrc::report::comparison_markdown("q", &rs, &[]).contains("comparison-energy.svg"));
     // Seeds alone are not an axis.
     let seeds_only = rows(&["devices.count.seed=sweep [5, 6]"], &["greedy-offline"]);
     assert!(dlrc::report::sweep_plots("q", &seeds_only).is_empty());

@@ -282,3 +282,29 @@ fn an_export_without_origin_says_how_to_add_one() {
     assert!(err.contains("qgc, geojson, kml"), "{err}");
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// A QGC export into a directory that holds the plans of an earlier,
+/// larger mission removes the plans of the UAVs this one lacks, and
+/// touches nothing else.
+#[test]
+fn a_smaller_mission_leaves_no_stale_plan() {
+    let dir = temp_dir("stale");
+    let out = dir.to_string_lossy().to_string();
+    let plans = dir.join("plans");
+    let p = plans.to_string_lossy().to_string();
+    std::fs::create_dir_all(&plans).unwrap();
+    for f in ["uav-3.plan", "uav-12.plan", "notes.txt", "uav-x.plan"] {
+        std::fs::write(plans.join(f), "earlier").unwrap();
+    }
+    let (code, _, err) = common::run_dlrc(&["solve", "scenarios/quickstart.dlr", "--out", &out]);
+    assert_eq!(code, 0, "{err}");
+    let sched = dir.join("quickstart/schedule.json").to_string_lossy().to_string();
+    let (code, stdout, err) = common::run_dlrc(&["export", &sched, "--to", "qgc", "--out", &p]);
+    assert_eq!(code, 0, "{err}");
+    assert!(stdout.contains("removed") && stdout.contains("uav-3.plan"), "{stdout}");
+    let mut left: Vec<String> =
+        std::fs::read_dir(&plans).unwrap().map(|e| e.unwrap().file_name().to_string_lossy().into_owned()).collect();
+    left.sort();
+    assert_eq!(left, ["notes.txt", "uav-1.plan", "uav-2.plan", "uav-x.plan"]);
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -122,8 +122,12 @@ fn instance_directories_are_written_whole_and_stale_temporaries_removed() {
     std::fs::create_dir_all(d.join(".quickstart.4242.tmp")).unwrap();
     std::fs::write(d.join(".quickstart.4242.tmp/schedule.json"), "{").unwrap();
     schedule(&d);
-    let names: Vec<String> =
-        std::fs::read_dir(&d).unwrap().map(|e| e.unwrap().file_name().to_string_lossy().into_owned()).collect();
+    // The output directory's lock (`.dlrc.lock`) stays: it is the lock.
+    let names: Vec<String> = std::fs::read_dir(&d)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .filter(|n| n != ".dlrc.lock")
+        .collect();
     assert_eq!(names, vec!["quickstart".to_string()], "leftovers: {names:?}");
     let mut files: Vec<String> =
         std::fs::read_dir(&inst).unwrap().map(|e| e.unwrap().file_name().to_string_lossy().into_owned()).collect();
@@ -143,7 +147,7 @@ fn instance_directories_are_written_whole_and_stale_temporaries_removed() {
     );
     // A second run replaces the set.
     schedule(&d);
-    assert_eq!(std::fs::read_dir(&d).unwrap().count(), 1);
+    assert_eq!(std::fs::read_dir(&d).unwrap().count(), 2, "the instance and the lock");
     let _ = std::fs::remove_dir_all(&d);
 }
 
@@ -168,7 +172,7 @@ fn sigint_finishes_the_runs_in_progress_and_says_what_was_done() {
     // Whatever was completed is whole; nothing half-written is left.
     for e in walk(&d) {
         let name = e.file_name().unwrap().to_string_lossy().into_owned();
-        assert!(!name.starts_with('.'), "temporary left: {}", e.display());
+        assert!(!name.starts_with('.') || name == ".dlrc.lock", "temporary left: {}", e.display());
     }
     let _ = std::fs::remove_dir_all(&d);
 }
@@ -315,4 +319,27 @@ fn help_describes_every_argument() {
             );
         }
     }
+}
+
+/// Two solves into one output directory: the second is refused at once
+/// (the first holds the directory's lock) instead of racing it for files.
+#[test]
+fn a_second_solve_into_the_same_directory_is_refused() {
+    let d = scratch("lock");
+    let first = Command::new(env!("CARGO_BIN_EXE_dlrc"))
+        .args(["solve", "scenarios/paper/table3.dlr", "--methods", "pso,ga", "--threads", "1", "--no-bound"])
+        .args(["--out", d.to_str().unwrap()])
+        .current_dir(common::manifest_dir())
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    std::thread::sleep(std::time::Duration::from_millis(700));
+    let (code, _, err) = common::run_dlrc(&["solve", "scenarios/quickstart.dlr", "--out", d.to_str().unwrap()]);
+    let mut first = first;
+    let _ = first.kill();
+    let _ = first.wait();
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("another dlrc is writing to"), "{err}");
+    let _ = std::fs::remove_dir_all(&d);
 }

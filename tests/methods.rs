@@ -181,3 +181,50 @@ fn ga_without_elitism_flies_the_best_plan_its_curve_reports() {
     let (plan, h) = ga.optimize(&prob, None);
     assert_eq!(prob.fitness(&plan), *h.last().unwrap(), "the plan flown is the curve's best: {h:?}");
 }
+
+/// PSO and GA start from Greedy-offline's plan as Greedy-offline flies it
+/// and keep it as the incumbent: with any budget, however small, neither
+/// ends above Greedy-offline (the `--quick` Table III once had both above
+/// it at M = 1, 0.769 and 0.767 against 0.729).
+#[test]
+fn searches_never_end_above_greedy_offline() {
+    for ir in compile("scenarios/paper/table3.dlr") {
+        let mut ir = small(ir);
+        let o = &mut ir.solver.options;
+        o.entry("pso".into()).or_default().insert("iterations".into(), OptionValue::Int(2));
+        o.entry("ga".into()).or_default().insert("generations".into(), OptionValue::Int(2));
+        let greedy = dlrc::methods::solve(&ir, "greedy-offline").unwrap().schedule.summary.total_energy_j;
+        for m in ["pso", "ga"] {
+            let o = dlrc::methods::solve(&ir, m).unwrap();
+            let e = o.schedule.summary.total_energy_j;
+            assert!(e <= greedy * (1.0 + 1e-12), "{} {m}: {e} J above greedy-offline's {greedy} J", ir.instance);
+            let curve = &o.method.history[0].points;
+            assert!(curve[0][1] <= greedy + 1e-6, "{} {m}: the curve starts above greedy-offline", ir.instance);
+            assert!(curve.windows(2).all(|w| w[1][1] <= w[0][1]), "{} {m}: the curve rises", ir.instance);
+        }
+    }
+}
+
+/// Every planner finishes at any slot length: below `separation / V`
+/// (0.5 s here) the UAVs take off in turn, where together they once stopped
+/// on the take-off zone's edge and hovered to the end (0/8 devices).
+#[test]
+fn every_planner_finishes_at_any_slot_length() {
+    let loader = DirLoader { root: manifest_dir().to_path_buf() };
+    for slot in ["1 s", "500 ms", "250 ms", "100 ms", "20 ms"] {
+        let set = [dlrc::Override::parse(&format!("horizon=200 s slot {slot}")).unwrap()];
+        let out = dlrc::compile("scenarios/quickstart.dlr", &loader, &set);
+        assert!(!out.has_errors(), "{:?}", out.diagnostics);
+        let mut ir = small(out.instances[0].clone());
+        let o = &mut ir.solver.options;
+        o.entry("pso".into()).or_default().insert("iterations".into(), OptionValue::Int(2));
+        o.entry("ga".into()).or_default().insert("generations".into(), OptionValue::Int(2));
+        for m in ["greedy-offline", "greedy-online", "chain-offline", "pso", "ga"] {
+            let o = dlrc::methods::solve(&ir, m).unwrap();
+            let s = &o.schedule.summary;
+            assert!(o.report.ok(), "{slot} {m}: {:#?}", o.report.violations);
+            assert_eq!((s.devices_collected, s.devices_total), (8, 8), "{slot} {m}");
+            assert!(s.mission_time_s.is_some(), "{slot} {m}: unfinished");
+        }
+    }
+}

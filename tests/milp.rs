@@ -69,7 +69,7 @@ fn brute_force(r: &Routing) -> Option<f64> {
         }
         for i in 0..k {
             permutations(k - 1, p, f);
-            let j = if k % 2 == 0 { i } else { 0 };
+            let j = if k.is_multiple_of(2) { i } else { 0 };
             p.swap(j, k - 1);
         }
     }
@@ -204,9 +204,17 @@ fn milp_flies_a_verified_golden_quickstart_schedule() {
     }
 }
 
+/// `dlrc check` refuses this budget (the straight flight alone is 70.7 s);
+/// IR that bypasses the pre-checks (written by hand, or through the
+/// front-end alone) still gets an infeasible bound, not a panic.
 #[test]
 fn a_budget_too_short_for_any_cover_is_infeasible_not_a_panic() {
-    let ir = &compile("scenarios/quickstart.dlr", &["objective.within=40 s"])[0];
+    let loader = DirLoader { root: manifest_dir().to_path_buf() };
+    let set = [dlrc::Override::parse("objective.within=40 s").unwrap()];
+    let checked = dlrc::compile("scenarios/quickstart.dlr", &loader, &set);
+    assert!(checked.diagnostics.iter().any(|d| d.code == dlrc::diag::Code::Infeasible), "{:?}", checked.diagnostics);
+    let out = dlrc::sema::compile("scenarios/quickstart.dlr", &loader, &set);
+    let ir = &out.instances[0];
     let inst = Instance::from_ir(ir);
     let b = milp::bound(&inst, &EXACT);
     assert_eq!(b.status, MipStatus::Infeasible);

@@ -266,3 +266,15 @@ fn the_dlr_target_is_reported_not_enforced() {
     let o = dlrc::methods::solve(hard, "greedy-offline").unwrap();
     assert!(o.schedule.summary.mission_time_s.unwrap() <= 300.0);
 }
+
+/// With one UAV there is no link: the report says so instead of printing a
+/// worst minimum power of NaN mW.
+#[test]
+fn a_one_uav_report_has_no_nan() {
+    let loader = DirLoader { root: manifest_dir().to_path_buf() };
+    let out = dlrc::compile("scenarios/quickstart.dlr", &loader, &[dlrc::Override::parse("fleet.uavs=1").unwrap()]);
+    let o = dlrc::methods::solve(&out.instances[0], "greedy-offline").unwrap();
+    let md = dlrc::report::markdown(&o.schedule, &o.report, &o.method);
+    assert!(!md.contains("NaN"), "{md}");
+    assert!(md.contains("No inter-UAV link to keep"), "{md}");
+}

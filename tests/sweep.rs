@@ -127,3 +127,98 @@ fn sweep_writes_a_job_array_and_a_dependent_merge() {
     assert!(err.contains("slurm"), "{err}");
     let _ = std::fs::remove_dir_all(&out);
 }
+
+/// Hostile paths and arguments: a newline is refused, a space is quoted
+/// (and works with a fake `sbatch` that records its arguments), `--array`
+/// reaches the array job only, and `--time`/`--mem` are checked.
+#[test]
+fn sweep_scripts_quote_what_they_carry() {
+    let base = temp_dir("hostile");
+    let bad = base.join("a\nb");
+    let b = bad.to_string_lossy().to_string();
+    let mut args = vec!["sweep"];
+    args.extend(GRID);
+    args.extend(["--out", &b]);
+    let (code, _, err) = run_dlrc(&args);
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("control character"), "{err}");
+    for (opt, v) in [("--time", "2 hours"), ("--time", "1-2-3"), ("--mem", "4GB;rm"), ("--mem", "")] {
+        let mut args = vec!["sweep"];
+        args.extend(GRID);
+        args.extend([opt, v, "--out", "/tmp/unused"]);
+        assert_eq!(run_dlrc(&args).0, 2, "{opt} {v:?} accepted");
+    }
+    let spaced = base.join("with space");
+    let o = spaced.to_string_lossy().to_string();
+    let mut args = vec!["sweep"];
+    args.extend(GRID);
+    args.extend(["--out", &o, "--time", "02:00:00", "--mem", "4G"]);
+    let (code, stdout, err) = run_dlrc(&args);
+    assert_eq!(code, 0, "{err}");
+    assert!(stdout.contains(&format!("bash '{o}/slurm/submit.sh'")), "{stdout}");
+    let array = std::fs::read_to_string(spaced.join("slurm/array.sbatch")).unwrap();
+    assert!(array.contains("#SBATCH --time=02:00:00\n#SBATCH --mem=4G\n"), "{array}");
+    assert!(!array.contains("--output"), "a path in a directive:\n{array}");
+    // A fake sbatch on the PATH records each call's arguments.
+    let bin = base.join("bin");
+    std::fs::create_dir_all(&bin).unwrap();
+    let log = base.join("calls");
+    let fake = format!(
+        "#!/bin/bash\nfor a in \"$@\"; do printf '[%s]' \"$a\" >> '{}'; done\necho >> '{}'\necho 42\n",
+        log.display(),
+        log.display()
+    );
+    std::fs::write(bin.join("sbatch"), fake).unwrap();
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::PermissionsExt;
+        std::fs::set_permissions(bin.join("sbatch"), std::fs::Permissions::from_mode(0o755)).unwrap();
+    }
+    let path = format!("{}:{}", bin.display(), std::env::var("PATH").unwrap_or_default());
+    let st = std::process::Command::new("bash")
+        .arg(spaced.join("slurm/submit.sh"))
+        .args(["--array=0-1%1", "--partition=short"])
+        .env("PATH", path)
+        .status()
+        .unwrap();
+    assert!(st.success());
+    let calls = std::fs::read_to_string(&log).unwrap();
+    let calls: Vec<&str> = calls.lines().collect();
+    assert_eq!(calls.len(), 2, "{calls:?}");
+    assert!(
+        calls[0].contains("[--array=0-1%1]") && calls[0].contains(&format!("[--output={o}/slurm/logs/%A_%a.out]")),
+        "{}",
+        calls[0]
+    );
+    assert!(!calls[1].contains("--array") && calls[1].contains("[--partition=short]"), "{}", calls[1]);
+    assert!(calls[1].contains("[--dependency=afterok:42]"), "{}", calls[1]);
+    let _ = std::fs::remove_dir_all(&base);
+}
+
+/// A schedule copied from another run's directory is not taken for this
+/// run's (the merge names it), and a torn one is solved again by its shard.
+#[test]
+fn a_foreign_or_torn_schedule_is_not_a_finished_run() {
+    let dir = temp_dir("foreign");
+    for i in 0..2 {
+        let (code, _, err) = solve(&dir, &["--shard", &format!("{i}/2")]);
+        assert_eq!(code, 0, "{err}");
+    }
+    let run = |m: &str| dir.join(format!("quickstart/uavs-2/{m}"));
+    std::fs::copy(run("greedy-online").join("schedule.json"), run("greedy-offline").join("schedule.json")).unwrap();
+    let (code, _, err) = solve(&dir, &["--merge"]);
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("holds a schedule of `greedy-online`, not of `greedy-offline`"), "{err}");
+    // Its shard solves it again; then a torn schedule the same way.
+    let (code, _, err) = solve(&dir, &["--shard", "0/1"]);
+    assert_eq!(code, 0, "{err}");
+    assert!(err.contains("1 run(s) written, 3 already finished"), "{err}");
+    let s = std::fs::read(run("greedy-online").join("schedule.json")).unwrap();
+    std::fs::write(run("greedy-online").join("schedule.json"), &s[..s.len() / 2]).unwrap();
+    let (code, _, err) = solve(&dir, &["--shard", "0/1"]);
+    assert_eq!(code, 0, "{err}");
+    assert!(err.contains("1 run(s) written, 3 already finished"), "{err}");
+    let (code, _, err) = solve(&dir, &["--merge"]);
+    assert_eq!(code, 0, "{err}");
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -137,3 +137,54 @@ fn the_libtorch_backend_needs_its_feature() {
     assert!(err.contains("--features tch"), "{err}");
     assert!(!out.exists(), "nothing is written");
 }
+
+/// A corrupt checkpoint is refused with its reason (exit 2), never a panic
+/// or a run on NaN weights: a non-ASCII stream seed, an impossible episode
+/// count, an edited value normaliser, NaN weights.
+#[cfg(feature = "mappo")]
+#[test]
+fn a_corrupt_checkpoint_is_refused_with_its_reason() {
+    let dir = scratch("corrupt");
+    let (code, _, err) = train(&dir, "8", &[]);
+    assert_eq!(code, 0, "{err}");
+    let state_path = dir.join("quickstart/state.json");
+    let good_state = std::fs::read_to_string(&state_path).unwrap();
+    let good: serde_json::Value = serde_json::from_str(&good_state).unwrap();
+    let edit = |f: &dyn Fn(&mut serde_json::Value)| {
+        let mut v = good.clone();
+        f(&mut v);
+        std::fs::write(&state_path, serde_json::to_string(&v).unwrap()).unwrap();
+    };
+    type Edit = Box<dyn Fn(&mut serde_json::Value)>;
+    let cases: Vec<(&str, Edit)> = vec![
+        ("malformed stream seed", Box::new(|v| v["rng_seed"] = "é".repeat(32).into())),
+        ("beyond what training can reach", Box::new(|v| v["episodes"] = u64::MAX.into())),
+        ("value normaliser", Box::new(|v| v["value_norm"][0] = 2.0.into())),
+    ];
+    for (why, f) in &cases {
+        edit(f.as_ref());
+        let (code, stdout, err) = train(&dir, "12", &["--resume"]);
+        assert_eq!(code, 2, "{why}: {stdout}{err}");
+        assert!(err.contains(why), "{why}: {err}");
+    }
+    std::fs::write(&state_path, &good_state).unwrap();
+    // NaN in the actor's first weight matrix.
+    let st_path = dir.join("quickstart/policy.safetensors");
+    let bytes = std::fs::read(&st_path).unwrap();
+    let st = safetensors::SafeTensors::deserialize(&bytes).unwrap();
+    let mut tensors: Vec<(String, Vec<usize>, Vec<u8>)> =
+        st.tensors().into_iter().map(|(n, t)| (n, t.shape().to_vec(), t.data().to_vec())).collect();
+    let w = tensors.iter_mut().find(|t| t.0 == "actor.0.weight").unwrap();
+    w.2[..4].copy_from_slice(&f32::NAN.to_le_bytes());
+    let views: Vec<(String, safetensors::tensor::TensorView<'_>)> = tensors
+        .iter()
+        .map(|(n, s, d)| {
+            (n.clone(), safetensors::tensor::TensorView::new(safetensors::Dtype::F32, s.clone(), d).unwrap())
+        })
+        .collect();
+    std::fs::write(&st_path, safetensors::serialize(views, None).unwrap()).unwrap();
+    let (code, stdout, err) = train(&dir, "12", &["--resume"]);
+    assert_eq!(code, 2, "{stdout}{err}");
+    assert!(err.contains("not a finite number"), "{err}");
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -30,16 +30,7 @@ pub fn bound(file: &Path, method: Option<&str>, set: &[String]) -> i32 {
         let label = runs::label_of(ir);
         let straight = dlrc::model::Instance::from_ir(ir).straight_line_bound().energy_total_j;
         match runs::bound(ir) {
-            Ok(b) => outln!(
-                "{label}: lower bound {:.1} J ({:.4}e5 J; MIP {}, gap {:.2e}); straight line {:.1} J ({:.2} s)\n  models: {}",
-                b.value_j,
-                b.value_j / 1e5,
-                b.status,
-                b.gap,
-                straight,
-                t.elapsed().as_secs_f64(),
-                b.models
-            ),
+            Ok(b) => outln!("{}", bound_line(&label, &b, straight, t.elapsed().as_secs_f64())),
             Err(e) => {
                 errln!("error: {e}");
                 return EXIT_CANNOT_RUN;
@@ -47,4 +38,41 @@ pub fn bound(file: &Path, method: Option<&str>, set: &[String]) -> i32 {
         }
     }
     EXIT_OK
+}
+
+/// The line `dlrc bound` prints for one instance; an infinite bound (the
+/// bound's model infeasible) says so in words, not as `inf J`.
+fn bound_line(label: &str, b: &dlrc::outcome::LowerBound, straight_j: f64, secs: f64) -> String {
+    if !b.value_j.is_finite() {
+        return format!(
+            "{label}: no lower bound: the bound's model is {} (no schedule meets its relaxation of P1); straight line {straight_j:.1} J ({secs:.2} s)\n  models: {}",
+            b.status, b.models
+        );
+    }
+    format!(
+        "{label}: lower bound {:.1} J ({:.4}e5 J; MIP {}, gap {:.2e}); straight line {straight_j:.1} J ({secs:.2} s)\n  models: {}",
+        b.value_j,
+        b.value_j / 1e5,
+        b.status,
+        b.gap,
+        b.models
+    )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn an_infeasible_bound_is_said_in_words() {
+        let b = dlrc::outcome::LowerBound {
+            value_j: f64::INFINITY,
+            status: "infeasible".into(),
+            gap: f64::INFINITY,
+            models: "8 MDs: infeasible".into(),
+        };
+        let line = bound_line("q", &b, 25_220.9, 0.5);
+        assert!(line.starts_with("q: no lower bound: the bound's model is infeasible"), "{line}");
+        assert!(!line.contains("inf "), "{line}");
+    }
 }

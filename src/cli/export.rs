@@ -106,5 +106,30 @@ pub fn run(args: ExportArgs) -> i32 {
         }
         outln!("wrote {}", path.display());
     }
+    if format == Format::Qgc
+        && let Some(out) = files.first().and_then(|(p, _)| p.parent())
+    {
+        remove_stale_plans(out, &files);
+    }
     EXIT_OK
+}
+
+/// Removes the `uav-N.plan` files an earlier, larger mission left in the
+/// directory (a plan for a UAV this schedule does not have would be flown
+/// too); other files are never touched.
+fn remove_stale_plans(dir: &Path, written: &[(PathBuf, String)]) {
+    let Ok(entries) = std::fs::read_dir(dir) else { return };
+    for e in entries.flatten() {
+        let name = e.file_name().to_string_lossy().into_owned();
+        let plan = name
+            .strip_prefix("uav-")
+            .and_then(|r| r.strip_suffix(".plan"))
+            .is_some_and(|n| !n.is_empty() && n.bytes().all(|b| b.is_ascii_digit()));
+        if plan && !written.iter().any(|(p, _)| p.file_name() == Some(e.file_name().as_os_str())) {
+            match std::fs::remove_file(e.path()) {
+                Ok(()) => outln!("removed {} (a UAV this schedule does not have)", e.path().display()),
+                Err(err) => errln!("warning: cannot remove the stale {}: {err}", e.path().display()),
+            }
+        }
+    }
 }

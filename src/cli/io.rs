@@ -131,6 +131,37 @@ fn temp_name(dir: &Path, name: &str, suffix: &str) -> PathBuf {
 
 /// Writes a file atomically: a temporary file in the same directory, then
 /// a rename over the target. Refuses targets that are not regular files.
+/// An exclusive lock on an output directory, held while the value lives:
+/// a second `dlrc` writing to the same directory is refused at once,
+/// instead of racing the first for its files. The lock is the operating
+/// system's (`flock`), so it ends with the process however it ends.
+pub struct OutputLock {
+    _file: std::fs::File,
+}
+
+/// The lock file's name inside the output directory.
+pub const LOCK_FILE: &str = ".dlrc.lock";
+
+/// Locks `dir` (created if missing) for this process.
+pub fn lock_output(dir: &Path) -> Result<OutputLock, String> {
+    std::fs::create_dir_all(dir).map_err(|e| format!("cannot create {}: {e}", dir.display()))?;
+    let path = dir.join(LOCK_FILE);
+    let file = std::fs::OpenOptions::new()
+        .create(true)
+        .truncate(false)
+        .write(true)
+        .open(&path)
+        .map_err(|e| format!("cannot open {}: {e}", path.display()))?;
+    match file.try_lock() {
+        Ok(()) => Ok(OutputLock { _file: file }),
+        Err(std::fs::TryLockError::WouldBlock) => Err(format!(
+            "another dlrc is writing to {} (it holds {LOCK_FILE}); wait for it to finish, or choose another --out",
+            dir.display()
+        )),
+        Err(std::fs::TryLockError::Error(e)) => Err(format!("cannot lock {}: {e}", path.display())),
+    }
+}
+
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
     let dir = path.parent().filter(|d| !d.as_os_str().is_empty()).unwrap_or(Path::new("."));
     std::fs::create_dir_all(dir)?;

@@ -125,7 +125,19 @@ struct Grid {
 impl Grid {
     fn solve_args(self, file: PathBuf, out: PathBuf) -> solve::SolveArgs {
         let Grid { method, methods, compare, seed, set } = self;
-        solve::SolveArgs { file, method, methods, compare, out, seed, set, threads: None, shard: None, merge: false }
+        solve::SolveArgs {
+            file,
+            method,
+            methods,
+            compare,
+            out,
+            seed,
+            set,
+            threads: None,
+            shard: None,
+            merge: false,
+            no_bound: false,
+        }
     }
 }
 
@@ -156,6 +168,10 @@ enum Command {
         /// the comparison, re-verifying each; byte-identical to a local run.
         #[arg(long)]
         merge: bool,
+        /// Write the comparison without the proven lower bounds (they
+        /// solve a MIP per instance: tens of seconds at one UAV).
+        #[arg(long)]
+        no_bound: bool,
     },
     /// Train MAPPO (the paper's DRL-SDR) on each instance of a scenario:
     /// checkpoints (safetensors and JSON), train.csv and convergence.svg in
@@ -216,6 +232,12 @@ enum Command {
         /// The results directory (shared by every task; the scripts go to OUT/slurm).
         #[arg(long, default_value = "out")]
         out: PathBuf,
+        /// Slurm's time limit per task and for the merge (`02:00:00`, `1-12:00:00`, minutes).
+        #[arg(long, value_name = "TIME", value_parser = sweep::slurm_time)]
+        time: Option<String>,
+        /// Slurm's memory per task and for the merge (`4G`, `500M`).
+        #[arg(long, value_name = "SIZE", value_parser = sweep::slurm_mem)]
+        mem: Option<String>,
         #[command(flatten)]
         grid: Grid,
     },
@@ -340,8 +362,33 @@ pub fn main() -> i32 {
     if term::failed() { EXIT_CANNOT_RUN } else { code }
 }
 
+/// Where a newcomer starts, above the list of commands.
+const START_HERE: &str = "Start here:
+  dlrc check scenarios/quickstart.dlr     compile a scenario, report every mistake
+  dlrc solve scenarios/quickstart.dlr     plan, verify, write out/quickstart/
+  dlrc solve scenarios/paper/table3.dlr --compare    the paper's Table III
+The language: docs/language.md; the methods: docs/methods.md (or `dlrc solve --help`).";
+
+/// The command line, with what only the catalogue knows filled in: the
+/// method names in `--method`'s help.
+fn command() -> clap::Command {
+    use clap::CommandFactory;
+    let names: Vec<String> = dlrc::catalogue::METHODS
+        .iter()
+        .map(|m| match m.unavailable_reason() {
+            None => m.name.to_string(),
+            Some(_) => format!("{} (not in this build)", m.name),
+        })
+        .collect();
+    let method_help =
+        format!("The method (default: the scenario's `solver.method`): {}; docs/methods.md", names.join(", "));
+    let with_methods = |c: clap::Command| c.mut_arg("method", |a| a.help(method_help.clone()));
+    Cli::command().before_help(START_HERE).mut_subcommand("solve", with_methods).mut_subcommand("sweep", with_methods)
+}
+
 fn run() -> i32 {
-    let cli = match Cli::try_parse() {
+    use clap::FromArgMatches;
+    let cli = match command().try_get_matches().and_then(|m| Cli::from_arg_matches(&m)) {
         Ok(c) => c,
         Err(e) => {
             let code = if e.use_stderr() { EXIT_CANNOT_RUN } else { EXIT_OK };
@@ -356,10 +403,11 @@ fn run() -> i32 {
         }
     };
     match cli.command {
-        Command::Solve { file, grid, out, threads, shard, merge } => solve::run(solve::SolveArgs {
+        Command::Solve { file, grid, out, threads, shard, merge, no_bound } => solve::run(solve::SolveArgs {
             threads: threads.map(usize::from),
             shard,
             merge,
+            no_bound,
             ..grid.solve_args(file, out)
         }),
         Command::Train { file, out, episodes, seed, resume, every, seeds, method, backend, device, set } => {
@@ -377,10 +425,12 @@ fn run() -> i32 {
                 set,
             })
         }
-        Command::Sweep { file, emit, array_size, out, grid } => sweep::run(sweep::SweepArgs {
+        Command::Sweep { file, emit, array_size, out, time, mem, grid } => sweep::run(sweep::SweepArgs {
             solve: grid.solve_args(file, out),
             emit,
             array_size: array_size.map(|n| n as usize),
+            time,
+            mem,
         }),
         Command::Reproduce { target, quick, out, page, threads } => {
             reproduce::run(reproduce::ReproduceArgs { target, quick, out, page, threads: threads.map(usize::from) })
@@ -487,7 +537,16 @@ pub(crate) fn report(out: &CompileOutput) {
     if diags.is_empty() {
         return;
     }
-    term::err(&diag::render(&out.db, &diags, color));
+    // A method this build lacks is one line each, not a box: the same
+    // warning comes with every command on a scenario that compares it.
+    let (short, boxed): (Vec<Diagnostic>, Vec<Diagnostic>) =
+        diags.iter().cloned().partition(|d| d.code == diag::Code::MethodNotBuilt);
+    if !boxed.is_empty() {
+        term::err(&diag::render(&out.db, &boxed, color));
+    }
+    for d in &short {
+        errln!("{}", diag::render_short(&out.db, d));
+    }
     let errors = diags.iter().filter(|d| d.is_error()).count();
     let warnings = diags.len() - errors;
     if errors > 0 {

@@ -50,6 +50,13 @@ pub fn run(args: ReproduceArgs) -> i32 {
         Ok(p) => p,
         Err(code) => return code,
     };
+    let _lock = match super::io::lock_output(&args.out) {
+        Ok(l) => l,
+        Err(e) => {
+            errln!("error: {e}");
+            return EXIT_CANNOT_RUN;
+        }
+    };
     let started = Instant::now();
     let mut code = EXIT_OK;
     let mut sections = Vec::new();
@@ -70,7 +77,9 @@ pub fn run(args: ReproduceArgs) -> i32 {
         match run_target(*t, &args, &pool) {
             Ok((c, text)) => {
                 code = code.max(c);
-                sections.push(rebase_images(&text, &format!("{prefix}{}/", t.name())));
+                let page_dir = page_path.parent().unwrap_or(Path::new("."));
+                let page_dir = if page_dir.as_os_str().is_empty() { Path::new(".") } else { page_dir };
+                sections.push(rebase_docs(&rebase_images(&text, &format!("{prefix}{}/", t.name())), page_dir));
             }
             Err(c) => return c,
         }
@@ -111,6 +120,54 @@ fn image_prefix(page: &Path, out: &Path) -> String {
         Ok(rel) => format!("{}/", rel.display()),
         Err(_) => format!("{}/", out.display()),
     }
+}
+
+/// The path from `dir` to dlrc's docs directory (`../../`, or `docs/`
+/// from the repository's root), when one lies at most four levels up.
+fn docs_from(dir: &Path) -> Option<String> {
+    let is_docs = |p: &Path| p.join("methods.md").is_file() && p.join("defaults.md").is_file();
+    let mut up = String::new();
+    let mut p = dir.to_path_buf();
+    for _ in 0..=4 {
+        if is_docs(&p) {
+            return Some(up);
+        }
+        if is_docs(&p.join("docs")) {
+            return Some(format!("{up}docs/"));
+        }
+        up.push_str("../");
+        p.push("..");
+    }
+    None
+}
+
+/// Points the links written `[text](docs:page.md#anchor)` at the docs
+/// directory as seen from `dir`; where none lies above it (results
+/// written outside a checkout), the link becomes plain text naming the
+/// page, so no page points at what its reader cannot open.
+fn rebase_docs(text: &str, dir: &Path) -> String {
+    let base = docs_from(dir);
+    let marker = format!("]({}", pages::DOCS_LINK);
+    let mut out = String::with_capacity(text.len());
+    let mut rest = text;
+    while let Some(i) = rest.find(&marker) {
+        let open = rest[..i].rfind('[');
+        let end = rest[i + marker.len()..].find(')').map(|e| i + marker.len() + e);
+        let (Some(open), Some(end)) = (open, end) else { break };
+        let label = &rest[open + 1..i];
+        let target = &rest[i + marker.len()..end];
+        out.push_str(&rest[..open]);
+        match &base {
+            Some(b) => out.push_str(&format!("[{label}]({b}{target})")),
+            None => {
+                let page = target.split('#').next().unwrap_or(target);
+                out.push_str(&format!("{label} in dlrc's docs/{page}"));
+            }
+        }
+        rest = &rest[end + 1..];
+    }
+    out.push_str(rest);
+    out
 }
 
 /// Points a page's image lines (`![alt](x.svg)`) below `prefix`.
@@ -258,7 +315,7 @@ fn run_target(t: Target, args: &ReproduceArgs, pool: &rayon::ThreadPool) -> Resu
         ordered.extend(recs);
     }
     files.push(("runs.csv".into(), pages::runs_csv(&ordered).into_bytes()));
-    files.push((format!("{}.md", t.name()), text.replacen("## ", "# ", 1).into_bytes()));
+    files.push((format!("{}.md", t.name()), rebase_docs(&text.replacen("## ", "# ", 1), &dir).into_bytes()));
     for (name, body) in &files {
         let p = dir.join(name);
         if let Err(e) = write_atomic(&p, body) {

@@ -8,8 +8,9 @@
 use super::io::{ReadError, ScheduleFileError, read_bounded, read_schedule, write_atomic, write_dir_atomic};
 use super::{EXIT_CANNOT_RUN, EXIT_INTERRUPTED, EXIT_OK, EXIT_VIOLATIONS, compile_checked, runner, worker_pool};
 use dlrc::methods::{self, Checkpoint, SolveError};
+use dlrc::model::Instance;
 use dlrc::outcome::{Outcome, Progress};
-use dlrc::report::Row;
+use dlrc::report::{NotRun, Row};
 use dlrc::runs::{self, Run, Selection};
 use dlrc::schedule::InstanceData;
 use std::io::IsTerminal;
@@ -33,6 +34,8 @@ pub struct SolveArgs {
     pub shard: Option<Shard>,
     /// Solve nothing: merge the finished runs in `out` into the comparison.
     pub merge: bool,
+    /// Write the comparison without the proven lower bounds.
+    pub no_bound: bool,
 }
 
 /// A shard of the run grid: runs `j` with `j % count == index`.
@@ -89,12 +92,31 @@ fn checkpoint_of(r: &Run) -> Result<Option<Checkpoint>, SolveError> {
 /// The largest `run.json` read.
 const MAX_RUN_RECORD_BYTES: u64 = 1 << 16;
 
-/// Whether the run's directory already holds its finished result.
+/// Whether the run's directory already holds its finished result: its
+/// `run.json`, and a `schedule.json` that parses and is this run's (a torn
+/// or foreign schedule makes the shard solve the run again).
 fn finished_run(r: &Run) -> bool {
-    match read_bounded(&r.dir.join("run.json"), MAX_RUN_RECORD_BYTES) {
-        Ok(b) => r.is_record(&String::from_utf8_lossy(&b)) && r.dir.join("schedule.json").is_file(),
+    let recorded = match read_bounded(&r.dir.join("run.json"), MAX_RUN_RECORD_BYTES) {
+        Ok(b) => r.is_record(&String::from_utf8_lossy(&b)),
         Err(ReadError::NotFound | ReadError::TooLarge(_) | ReadError::Other(_)) => false,
+    };
+    recorded && read_schedule(&r.dir.join("schedule.json")).is_ok_and(|s| foreign_schedule(r, &s).is_none())
+}
+
+/// Why a schedule found in a run's directory is not that run's: another
+/// method's, instance's or seed's (None when it is the run's own).
+fn foreign_schedule(r: &Run, s: &dlrc::schedule::Schedule) -> Option<String> {
+    let (method, instance, scenario) = (r.method.name, &r.ir.instance, &r.ir.scenario);
+    if s.method != method {
+        return Some(format!("it holds a schedule of `{}`, not of `{method}`", s.method));
     }
+    if s.scenario != *scenario || s.instance_name != *instance || s.seed != r.flown.seed {
+        return Some(format!(
+            "it holds a schedule of {} [{}] (seed {}), not of {scenario} [{instance}] (seed {})",
+            s.scenario, s.instance_name, s.seed, r.flown.seed
+        ));
+    }
+    None
 }
 
 /// How often a plain progress line is printed when standard error is not a
@@ -103,7 +125,7 @@ const PROGRESS_EVERY: Duration = Duration::from_secs(10);
 
 /// The grid of runs of `dlrc solve`; `Err` is the exit code after the
 /// message.
-pub(crate) fn grid(args: &SolveArgs) -> Result<Vec<Run>, i32> {
+pub(crate) fn grid(args: &SolveArgs) -> Result<(Vec<Run>, Vec<NotRun>), i32> {
     let mut set = args.set.to_vec();
     if let Some(s) = args.seed {
         set.push(format!("seed={s}"));
@@ -116,17 +138,31 @@ pub(crate) fn grid(args: &SolveArgs) -> Result<Vec<Run>, i32> {
     for (m, why) in &g.skipped {
         errln!("note: skipping {m}: {why}");
     }
-    Ok(g.runs)
+    let not_run = g.skipped.iter().map(|(m, why)| NotRun { method: m.clone(), why: why.clone() }).collect();
+    Ok((g.runs, not_run))
 }
 
 pub fn run(args: SolveArgs) -> i32 {
     let out = args.out.as_path();
-    let jobs = match grid(&args) {
+    let (jobs, not_run) = match grid(&args) {
         Ok(j) => j,
         Err(code) => return code,
     };
+    let comparison = Comparison { not_run, bound: !args.no_bound };
+    // A local solve and a merge own the output directory; the shards of a
+    // cluster sweep write disjoint runs into it together, unlocked.
+    let _lock = match args.shard {
+        Some(_) => None,
+        None => match super::io::lock_output(out) {
+            Ok(l) => Some(l),
+            Err(e) => {
+                errln!("error: {e}");
+                return EXIT_CANNOT_RUN;
+            }
+        },
+    };
     if args.merge {
-        return merge(&jobs, out);
+        return merge(&jobs, out, &comparison);
     }
     // The runs this invocation does: all, or one shard's that are not
     // finished yet (a resubmitted shard loses nothing and repeats nothing).
@@ -204,7 +240,7 @@ pub fn run(args: SolveArgs) -> i32 {
                         written += 1;
                         violated |= !o.report.ok();
                         rows[i] = Some(Row::of(&o.schedule, &o.report, Some(&o.method.status)));
-                        result_line(&label, name, &o, secs, &j.dir)
+                        result_line(&label, name, &o, secs, j)
                     }
                 },
             };
@@ -217,10 +253,14 @@ pub fn run(args: SolveArgs) -> i32 {
         || {
             if !terminal && last_note.elapsed() >= PROGRESS_EVERY {
                 last_note = Instant::now();
+                // The share of the work done counts the runs in flight
+                // (a learner's episodes, a search's iterations).
+                let share = bar.position() as f64 / bar.length().unwrap_or(1).max(1) as f64;
                 errln!(
-                    "progress: {}/{} runs done, {:.0} s",
+                    "progress: {}/{} runs done, {:.0} % of the work, {:.0} s",
                     finished.get(),
                     todo.len(),
+                    100.0 * share,
                     started.elapsed().as_secs_f64()
                 );
             }
@@ -251,8 +291,15 @@ pub fn run(args: SolveArgs) -> i32 {
     if violated {
         code = code.max(EXIT_VIOLATIONS);
     }
-    if jobs.len() > 1 {
-        code = code.max(write_comparison(&jobs, rows.into_iter().flatten().collect(), out));
+    if jobs.len() > 1 && written < todo.len() {
+        // A comparison missing runs never replaces the last complete one.
+        errln!(
+            "not writing the comparison: {} of {} runs could not be solved or written",
+            todo.len() - written,
+            todo.len()
+        );
+    } else if jobs.len() > 1 {
+        code = code.max(write_comparison(&jobs, rows.into_iter().flatten().collect(), out, &comparison));
         errln!("{} runs in {:.2} s", jobs.len(), started.elapsed().as_secs_f64());
     }
     code
@@ -260,13 +307,18 @@ pub fn run(args: SolveArgs) -> i32 {
 
 /// `--merge`: the finished runs of every shard, re-verified against the
 /// scenario, into the comparison a local run writes (byte for byte).
-fn merge(jobs: &[Run], out: &Path) -> i32 {
+fn merge(jobs: &[Run], out: &Path, comparison: &Comparison) -> i32 {
     let mut rows = Vec::new();
     let mut missing = Vec::new();
     let mut code = EXIT_OK;
     for (i, j) in jobs.iter().enumerate() {
         if !finished_run(j) {
-            missing.push(format!("{} {} (run {i}, in {})", j.label(), j.method.name, j.dir.display()));
+            // Say why when a schedule is there but is not this run's.
+            let why = read_schedule(&j.dir.join("schedule.json"))
+                .map_or_else(|_| None, |s| foreign_schedule(j, &s))
+                .map(|w| format!(": {w}"))
+                .unwrap_or_default();
+            missing.push(format!("{} {} (run {i}, in {}){why}", j.label(), j.method.name, j.dir.display()));
             continue;
         }
         let sched = match read_schedule(&j.dir.join("schedule.json")) {
@@ -276,6 +328,7 @@ fn merge(jobs: &[Run], out: &Path) -> i32 {
                 return EXIT_CANNOT_RUN;
             }
         };
+
         let expected = InstanceData::from_instance(&dlrc::model::Instance::from_ir(&j.flown));
         let r = dlrc::verify::verify(&sched, Some(&expected));
         if !r.ok() {
@@ -297,7 +350,7 @@ fn merge(jobs: &[Run], out: &Path) -> i32 {
     }
     errln!("merged {} runs", jobs.len());
     if jobs.len() > 1 {
-        code = code.max(write_comparison(jobs, rows, out));
+        code = code.max(write_comparison(jobs, rows, out, comparison));
     }
     code
 }
@@ -305,10 +358,18 @@ fn merge(jobs: &[Run], out: &Path) -> i32 {
 /// The comparison of several runs: the proven bound once per instance and
 /// hardware (when several methods are compared), then
 /// comparison.{md,csv,svg}.
-fn write_comparison(jobs: &[Run], mut rows: Vec<Row>, out: &Path) -> i32 {
+/// What a comparison shows beyond the runs.
+struct Comparison {
+    /// The methods asked for that this grid does not run.
+    not_run: Vec<NotRun>,
+    /// Whether to compute the proven lower bounds (`--no-bound`: not).
+    bound: bool,
+}
+
+fn write_comparison(jobs: &[Run], mut rows: Vec<Row>, out: &Path, comparison: &Comparison) -> i32 {
     let mut code = EXIT_OK;
     let methods: std::collections::BTreeSet<&str> = jobs.iter().map(|j| j.method.name).collect();
-    if methods.len() > 1 && cfg!(feature = "milp") {
+    if methods.len() > 1 && cfg!(feature = "milp") && comparison.bound {
         let t = Instant::now();
         let (bounds, notes) = runs::bounds(jobs);
         for n in notes {
@@ -323,7 +384,7 @@ fn write_comparison(jobs: &[Run], mut rows: Vec<Row>, out: &Path) -> i32 {
     let dir = out.join(&scenario);
     let chart = dlrc::report::comparison(&scenario, &rows);
     let mut files: Vec<(String, Vec<u8>)> = vec![
-        ("comparison.md".into(), dlrc::report::comparison_markdown(&scenario, &rows).into_bytes()),
+        ("comparison.md".into(), dlrc::report::comparison_markdown(&scenario, &rows, &comparison.not_run).into_bytes()),
         ("comparison.csv".into(), dlrc::report::comparison_csv(&rows).into_bytes()),
         ("comparison.svg".into(), chart.svg.into_bytes()),
         ("comparison.png".into(), chart.png),
@@ -342,7 +403,7 @@ fn write_comparison(jobs: &[Run], mut rows: Vec<Row>, out: &Path) -> i32 {
     code
 }
 
-fn result_line(label: &str, method: &str, o: &Outcome, secs: f64, dir: &Path) -> String {
+fn result_line(label: &str, method: &str, o: &Outcome, secs: f64, run: &Run) -> String {
     let sm = &o.schedule.summary;
     let mut time = sm.mission_time_s.map(|t| format!("{t} s")).unwrap_or_else(|| "unfinished".into());
     if let Some(t) = o.schedule.instance.target_s {
@@ -354,12 +415,16 @@ fn result_line(label: &str, method: &str, o: &Outcome, secs: f64, dir: &Path) ->
     } else {
         format!("{} VIOLATIONS", o.report.violations.len())
     };
+    // A run that could not finish says why, when the pre-checks know.
+    let failed = !o.report.ok() || sm.mission_time_s.is_none() || sm.devices_collected < sm.devices_total;
+    let causes = if failed { dlrc::precheck::causes(&Instance::from_ir(&run.flown)) } else { Vec::new() };
+    let cause = if causes.is_empty() { String::new() } else { format!("; cause: {}", causes.join("; ")) };
     format!(
-        "{label} {method}: {:.3}e5 J, {time}, {}/{} devices, {verdict} ({secs:.2} s) -> {}",
+        "{label} {method}: {:.3}e5 J, {time}, {}/{} devices, {verdict}{cause} ({secs:.2} s) -> {}",
         sm.total_energy_j / 1e5,
         sm.devices_collected,
         sm.devices_total,
-        dir.display()
+        run.dir.display()
     )
 }
 

@@ -13,6 +13,34 @@ pub struct SweepArgs {
     pub solve: SolveArgs,
     pub emit: String,
     pub array_size: Option<usize>,
+    /// Slurm's `--time` per task (and for the merge).
+    pub time: Option<String>,
+    /// Slurm's `--mem` per task (and for the merge).
+    pub mem: Option<String>,
+}
+
+/// Whether `s` is a Slurm time limit: `M`, `M:S`, `H:M:S`, `D-H`, `D-H:M`
+/// or `D-H:M:S`, digits only.
+pub fn slurm_time(s: &str) -> Result<String, String> {
+    let (days, rest) = match s.split_once('-') {
+        Some((d, r)) => (Some(d), r),
+        None => (None, s),
+    };
+    let parts: Vec<&str> = rest.split(':').collect();
+    let digits = |x: &str| !x.is_empty() && x.len() <= 6 && x.bytes().all(|b| b.is_ascii_digit());
+    let ok = days.is_none_or(digits) && parts.iter().all(|p| digits(p)) && parts.len() <= 3;
+    if ok {
+        Ok(s.to_string())
+    } else {
+        Err(format!("`{s}` is not a Slurm time: write minutes, H:M:S or D-H:M:S, e.g. 02:00:00"))
+    }
+}
+
+/// Whether `s` is a Slurm memory size: digits with an optional K, M, G or T.
+pub fn slurm_mem(s: &str) -> Result<String, String> {
+    let num = s.trim_end_matches(['K', 'M', 'G', 'T']);
+    let ok = !num.is_empty() && num.len() <= 12 && num.bytes().all(|b| b.is_ascii_digit()) && s.len() <= num.len() + 1;
+    if ok { Ok(s.to_string()) } else { Err(format!("`{s}` is not a Slurm memory size: write e.g. 4G or 500M")) }
 }
 
 /// The most tasks a default array has (clusters cap `MaxArraySize`, often at 1001).
@@ -33,7 +61,7 @@ pub fn run(args: SweepArgs) -> i32 {
         return EXIT_CANNOT_RUN;
     }
     let jobs = match grid(&args.solve) {
-        Ok(j) => j,
+        Ok((j, _)) => j,
         Err(code) => return code,
     };
     if jobs.is_empty() {
@@ -57,6 +85,20 @@ pub fn run(args: SweepArgs) -> i32 {
             return EXIT_CANNOT_RUN;
         }
     };
+    // Every word is single-quoted for the shell; a control character (a
+    // newline would end a line of the script) is refused outright.
+    let words = [exe.to_string_lossy(), file.to_string_lossy(), out.to_string_lossy()]
+        .into_iter()
+        .map(|w| w.into_owned())
+        .chain(a.set.iter().cloned())
+        .chain(a.method.iter().cloned())
+        .chain(a.methods.iter().cloned());
+    for w in words {
+        if w.chars().any(char::is_control) {
+            errln!("error: {w:?} contains a control character, which a job script cannot carry; rename it");
+            return EXIT_CANNOT_RUN;
+        }
+    }
     // The solve command every script runs, with this invocation's choices.
     let mut cmd = vec![sh(&exe.to_string_lossy()), "solve".into(), sh(&file.to_string_lossy())];
     if let Some(m) = &a.method {
@@ -76,45 +118,69 @@ pub fn run(args: SweepArgs) -> i32 {
     }
     cmd.extend(["--out".into(), sh(&out.to_string_lossy())]);
     let cmd = cmd.join(" ");
+    // The job name is the scenario's name: an identifier of the language,
+    // safe in a directive.
     let scenario = &jobs[0].ir.scenario;
     let logs = out.join("slurm").join("logs");
+    // Validated above (digits, `:`, `-` and a unit letter): safe in a directive.
+    let mut limits = String::new();
+    if let Some(t) = &args.time {
+        limits.push_str(&format!("#SBATCH --time={t}\n"));
+    }
+    if let Some(m) = &args.mem {
+        limits.push_str(&format!("#SBATCH --mem={m}\n"));
+    }
+    // The log paths are not directives (sbatch does not parse quotes in
+    // them): submit.sh passes them to sbatch as quoted arguments.
     let array = format!(
         "#!/bin/bash\n\
          # Written by `dlrc sweep` for scenario `{scenario}`: {n} runs in {tasks} tasks.\n\
          # Task i runs the runs j of the grid with j % {tasks} == i, skipping those\n\
-         # already finished in the results directory.\n\
+         # already finished in the results directory. Submit it with submit.sh\n\
+         # (which also sets the log files).\n\
          #SBATCH --job-name=dlrc-{scenario}\n\
          #SBATCH --array=0-{last}\n\
          #SBATCH --cpus-per-task=1\n\
-         #SBATCH --output={logs}/%A_%a.out\n\
+         {limits}\
          set -eu\n\
          exec {cmd} --shard \"${{SLURM_ARRAY_TASK_ID}}/{tasks}\" --threads \"${{SLURM_CPUS_PER_TASK:-1}}\"\n",
         n = jobs.len(),
         last = tasks - 1,
-        logs = logs.display(),
     );
     let merge = format!(
         "#!/bin/bash\n\
          # Written by `dlrc sweep`: merges the shards of `{scenario}` into the comparison.\n\
          #SBATCH --job-name=dlrc-{scenario}-merge\n\
          #SBATCH --cpus-per-task=1\n\
-         #SBATCH --output={logs}/merge-%j.out\n\
+         {limits}\
          set -eu\n\
          exec {cmd} --merge\n",
-        logs = logs.display(),
     );
     let submit = format!(
-        "#!/bin/sh\n\
+        "#!/bin/bash\n\
          # Submits the job array, then the merge once every task has succeeded.\n\
-         # Arguments go to both sbatch calls: ./submit.sh --partition=short --time=02:00:00\n\
+         # Arguments go to both sbatch calls (./submit.sh --partition=short),\n\
+         # except --array (-a), which only the array job takes.\n\
          # Run it again after a preemption: finished runs are skipped.\n\
          set -eu\n\
          cd \"$(dirname \"$0\")\"\n\
-         mkdir -p logs\n\
-         array=$(sbatch --parsable \"$@\" array.sbatch)\n\
+         logs={logs}\n\
+         mkdir -p \"$logs\"\n\
+         merge_args=()\n\
+         skip=0\n\
+         for a in \"$@\"; do\n\
+         \x20 if [ \"$skip\" = 1 ]; then skip=0; continue; fi\n\
+         \x20 case \"$a\" in\n\
+         \x20   --array|-a) skip=1 ;;\n\
+         \x20   --array=*|-a?*) ;;\n\
+         \x20   *) merge_args+=(\"$a\") ;;\n\
+         \x20 esac\n\
+         done\n\
+         array=$(sbatch --parsable --output=\"$logs/%A_%a.out\" \"$@\" array.sbatch)\n\
          array=${{array%%;*}}\n\
-         merge=$(sbatch --parsable \"$@\" --dependency=afterok:\"$array\" merge.sbatch)\n\
-         echo \"submitted array job $array ({tasks} tasks) and merge job ${{merge%%;*}}\"\n"
+         merge=$(sbatch --parsable --output=\"$logs/merge-%j.out\" ${{merge_args[@]+\"${{merge_args[@]}}\"}} --dependency=afterok:\"$array\" merge.sbatch)\n\
+         echo \"submitted array job $array ({tasks} tasks) and merge job ${{merge%%;*}}\"\n",
+        logs = sh(&logs.to_string_lossy()),
     );
     for (name, text) in [("array.sbatch", &array), ("merge.sbatch", &merge), ("submit.sh", &submit)] {
         let path = slurm_dir.join(name);
@@ -128,6 +194,10 @@ pub fn run(args: SweepArgs) -> i32 {
             let _ = std::fs::set_permissions(&path, std::fs::Permissions::from_mode(0o755));
         }
     }
-    outln!("{} runs in {tasks} array tasks; submit with: sh {}", jobs.len(), slurm_dir.join("submit.sh").display());
+    outln!(
+        "{} runs in {tasks} array tasks; submit with: bash {}",
+        jobs.len(),
+        sh(&slurm_dir.join("submit.sh").to_string_lossy())
+    );
     EXIT_OK
 }

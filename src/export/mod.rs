@@ -389,7 +389,7 @@ pub fn kml(s: &Schedule, g: &Georef, start: chrono::DateTime<chrono::Utc>) -> St
             None => "not collected".to_string(),
         };
         let pt = Point { coord: ground(d.position_m[0], d.position_m[1]), ..Default::default() };
-        elements.push(placemark(format!("MD {}", d.id), desc, Some(Geometry::Point(pt))));
+        elements.push(placemark(format!("MD {}", d.id + 1), desc, Some(Geometry::Point(pt))));
     }
     for (k, t) in inst.towers_m.iter().enumerate() {
         let pt = Point { coord: ground(t[0], t[1]), ..Default::default() };

@@ -127,7 +127,7 @@ pub struct BeamCheck {
     pub ok: bool,
 }
 
-/// Exact rank-one recovery (MODEL-NOTES, fact 1), in factored form. With
+/// Exact rank-one recovery (docs/isac.md, section 4), in factored form. With
 /// `Rc = F F^H` (`F` is `L x r`, row-major) and `u = F^H g`:
 /// `w = F u / |u|` (so `w w^H = Rc g g^H Rc / g^H Rc g`), and
 /// `Rs' = Rs + F (I - u u^H/|u|^2) F^H`, which is PSD by construction, sends

@@ -56,7 +56,7 @@ impl Chrom {
             routes.push(self.perm[start..end.max(start)].to_vec());
             start = end.max(start);
         }
-        Plan { routes, angle: self.angle.clone(), rho: self.rho.clone() }
+        Plan { routes, angle: self.angle.clone(), rho: self.rho.clone(), adaptive: false }
     }
 
     fn from_plan(p: &Plan) -> Chrom {

@@ -1,8 +1,8 @@
 //! What PSO-offline and GA-offline share: the plan they search over (which
 //! UAV serves which device, in which order, and where it passes each
 //! device inside its collection disk), its fitness by simulation, the
-//! heuristic seed individual, and the one `Method` both are run as
-//! ([`Searched`]).
+//! heuristic seed individual, Greedy-offline's plan as the incumbent, and
+//! the one `Method` both are run as ([`Searched`]).
 
 use super::method::Method;
 use crate::isac::LowerLayer;
@@ -95,8 +95,12 @@ impl<'a> Problem<'a> {
     /// Flies `plan` in `sim`; `lower` evaluates the links the simulation
     /// records (the offline methods do not keep them).
     pub fn fly(&self, sim: &mut Sim, lower: &mut dyn LowerLayer, plan: &Plan) {
-        let pass = self.pass_points(plan);
-        crate::plan::fly::fly(sim, lower, &plan.routes, &self.radius, Some(&pass));
+        if plan.adaptive {
+            crate::plan::fly::fly(sim, lower, &plan.routes, &self.radius, None);
+        } else {
+            let pass = self.pass_points(plan);
+            crate::plan::fly::fly(sim, lower, &plan.routes, &self.radius, Some(&pass));
+        }
     }
 
     /// Simulated energy plus penalties: each missed device, each UAV that
@@ -139,7 +143,16 @@ impl<'a> Problem<'a> {
                 libm::atan2(foot[1] - p[1], foot[0] - p[0])
             })
             .collect();
-        Plan { routes, angle, rho: vec![1.0; inst.devices.len()] }
+        Plan { routes, angle, rho: vec![1.0; inst.devices.len()], adaptive: false }
+    }
+
+    /// Greedy-offline's plan exactly as Greedy-offline flies it (its lanes
+    /// and order, adaptive passing): the incumbent every search starts
+    /// from, so that no search ends above Greedy-offline.
+    pub fn greedy_plan(&self) -> Plan {
+        let n = self.inst.devices.len();
+        let routes = split::plan(self.inst, Split::Lanes, &self.radius);
+        Plan { routes, angle: vec![0.0; n], rho: vec![1.0; n], adaptive: true }
     }
 }
 
@@ -156,8 +169,16 @@ pub fn search_and_fly(
     let mut history = Vec::new();
     fly_best(sim, lower, miss_penalty, |p| {
         let (plan, h) = optimize(p);
-        history = h;
-        plan
+        // Greedy-offline's own plan is the incumbent from iteration 0: the
+        // curve includes it, and the search's best replaces it only when
+        // strictly better.
+        let greedy = p.greedy_plan();
+        let f_greedy = p.fitness(&greedy);
+        history = h.iter().map(|&f| f.min(f_greedy)).collect();
+        if history.is_empty() {
+            history.push(f_greedy);
+        }
+        if p.fitness(&plan) < f_greedy { plan } else { greedy }
     });
     search_report(curve.0, curve.1, &history)
 }

@@ -42,7 +42,7 @@ fn decode(x: &[f64], n: usize, m: usize) -> Plan {
         let u = (x[i].max(0.0) as usize).min(m - 1);
         routes[u].push(i);
     }
-    Plan { routes, angle: x[n..2 * n].to_vec(), rho: x[2 * n..3 * n].to_vec() }
+    Plan { routes, angle: x[n..2 * n].to_vec(), rho: x[2 * n..3 * n].to_vec(), adaptive: false }
 }
 
 fn encode(p: &Plan, n: usize) -> Vec<f64> {

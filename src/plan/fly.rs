@@ -17,6 +17,9 @@ pub struct Plan {
     /// Per device (by id), where its UAV passes: `c + rho * 0.8 r (cos th, sin th)`.
     pub angle: Vec<f64>,
     pub rho: Vec<f64>,
+    /// Pass each device where the way onward crosses its disk, as
+    /// Greedy-offline flies (`angle` and `rho` then unused).
+    pub adaptive: bool,
 }
 
 /// Slots a UAV spends inside a device's aimed disk without collecting it

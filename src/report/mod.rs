@@ -8,7 +8,9 @@ use crate::schedule::Schedule;
 use crate::verify::Report;
 use plotters::prelude::*;
 
+mod comparison;
 mod figures;
+pub use comparison::{NotRun, comparison_markdown};
 pub use figures::{
     Figure, PlotSeries, TIGHT_MARGIN, comparison, convergence, equal_aspect, line_plot, mean_ci95, sweep_axis,
     sweep_plots, timeline, trajectory,
@@ -114,17 +116,26 @@ pub fn markdown(s: &Schedule, r: &Report, m: &MethodReport) -> String {
     );
     let _ = writeln!(o, "## Constraints\n");
     let link_slots: usize = s.links.iter().map(|l| l.slots.len()).sum();
-    let worst = s.links.iter().flat_map(|l| &l.slots).filter_map(|x| x.record.p_min_w).fold(f64::NAN, f64::max);
-    let _ = writeln!(
-        o,
-        "Sensing alone needs {:.2} mW of {} mW. Links: {} slot-links evaluated, {} infeasible, worst minimum power {:.2} mW{}.\n",
-        s.sensing.p_min_w.unwrap_or(f64::NAN) * 1e3,
-        inst.isac.max_power_w * 1e3,
-        link_slots,
-        sm.infeasible_link_slots,
-        worst * 1e3,
-        if s.connected { "" } else { " (not required for a disconnected method)" }
-    );
+    let worst = s
+        .links
+        .iter()
+        .flat_map(|l| &l.slots)
+        .filter_map(|x| x.record.p_min_w)
+        .fold(None, |w: Option<f64>, p| Some(w.map_or(p, |w| w.max(p))));
+    let sensing = match s.sensing.p_min_w {
+        Some(p) => format!("Sensing alone needs {:.2} mW of {} mW.", p * 1e3, inst.isac.max_power_w * 1e3),
+        None => format!("Sensing alone cannot be met within {} mW.", inst.isac.max_power_w * 1e3),
+    };
+    let links = match (link_slots, worst) {
+        (0, _) => "No inter-UAV link to keep (one UAV, or none in flight together).".to_string(),
+        (n, w) => format!(
+            "Links: {n} slot-links evaluated, {} infeasible, worst minimum power {}{}.",
+            sm.infeasible_link_slots,
+            w.map_or("none feasible".into(), |w| format!("{:.2} mW", w * 1e3)),
+            if s.connected { "" } else { " (not required for a disconnected method)" }
+        ),
+    };
+    let _ = writeln!(o, "{sensing} {links}\n");
     if r.ok() {
         let _ = writeln!(
             o,
@@ -159,12 +170,14 @@ pub fn markdown(s: &Schedule, r: &Report, m: &MethodReport) -> String {
         if let (Some(first), Some(last)) = (h.points.first(), h.points.last()) {
             let _ = writeln!(
                 o,
-                "- {}: from {:.1} to {:.1} over {} {}s",
+                "- {}: {:.1} at {x} {} to {:.1} at {x} {} ({} points)",
                 h.name,
                 first[1],
+                first[0],
                 last[1],
-                h.points.len().saturating_sub(1),
-                h.x_label
+                last[0],
+                h.points.len(),
+                x = h.x_label
             );
         }
     }
@@ -230,61 +243,6 @@ impl Row {
     pub fn from_schedule(s: &Schedule, r: &Report) -> Row {
         Row::of(s, r, None)
     }
-}
-
-/// The comparison table as markdown (energy in J and in 1e5 J like the paper).
-pub fn comparison_markdown(scenario: &str, rows: &[Row]) -> String {
-    let mut o = String::new();
-    let bounds = rows.iter().any(|r| r.lower_bound.is_some());
-    let _ = writeln!(o, "# {scenario}: method comparison\n");
-    let _ = writeln!(
-        o,
-        "| instance | method | links | energy (J) | energy (x1e5 J) | mission time (s) | time target | devices | constraints | straight line (x1e5 J) |{}",
-        if bounds { " lower bound (x1e5 J) | gap to the bound |" } else { "" }
-    );
-    let _ = writeln!(o, "|---|---|---|---|---|---|---|---|---|---|{}", if bounds { "---|---|" } else { "" });
-    for r in rows {
-        let t = r.mission_time_s.map(|t| format!("{t}")).unwrap_or_else(|| "unfinished".into());
-        let c = if r.violations == 0 { "all hold".to_string() } else { format!("{} violations", r.violations) };
-        let target = match (r.target_met(), r.target_s, r.mission_time_s) {
-            (None, ..) => "-".to_string(),
-            (Some(true), ..) => "met".to_string(),
-            (Some(false), Some(tt), Some(m)) => format!("missed by {} s", m - tt),
-            (Some(false), ..) => "missed".to_string(),
-        };
-        let bound = match (&r.lower_bound, r.gap_to_bound()) {
-            (Some(b), Some(g)) => format!(" {:.3} ({}) | {:+.1} % |", b.value_j / 1e5, b.status, 100.0 * g),
-            (Some(b), None) => format!(" - ({}) | - |", b.status),
-            (None, _) if bounds => " - | - |".to_string(),
-            (None, _) => String::new(),
-        };
-        let _ = writeln!(
-            o,
-            "| {} | {} | {} | {:.0} | {:.3} | {t} | {target} | {}/{} | {c} | {:.3} |{bound}",
-            r.instance,
-            r.method,
-            if r.connected { "connected" } else { "disconnected" },
-            r.energy_j,
-            r.energy_j / 1e5,
-            r.devices_collected,
-            r.devices_total,
-            r.straight_line_j / 1e5
-        );
-    }
-    if bounds {
-        let _ = writeln!(
-            o,
-            "\nThe lower bound is proven for every feasible schedule of the instance (MILP bound model, docs/milp.md); the gap is `energy / bound - 1`."
-        );
-    }
-    let _ = writeln!(o, "\n![energy per method per instance](comparison.svg)");
-    if let Some(x) = sweep_axis(rows) {
-        let _ = writeln!(
-            o,
-            "\n![energy against {x}](comparison-energy.svg)\n\n![mission time against {x}](comparison-time.svg)"
-        );
-    }
-    o
 }
 
 /// The comparison table as CSV.

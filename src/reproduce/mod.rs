@@ -65,7 +65,7 @@ impl Target {
     }
 }
 
-/// A reading of what the paper leaves open (MODEL-NOTES), as overrides of
+/// A reading of what the paper leaves open (docs/defaults.md), as overrides of
 /// the baseline scenario.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Reading {

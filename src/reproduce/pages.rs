@@ -86,15 +86,7 @@ pub fn cells(jobs: &[Job], recs: &[Option<&RunRecord>]) -> Vec<Cell> {
     out
 }
 
-/// The paper's Table III (energy in 1e5 J, time in s), by dlrc method name.
-pub const PAPER_TABLE3: &[(&str, &str, [f64; 5], [f64; 5])] = &[
-    ("mappo", "DRL-SDR", [0.56, 0.69, 0.97, 1.31, 1.67], [352.0, 199.0, 186.0, 198.0, 210.0]),
-    ("greedy-offline", "Greedy-offline", [0.64, 0.85, 1.06, 1.37, 1.62], [374.0, 268.0, 229.0, 216.0, 202.0]),
-    ("greedy-online", "Greedy-online", [0.64, 0.71, 1.02, 1.38, 1.71], [374.0, 219.0, 218.0, 208.0, 204.0]),
-    ("pso", "PSO-offline", [0.61, 0.95, 1.17, 1.46, 1.68], [353.0, 286.0, 280.0, 237.0, 221.0]),
-    ("ga", "GA-offline", [0.69, 1.03, 1.19, 1.41, 1.70], [400.0, 374.0, 249.0, 263.0, 220.0]),
-    ("drl-sc", "DRL-S&C", [0.57, 0.71, 0.99, 1.34, 1.71], [352.0, 199.0, 186.0, 198.0, 210.0]),
-];
+pub use crate::paper::TABLE3 as PAPER_TABLE3;
 
 /// What the pages need to know of the model beyond the records.
 #[derive(Clone, Copy, Debug)]
@@ -217,6 +209,14 @@ pub fn page(
     let spread = if seeds.len() > 1 { ", mean ± sample standard deviation over the layout seeds" } else { "" };
     if exp.target == Target::Table3 {
         table3(&mut o, &cs, &ms, &xv, spread);
+        let diffs = differences(&cs, &xv, skipped);
+        if !diffs.is_empty() {
+            let _ = writeln!(o, "Where ours differ from the paper's Table III, and why:\n");
+            for d in diffs {
+                let _ = writeln!(o, "- {d}");
+            }
+            let _ = writeln!(o);
+        }
     } else {
         let _ = writeln!(o, "Total energy (x1e5 J{spread}):\n");
         grid(&mut o, exp, &cs, &ms, &xv, |c| Some(c.energy.show(1e5, 3)));
@@ -320,6 +320,77 @@ fn table3(o: &mut String, cs: &[Cell], ms: &[&str], xv: &[f64], spread: &str) {
         }
     }
     let _ = writeln!(o);
+}
+
+/// Links into dlrc's documentation are written `[text](docs:page.md#anchor)`;
+/// the writer of a page points them at the docs directory from where the
+/// page lies, or turns them into plain text when it lies elsewhere.
+pub const DOCS_LINK: &str = "docs:";
+
+/// The disagreements with the paper's Table III, each with its size
+/// (computed from the cells) and its reason, beside the table.
+fn differences(cs: &[Cell], xv: &[f64], skipped: &[(String, String)]) -> Vec<String> {
+    let mut out = Vec::new();
+    let ours = |m: &str, x: f64| cell(cs, x, m).map(|c| c.energy.mean / 1e5);
+    let paper = |m: &str, x: f64| crate::paper::table3(m, x).map(|v| v.0);
+    // Greedy-online against the paper, at the fleet sizes where both are.
+    let ratios: Vec<(f64, f64)> = xv
+        .iter()
+        .filter(|&&x| x >= 2.0)
+        .filter_map(|&x| Some((x, ours("greedy-online", x)? / paper("greedy-online", x)?)))
+        .collect();
+    if let (Some(lo), Some(hi)) =
+        (ratios.iter().map(|r| r.1).min_by(f64::total_cmp), ratios.iter().map(|r| r.1).max_by(f64::total_cmp))
+    {
+        out.push(format!(
+            "`greedy-online` uses {lo:.2} to {hi:.2} times the paper's energy with 2 or more UAVs. The paper does not say how its Greedy-online targets devices or keeps its links; dlrc reads it as online nearest-first targeting with every chain link kept each slot, and nearest-first sends the UAVs after the same arm of the ring, where the links then hold them together ([methods.md, Greedy-online]({DOCS_LINK}methods.md#greedy-online)). `chain-offline`, which plans first and then keeps the links, is the connected reference."
+        ));
+    }
+    // PSO and GA against Greedy-offline: ours and the paper's.
+    for m in ["pso", "ga"] {
+        let rel = |e: &dyn Fn(&str, f64) -> Option<f64>| -> Vec<f64> {
+            xv.iter().filter_map(|&x| Some(e(m, x)? / e("greedy-offline", x)? - 1.0)).collect()
+        };
+        let (o, p) = (rel(&ours), rel(&paper));
+        if o.is_empty() || p.is_empty() {
+            continue;
+        }
+        let worst_ours = o.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+        let best_ours = o.iter().copied().fold(f64::INFINITY, f64::min);
+        let (p_lo, p_hi) =
+            (p.iter().copied().fold(f64::INFINITY, f64::min), p.iter().copied().fold(f64::NEG_INFINITY, f64::max));
+        if worst_ours <= 0.0 && p_hi > 0.0 {
+            out.push(format!(
+                "`{m}` ends {:+.1} to {:+.1} % against `greedy-offline` here, never above it, where the paper has it {:+.0} to {:+.0} % against Greedy-offline. Here the search starts from Greedy-offline's own plan, kept as the incumbent, and moves the pass points inside the collection disks as well as the order; the paper gives neither its seeding nor its settings, and a search from random plans alone ends above a greedy plan on this corridor ([methods.md, PSO-offline and GA-offline]({DOCS_LINK}methods.md#pso-offline-and-ga-offline)).",
+                100.0 * best_ours,
+                100.0 * worst_ours,
+                100.0 * p_lo,
+                100.0 * p_hi
+            ));
+        }
+    }
+    // The DRL rows.
+    let drl: Vec<&str> = ["mappo", "drl-sc"].into_iter().filter(|m| cs.iter().any(|c| c.method == *m)).collect();
+    let missing: Vec<&str> = ["mappo", "drl-sc"].into_iter().filter(|m| skipped.iter().any(|(s, _)| s == m)).collect();
+    if !missing.is_empty() {
+        out.push(format!(
+            "The DRL rows ({}) are not run in this build (they need the `mappo` feature), so the paper's own method is not compared here; [drl-sdr.md]({DOCS_LINK}drl-sdr.md) has its Table III runs.",
+            missing.iter().map(|m| format!("`{m}`")).collect::<Vec<_>>().join(", ")
+        ));
+    }
+    for m in drl {
+        let vs: Vec<String> = xv
+            .iter()
+            .filter_map(|&x| Some(format!("{} at M = {}", pct(ours(m, x)?, ours("chain-offline", x)?), fmt_x(x))))
+            .collect();
+        if !vs.is_empty() {
+            out.push(format!(
+                "`{m}` against `chain-offline`: {}. The schedule flown is the best greedy evaluation of the policy during training, and on these instances PPO does not yet improve much on the lane-following policy it starts from, so this row measures that policy more than the learning ([drl-sdr.md]({DOCS_LINK}drl-sdr.md)).",
+                vs.join(", ")
+            ));
+        }
+    }
+    out
 }
 
 /// The findings each page states, computed from the cells (none is
@@ -485,8 +556,9 @@ pub const CANNOT_REPRODUCE: &str = "\
   infeasible: the link adds no energy until the chain must bend, then a lot. A smooth
   rise of energy with the threshold, as in the paper's Fig. 4, needs another reading
   (the sensitivity page runs three).
-- **DRL-SDR and DRL-S&C** are not in this build yet (tracker issue on DRL-SDR), so the
-  paper's own method and Fig. 2 are not reproduced; every other method is.
+- **DRL-SDR and DRL-S&C** need the `mappo` feature; in a default build the paper's own
+  method and Fig. 2 are not reproduced, and every other method is. Their Table III runs
+  are in docs/drl-sdr.md.
 ";
 
 #[cfg(test)]

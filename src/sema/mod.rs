@@ -47,7 +47,33 @@ impl Override {
 pub struct CompileOutput {
     pub db: SourceDb,
     pub instances: Vec<ScenarioIr>,
+    /// Beside each instance: where its fields were written.
+    pub spans: Vec<FieldSpans>,
     pub diagnostics: Vec<Diagnostic>,
+}
+
+/// Where the fields of one instance were written: the statement (or the
+/// `--set` override, or the stdlib line) each value came from, by field
+/// path (`isac.sinr`, `horizon`, `fleet.speed`, `devices.count.within`).
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct FieldSpans {
+    by_path: BTreeMap<String, Span>,
+    /// The scenario's name, for what no field explains.
+    pub scenario: Option<Span>,
+}
+
+impl FieldSpans {
+    /// The statement of `path`, or else the scenario's name.
+    pub fn of(&self, path: &str) -> Option<Span> {
+        self.by_path.get(path).copied().or(self.scenario)
+    }
+    /// The first of `paths` that was written, or else the scenario's name.
+    pub fn first_of(&self, paths: &[&str]) -> Option<Span> {
+        paths.iter().find_map(|p| self.by_path.get(*p).copied()).or(self.scenario)
+    }
+    pub(crate) fn record(&mut self, path: &str, span: Span) {
+        self.by_path.entry(path.to_string()).or_insert(span);
+    }
 }
 
 impl CompileOutput {
@@ -423,19 +449,20 @@ impl<'l> Compiler<'l> {
 
     fn finish(mut self, root: Option<usize>, overrides: &[Override]) -> CompileOutput {
         let mut instances = Vec::new();
-        if let Some(root) = root {
-            if !self.diags.has_errors() {
-                instances = self.compile_root(root, overrides);
-            }
+        if let Some(root) = root
+            && !self.diags.has_errors()
+        {
+            instances = self.compile_root(root, overrides);
         }
         let diagnostics = self.diags.sorted();
         if diagnostics.iter().any(Diagnostic::is_error) {
             instances.clear();
         }
-        CompileOutput { db: self.db, instances, diagnostics }
+        let (instances, spans) = instances.into_iter().unzip();
+        CompileOutput { db: self.db, instances, spans, diagnostics }
     }
 
-    fn compile_root(&mut self, root: usize, overrides: &[Override]) -> Vec<ScenarioIr> {
+    fn compile_root(&mut self, root: usize, overrides: &[Override]) -> Vec<(ScenarioIr, FieldSpans)> {
         let scen: Vec<Def> = self.modules[root].defs.iter().filter(|d| d.kind == DefKind::Scenario).cloned().collect();
         if scen.is_empty() {
             let file = self.modules[root].file;
@@ -576,6 +603,7 @@ impl Compiler<'_> {
             db: &self.db,
             from_span: None,
             budget_span: None,
+            spans: FieldSpans::default(),
         }
     }
 }
@@ -595,11 +623,20 @@ pub struct Cx<'a> {
     /// Where the fleet's `from` and the objective's budget stand (for warnings).
     from_span: Option<Span>,
     budget_span: Option<Span>,
+    /// Where each field read stands (`isac.sinr` -> its statement), for
+    /// the diagnostics of later stages.
+    spans: FieldSpans,
 }
 
 mod elaborate;
 
 impl Cx<'_> {
+    /// The spans recorded by one elaboration, with the scenario's name.
+    fn take_spans(&mut self, def: &Def) -> FieldSpans {
+        let mut spans = std::mem::take(&mut self.spans);
+        spans.scenario = Some(def.name.span);
+        spans
+    }
     fn err(&mut self, d: Diagnostic) {
         self.diags.push(d);
     }

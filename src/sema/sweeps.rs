@@ -6,11 +6,11 @@ use super::*;
 
 impl Compiler<'_> {
     /// Elaborates once to find the sweeps, then once per instance.
-    pub(super) fn expand(&mut self, def: &Def, items: &[Stmt]) -> Vec<ScenarioIr> {
+    pub(super) fn expand(&mut self, def: &Def, items: &[Stmt]) -> Vec<(ScenarioIr, FieldSpans)> {
         let sweep_mode = items.iter().find(|s| s.head.name == "sweeps").cloned();
         let (first, sweeps) = {
             let mut cx = self.cx(None, Vec::new());
-            let ir = cx.elaborate(def, items);
+            let ir = cx.elaborate(def, items).map(|ir| (ir, cx.take_spans(def)));
             let sweeps = std::mem::take(&mut cx.sweeps);
             let d = std::mem::take(&mut cx.diags);
             self.used.extend(std::mem::take(&mut cx.used));
@@ -54,6 +54,7 @@ impl Compiler<'_> {
             let map: HashMap<Span, usize> = sweeps.iter().zip(&pick).map(|(s, &i)| (s.key, i)).collect();
             let mut cx = self.cx(Some(map), sweeps.clone());
             let ir = cx.elaborate(def, items);
+            let spans = cx.take_spans(def);
             let d = std::mem::take(&mut cx.diags);
             self.diags.extend(d);
             let Some(mut ir) = ir else { continue };
@@ -77,7 +78,7 @@ impl Compiler<'_> {
                 .map(|p| format!("{}={}", p.parameter, p.display.replace(' ', "")))
                 .collect::<Vec<_>>()
                 .join(",");
-            out.push(ir);
+            out.push((ir, spans));
         }
         out
     }
@@ -88,15 +89,15 @@ impl Compiler<'_> {
                 continue;
             }
             for l in m.lets.values() {
-                if let Value::Sweep(s) = &l.value {
-                    if !found.iter().any(|f| f.key == s.span) {
-                        self.diags.push(Diagnostic::new(
-                            Code::UnusedSweep,
-                            l.name.span,
-                            format!("`{}` is a sweep, but nothing uses it", l.name.name),
-                            "never used",
-                        ));
-                    }
+                if let Value::Sweep(s) = &l.value
+                    && !found.iter().any(|f| f.key == s.span)
+                {
+                    self.diags.push(Diagnostic::new(
+                        Code::UnusedSweep,
+                        l.name.span,
+                        format!("`{}` is a sweep, but nothing uses it", l.name.name),
+                        "never used",
+                    ));
                 }
             }
         }

@@ -151,10 +151,10 @@ impl<'a> Sim<'a> {
     /// device scheduled by two UAVs is kept by the first only.
     pub fn resolve_schedule(&self, sched: &mut [Option<u32>]) {
         for m in 0..sched.len() {
-            if let Some(i) = sched[m] {
-                if !self.active(m) || (0..m).any(|k| sched[k] == Some(i)) {
-                    sched[m] = None;
-                }
+            if let Some(i) = sched[m]
+                && (!self.active(m) || (0..m).any(|k| sched[k] == Some(i)))
+            {
+                sched[m] = None;
             }
         }
         loop {
@@ -384,6 +384,7 @@ impl<'a> Sim<'a> {
         for k in 0..n {
             ends[k] = self.active(k).then_some(self.pos[k]);
         }
+        self.take_off_in_turn(&mut actions[..n]);
         for m in 0..n {
             if !self.active(m) {
                 continue;
@@ -413,6 +414,34 @@ impl<'a> Sim<'a> {
         self.enforce_safety(actions);
     }
 
+    /// Take-off in turn when one step cannot leave the take-off zone (slots
+    /// shorter than `separation / V`, 0.5 s at the paper's values): UAVs
+    /// that leave the pad together end the slot on the zone's edge, closer
+    /// than the safe distance, where neither can step out without passing
+    /// too close to the other, and all of them would hover to the end of
+    /// the horizon. So one UAV leaves the pad per slot, and only once no
+    /// other is between the pad and the zone's edge. With longer steps a
+    /// UAV clears the zone in one slot and nothing changes.
+    fn take_off_in_turn(&self, actions: &mut [Action]) {
+        let inst = self.inst;
+        if inst.step_m() > inst.safe_distance_m {
+            return;
+        }
+        let start = inst.start3();
+        let r2 = inst.safe_distance_m * inst.safe_distance_m;
+        let on_pad = |k: usize| self.pos[k] == start;
+        let mut busy = (0..actions.len()).any(|k| self.active(k) && !on_pad(k) && dist2(self.pos[k], start) <= r2);
+        for (m, a) in actions.iter_mut().enumerate() {
+            if self.active(m) && on_pad(m) && a.speed_m_s > 0.0 {
+                if busy {
+                    *a = Action { device: a.device, ..Action::HOVER };
+                } else {
+                    busy = true;
+                }
+            }
+        }
+    }
+
     /// The final gate before [`Sim::step`]: while some move leaves the area
     /// or brings two UAVs closer than the safe distance, the offending UAV
     /// that moves (the later one of a pair) hovers instead. Ends after at
@@ -421,6 +450,7 @@ impl<'a> Sim<'a> {
     /// call this so they never emit a move the check rejects.
     pub fn enforce_safety(&self, actions: &mut [Action]) {
         let n = actions.len().min(MAX_UAVS);
+        self.take_off_in_turn(&mut actions[..n]);
         let mut ends = [None; MAX_UAVS];
         for k in 0..n {
             ends[k] = self.active(k).then(|| self.next_position(k, &actions[k]));

@@ -34,7 +34,7 @@ pub fn parse(file: FileId, text: &str) -> (File, Diagnostics) {
             return (File { items: vec![] }, diags);
         }
     };
-    let mut lower = Lower { file, text, diags: &mut diags, bad: 0 };
+    let mut lower = Lower { file, text, diags: &mut diags, bad: 0, unclosed_at: None };
     let mut items = Vec::new();
     for pair in pairs.flatten().take(1) {
         for p in pair.into_inner() {
@@ -43,10 +43,10 @@ pub fn parse(file: FileId, text: &str) -> (File, Diagnostics) {
             }
         }
     }
-    let bad = lower.bad;
+    let (bad, unclosed_at) = (lower.bad, lower.unclosed_at);
     // After an unclosed `{`, the statements that follow were read at the
     // wrong depth: keep their syntax errors, drop the statements.
-    if let Some(at) = diags.items.iter().filter(|d| d.code == Code::Unclosed).map(|d| d.primary.span.start).min() {
+    if let Some(at) = unclosed_at {
         items.retain(|i| match i {
             Item::Stmt(s) => s.span.start < at,
             Item::Let(l) => l.span.start < at,
@@ -73,7 +73,7 @@ pub fn parse_override(file: FileId, text: &str) -> Result<(Option<Arg>, Vec<Modi
     }
     let mut pairs = DlrParser::parse(Rule::set_value, text).map_err(|e| pest_error(file, text, 0, &e))?;
     let mut diags = Diagnostics::default();
-    let mut lower = Lower { file, text, diags: &mut diags, bad: 0 };
+    let mut lower = Lower { file, text, diags: &mut diags, bad: 0, unclosed_at: None };
     let top = pairs.next().expect("set_value");
     let mut arg = None;
     let mut modifiers = Vec::new();
@@ -227,11 +227,61 @@ fn found_at(text: &str, pos: usize) -> String {
     }
 }
 
+/// Matches the braces after the unclosed `{` at `outer` (skipping comments
+/// and strings) and returns the first inner block whose closing `}` starts
+/// a line at another indentation than the line of its `{`: `(open, close)`
+/// byte offsets. None when every block's indentation agrees.
+fn misclosed_block(text: &str, outer: usize) -> Option<(usize, usize)> {
+    // The indentation of the line holding `pos`, and whether only
+    // blanks precede `pos` on it.
+    let indent_at = |pos: usize| -> (usize, bool) {
+        let line_start = text[..pos].rfind('\n').map_or(0, |i| i + 1);
+        let before = &text[line_start..pos];
+        let lead = before.len() - before.trim_start_matches([' ', '\t']).len();
+        (lead, lead == before.len())
+    };
+    let b = text.as_bytes();
+    let mut stack: Vec<usize> = Vec::new();
+    let mut i = outer + 1;
+    while i < b.len() {
+        match b[i] {
+            b'/' if b.get(i + 1) == Some(&b'/') => {
+                i = text[i..].find('\n').map_or(b.len(), |n| i + n);
+                continue;
+            }
+            b'/' if b.get(i + 1) == Some(&b'*') => {
+                i = text[i + 2..].find("*/").map_or(b.len(), |n| i + 2 + n + 2);
+                continue;
+            }
+            b'"' => {
+                i += 1;
+                while i < b.len() && b[i] != b'"' && b[i] != b'\n' {
+                    i += if b[i] == b'\\' { 2 } else { 1 };
+                }
+            }
+            b'{' => stack.push(i),
+            b'}' => {
+                let open = stack.pop()?;
+                let (close_indent, starts_line) = indent_at(i);
+                let (open_line_indent, _) = indent_at(open);
+                if starts_line && close_indent != open_line_indent {
+                    return Some((open, i));
+                }
+            }
+            _ => {}
+        }
+        i += 1;
+    }
+    None
+}
+
 struct Lower<'a> {
     file: FileId,
     text: &'a str,
     diags: &'a mut Diagnostics,
     bad: usize,
+    /// The first `{` open at the end of the file, by count.
+    unclosed_at: Option<usize>,
 }
 
 impl Lower<'_> {
@@ -269,21 +319,46 @@ impl Lower<'_> {
             Err(e) => {
                 let d = pest_error(self.file, self.text, start, &e);
                 if d.primary.span.start >= self.text.len() && line.contains('{') {
-                    let brace = start + line.rfind('{').unwrap_or(0);
-                    Diagnostic::new(
-                        Code::Unclosed,
-                        Span::new(self.file, brace, brace + 1),
-                        "this `{` is never closed",
-                        "block opened here",
-                    )
-                    .with_label(Span::new(self.file, self.text.len(), self.text.len()), "the file ends here")
-                    .with_help("add the missing `}`")
+                    let outer = start + line.rfind('{').unwrap_or(0);
+                    self.unclosed_at = Some(self.unclosed_at.map_or(outer, |a| a.min(outer)));
+                    self.unclosed(outer)
                 } else {
                     d
                 }
             }
         };
         self.diags.push(d);
+    }
+
+    /// The diagnostic for a `{` that is never closed. By count, the open
+    /// block is the one at `outer`; the `{` actually missing its `}` is
+    /// usually an inner one whose `}` was taken by an enclosing block. The
+    /// indentation says which: the first inner block closed by a `}` that
+    /// is not indented like the line that opened it.
+    fn unclosed(&self, outer: usize) -> Diagnostic {
+        let end = Span::new(self.file, self.text.len(), self.text.len());
+        match misclosed_block(self.text, outer) {
+            Some((open, close)) => Diagnostic::new(
+                Code::Unclosed,
+                Span::new(self.file, open, open + 1),
+                "this `{` is probably never closed",
+                "block opened here",
+            )
+            .with_label(
+                Span::new(self.file, close, close + 1),
+                "this `}`, indented like an enclosing block, closes it by count",
+            )
+            .with_label(end, "the file ends here, one `}` short")
+            .with_help("add the missing `}` before the one marked"),
+            None => Diagnostic::new(
+                Code::Unclosed,
+                Span::new(self.file, outer, outer + 1),
+                "this `{` is never closed",
+                "block opened here",
+            )
+            .with_label(end, "the file ends here")
+            .with_help("add the missing `}`"),
+        }
     }
 
     fn let_stmt(&mut self, p: Pair<Rule>) -> Let {

@@ -121,16 +121,19 @@ pub(super) fn check(s: &Schedule, r: &mut Report) -> Tracks {
             tr.pos[k][m] = Some(p);
             tr.end[k][m] = Some(next);
             tr.sched[k][m] = row.device;
-            if let Some(d) = row.device {
-                if d as usize >= n_dev {
-                    r.add(
-                        Kind::UnknownDevice,
-                        Some(m),
-                        Some(row.t),
-                        format!("device {d} does not exist ({n_dev} devices)"),
-                    );
-                    tr.sched[k][m] = None;
-                }
+            if let Some(d) = row.device
+                && d as usize >= n_dev
+            {
+                r.add(
+                    Kind::UnknownDevice,
+                    Some(m),
+                    Some(row.t),
+                    format!(
+                        "device index {d} does not exist ({n_dev} devices, indices 0 to {})",
+                        n_dev.saturating_sub(1)
+                    ),
+                );
+                tr.sched[k][m] = None;
             }
             here = next;
         }

@@ -17,7 +17,12 @@ pub(super) fn check(s: &Schedule, tr: &Tracks, r: &mut Report) -> usize {
         for m in 0..inst.uavs {
             let Some(i) = tr.sched[t][m] else { continue };
             if let Some(k) = (0..m).find(|&k| tr.sched[t][k] == Some(i)) {
-                r.add(Kind::DeviceTwice, Some(m), Some(t), format!("device {i} is also scheduled by UAV {}", k + 1));
+                r.add(
+                    Kind::DeviceTwice,
+                    Some(m),
+                    Some(t),
+                    format!("device {} is also scheduled by UAV {}", i + 1, k + 1),
+                );
             }
             let Some(q) = tr.pos[t][m] else { continue };
             let dev = &inst.devices[i as usize];
@@ -38,7 +43,7 @@ pub(super) fn check(s: &Schedule, tr: &Tracks, r: &mut Report) -> usize {
                     Kind::UplinkSinr,
                     Some(m),
                     Some(t),
-                    format!("device {i}: SINR {:.3} dB < {:.3} dB", db(g), db(inst.md_sinr_threshold)),
+                    format!("device {}: SINR {:.3} dB < {:.3} dB", i + 1, db(g), db(inst.md_sinr_threshold)),
                 );
             } else {
                 collected[i as usize] = true;
@@ -50,22 +55,22 @@ pub(super) fn check(s: &Schedule, tr: &Tracks, r: &mut Report) -> usize {
                     Kind::SinrRecord,
                     Some(m),
                     Some(t),
-                    format!("device {i}: recorded SINR {other:?}, recomputed {g}"),
+                    format!("device {}: recorded SINR {other:?}, recomputed {g}", i + 1),
                 ),
             }
         }
         // A SINR recorded without a scheduled device.
         for m in 0..inst.uavs {
-            if tr.sched[t][m].is_none() {
-                if let Some(x) = s.uavs[m].slots.get(t).and_then(|row| row.sinr) {
-                    r.add(Kind::SinrRecord, Some(m), Some(t), format!("SINR {x} recorded, but no device is scheduled"));
-                }
+            if tr.sched[t][m].is_none()
+                && let Some(x) = s.uavs[m].slots.get(t).and_then(|row| row.sinr)
+            {
+                r.add(Kind::SinrRecord, Some(m), Some(t), format!("SINR {x} recorded, but no device is scheduled"));
             }
         }
     }
     for (i, c) in collected.iter().enumerate() {
         if !c {
-            r.add(Kind::DeviceMissed, None, None, format!("device {i} is never collected"));
+            r.add(Kind::DeviceMissed, None, None, format!("device {} is never collected", i + 1));
         }
     }
     collected.iter().filter(|c| **c).count()

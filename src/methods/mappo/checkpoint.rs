@@ -14,6 +14,13 @@ use serde::{Deserialize, Serialize};
 
 pub const CHECKPOINT_FORMAT: &str = "dlrc-mappo/1";
 
+/// The most episodes a checkpoint may claim: the catalogue's bound on the
+/// `episodes` option.
+const MAX_EPISODES: u64 = 10_000_000;
+/// The most Adam steps a checkpoint may claim (far beyond any training;
+/// exact in f64 for the bias correction).
+const MAX_STEPS: u64 = 1 << 53;
+
 /// The JSON half of a checkpoint.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct State {
@@ -101,7 +108,13 @@ fn load_set(st: &SafeTensors<'_>, prefix: &str, w: &mut [faer::Mat<f32>], b: &mu
             if t.dtype() != Dtype::F32 || t.data().len() != 4 * n {
                 return Err(format!("{name}: expected {n} f32 values"));
             }
-            Ok(t.data().chunks_exact(4).map(|c| f32::from_le_bytes([c[0], c[1], c[2], c[3]])).collect())
+            let xs: Vec<f32> = t.data().chunks_exact(4).map(|c| f32::from_le_bytes([c[0], c[1], c[2], c[3]])).collect();
+            // A policy with a NaN or an infinity would train on NaN losses
+            // and fly whatever its argmax of NaNs picks.
+            if let Some(k) = xs.iter().position(|x| !x.is_finite()) {
+                return Err(format!("{name}: value {k} is {}, not a finite number", xs[k]));
+            }
+            Ok(xs)
         };
         let (r, c) = (w[l].nrows(), w[l].ncols());
         let ws = get(format!("{prefix}.{l}.weight"), r * c)?;
@@ -168,6 +181,27 @@ pub fn load(t: &mut Trainer, safetensors_bytes: &[u8], json: &str, instance: &st
     load_opt(&mut p.actor_opt, "actor_adam", state.actor_steps)?;
     load_opt(&mut p.critic_opt, "critic_adam", state.critic_steps)?;
     let [beta, mean, mean_sq, debias] = state.value_norm;
+    let norm_ok = state.value_norm.iter().all(|x| x.is_finite())
+        && (0.0..=1.0).contains(&beta)
+        && (0.0..=1.0).contains(&debias)
+        && mean_sq >= 0.0;
+    if !norm_ok {
+        return Err(format!(
+            "the value normaliser {:?} is not one training leaves (finite, beta and debias in [0, 1], mean_sq >= 0)",
+            state.value_norm
+        ));
+    }
+    if state.episodes > MAX_EPISODES || state.actor_steps > MAX_STEPS || state.critic_steps > MAX_STEPS {
+        return Err(format!(
+            "the checkpoint claims {} episodes and {} / {} update steps, beyond what training can reach ({MAX_EPISODES} episodes)",
+            state.episodes, state.actor_steps, state.critic_steps
+        ));
+    }
+    // 32 bytes as 64 hex digits; anything else (a non-ASCII character, which
+    // slicing by bytes would split) is refused before it is sliced.
+    if state.rng_seed.len() != 64 || !state.rng_seed.bytes().all(|b| b.is_ascii_hexdigit()) {
+        return Err("a malformed stream seed (expected 64 hexadecimal digits)".to_string());
+    }
     t.policy.vnorm = ValueNorm { beta, mean, mean_sq, debias };
     let seed_bytes: Vec<u8> = (0..state.rng_seed.len() / 2)
         .map(|i| u8::from_str_radix(&state.rng_seed[2 * i..2 * i + 2], 16))

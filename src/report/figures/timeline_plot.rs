@@ -72,7 +72,8 @@ where
         let mut prev: Option<u32> = None;
         for r in rows {
             if r.device.is_some() && r.device != prev {
-                let id = r.device.unwrap_or(0);
+                // Numbered from 1, as in every text for people.
+                let id = r.device.unwrap_or(0) + 1;
                 chart.draw_series(std::iter::once(Text::new(
                     format!("{id}"),
                     (r.t as f64 * s.slot_s, y + 0.48),

@@ -227,6 +227,7 @@ impl Cx<'_> {
     /// Evaluates the argument of a statement, after checking its shape.
     fn value(&mut self, s: &Stmt, path: &str, mods: &[&str], cmp: Option<Cmp>) -> Option<V> {
         self.field = if path.is_empty() { s.head.name.clone() } else { format!("{path}.{}", s.head.name) };
+        self.spans.record(&self.field, s.span);
         self.check_mods(s, mods);
         if let Some(b) = &s.block {
             self.err(Diagnostic::wrong_kind(b.span, format!("`{}` takes no block", s.head.name), "unexpected block"));
@@ -291,6 +292,7 @@ impl Cx<'_> {
         let m = s.modifier(kw)?;
         let arg = m.arg.as_ref()?;
         self.field = format!("{path}.{}.{kw}", s.head.name).trim_start_matches('.').to_string();
+        self.spans.record(&self.field, m.keyword.span.to(arg.span));
         self.check_cmp(arg, kw, if kw == "gain" { Some(Cmp::Ge) } else { None });
         self.eval_value(&arg.value)
     }
@@ -319,6 +321,10 @@ impl Cx<'_> {
                 Diagnostic::wrong_dimension(v.span, format!("expected {}, found {}", dim.name(), q.dim.name()), label);
             let d = if dim == Dim::NONE {
                 d.with_help(format!("{what} is a plain number: drop the unit"))
+            } else if dim == Dim::POWER && q.dim == Dim::NONE && found_unit == "dB" {
+                // A power written in decibels: dB is a ratio; the power
+                // needs its reference, and the paper leaves it out in places.
+                d.with_help(power_in_db_help(&self.field, &number))
             } else {
                 d.with_help(format!("did you mean `{number} {}`?", dim.si_unit()))
             };
@@ -546,4 +552,19 @@ impl Cx<'_> {
     }
 
     // ----- sections -----
+}
+
+/// The help for a power written in plain `dB`: both references, and the
+/// one the paper means for this field (docs/defaults.md gives the reasons).
+fn power_in_db_help(field: &str, number: &str) -> String {
+    let paper = if field.ends_with(".gain") {
+        "the paper's `Gamma = -4 dB` is read as dBW (the beampattern a^H R a in watts; docs/defaults.md)"
+    } else if field.ends_with("noise") {
+        "the paper's noise powers are in dBm (-94 dBm between UAVs, -101 dBm at the UAVs from MDs)"
+    } else {
+        "the paper gives its transmit powers in mW"
+    };
+    format!(
+        "dB is a ratio; a power needs its reference: `{number} dBm` (milliwatts) or `{number} dBW` (watts); {paper}"
+    )
 }

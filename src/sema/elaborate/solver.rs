@@ -145,10 +145,10 @@ impl Cx<'_> {
         };
         // Option blocks, one per method.
         let mut wanted: Vec<String> = compare.clone().unwrap_or_default();
-        if let Some(m) = &method {
-            if !wanted.contains(m) {
-                wanted.insert(0, m.clone());
-            }
+        if let Some(m) = &method
+            && !wanted.contains(m)
+        {
+            wanted.insert(0, m.clone());
         }
         let mut options = BTreeMap::new();
         let mut ok = true;
@@ -176,12 +176,11 @@ impl Cx<'_> {
             }
         }
         for m in &wanted {
-            if !options.contains_key(m) {
-                if let Some(spec) = methods::method(m) {
-                    if let Some(o) = self.method_options(spec, None) {
-                        options.insert(m.clone(), o);
-                    }
-                }
+            if !options.contains_key(m)
+                && let Some(spec) = methods::method(m)
+                && let Some(o) = self.method_options(spec, None)
+            {
+                options.insert(m.clone(), o);
             }
         }
         // Unknown heads get method names as suggestions too.

@@ -1,0 +1,295 @@
+//! Feasibility pre-checks: what no method can meet, found at compile time,
+//! with the numbers that show it.
+//!
+//! The compiler front-end (`sema`) checks each value alone; these checks
+//! build the instance and look at the values together:
+//! - the straight flight from start to goal against the mission budget and
+//!   the horizon (no schedule is shorter: an error);
+//! - every device against the area (the best SNR anywhere at flight
+//!   altitude, and the shortest start -> device -> goal flight: warnings,
+//!   since the channel is sampled);
+//! - the inter-UAV link's line-of-sight reach at the ISAC requirements
+//!   against the separation (a warning: the Rician draw moves the reach
+//!   by a few per cent, and the disconnected methods still fly).
+//!
+//! The same findings give a failed run its cause on the solve line
+//! ([`causes`]).
+
+use crate::diag::{Code, Diagnostic, Diagnostics};
+use crate::isac::reduced::Reduced;
+use crate::model::Instance;
+use crate::plan::links::los_reach;
+use crate::sema::CompileOutput;
+use crate::sim::Sim;
+
+/// Samples of the horizontal distance in the collectability scan.
+const RADIAL_SAMPLES: usize = 4096;
+
+/// One thing the scenario asks that no schedule can give.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Finding {
+    /// An error (no schedule exists) or a warning (none is expected to).
+    pub code: Code,
+    /// The fields whose statements explain it, first written first.
+    pub fields: &'static [&'static str],
+    pub message: String,
+    pub label: &'static str,
+    pub help: String,
+    /// The cause, short, for the solve line of a run that fails.
+    pub cause: String,
+}
+
+/// Every finding for one instance, in a fixed order.
+pub fn check(inst: &Instance) -> Vec<Finding> {
+    let mut out = Vec::new();
+    time(inst, &mut out);
+    devices(inst, &mut out);
+    link(inst, &mut out);
+    out
+}
+
+/// The causes of [`check`], for a run that could not finish.
+pub fn causes(inst: &Instance) -> Vec<String> {
+    check(inst).into_iter().map(|f| f.cause).collect()
+}
+
+/// Adds the findings of every instance to a compilation's diagnostics, at
+/// the statements that explain them; an error removes the instances, as
+/// the front-end's errors do.
+pub fn attach(out: &mut CompileOutput) {
+    let mut diags = Diagnostics { items: std::mem::take(&mut out.diagnostics) };
+    for (ir, spans) in out.instances.iter().zip(&out.spans) {
+        let inst = Instance::from_ir(ir);
+        for f in check(&inst) {
+            let Some(span) = spans.first_of(f.fields) else { continue };
+            let at = if ir.instance.is_empty() { String::new() } else { format!(" (instance {})", ir.instance) };
+            diags.push(Diagnostic::new(f.code, span, format!("{}{at}", f.message), f.label).with_help(f.help));
+        }
+    }
+    out.diagnostics = diags.sorted();
+    if out.has_errors() {
+        out.instances.clear();
+        out.spans.clear();
+    }
+}
+
+fn time(inst: &Instance, out: &mut Vec<Finding>) {
+    let straight = inst.straight_line_bound().time_s;
+    let horizon = inst.slots as f64 * inst.slot_s;
+    let (limit, what, fields): (f64, &str, &'static [&'static str]) = if inst.mission_budget_s < horizon {
+        (inst.mission_budget_s, "mission budget", &["objective.within", "horizon"])
+    } else {
+        (horizon, "horizon", &["horizon"])
+    };
+    if straight > limit * (1.0 + 1e-9) {
+        out.push(Finding {
+            code: Code::Infeasible,
+            fields,
+            message: format!(
+                "no schedule fits: the straight flight from start to goal is {:.0} m, {:.1} s at {} m/s, longer than the {what} of {} s",
+                inst.straight_line_bound().distance_m,
+                straight,
+                inst.speed_m_s,
+                limit
+            ),
+            label: "too short for the flight",
+            help: format!(
+                "allow at least {:.0} s (more for the detours to the devices), fly faster, or move the start and goal closer",
+                straight.ceil()
+            ),
+            cause: format!("the {what} ({limit} s) is shorter than the straight flight ({straight:.1} s)"),
+        });
+    }
+}
+
+fn devices(inst: &Instance, out: &mut Vec<Finding>) {
+    let horizon = inst.slots as f64 * inst.slot_s;
+    let limit = inst.mission_budget_s.min(horizon);
+    let limit_fields: &'static [&'static str] =
+        if inst.mission_budget_s < horizon { &["objective.within", "horizon"] } else { &["horizon"] };
+    let [w, h] = inst.area_m;
+    let mut nowhere: Vec<(usize, f64)> = Vec::new();
+    let mut far: Vec<(usize, f64)> = Vec::new();
+    for (i, d) in inst.devices.iter().enumerate() {
+        let p = d.position_m;
+        // The farthest corner bounds every horizontal distance in the area.
+        let reach = [[0.0, 0.0], [w, 0.0], [0.0, h], [w, h]]
+            .iter()
+            .map(|c| ((c[0] - p[0]).powi(2) + (c[1] - p[1]).powi(2)).sqrt())
+            .fold(0.0, f64::max);
+        let snr = |r: f64| {
+            let q = [p[0] + r, p[1], inst.altitude_m];
+            d.tx_power_w * inst.uplink.gain(q, p) / inst.md_noise_w
+        };
+        let mut best = (f64::NEG_INFINITY, 0.0);
+        let mut radius: Option<f64> = None;
+        for k in 0..=RADIAL_SAMPLES {
+            let r = reach * k as f64 / RADIAL_SAMPLES as f64;
+            let s = snr(r);
+            if s > best.0 {
+                best = (s, r);
+            }
+            if s >= inst.md_sinr_threshold {
+                radius = Some(r);
+            }
+        }
+        match radius {
+            None => nowhere.push((i, best.0)),
+            Some(r) => {
+                // Some UAV flies start -> (within r of the device) -> goal.
+                let to = |q: [f64; 2]| ((q[0] - p[0]).powi(2) + (q[1] - p[1]).powi(2)).sqrt();
+                let detour = ((to(inst.start_m) - r).max(0.0) + (to(inst.goal_m) - r).max(0.0)) / inst.speed_m_s;
+                if detour > limit * (1.0 + 1e-9) {
+                    far.push((i, detour));
+                }
+            }
+        }
+    }
+    let list = |v: &[(usize, f64)]| {
+        let shown: Vec<String> = v.iter().take(8).map(|(i, _)| (i + 1).to_string()).collect();
+        let more = if v.len() > 8 { format!(" and {} more", v.len() - 8) } else { String::new() };
+        format!("{}{more}", shown.join(", "))
+    };
+    if let Some(&(_, best)) = nowhere.iter().max_by(|a, b| a.1.total_cmp(&b.1)) {
+        let n = nowhere.len();
+        out.push(Finding {
+            code: Code::Uncollectable,
+            fields: &["devices.sinr", "devices.power", "devices.noise", "fleet.altitude"],
+            message: format!(
+                "{} collectable from nowhere at flight altitude ({} m): the best SNR in the area is {:.1} dB, below the threshold of {:.1} dB",
+                if n == 1 { format!("device {} is", list(&nowhere)) } else { format!("devices {} are", list(&nowhere)) },
+                inst.altitude_m,
+                db(best),
+                db(inst.md_sinr_threshold)
+            ),
+            label: "no UAV position meets this",
+            help: "raise the device power, lower the SNR threshold or the noise, or fly lower".into(),
+            cause: format!(
+                "{n} device(s) collectable from nowhere (best SNR {:.1} dB < {:.1} dB)",
+                db(best),
+                db(inst.md_sinr_threshold)
+            ),
+        });
+    }
+    if let Some(&(_, worst)) = far.iter().max_by(|a, b| a.1.total_cmp(&b.1)) {
+        out.push(Finding {
+            code: Code::Uncollectable,
+            fields: limit_fields,
+            message: format!(
+                "{} too far to collect in time: start -> in range -> goal takes at least {:.1} s at {} m/s, longer than the {limit} s allowed",
+                if far.len() == 1 { format!("device {} is", list(&far)) } else { format!("devices {} are", list(&far)) },
+                worst,
+                inst.speed_m_s
+            ),
+            label: "too short for the detour",
+            help: format!("allow at least {:.0} s, or place the devices nearer the route", worst.ceil()),
+            cause: format!("{} device(s) out of reach within {limit} s (at least {worst:.1} s)", far.len()),
+        });
+    }
+}
+
+fn link(inst: &Instance, out: &mut Vec<Finding>) {
+    if inst.edges.is_empty() {
+        return;
+    }
+    let sim = Sim::new(inst);
+    let mut lower = Reduced::new(1e-9, 200);
+    let fields: &'static [&'static str] = &["isac.sinr", "isac.sense", "isac.power"];
+    match los_reach(&sim, &mut lower) {
+        None => out.push(Finding {
+            code: Code::Unlinkable,
+            fields,
+            message: format!(
+                "no inter-UAV link is feasible even at 1 m: the ISAC requirements (SINR {:.1} dB, beampattern {:.1} dBW in {} directions) exceed the {} mW power cap",
+                db(inst.isac_sinr_threshold),
+                db(inst.beampattern_threshold_w),
+                inst.sense_angles_rad.len(),
+                inst.max_power_w * 1e3
+            ),
+            label: "unmeetable with this power",
+            help: "lower the SINR or beampattern thresholds, sense fewer directions, or raise the power cap".into(),
+            cause: "no link is feasible at any distance".into(),
+        }),
+        Some(reach) if reach < inst.safe_distance_m => out.push(Finding {
+            code: Code::Unlinkable,
+            fields,
+            message: format!(
+                "the inter-UAV link reaches {reach:.1} m at SINR {:.1} dB (line of sight, beampattern met), below the {} m separation: no chain of {} UAVs is both linked and separated",
+                db(inst.isac_sinr_threshold),
+                inst.safe_distance_m,
+                inst.uavs
+            ),
+            label: "the link's reach is too short",
+            help: "lower the SINR threshold, or the separation".into(),
+            cause: format!("the link reaches {reach:.1} m, below the {} m separation", inst.safe_distance_m),
+        }),
+        Some(_) => {}
+    }
+}
+
+fn db(x: f64) -> f64 {
+    10.0 * x.log10()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::source::MemoryLoader;
+
+    /// The findings of a two-UAV baseline with `body` added to the scenario.
+    fn findings(body: &str) -> Vec<Finding> {
+        let src = format!(
+            "import \"std/paper/xie2026\"\nscenario t extends xie2026.baseline {{\n  fleet {{ uavs 2 }}\n  {body}\n}}\n"
+        );
+        let out = crate::sema::compile_source("t.dlr", &src, &MemoryLoader::default(), &[]);
+        assert!(!out.has_errors(), "{:?}", out.diagnostics);
+        check(&Instance::from_ir(&out.instances[0]))
+    }
+
+    #[test]
+    fn the_paper_baseline_has_no_finding() {
+        assert_eq!(findings(""), vec![]);
+    }
+
+    #[test]
+    fn a_horizon_shorter_than_the_straight_flight_is_an_error() {
+        let f = findings("horizon 100 s slot 1 s\n  objective minimize energy within 100 s");
+        assert_eq!(f.len(), 2, "{f:?}");
+        assert_eq!(f[0].code, Code::Infeasible);
+        assert!(f[0].message.contains("176.8 s") && f[0].message.contains("100 s"), "{}", f[0].message);
+        assert!(f[1].message.contains("too far to collect in time"), "{}", f[1].message);
+    }
+
+    #[test]
+    fn a_link_reach_below_the_separation_is_named_with_its_numbers() {
+        let f = findings("isac { sinr >= 60 dB }");
+        assert_eq!(f.len(), 1, "{f:?}");
+        assert_eq!(f[0].code, Code::Unlinkable);
+        assert!(f[0].message.contains("below the 10 m separation"), "{}", f[0].message);
+        assert!(f[0].cause.starts_with("the link reaches"), "{}", f[0].cause);
+    }
+
+    /// The reach docs/defaults.md tabulates, at 8 and 14 dB.
+    #[test]
+    fn the_link_reach_is_the_documented_one() {
+        for (sinr, want) in [(8.0, 1476.0), (14.0, 740.0)] {
+            let src = format!(
+                "import \"std/paper/xie2026\"\nscenario t extends xie2026.baseline {{\n  fleet {{ uavs 2 }}\n  isac {{ sinr >= {sinr} dB }}\n}}\n"
+            );
+            let out = crate::sema::compile_source("t.dlr", &src, &MemoryLoader::default(), &[]);
+            assert!(!out.has_errors(), "{:?}", out.diagnostics);
+            let inst = Instance::from_ir(&out.instances[0]);
+            let reach = los_reach(&Sim::new(&inst), &mut Reduced::new(1e-9, 200)).unwrap();
+            assert!((reach - want).abs() < 1.0, "{sinr} dB: {reach} m");
+        }
+    }
+
+    #[test]
+    fn a_device_heard_from_nowhere_is_named() {
+        let f = findings("devices { sinr >= 80 dB }");
+        assert!(
+            f.iter().any(|f| f.code == Code::Uncollectable && f.message.contains("collectable from nowhere")),
+            "{f:?}"
+        );
+    }
+}
