@@ -188,13 +188,13 @@ macro_rules! learner_options {
     ($($extra:expr),* $(,)?) => {
         &[
             int("episodes", 2000, 1, 10_000_000, "training episodes"),
-            int("envs", 8, 1, 4096, "environments stepped together"),
-            int("hidden", 256, 1, 65_536, "hidden layer width (paper Table I)"),
+            int("envs", 8, 1, 1024, "environments stepped together"),
+            int("hidden", 256, 1, 8192, "hidden layer width (paper Table I)"),
             float("actor_lr", 1e-4, 0.0, 1.0, "actor learning rate (paper Table I)"),
             float("critic_lr", 3e-4, 0.0, 1.0, "critic learning rate (paper Table I)"),
             float("entropy", 0.01, 0.0, 10.0, "entropy coefficient (paper Table I)"),
-            int("minibatch", 256, 1, 1 << 24, "minibatch size (paper Table I)"),
-            int("epochs", 5, 1, 1000, "PPO epochs per update"),
+            int("minibatch", 256, 1, 1 << 20, "minibatch size (paper Table I)"),
+            int("epochs", 5, 1, 100, "PPO epochs per update"),
             float("clip", 0.2, 0.0, 1.0, "PPO clip ratio (paper Table I)"),
             float("gae_lambda", 0.95, 0.0, 1.0, "GAE lambda (paper Table I)"),
             float("discount", 0.99, 0.0, 1.0, "discount factor eta (paper Table I)"),

@@ -107,6 +107,8 @@ pub enum Code {
     Uncollectable,
     /// An inter-UAV link that no chain can keep (reach below separation).
     Unlinkable,
+    /// Options whose run needs more memory than dlrc allows (a learner's).
+    TooLarge,
 }
 
 impl Code {
@@ -146,6 +148,7 @@ impl Code {
             Infeasible => "E0407",
             Uncollectable => "W0006",
             Unlinkable => "W0007",
+            TooLarge => "E0408",
         }
     }
     pub fn severity(self) -> Severity {

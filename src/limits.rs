@@ -25,3 +25,19 @@ pub const MAX_SLOTS: usize = 1_000_000;
 pub const MAX_THREADS: usize = 256;
 /// Diagnostics rendered for one command; the rest are counted.
 pub const MAX_SHOWN_DIAGNOSTICS: usize = 100;
+
+/// The most memory a learner's training may need by its estimate (the
+/// networks with their gradients and Adam moments, and one iteration's
+/// rollouts of every environment): `dlrc check` refuses options beyond it
+/// (`precheck`), rather than let training abort on an allocation.
+pub const MAX_TRAINING_BYTES: f64 = 8.0 * (1u64 << 30) as f64;
+
+/// The largest magnitude of a length (m) and of a time (s), as the compiler
+/// bounds them (`sema`'s physical limits); the verifier's validation holds
+/// a schedule file to the same.
+pub const MAX_LENGTH_M: f64 = 1e7;
+pub const MAX_TIME_S: f64 = 1e9;
+
+/// The heights the ground of an origin may have (ellipsoidal, m): below the
+/// Dead Sea's shore with the geoid's lowest undulation, above Everest.
+pub const ORIGIN_ALTITUDE_M: std::ops::RangeInclusive<f64> = -1_000.0..=10_000.0;

@@ -16,7 +16,9 @@
 //! ([`causes`]).
 
 use crate::diag::{Code, Diagnostic, Diagnostics};
+use crate::ir::ScenarioIr;
 use crate::isac::reduced::Reduced;
+use crate::limits::MAX_TRAINING_BYTES;
 use crate::model::Instance;
 use crate::plan::links::los_reach;
 use crate::sema::CompileOutput;
@@ -60,7 +62,9 @@ pub fn attach(out: &mut CompileOutput) {
     let mut diags = Diagnostics { items: std::mem::take(&mut out.diagnostics) };
     for (ir, spans) in out.instances.iter().zip(&out.spans) {
         let inst = Instance::from_ir(ir);
-        for f in check(&inst) {
+        let mut found = check(&inst);
+        learners(ir, &inst, &mut found);
+        for f in found {
             let Some(span) = spans.first_of(f.fields) else { continue };
             let at = if ir.instance.is_empty() { String::new() } else { format!(" (instance {})", ir.instance) };
             diags.push(Diagnostic::new(f.code, span, format!("{}{at}", f.message), f.label).with_help(f.help));
@@ -71,6 +75,65 @@ pub fn attach(out: &mut CompileOutput) {
         out.instances.clear();
         out.spans.clear();
     }
+}
+
+/// The learners the scenario runs (its method and its compare list) whose
+/// training would need more memory than [`MAX_TRAINING_BYTES`] by the
+/// estimate of [`training_bytes`].
+fn learners(ir: &ScenarioIr, inst: &Instance, out: &mut Vec<Finding>) {
+    let runs = std::iter::once(&ir.solver.method).chain(&ir.solver.compare);
+    let mut seen: Vec<&str> = Vec::new();
+    for name in runs {
+        let Some(spec) = crate::catalogue::method(name) else { continue };
+        if !spec.options.iter().any(|o| o.name == "hidden") || seen.contains(&spec.name) {
+            continue;
+        }
+        seen.push(spec.name);
+        let o = crate::catalogue::Options { spec, values: ir.solver.options.get(spec.name) };
+        let (hidden, envs) = (o.int("hidden"), o.int("envs"));
+        let bytes = training_bytes(inst, hidden, envs);
+        if bytes > MAX_TRAINING_BYTES {
+            let gib = |b: f64| b / (1u64 << 30) as f64;
+            out.push(Finding {
+                code: Code::TooLarge,
+                fields: match spec.name {
+                    "drl-sc" => &["solver.drl-sc.hidden", "solver.drl-sc.envs", "solver.method", "solver.compare"],
+                    _ => &["solver.mappo.hidden", "solver.mappo.envs", "solver.method", "solver.compare"],
+                },
+                message: format!(
+                    "training `{}` with hidden {hidden} and {envs} environments needs about {:.1} GiB (networks with their gradients and Adam moments, and one iteration's rollouts of {} slots), more than the {:.0} GiB dlrc allows",
+                    spec.name,
+                    gib(bytes),
+                    inst.budget_slots(),
+                    gib(MAX_TRAINING_BYTES)
+                ),
+                label: "too large to train",
+                help: "lower `hidden` (the paper's is 256) or `envs`, or shorten the horizon".into(),
+                cause: format!("training `{}` needs about {:.1} GiB", spec.name, gib(bytes)),
+            });
+        }
+    }
+}
+
+/// The bytes a learner's training holds at once, estimated: the actor and
+/// the critic (two hidden layers of `hidden` units each) in f32 with their
+/// gradients and Adam's two moments, and one iteration's rollouts (`envs`
+/// episodes of the budget's slots, each UAV's observation and the critic's
+/// state in f64).
+pub fn training_bytes(inst: &Instance, hidden: usize, envs: usize) -> f64 {
+    let (m, n) = (inst.uavs as f64, inst.devices.len() as f64);
+    let (obs, state) = (
+        crate::env::obs_dim(inst.uavs, inst.devices.len()) as f64,
+        crate::env::state_dim(inst.uavs, inst.devices.len()) as f64,
+    );
+    let h = hidden as f64;
+    let heads = n + 1.0 + inst.headings as f64 + 3.0 + 2.0;
+    let actor = obs * h + h * h + h * heads + 2.0 * h + heads;
+    let critic = state * h + h * h + h + 2.0 * h + 1.0;
+    let networks = 4.0 * 4.0 * (actor + critic);
+    let steps = envs as f64 * inst.budget_slots() as f64;
+    let rollouts = 8.0 * steps * (m * (obs + heads + 8.0) + state);
+    networks + rollouts
 }
 
 fn time(inst: &Instance, out: &mut Vec<Finding>) {
@@ -267,6 +330,26 @@ mod tests {
         assert_eq!(f[0].code, Code::Unlinkable);
         assert!(f[0].message.contains("below the 10 m separation"), "{}", f[0].message);
         assert!(f[0].cause.starts_with("the link reaches"), "{}", f[0].cause);
+    }
+
+    /// `hidden 65536` once passed `check` and aborted training on a 34 GB
+    /// allocation: the catalogue bounds `hidden` at 8192 now, and within the
+    /// bounds the estimate refuses what cannot train (8192 units over 5000
+    /// devices, about 11 GiB); the paper's 256 passes.
+    #[test]
+    fn a_learner_too_large_to_train_is_refused() {
+        let compile = |hidden: u32| {
+            let src = format!(
+                "import \"std/paper/xie2026\"\nscenario t extends xie2026.baseline {{\n  fleet {{ uavs 2 }}\n  devices {{ count 5000 near lines within 200 m seed 7 }}\n  solver {{\n    method mappo\n    mappo {{ hidden {hidden} }}\n  }}\n}}\n"
+            );
+            crate::compile_source("t.dlr", &src, &MemoryLoader::default(), &[])
+        };
+        let big = compile(8192);
+        let d: Vec<_> = big.diagnostics.iter().filter(|d| d.code == Code::TooLarge).collect();
+        assert_eq!(d.len(), 1, "{:?}", big.diagnostics);
+        assert!(d[0].message.contains("GiB") && big.instances.is_empty(), "{}", d[0].message);
+        let paper = compile(256);
+        assert!(paper.diagnostics.iter().all(|d| d.code != Code::TooLarge), "{:?}", paper.diagnostics);
     }
 
     /// The reach docs/defaults.md tabulates, at 8 and 14 dB.

@@ -210,11 +210,15 @@ pub fn bound(ir: &ScenarioIr) -> Result<LowerBound, String> {
 /// The bounds a comparison of `runs` needs: one per instance and hardware
 /// (drl-sc's separate radar has its own, heavier, bound), in run order,
 /// keyed by (instance, hardware); and a note for each that failed.
-pub fn bounds(runs: &[Run]) -> (Bounds, Vec<String>) {
+pub fn bounds(runs: &[Run], stop: &dyn Fn() -> bool) -> (Bounds, Vec<String>) {
     let mut done: Bounds = Vec::new();
     let mut tried: Vec<(String, &'static str)> = Vec::new();
     let mut notes = Vec::new();
     for r in runs {
+        // Asked to stop (Ctrl-C): the bounds done so far, no more.
+        if stop() {
+            break;
+        }
         let key = (r.ir.instance.clone(), r.hardware());
         if tried.contains(&key) {
             continue;

@@ -52,19 +52,8 @@ fn the_map_keeps_equal_aspect_and_its_legend_names_every_mark() {
     let ir = &compile(&["corridor.area=3 km x 2 km", "fleet.uavs=3"])[0];
     let o = dlrc::methods::solve(ir, "greedy-online").unwrap();
     let f = dlrc::report::trajectory(&o.schedule);
-    for key in [
-        "tower",
-        "power line",
-        "UAV 1",
-        "UAV 3",
-        "device, collected",
-        "device, missed",
-        "start",
-        "goal",
-        "uplink",
-        "link tight",
-        "link infeasible",
-    ] {
+    for key in ["tower", "line", "UAV 1", "UAV 3", "MD collected", "MD missed", "start", "goal", "uplink", "link tight"]
+    {
         assert!(f.svg.contains(key), "the legend lacks `{key}`");
     }
     let (xs, ys) = dlrc::report::equal_aspect(900, 700, 3000.0, 2000.0);
@@ -72,8 +61,11 @@ fn the_map_keeps_equal_aspect_and_its_legend_names_every_mark() {
     assert!((sx - sy).abs() < 1e-12, "{sx} px/m vs {sy} px/m");
     assert!(xs.start <= 0.0 && xs.end >= 3000.0 && ys.start <= 0.0 && ys.end >= 2000.0);
     assert_eq!((xs.start, xs.end), (0.0, 3000.0), "the wider axis is not padded");
-    let (w, h) = svg_size(&f);
-    assert!(w > h, "{w} x {h}");
+    // The map's height follows the area: 3:2 is shorter than 2:3.
+    let tall = &compile(&["corridor.area=2 km x 3 km", "fleet.uavs=3"])[0];
+    let o = dlrc::methods::solve(tall, "greedy-online").unwrap();
+    let g = dlrc::report::trajectory(&o.schedule);
+    assert!(svg_size(&f).1 < svg_size(&g).1, "{:?} vs {:?}", svg_size(&f), svg_size(&g));
 }
 
 #[test]
@@ -85,7 +77,7 @@ fn the_timeline_draws_links_against_their_feasibility_edge() {
         "link 1-2",
         "link 2-3",
         "feasibility edge",
-        "inter-UAV distance (m)",
+        "distance (m)",
         "p_min (W)",
         "power margin",
         "time (s)",
@@ -134,7 +126,7 @@ fn a_numeric_sweep_is_a_line_plot_with_a_95_percent_interval_over_seeds() {
     let names: Vec<&str> = plots.iter().map(|(n, _)| n.as_str()).collect();
     assert_eq!(names, ["comparison-energy", "comparison-time"]);
     let svg = &plots[0].1.svg;
-    assert!(svg.contains("fleet.uavs") && svg.contains("95 % interval over seeds"), "x axis and band");
+    assert!(svg.contains("number of UAVs") && svg.contains("95 % interval over seeds"), "x axis and band");
     assert!(svg.contains("greedy-online") && !svg.contains("seed=5"), "seeds are averaged, not series");
     assert!(dlrc::report::comparison_markdown("q", &rs, &[]).contains("comparison-energy.svg"));
     // Seeds alone are not an axis.
@@ -145,4 +137,91 @@ fn a_numeric_sweep_is_a_line_plot_with_a_95_percent_interval_over_seeds() {
     assert_eq!(m, 2.0);
     assert!((h - 4.302_652_7 / 3f64.sqrt()).abs() < 1e-6, "{h}");
     assert_eq!(dlrc::report::mean_ci95(&[4.0]), (4.0, 0.0));
+}
+
+/// Every `font-size` of an SVG, in pixels.
+fn font_sizes(svg: &str) -> Vec<f64> {
+    let mut out = Vec::new();
+    for part in svg.split("font-size=\"").skip(1) {
+        if let Some(v) = part.split('"').next().and_then(|v| v.trim_end_matches("px").parse::<f64>().ok()) {
+            out.push(v);
+        }
+    }
+    out
+}
+
+/// Colour-blind-safe and greyscale-safe: the palette is Okabe and Ito's,
+/// and the first ten series differ in marker and in dash both.
+#[test]
+fn series_differ_without_colour_and_the_palette_is_okabe_ito() {
+    let okabe_ito = [
+        (0, 0, 0),
+        (230, 159, 0),
+        (86, 180, 233),
+        (0, 158, 115),
+        (240, 228, 66),
+        (0, 114, 178),
+        (213, 94, 0),
+        (204, 121, 167),
+    ];
+    for c in dlrc::report::PALETTE {
+        assert!(okabe_ito.contains(&c), "{c:?} is not an Okabe-Ito colour");
+    }
+    let n = dlrc::report::DISTINCT_SERIES;
+    assert!(n >= 10, "the compare list has 9 methods");
+    for a in 0..n {
+        for b in a + 1..n {
+            assert_ne!(dlrc::report::marker(a), dlrc::report::marker(b), "series {a} and {b} share a marker");
+            assert_ne!(dlrc::report::line_style(a), dlrc::report::line_style(b), "series {a} and {b} share a dash");
+        }
+    }
+}
+
+/// At the documented size (one IEEE column), no text is below 8 pt, in
+/// any figure: the map, the timeline, the comparison, the sweep plots, the
+/// convergence curves.
+#[test]
+fn every_text_is_8_pt_or_more_at_column_width() {
+    let ir = &compile(&["fleet.uavs=3"])[0];
+    let o = dlrc::methods::solve(ir, "ga").unwrap();
+    let rs = rows(&["fleet.uavs=sweep [1, 2, 3]"], &["greedy-offline", "greedy-online"]);
+    let mut figs = vec![
+        ("trajectory", dlrc::report::trajectory(&o.schedule)),
+        ("timeline", dlrc::report::timeline(&o.schedule)),
+        ("comparison", dlrc::report::comparison("q", &rs)),
+        ("convergence", dlrc::report::convergence("q: ga", &o.method).unwrap()),
+    ];
+    figs.extend(
+        dlrc::report::sweep_plots("q", &rs)
+            .into_iter()
+            .map(|(n, f)| (if n.ends_with("energy") { "energy" } else { "time" }, f)),
+    );
+    for (name, f) in &figs {
+        let (w, _) = svg_size(f);
+        assert_eq!(w, dlrc::report::WIDTH, "{name} is not drawn at the column width");
+        let sizes = font_sizes(&f.svg);
+        assert!(!sizes.is_empty(), "{name}: no text found");
+        let min = sizes.iter().copied().fold(f64::INFINITY, f64::min);
+        let pt = min * 252.0 / f64::from(w);
+        assert!(pt >= 8.0, "{name}: text of {min} px is {pt:.1} pt at 3.5 in");
+    }
+}
+
+/// Ticks: whole numbers on an axis of counts, no `.0`, no `-0`.
+#[test]
+fn ticks_read_as_written() {
+    use dlrc::report::{integer_tick, tick};
+    assert_eq!(tick(&3.0), "3");
+    assert_eq!(tick(&-0.0), "0");
+    assert_eq!(tick(&-1e-15), "0");
+    assert_eq!(tick(&0.25), "0.25");
+    assert_eq!(tick(&2000.0), "2000");
+    assert_eq!(integer_tick(&2.0), "2");
+    assert_eq!(integer_tick(&2.5), "");
+    // The fleet-size axis of a sweep plot: only whole numbers.
+    let rs = rows(&["fleet.uavs=sweep [1, 2, 3]"], &["greedy-offline"]);
+    let plots = dlrc::report::sweep_plots("q", &rs);
+    for frac in [">0.5<", ">1.5<", ">2.5<", ">1.0<", ">2.0<"] {
+        assert!(!plots[0].1.svg.contains(frac), "a fractional tick {frac} on the UAV axis");
+    }
 }

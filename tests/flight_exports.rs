@@ -42,7 +42,7 @@ fn qgc_plans_hold_the_waypoints_and_fly_the_track() {
     for method in ["greedy-offline", "greedy-online"] {
         let s = solved(method);
         let g = georef(&s);
-        let plans = export::qgc_plans(&s, &g);
+        let plans = export::qgc_plans(&s, &g).unwrap();
         assert_eq!(plans.len(), s.uavs.len());
         for (id, text) in &plans {
             let plan: serde_json::Value = serde_json::from_str(text).unwrap();
@@ -119,7 +119,7 @@ fn a_hover_slot_becomes_a_hold_at_its_waypoint() {
 fn geojson_round_trips() {
     let s = solved("greedy-online");
     let g = georef(&s);
-    let text = export::geojson(&s, &g);
+    let text = export::geojson(&s, &g).unwrap();
     let gj: geojson::GeoJson = text.parse().unwrap();
     let geojson::GeoJson::FeatureCollection(fc) = gj else { panic!("not a FeatureCollection") };
     let kind = |f: &geojson::Feature| f.properties.as_ref().unwrap()["kind"].as_str().unwrap().to_string();
@@ -157,7 +157,7 @@ fn kml_tracks_round_trip() {
     let s = solved("greedy-online");
     let g = georef(&s);
     let start = export::parse_start("2026-06-01T09:00:00Z").unwrap();
-    let text = export::kml(&s, &g, start);
+    let text = export::kml(&s, &g, start).unwrap();
     let doc: kml::Kml = text.parse().unwrap();
     let mut placemarks = Vec::new();
     collect_placemarks(&doc, &mut placemarks);
@@ -306,5 +306,75 @@ fn a_smaller_mission_leaves_no_stale_plan() {
         std::fs::read_dir(&plans).unwrap().map(|e| e.unwrap().file_name().to_string_lossy().into_owned()).collect();
     left.sort();
     assert_eq!(left, ["notes.txt", "uav-1.plan", "uav-2.plan", "uav-x.plan"]);
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// GeoJSON coordinates carry 7 decimals of a degree (1 cm), a track across
+/// the antimeridian is split there (RFC 7946, 3.1.9), and KML styles every
+/// placemark.
+#[test]
+fn geojson_precision_antimeridian_and_kml_styles() {
+    let s = solved("greedy-online");
+    let g = georef(&s);
+    let text = export::geojson(&s, &g).unwrap();
+    let v: serde_json::Value = serde_json::from_str(&text).unwrap();
+    let mut worst = 0;
+    fn walk(v: &serde_json::Value, worst: &mut usize) {
+        match v {
+            serde_json::Value::Array(a) if a.iter().all(|x| x.is_number()) && a.len() >= 2 => {
+                for x in &a[..2] {
+                    let t = x.to_string();
+                    *worst = (*worst).max(t.split_once('.').map_or(0, |(_, d)| d.len()));
+                }
+            }
+            serde_json::Value::Array(a) => a.iter().for_each(|x| walk(x, worst)),
+            serde_json::Value::Object(o) if o.contains_key("coordinates") => walk(&o["coordinates"], worst),
+            serde_json::Value::Object(o) => o.values().for_each(|x| walk(x, worst)),
+            _ => {}
+        }
+    }
+    walk(&v, &mut worst);
+    assert!(worst <= 7, "a coordinate with {worst} decimals");
+    let parts =
+        export::split_antimeridian(vec![vec![179.9, 10.0, 80.0], vec![-179.9, 10.2, 80.0], vec![-179.8, 10.3, 80.0]]);
+    assert_eq!(parts.len(), 2, "{parts:?}");
+    assert_eq!((parts[0].last().unwrap()[0], parts[1][0][0]), (180.0, -180.0));
+    assert!((parts[0].last().unwrap()[1] - 10.1).abs() < 1e-9, "{parts:?}");
+    assert_eq!(export::split_antimeridian(vec![vec![8.5, 47.3], vec![8.6, 47.4]]).len(), 1);
+    let start = export::parse_start("2026-06-01T09:00:00Z").unwrap();
+    let kml = export::kml(&s, &g, start).unwrap();
+    assert!(kml.contains("<Style id=\"uav-1\">") && kml.contains("<styleUrl>#uav-1</styleUrl>"), "no KML styles");
+    assert!(kml.contains("#md-collected") && kml.contains("MD 1<"), "devices styled and numbered from 1");
+}
+
+/// What verifies but no map can hold is refused with the reason, not
+/// written (non-finite coordinates) or panicked on (a date overflow): an
+/// origin altitude of 1e300 m, a tower at -1e308 m, times scaled by 1e12.
+#[test]
+fn exports_refuse_what_no_file_can_hold() {
+    let dir = temp_dir("hostile-export");
+    let out = dir.to_string_lossy().to_string();
+    let (code, _, err) = common::run_dlrc(&["solve", "scenarios/quickstart.dlr", "--out", &out]);
+    assert_eq!(code, 0, "{err}");
+    let path = dir.join("quickstart/schedule.json");
+    let p = path.to_string_lossy().to_string();
+    for to in ["qgc", "geojson", "kml"] {
+        let (code, _, err) = common::run_dlrc(&["export", &p, "--to", to, "--origin", "0,0,1e300"]);
+        assert_ne!(code, 0, "{to}: {err}");
+        assert!(!err.contains("panicked"), "{to}: {err}");
+    }
+    let good: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&path).unwrap()).unwrap();
+    let edit = |f: &dyn Fn(&mut serde_json::Value)| {
+        let mut v = good.clone();
+        f(&mut v);
+        std::fs::write(&path, serde_json::to_string(&v).unwrap()).unwrap();
+    };
+    edit(&|v| v["instance"]["towers_m"][0][0] = (-1e308).into());
+    let (code, _, err) = common::run_dlrc(&["export", &p, "--to", "kml"]);
+    assert_eq!(code, 1, "{err}");
+    edit(&|v| v["slot_s"] = (v["slot_s"].as_f64().unwrap() * 1e12).into());
+    let (code, _, err) = common::run_dlrc(&["export", &p, "--to", "kml"]);
+    assert_eq!(code, 1, "{err}");
+    assert!(!err.contains("panicked") && err.contains("times are at most"), "{err}");
     let _ = std::fs::remove_dir_all(&dir);
 }

@@ -280,3 +280,16 @@ fn the_separate_radar_has_its_own_higher_bound() {
     let (code, _, err) = common::run_dlrc(&["bound", "scenarios/quickstart.dlr", "--method", "nonesuch"]);
     assert_eq!(code, 2, "{err}");
 }
+
+/// A stop request (Ctrl-C in `dlrc solve`) ends the bound phase before the
+/// next bound: none is computed once it is set.
+#[test]
+fn the_bound_phase_stops_when_asked() {
+    let irs = compile("scenarios/quickstart.dlr", &["fleet.uavs=sweep [1, 2]"]);
+    let sel = dlrc::runs::Selection::Several(vec!["greedy-offline".into(), "chain-offline".into()]);
+    let g = dlrc::runs::grid(&irs, &sel, std::path::Path::new("unused")).unwrap();
+    let (all, _) = dlrc::runs::bounds(&g.runs, &|| false);
+    assert_eq!(all.len(), 2);
+    let (none, _) = dlrc::runs::bounds(&g.runs, &|| true);
+    assert!(none.is_empty());
+}

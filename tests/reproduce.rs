@@ -62,6 +62,10 @@ fn the_quick_reproduction_verifies_every_schedule_and_writes_every_output() {
     }
     // Images are linked relative to the page.
     assert!(page.contains("](fig4/fig4.svg)"), "{page}");
+    // The disagreements with Table III are explained beside it; outside a
+    // checkout, the links into the docs become plain text naming the page.
+    assert!(page.contains("Where ours differ from the paper's Table III"), "{page}");
+    assert!(page.contains("in dlrc's docs/methods.md") && !page.contains("](docs:"), "{page}");
     let _ = std::fs::remove_dir_all(&out);
 }
 

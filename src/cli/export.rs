@@ -28,6 +28,14 @@ fn parse_origin(s: &str) -> Result<GeoOrigin, String> {
     if nums[0].abs() > 90.0 || nums[1].abs() > 180.0 {
         return Err(format!("`--origin {s}`: the latitude lies in [-90, 90] and the longitude in [-180, 180]"));
     }
+    let heights = dlrc::limits::ORIGIN_ALTITUDE_M;
+    if nums.get(2).is_some_and(|h| !heights.contains(h)) {
+        return Err(format!(
+            "`--origin {s}`: the ground's height lies in [{}, {}] m (ellipsoidal)",
+            heights.start(),
+            heights.end()
+        ));
+    }
     Ok(GeoOrigin {
         lat_rad: nums[0].to_radians(),
         lon_rad: nums[1].to_radians(),
@@ -88,16 +96,25 @@ pub fn run(args: ExportArgs) -> i32 {
     };
     let g = Georef { origin };
     let dir = args.schedule.parent().map(Path::to_path_buf).unwrap_or_default();
-    let files: Vec<(PathBuf, String)> = match format {
+    let made: Result<Vec<(PathBuf, String)>, export::ExportError> = match format {
         Format::Qgc => {
             let out = args.out.clone().unwrap_or(dir);
             export::qgc_plans(&sched, &g)
-                .into_iter()
-                .map(|(id, t)| (out.join(format!("uav-{}.plan", id + 1)), t))
-                .collect()
+                .map(|plans| plans.into_iter().map(|(id, t)| (out.join(format!("uav-{}.plan", id + 1)), t)).collect())
         }
-        Format::GeoJson => vec![(args.out.clone().unwrap_or(dir.join("mission.geojson")), export::geojson(&sched, &g))],
-        Format::Kml => vec![(args.out.clone().unwrap_or(dir.join("mission.kml")), export::kml(&sched, &g, start))],
+        Format::GeoJson => {
+            export::geojson(&sched, &g).map(|t| vec![(args.out.clone().unwrap_or(dir.join("mission.geojson")), t)])
+        }
+        Format::Kml => {
+            export::kml(&sched, &g, start).map(|t| vec![(args.out.clone().unwrap_or(dir.join("mission.kml")), t)])
+        }
+    };
+    let files = match made {
+        Ok(f) => f,
+        Err(e) => {
+            errln!("error: {e}");
+            return EXIT_INVALID;
+        }
     };
     for (path, text) in &files {
         if let Err(e) = write_atomic(path, text.as_bytes()) {

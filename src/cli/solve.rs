@@ -371,7 +371,13 @@ fn write_comparison(jobs: &[Run], mut rows: Vec<Row>, out: &Path, comparison: &C
     let methods: std::collections::BTreeSet<&str> = jobs.iter().map(|j| j.method.name).collect();
     if methods.len() > 1 && cfg!(feature = "milp") && comparison.bound {
         let t = Instant::now();
-        let (bounds, notes) = runs::bounds(jobs);
+        let (bounds, notes) = runs::bounds(jobs, &runner::stopped);
+        if runner::stopped() {
+            // Interrupted while bounding: the runs are written; the
+            // comparison (which would lack bounds) is not.
+            errln!("interrupted while computing the lower bounds; no comparison written (the runs are)");
+            return EXIT_INTERRUPTED;
+        }
         for n in notes {
             errln!("note: no lower bound: {n}");
         }

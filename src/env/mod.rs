@@ -342,11 +342,10 @@ impl<'a> Env<'a> {
         [self.devices() + 1, self.inst.headings + if self.cfg.target_relative { 3 } else { 0 }, 2]
     }
     pub fn obs_dim(&self) -> usize {
-        let (m, n) = (self.agents(), self.devices());
-        2 + 2 + 1 + 3 * n + 2 + 2 * m.saturating_sub(1) + 2 + m
+        obs_dim(self.agents(), self.devices())
     }
     pub fn state_dim(&self) -> usize {
-        self.agents() * self.obs_dim() + 3 * self.devices()
+        state_dim(self.agents(), self.devices())
     }
 
     /// UAV `u`'s observation, normalised to O(1): heading (cos, sin),
@@ -619,4 +618,15 @@ impl<'a> Env<'a> {
         }
         StepOutcome { reward: r, done, truncated }
     }
+}
+
+/// The length of one UAV's observation with `m` UAVs and `n` devices
+/// ([`Env::observe`]).
+pub fn obs_dim(m: usize, n: usize) -> usize {
+    2 + 2 + 1 + 3 * n + 2 + 2 * m.saturating_sub(1) + 2 + m
+}
+
+/// The length of the centralised critic's input ([`Env::state`]).
+pub fn state_dim(m: usize, n: usize) -> usize {
+    m * obs_dim(m, n) + 3 * n
 }

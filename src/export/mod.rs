@@ -48,6 +48,20 @@ impl Georef {
         (lat.to_degrees(), lon.to_degrees(), h)
     }
 
+    /// [`Georef::to_geodetic`], refusing what no file may carry: a
+    /// coordinate that is not finite, or not a latitude and longitude.
+    pub fn checked(&self, p: [f64; 3]) -> Result<(f64, f64, f64), ExportError> {
+        let (lat, lon, h) = self.to_geodetic(p);
+        if lat.is_finite() && lon.is_finite() && h.is_finite() && lat.abs() <= 90.0 && lon.abs() <= 180.0 {
+            Ok((lat, lon, h))
+        } else {
+            Err(ExportError::BadCoordinates(format!(
+                "the local point ({}, {}, {}) m maps to ({lat}, {lon}, {h}) (latitude, longitude, height)",
+                p[0], p[1], p[2]
+            )))
+        }
+    }
+
     /// The local point `(east, north, up)` of a geodetic position (degrees).
     pub fn to_local(&self, lat_deg: f64, lon_deg: f64, h: f64) -> [f64; 3] {
         let o = self.origin;
@@ -69,6 +83,11 @@ impl Georef {
 pub enum ExportError {
     NoOrigin,
     BadStart(String),
+    /// A point whose geodetic coordinates are not finite (or not a
+    /// latitude and longitude): an origin or a position out of range.
+    BadCoordinates(String),
+    /// A time that the calendar of `--start` cannot hold.
+    TimeOutOfRange(String),
 }
 
 impl std::fmt::Display for ExportError {
@@ -81,6 +100,8 @@ impl std::fmt::Display for ExportError {
             ExportError::BadStart(s) => {
                 write!(f, "`--start {s}` is not an RFC 3339 time (write it like `2026-06-01T09:00:00Z`)")
             }
+            ExportError::BadCoordinates(s) => write!(f, "{s}; nothing is exported"),
+            ExportError::TimeOutOfRange(s) => write!(f, "{s}; nothing is exported"),
         }
     }
 }
@@ -175,17 +196,17 @@ fn simple_item(id: usize, command: u32, frame: u32, params: [Value; 7]) -> Value
 /// takeoff at the start to the flight altitude, the cruise speed, a
 /// `NAV_WAYPOINT` at each waypoint (param 1 = hold time in seconds), and a
 /// land item at the last position. Altitudes are relative to home.
-pub fn qgc_plans(s: &Schedule, g: &Georef) -> Vec<(usize, String)> {
+pub fn qgc_plans(s: &Schedule, g: &Georef) -> Result<Vec<(usize, String)>, ExportError> {
     let inst = &s.instance;
-    let home = g.to_geodetic([inst.start_m[0], inst.start_m[1], 0.0]);
+    let home = g.checked([inst.start_m[0], inst.start_m[1], 0.0])?;
     s.uavs
         .iter()
-        .map(|u| {
+        .map(|u| -> Result<(usize, String), ExportError> {
             let wps = waypoints(u, s.slot_s);
             let mut items = Vec::new();
             let mut id = 1;
             let first = wps.first().map(|w| w.position_m).unwrap_or([inst.start_m[0], inst.start_m[1], 0.0]);
-            let (lat, lon, _) = g.to_geodetic([first[0], first[1], 0.0]);
+            let (lat, lon, _) = g.checked([first[0], first[1], 0.0])?;
             let null = || Value::Null;
             items.push(simple_item(
                 id,
@@ -202,7 +223,7 @@ pub fn qgc_plans(s: &Schedule, g: &Georef) -> Vec<(usize, String)> {
             ));
             id += 1;
             for w in &wps {
-                let (lat, lon, _) = g.to_geodetic([w.position_m[0], w.position_m[1], 0.0]);
+                let (lat, lon, _) = g.checked([w.position_m[0], w.position_m[1], 0.0])?;
                 items.push(simple_item(
                     id,
                     mav::NAV_WAYPOINT,
@@ -212,7 +233,7 @@ pub fn qgc_plans(s: &Schedule, g: &Georef) -> Vec<(usize, String)> {
                 id += 1;
             }
             let last = wps.last().map(|w| w.position_m).unwrap_or(first);
-            let (lat, lon, _) = g.to_geodetic([last[0], last[1], 0.0]);
+            let (lat, lon, _) = g.checked([last[0], last[1], 0.0])?;
             items.push(simple_item(
                 id,
                 mav::NAV_LAND,
@@ -236,7 +257,7 @@ pub fn qgc_plans(s: &Schedule, g: &Georef) -> Vec<(usize, String)> {
                 },
             });
             let text = serde_json::to_string_pretty(&plan).unwrap_or_default() + "\n";
-            (u.id, text)
+            Ok((u.id, text))
         })
         .collect()
 }
@@ -262,18 +283,28 @@ fn feature(geometry: geojson::Geometry, properties: geojson::JsonObject) -> geoj
 /// `times_s`), a Point per device (who collected it and when), the towers
 /// and the lines. Positions are `[lon, lat, height]`, the height
 /// ellipsoidal (origin altitude plus the flight altitude).
-pub fn geojson(s: &Schedule, g: &Georef) -> String {
-    let pos = |p: [f64; 3]| {
-        let (lat, lon, h) = g.to_geodetic(p);
-        vec![lon, lat, h]
+pub fn geojson(s: &Schedule, g: &Georef) -> Result<String, ExportError> {
+    // 7 decimals of a degree are 1.1 cm at the equator; heights to the mm.
+    let round = |x: f64, d: f64| (x * d).round() / d;
+    let pos = |p: [f64; 3]| -> Result<Vec<f64>, ExportError> {
+        let (lat, lon, h) = g.checked(p)?;
+        Ok(vec![round(lon, 1e7), round(lat, 1e7), round(h, 1e3)])
+    };
+    let line = |pts: Vec<Vec<f64>>| {
+        let mut parts = split_antimeridian(pts);
+        if parts.len() == 1 {
+            geojson::Geometry::new_line_string(parts.pop().unwrap_or_default())
+        } else {
+            geojson::Geometry::new(geojson::GeometryValue::new_multi_line_string(parts))
+        }
     };
     let inst = &s.instance;
     let mut features = Vec::new();
     for u in &s.uavs {
         let pts = track_points(u, s.slot_s);
-        let line = geojson::Geometry::new_line_string(pts.iter().map(|(p, _)| pos(*p)));
+        let coords = pts.iter().map(|(p, _)| pos(*p)).collect::<Result<Vec<_>, _>>()?;
         features.push(feature(
-            line,
+            line(coords),
             props(vec![
                 ("kind", json!("uav-track")),
                 ("uav", json!(u.id + 1)),
@@ -285,10 +316,10 @@ pub fn geojson(s: &Schedule, g: &Georef) -> String {
     }
     for (d, c) in inst.devices.iter().zip(s.collections()) {
         features.push(feature(
-            geojson::Geometry::new_point(pos(d.position_m)),
+            geojson::Geometry::new_point(pos(d.position_m)?),
             props(vec![
                 ("kind", json!("device")),
-                ("device", json!(d.id)),
+                ("device", json!(d.id + 1)),
                 ("collected_by_uav", json!(c.map(|(u, _)| u + 1))),
                 ("collected_at_s", json!(c.map(|(_, t)| t as f64 * s.slot_s))),
             ]),
@@ -296,14 +327,14 @@ pub fn geojson(s: &Schedule, g: &Georef) -> String {
     }
     for (k, t) in inst.towers_m.iter().enumerate() {
         features.push(feature(
-            geojson::Geometry::new_point(pos([t[0], t[1], 0.0])),
+            geojson::Geometry::new_point(pos([t[0], t[1], 0.0])?),
             props(vec![("kind", json!("tower")), ("tower", json!(k + 1))]),
         ));
     }
     for l in &inst.lines {
         let (Some(a), Some(b)) = (inst.towers_m.get(l[0]), inst.towers_m.get(l[1])) else { continue };
         features.push(feature(
-            geojson::Geometry::new_line_string([pos([a[0], a[1], 0.0]), pos([b[0], b[1], 0.0])]),
+            line(vec![pos([a[0], a[1], 0.0])?, pos([b[0], b[1], 0.0])?]),
             props(vec![("kind", json!("line")), ("towers", json!([l[0] + 1, l[1] + 1]))]),
         ));
     }
@@ -317,7 +348,40 @@ pub fn geojson(s: &Schedule, g: &Georef) -> String {
             ("slot_s", json!(s.slot_s)),
         ])),
     };
-    serde_json::to_string_pretty(&fc).unwrap_or_default() + "\n"
+    Ok(serde_json::to_string_pretty(&fc).unwrap_or_default() + "\n")
+}
+
+/// A line of `[lon, lat, ...]` positions split where it crosses the
+/// antimeridian (RFC 7946, 3.1.9): each crossing ends one part at
+/// longitude +-180 and starts the next at -+180, at the latitude
+/// interpolated there.
+pub fn split_antimeridian(pts: Vec<Vec<f64>>) -> Vec<Vec<Vec<f64>>> {
+    let mut parts: Vec<Vec<Vec<f64>>> = vec![Vec::new()];
+    for p in pts {
+        if let Some(q) = parts.last().and_then(|l| l.last()).cloned()
+            && (p[0] - q[0]).abs() > 180.0
+        {
+            // Unwrap p's longitude next to q's, then cut at q's side.
+            let side = q[0].signum();
+            let lon_p = p[0] + 360.0 * side;
+            let f = (180.0 * side - q[0]) / (lon_p - q[0]);
+            let at = |k: usize| q[k] + f * (p[k] - q[k]);
+            let mut end = vec![180.0 * side, at(1)];
+            let mut start = vec![-180.0 * side, at(1)];
+            for k in 2..p.len().min(q.len()) {
+                end.push(at(k));
+                start.push(at(k));
+            }
+            if let Some(l) = parts.last_mut() {
+                l.push(end);
+            }
+            parts.push(vec![start]);
+        }
+        if let Some(l) = parts.last_mut() {
+            l.push(p);
+        }
+    }
+    parts
 }
 
 /// Parses `--start` (RFC 3339) into the mission's start time.
@@ -347,9 +411,21 @@ fn placemark(name: String, description: String, geometry: Option<kml::types::Geo
 /// KML: a `gx:Track` per UAV (a `when` per point, coordinates relative to
 /// the ground), so Google Earth can play the mission back; the devices,
 /// towers and lines as placemarks.
-pub fn kml(s: &Schedule, g: &Georef, start: chrono::DateTime<chrono::Utc>) -> String {
+pub fn kml(s: &Schedule, g: &Georef, start: chrono::DateTime<chrono::Utc>) -> Result<String, ExportError> {
     use kml::types::{AltitudeMode, Coord, Geometry, LineString, Point};
     let inst = &s.instance;
+    let when = |t: f64| -> Result<String, ExportError> {
+        let late = || {
+            ExportError::TimeOutOfRange(format!("the mission time {t} s after --start {start} is beyond the calendar"))
+        };
+        let ms = (t * 1000.0).round();
+        if !ms.is_finite() || ms.abs() > 9.0e15 {
+            return Err(late());
+        }
+        let d = chrono::Duration::try_milliseconds(ms as i64).ok_or_else(late)?;
+        let at = start.checked_add_signed(d).ok_or_else(late)?;
+        Ok(at.to_rfc3339_opts(chrono::SecondsFormat::Millis, true))
+    };
     let mut elements = vec![kml::Kml::Element(element(
         "name",
         Some(if s.instance_name.is_empty() {
@@ -359,15 +435,44 @@ pub fn kml(s: &Schedule, g: &Georef, start: chrono::DateTime<chrono::Utc>) -> St
         }),
         vec![],
     ))];
+    // Styles: a colour-blind-safe colour per UAV track (the figures'
+    // palette), the devices by whether they were collected, the towers and
+    // the lines (KML colours are aabbggrr).
+    let abgr = |c: (u8, u8, u8)| format!("ff{:02x}{:02x}{:02x}", c.2, c.1, c.0);
+    let style = |id: String, children: Vec<kml::types::Element>| {
+        let mut e = element("Style", None, children);
+        e.attrs.insert("id".into(), id);
+        kml::Kml::Element(e)
+    };
+    let line_style = |color: String, width: &str| {
+        element(
+            "LineStyle",
+            None,
+            vec![element("color", Some(color), vec![]), element("width", Some(width.into()), vec![])],
+        )
+    };
+    let icon_style = |color: String, scale: &str| {
+        element(
+            "IconStyle",
+            None,
+            vec![element("color", Some(color), vec![]), element("scale", Some(scale.into()), vec![])],
+        )
+    };
+    for u in &s.uavs {
+        elements.push(style(format!("uav-{}", u.id + 1), vec![line_style(abgr(crate::report::palette(u.id)), "3")]));
+    }
+    elements.push(style("md-collected".into(), vec![icon_style(abgr((0, 158, 115)), "0.8")]));
+    elements.push(style("md-missed".into(), vec![icon_style(abgr((213, 94, 0)), "1.0")]));
+    elements.push(style("tower".into(), vec![icon_style(abgr((90, 90, 90)), "0.6")]));
+    elements.push(style("line".into(), vec![line_style(abgr((150, 150, 150)), "2")]));
     for u in &s.uavs {
         let pts = track_points(u, s.slot_s);
         let mut children = vec![element("altitudeMode", Some("relativeToGround".into()), vec![])];
         for (_, t) in &pts {
-            let at = start + chrono::Duration::milliseconds((t * 1000.0).round() as i64);
-            children.push(element("when", Some(at.to_rfc3339_opts(chrono::SecondsFormat::Millis, true)), vec![]));
+            children.push(element("when", Some(when(*t)?), vec![]));
         }
         for (p, _) in &pts {
-            let (lat, lon, _) = g.to_geodetic([p[0], p[1], 0.0]);
+            let (lat, lon, _) = g.checked([p[0], p[1], 0.0])?;
             children.push(element("gx:coord", Some(format!("{lon} {lat} {}", p[2])), vec![]));
         }
         let mut track = element("gx:Track", None, children);
@@ -376,36 +481,45 @@ pub fn kml(s: &Schedule, g: &Georef, start: chrono::DateTime<chrono::Utc>) -> St
         else {
             continue;
         };
+        pm.style_url = Some(format!("#uav-{}", u.id + 1));
         pm.children.push(track);
         elements.push(kml::Kml::Placemark(pm));
     }
-    let ground = |x: f64, y: f64| {
-        let (lat, lon, _) = g.to_geodetic([x, y, 0.0]);
-        Coord { x: lon, y: lat, z: Some(0.0) }
+    let ground = |x: f64, y: f64| -> Result<Coord, ExportError> {
+        let (lat, lon, _) = g.checked([x, y, 0.0])?;
+        Ok(Coord { x: lon, y: lat, z: Some(0.0) })
+    };
+    let styled = |k: kml::Kml, url: &str| match k {
+        kml::Kml::Placemark(mut pm) => {
+            pm.style_url = Some(url.to_string());
+            kml::Kml::Placemark(pm)
+        }
+        other => other,
     };
     for (d, c) in inst.devices.iter().zip(s.collections()) {
         let desc = match c {
             Some((u, t)) => format!("collected by UAV {} at {} s", u + 1, t as f64 * s.slot_s),
             None => "not collected".to_string(),
         };
-        let pt = Point { coord: ground(d.position_m[0], d.position_m[1]), ..Default::default() };
-        elements.push(placemark(format!("MD {}", d.id + 1), desc, Some(Geometry::Point(pt))));
+        let pt = Point { coord: ground(d.position_m[0], d.position_m[1])?, ..Default::default() };
+        let pm = placemark(format!("MD {}", d.id + 1), desc, Some(Geometry::Point(pt)));
+        elements.push(styled(pm, if c.is_some() { "#md-collected" } else { "#md-missed" }));
     }
     for (k, t) in inst.towers_m.iter().enumerate() {
-        let pt = Point { coord: ground(t[0], t[1]), ..Default::default() };
-        elements.push(placemark(format!("tower {}", k + 1), String::new(), Some(Geometry::Point(pt))));
+        let pt = Point { coord: ground(t[0], t[1])?, ..Default::default() };
+        elements
+            .push(styled(placemark(format!("tower {}", k + 1), String::new(), Some(Geometry::Point(pt))), "#tower"));
     }
     for l in &inst.lines {
         let (Some(a), Some(b)) = (inst.towers_m.get(l[0]), inst.towers_m.get(l[1])) else { continue };
         let ls = LineString {
-            coords: vec![ground(a[0], a[1]), ground(b[0], b[1])],
+            coords: vec![ground(a[0], a[1])?, ground(b[0], b[1])?],
             altitude_mode: AltitudeMode::ClampToGround,
             ..Default::default()
         };
-        elements.push(placemark(
-            format!("line {}-{}", l[0] + 1, l[1] + 1),
-            String::new(),
-            Some(Geometry::LineString(ls)),
+        elements.push(styled(
+            placemark(format!("line {}-{}", l[0] + 1, l[1] + 1), String::new(), Some(Geometry::LineString(ls))),
+            "#line",
         ));
     }
     let doc = kml::Kml::KmlDocument(kml::KmlDocument {
@@ -421,5 +535,5 @@ pub fn kml(s: &Schedule, g: &Georef, start: chrono::DateTime<chrono::Utc>) -> St
     let mut text = String::from("<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n");
     text.push_str(&String::from_utf8_lossy(&buf));
     text.push('\n');
-    text
+    Ok(text)
 }

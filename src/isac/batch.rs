@@ -34,6 +34,8 @@ pub struct LinkResult {
     pub p_lower_w: Option<f64>,
     pub margin: Option<f64>,
     pub rank1_ratio: Option<f64>,
+    /// The link is feasible and its recovered beam meets every constraint
+    /// of the unrelaxed P2 (within 1e-6): never true when `feasible` is not.
     pub beam_ok: bool,
     pub iterations: u32,
     /// Filled by the caller (the core reads no clock).
@@ -208,8 +210,10 @@ pub fn solve(inst: &LinkInstance, lower: &mut dyn LowerLayer) -> LinkResult {
     let solved = matches!(o.status, Status::Optimal | Status::Inaccurate);
     let (beam_ok, rank1) = if solved {
         let beam = lower.beam(&p);
-        // Every constraint of the unrelaxed P2, the power cap included.
-        (check_beam(&p, &beam, 1e-6).ok, Some(lower.rank_one_ratio(&p)))
+        // Every constraint of the unrelaxed P2, the power cap included; a
+        // beam within the check's tolerance of an infeasible link's cap is
+        // still no beam for it.
+        (o.feasible && check_beam(&p, &beam, 1e-6).ok, Some(lower.rank_one_ratio(&p)))
     } else {
         (false, None)
     };
@@ -225,5 +229,38 @@ pub fn solve(inst: &LinkInstance, lower: &mut dyn LowerLayer) -> LinkResult {
         beam_ok,
         iterations: o.iterations,
         solve_us: 0.0,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::isac::reduced::Reduced;
+
+    /// A link whose minimum power lies just above its cap (by 1e-8, inside
+    /// the beam check's 1e-6): infeasible, so no `beam_ok` either.
+    #[test]
+    fn beam_ok_never_contradicts_feasible() {
+        let l = 12;
+        let angles: Vec<f64> = [-10.0f64, 0.0, 10.0].iter().map(|a| a.to_radians()).collect();
+        let steering = crate::isac::steering_matrix(l, &angles);
+        let mut inst = LinkInstance {
+            id: Value::Null,
+            antennas: l,
+            angles_rad: angles,
+            p_max_w: 1.0,
+            sigma2_w: 10f64.powf(-12.4),
+            gamma_th_lin: 10f64.powf(0.8),
+            gamma_w: 10f64.powf(-0.4),
+            g: vec![C::new(1e-4, 0.0); l],
+            steering,
+        };
+        let p_min = solve(&inst, &mut Reduced::default()).p_min_w.unwrap();
+        inst.p_max_w = p_min * (1.0 - 1e-8);
+        let r = solve(&inst, &mut Reduced::default());
+        assert!(!r.feasible && !r.beam_ok, "{r:?}");
+        inst.p_max_w = p_min * (1.0 + 1e-3);
+        let r = solve(&inst, &mut Reduced::default());
+        assert!(r.feasible && r.beam_ok, "{r:?}");
     }
 }

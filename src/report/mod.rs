@@ -12,8 +12,9 @@ mod comparison;
 mod figures;
 pub use comparison::{NotRun, comparison_markdown};
 pub use figures::{
-    Figure, PlotSeries, TIGHT_MARGIN, comparison, convergence, equal_aspect, line_plot, mean_ci95, sweep_axis,
-    sweep_plots, timeline, trajectory,
+    DISTINCT_SERIES, Figure, MIN_TEXT_PX, Marker, PT_PER_PX, PlotSeries, TIGHT_MARGIN, WIDTH, comparison, convergence,
+    equal_aspect, integer_tick, line_plot, line_style, marker, mean_ci95, sweep_axis, sweep_plots, tick, timeline,
+    trajectory,
 };
 use std::fmt::Write as _;
 
@@ -26,19 +27,30 @@ fn register_font() {
     });
 }
 
-const UAV_COLORS: [RGBColor; 8] = [
-    RGBColor(31, 119, 180),
-    RGBColor(214, 39, 40),
-    RGBColor(44, 160, 44),
-    RGBColor(148, 103, 189),
-    RGBColor(255, 127, 14),
-    RGBColor(23, 190, 207),
-    RGBColor(227, 119, 194),
-    RGBColor(140, 86, 75),
+/// Okabe and Ito's colour-blind-safe palette (2008), ordered so that the
+/// first series stay apart under deuteranopia, protanopia and in grey:
+/// blue, vermillion, bluish green, reddish purple, orange, sky blue, black,
+/// yellow. Every figure's series and the KML tracks take their colour here;
+/// marker and dash (`figures::style`) tell series apart without colour.
+pub const PALETTE: [(u8, u8, u8); 8] = [
+    (0, 114, 178),
+    (213, 94, 0),
+    (0, 158, 115),
+    (204, 121, 167),
+    (230, 159, 0),
+    (86, 180, 233),
+    (0, 0, 0),
+    (240, 228, 66),
 ];
 
+/// Series `k`'s colour (as RGB).
+pub fn palette(k: usize) -> (u8, u8, u8) {
+    PALETTE[k % PALETTE.len()]
+}
+
 pub fn uav_color(m: usize) -> RGBColor {
-    UAV_COLORS[m % UAV_COLORS.len()]
+    let (r, g, b) = palette(m);
+    RGBColor(r, g, b)
 }
 
 /// Which UAV collected each device (first successful slot), if any.
@@ -166,20 +178,8 @@ pub fn markdown(s: &Schedule, r: &Report, m: &MethodReport) -> String {
     for n in &m.notes {
         let _ = writeln!(o, "- {n}");
     }
-    for h in &m.history {
-        if let (Some(first), Some(last)) = (h.points.first(), h.points.last()) {
-            let _ = writeln!(
-                o,
-                "- {}: {:.1} at {x} {} to {:.1} at {x} {} ({} points)",
-                h.name,
-                first[1],
-                first[0],
-                last[1],
-                last[0],
-                h.points.len(),
-                x = h.x_label
-            );
-        }
+    for line in m.history.iter().filter_map(curve_line) {
+        let _ = writeln!(o, "- {line}");
     }
     let _ = writeln!(o);
     if !m.history.is_empty() {
@@ -290,11 +290,35 @@ pub fn written_number(p: &crate::ir::SweepPoint) -> (f64, String) {
     }
 }
 
+/// A recorded curve in words: its first and last values at their x (the
+/// episode, the iteration), not a count of points that reads as one.
+fn curve_line(h: &crate::outcome::Series) -> Option<String> {
+    let (first, last) = (h.points.first()?, h.points.last()?);
+    Some(format!(
+        "{}: {:.1} at {x} {} to {:.1} at {x} {} ({} points)",
+        h.name,
+        first[1],
+        first[0],
+        last[1],
+        last[0],
+        h.points.len(),
+        x = h.x_label
+    ))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
     use crate::ir::SweepPoint;
     use crate::outcome::Series;
+
+    /// 250 logged points over 2000 episodes read as 2000 episodes, not 249.
+    #[test]
+    fn a_curve_says_its_x_range() {
+        let pts: Vec<[f64; 2]> = (0..250).map(|k| [8.0 * (k + 1) as f64, k as f64]).collect();
+        let line = curve_line(&Series::new("episode reward", "episode", "reward", pts)).unwrap();
+        assert_eq!(line, "episode reward: 0.0 at episode 8 to 249.0 at episode 2000 (250 points)");
+    }
 
     #[test]
     fn swept_values_keep_their_written_unit() {

@@ -70,6 +70,8 @@ impl Target {
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Reading {
     pub name: &'static str,
+    /// A few words for a figure's title (empty for the baseline).
+    pub title: &'static str,
     pub doc: &'static str,
     pub overrides: &'static [&'static str],
 }
@@ -77,6 +79,7 @@ pub struct Reading {
 /// The documented readings (docs/defaults.md).
 pub const BASELINE: Reading = Reading {
     name: "baseline",
+    title: "",
     doc: "the documented readings: Gamma in dBW, K = 10 dB, beta = -60 dB",
     overrides: &[],
 };
@@ -86,16 +89,19 @@ pub const READINGS: &[Reading] = &[
     BASELINE,
     Reading {
         name: "gamma-dbm",
+        title: "Gamma in dBm",
         doc: "the beampattern threshold Gamma = -4 dB read as dBm (sensing is then nearly free)",
         overrides: &["isac.sense=[-10 deg, 0 deg, 10 deg] gain >= -4 dBm"],
     },
     Reading {
         name: "rician-0db",
+        title: "K = 0 dB",
         doc: "Rician K = 0 dB for the inter-UAV channel (as much scattered power as line of sight)",
         overrides: &["isac.rician=0 dB"],
     },
     Reading {
         name: "beta-65db",
+        title: "beta = -65 dB",
         doc: "inter-UAV reference gain beta = -65 dB (the link reach shrinks by sqrt(10^0.5), to 56 %)",
         overrides: &["isac.reference_gain=-65 dB"],
     },

@@ -147,8 +147,11 @@ pub fn plot(exp: &Experiment, cs: &[Cell], time: bool) -> Figure {
             invalid: cs.iter().filter(|c| c.method == m && c.verified < c.runs).map(|c| c.x).collect(),
         })
         .collect();
-    let title =
-        format!("{} ({}): {}", exp.target.name(), exp.reading.name, if time { "mission time" } else { "total energy" });
+    let what = if time { "mission time" } else { "total energy" };
+    let title = match exp.reading.title {
+        "" => format!("{}: {what}", exp.target.name()),
+        t => format!("{}, {t}: {what}", exp.target.name()),
+    };
     let y = if time { "mission time (s)" } else { "total energy (x1e5 J)" };
     line_plot(&title, exp.x_label, y, "range over seeds", &series).unwrap_or_default()
 }

@@ -58,10 +58,34 @@ pub(super) fn validate(s: &Schedule) -> Vec<String> {
                 o.lat_rad, o.lon_rad
             ),
         );
-        bad(&mut out, o.alt_m.is_finite(), format!("`instance.origin.alt_m` is {}; it must be finite", o.alt_m));
+        bad(
+            &mut out,
+            limits::ORIGIN_ALTITUDE_M.contains(&o.alt_m),
+            format!(
+                "`instance.origin.alt_m` is {} m; the ground's height lies in [{}, {}] m",
+                o.alt_m,
+                limits::ORIGIN_ALTITUDE_M.start(),
+                limits::ORIGIN_ALTITUDE_M.end()
+            ),
+        );
     }
     for (name, x) in positive {
         bad(&mut out, x.is_finite() && x > 0.0, format!("`{name}` is {x}; it must be a positive finite number"));
+    }
+    // Times within the compiler's bound (1e9 s, about 32 years): the
+    // horizon in seconds, the budget, the target; dates built from them
+    // (KML's `when`) then never overflow.
+    let horizon = s.slot_s * inst.slots as f64;
+    for (name, t) in [
+        ("slot_s x instance.slots (the horizon)", horizon),
+        ("instance.mission_budget_s", inst.mission_budget_s),
+        ("instance.target_s", inst.target_s.unwrap_or(0.0)),
+    ] {
+        bad(
+            &mut out,
+            t.is_nan() || t.abs() <= limits::MAX_TIME_S,
+            format!("`{name}` is {t} s; times are at most {:e} s", limits::MAX_TIME_S),
+        );
     }
     let non_negative = [
         ("instance.altitude_m", inst.altitude_m),
@@ -81,8 +105,10 @@ pub(super) fn validate(s: &Schedule) -> Vec<String> {
             format!("`instance.channel.los_probability` is {p}; it must lie in [0, 1]"),
         );
     }
-    let finite2 = |p: [f64; 2]| p.iter().all(|x| x.is_finite());
-    let finite3 = |p: [f64; 3]| p.iter().all(|x| x.is_finite());
+    // Finite, and within the compiler's bound on a length: every sum,
+    // square and exported coordinate of it stays finite.
+    let finite2 = |p: [f64; 2]| p.iter().all(|x| x.is_finite() && x.abs() <= limits::MAX_LENGTH_M);
+    let finite3 = |p: [f64; 3]| p.iter().all(|x| x.is_finite() && x.abs() <= limits::MAX_LENGTH_M);
     bad(&mut out, finite2(inst.start_m), "`instance.start_m` is not finite".into());
     bad(&mut out, finite2(inst.goal_m), "`instance.goal_m` is not finite".into());
     for (k, a) in inst.isac.sense_angles_rad.iter().enumerate() {

@@ -11,24 +11,55 @@ use plotters::style::text_anchor::{HPos, Pos, VPos};
 /// constraint hatched and crossed, the legend beside the bars.
 pub fn comparison(scenario: &str, rows: &[Row]) -> Figure {
     let lines = rows.iter().map(|r| r.sweep.len()).max().unwrap_or(1).max(1) as u32;
-    render!((1300, 580 + 21 * lines), draw_comparison(scenario, rows))
+    let plot_h = PLOT_H + LINE_H * lines;
+    render!((WIDTH, plot_h + legend_height(&bar_keys(rows), WIDTH)), draw_comparison(scenario, rows, plot_h))
 }
 
-pub(super) fn draw_comparison<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, scenario: &str, rows: &[Row]) -> Res
+/// The height of the bars' area, and of one line of an instance label.
+const PLOT_H: u32 = 700;
+const LINE_H: u32 = 42;
+
+fn methods_of(rows: &[Row]) -> Vec<&str> {
+    let mut methods: Vec<&str> = Vec::new();
+    for r in rows {
+        if !methods.contains(&r.method.as_str()) {
+            methods.push(&r.method);
+        }
+    }
+    methods
+}
+
+/// The legend: each method's colour and marker (the marker sits on its
+/// bars, so the bars read in grey too), the bounds, the violations.
+fn bar_keys(rows: &[Row]) -> Vec<(Key, String)> {
+    let mut keys: Vec<(Key, String)> =
+        methods_of(rows).iter().enumerate().map(|(mi, m)| (Key::BarMarker(mi, uav_color(mi)), m.to_string())).collect();
+    if rows.iter().any(|r| r.lower_bound.as_ref().is_some_and(|b| b.value_j.is_finite())) {
+        keys.push((Key::Line { color: BLACK, width: 3, dash: None }, "its proven lower bound".into()));
+    }
+    if rows.iter().any(|r| r.violations > 0) {
+        keys.push((Key::Cross(BLACK), "violates a constraint".into()));
+    }
+    keys
+}
+
+pub(super) fn draw_comparison<DB: DrawingBackend>(
+    root: &DrawingArea<DB, Shift>,
+    scenario: &str,
+    rows: &[Row],
+    plot_h: u32,
+) -> Res
 where
     DB::ErrorType: 'static,
 {
     root.fill(&WHITE)?;
     let mut instances: Vec<&str> = Vec::new();
-    let mut methods: Vec<&str> = Vec::new();
     for r in rows {
         if !instances.contains(&r.instance.as_str()) {
             instances.push(&r.instance);
         }
-        if !methods.contains(&r.method.as_str()) {
-            methods.push(&r.method);
-        }
     }
+    let methods = methods_of(rows);
     let ymax = rows
         .iter()
         .flat_map(|r| [r.energy_j, r.lower_bound.as_ref().map_or(0.0, |b| b.value_j)])
@@ -37,7 +68,7 @@ where
         / 1e5
         * 1.12
         + 1e-9;
-    let (plot, legend) = root.split_horizontally(1000);
+    let (plot, legend) = root.split_vertically(plot_h);
     let n = instances.len().max(1) as f64;
     // An instance's label: its swept values (`uavs=3`), one per line.
     let labels: Vec<Vec<String>> = instances
@@ -55,19 +86,22 @@ where
     let mut chart = ChartBuilder::on(&plot)
         .caption(format!("{scenario}: total energy per method"), ("sans-serif", TITLE))
         .margin(16)
-        .x_label_area_size(24 + 21 * lines)
-        .y_label_area_size(90)
+        .margin_right(44)
+        .x_label_area_size(30 + LINE_H * lines)
+        .y_label_area_size(Y_LABEL_AREA)
         .build_cartesian_2d(0.0..n, 0.0..ymax)?;
     chart
         .configure_mesh()
         .disable_x_mesh()
         .x_labels(0)
+        .y_labels(6)
+        .y_label_formatter(&tick)
         .y_desc("energy (x1e5 J)")
         .label_style(("sans-serif", LABEL))
         .axis_desc_style(("sans-serif", AXIS))
         .draw()?;
     let k = methods.len().max(1) as f64;
-    let bad = RGBColor(200, 0, 0);
+    let bad = BLACK;
     for (mi, m) in methods.iter().enumerate() {
         let c = uav_color(mi);
         for r in rows.iter().filter(|r| r.method == *m) {
@@ -77,6 +111,14 @@ where
             let y = r.energy_j / 1e5;
             if r.violations == 0 {
                 chart.draw_series(std::iter::once(Rectangle::new([(x0, 0.0), (x1, y)], c.filled())))?;
+                // The method's marker, white inside the bar's top (above a
+                // short bar, in its colour): the bars read without colour.
+                let mid = (x0 + x1) / 2.0;
+                if y > 0.12 * ymax {
+                    draw_marker(&mut chart, (mid, y - 0.045 * ymax), mi, WHITE, 7)?;
+                } else {
+                    draw_marker(&mut chart, (mid, y + 0.04 * ymax), mi, c, 7)?;
+                }
             } else {
                 // Hatched, outlined and crossed: never mistaken for a valid run.
                 chart.draw_series(std::iter::once(Rectangle::new([(x0, 0.0), (x1, y)], faded(c, 0.25).filled())))?;
@@ -88,38 +130,27 @@ where
                 }))?;
                 chart.draw_series(std::iter::once(Cross::new(((x0 + x1) / 2.0, y), 8, bad.stroke_width(3))))?;
             }
+            // This run's own proven bound (each method's hardware has its
+            // own: drl-sc's radar weighs), across its bar, over it.
+            if let Some(b) = r.lower_bound.as_ref().map(|b| b.value_j / 1e5).filter(|b| b.is_finite()) {
+                let pad = (x1 - x0) * 0.12;
+                chart.draw_series(std::iter::once(PathElement::new(
+                    vec![(x0 - pad, b), (x1 + pad, b)],
+                    BLACK.stroke_width(3),
+                )))?;
+            }
         }
     }
-    // The proven lower bound of each instance, across its bars.
-    let mut any_bound = false;
-    for (i, name) in instances.iter().enumerate() {
-        let Some(b) = rows.iter().find(|r| r.instance == *name).and_then(|r| r.lower_bound.as_ref()) else { continue };
-        let y = b.value_j / 1e5;
-        if y.is_finite() {
-            any_bound = true;
-            chart.draw_series(std::iter::once(PathElement::new(
-                vec![(i as f64 + 0.05, y), (i as f64 + 0.95, y)],
-                BLACK.stroke_width(3),
-            )))?;
-        }
-    }
+
     // Instance names under their groups, one swept value per line (pixel
     // positions from the chart).
     let style = TextStyle::from(("sans-serif", LABEL).into_font()).pos(Pos::new(HPos::Center, VPos::Top));
     for (i, lines) in labels.iter().enumerate() {
         let (px, py) = chart.backend_coord(&(i as f64 + 0.5, 0.0));
         for (j, line) in lines.iter().enumerate() {
-            plot.draw(&Text::new(line.clone(), (px, py + 10 + 21 * j as i32), style.clone()))?;
+            plot.draw(&Text::new(line.clone(), (px, py + 12 + LINE_H as i32 * j as i32), style.clone()))?;
         }
     }
-    let mut keys: Vec<(Key, String)> =
-        methods.iter().enumerate().map(|(mi, m)| (Key::Bar(uav_color(mi)), m.to_string())).collect();
-    if any_bound {
-        keys.push((Key::Line { color: BLACK, width: 3, dash: None }, "proven lower bound".into()));
-    }
-    if rows.iter().any(|r| r.violations > 0) {
-        keys.push((Key::Cross(bad), "violates a constraint".into()));
-    }
-    draw_legend(&legend, 70, &keys)?;
+    draw_legend(&legend, 0, &bar_keys(rows))?;
     Ok(())
 }

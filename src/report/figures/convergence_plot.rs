@@ -24,8 +24,19 @@ pub fn convergence(title: &str, m: &MethodReport) -> Option<Figure> {
         }
     }
     panels.retain(|p| p.iter().any(|h| h.points.iter().any(|q| q[1].is_finite())));
-    let n = panels.len() as u32;
-    Some(render!((1150, 520 * n), draw_panels(title, &panels)))
+    let h: u32 = panels.iter().map(|p| PANEL_H + legend_height(&keys_of(p), WIDTH)).sum();
+    Some(render!((WIDTH, h), draw_panels(title, &panels)))
+}
+
+/// The height of one panel's data area (title, plot, axes).
+const PANEL_H: u32 = 700;
+
+fn keys_of(series: &[&Series]) -> Vec<(Key, String)> {
+    series
+        .iter()
+        .enumerate()
+        .map(|(k, h)| (Key::Series { k, color: uav_color(k), marker: false }, h.name.clone()))
+        .collect()
 }
 
 pub(super) fn draw_panels<DB: DrawingBackend>(
@@ -37,9 +48,12 @@ where
     DB::ErrorType: 'static,
 {
     root.fill(&WHITE)?;
-    let areas = root.split_evenly((panels.len().max(1), 1));
-    for (k, (area, series)) in areas.iter().zip(panels).enumerate() {
-        draw_convergence(area, if k == 0 { title } else { "" }, series)?;
+    let mut rest = root.clone();
+    for (k, series) in panels.iter().enumerate() {
+        let h = PANEL_H + legend_height(&keys_of(series), WIDTH);
+        let (area, below) = rest.split_vertically(h);
+        draw_convergence(&area, if k == 0 { title } else { "" }, series)?;
+        rest = below;
     }
     Ok(())
 }
@@ -55,29 +69,34 @@ where
     let xmax = series.iter().flat_map(|h| h.points.iter().map(|p| p[0])).fold(1.0, f64::max);
     let ys = || series.iter().flat_map(|h| h.points.iter().map(|p| p[1])).filter(|y| y.is_finite());
     let (ymin, ymax) = (ys().fold(f64::INFINITY, f64::min), ys().fold(f64::NEG_INFINITY, f64::max));
-    let pad = ((ymax - ymin) * 0.08).max(ymax.abs() * 1e-6).max(1e-9);
-    let (plot, legend) = root.split_horizontally(880);
+    // A flat curve (a search that found its best at once) spans 1 % of
+    // its value, so the ticks stay few and short.
+    let pad = ((ymax - ymin) * 0.08).max(ymax.abs() * 0.01).max(1e-9);
+    let (plot, legend) = root.split_vertically(PANEL_H);
     let mut chart = ChartBuilder::on(&plot)
         .caption(title, ("sans-serif", TITLE))
         .margin(16)
-        .x_label_area_size(55)
-        .y_label_area_size(100)
+        .margin_right(44)
+        .x_label_area_size(X_LABEL_AREA)
+        .y_label_area_size(Y_LABEL_AREA)
         .build_cartesian_2d(0.0..xmax, (ymin - pad)..(ymax + pad))?;
+    // Episodes, iterations, generations: whole numbers.
+    let integers = all_integers(series.iter().flat_map(|h| h.points.iter().map(|p| p[0])));
+    let x_ticks: &dyn Fn(&f64) -> String = if integers { &integer_tick } else { &tick };
     chart
         .configure_mesh()
         .x_desc(series[0].x_label.as_str())
         .y_desc(series[0].y_label.as_str())
+        .x_labels(6)
+        .y_labels(6)
+        .x_label_formatter(x_ticks)
+        .y_label_formatter(&tick)
         .label_style(("sans-serif", LABEL))
         .axis_desc_style(("sans-serif", AXIS))
         .draw()?;
     for (k, h) in series.iter().enumerate() {
         draw_line(&mut chart, h.points.iter().map(|p| (p[0], p[1])).collect(), k, uav_color(k))?;
     }
-    let keys: Vec<(Key, String)> = series
-        .iter()
-        .enumerate()
-        .map(|(k, h)| (Key::Series { k, color: uav_color(k), marker: false }, h.name.clone()))
-        .collect();
-    draw_legend(&legend, 70, &keys)?;
+    draw_legend(&legend, 0, &keys_of(series))?;
     Ok(())
 }

@@ -24,7 +24,24 @@ pub fn line_plot(title: &str, x_label: &str, y_label: &str, band: &str, series: 
     if !pts().any(|p| p[0].is_finite() && p[1].is_finite()) {
         return None;
     }
-    Some(render!((1150, 560), draw_line_plot(title, x_label, y_label, band, series)))
+    let keys = line_keys(series, band);
+    Some(render!((WIDTH, PLOT_H + legend_height(&keys, WIDTH)), draw_line_plot(title, x_label, y_label, &keys, series)))
+}
+
+/// The height of a line plot's data area (title, plot, axes).
+const PLOT_H: u32 = 760;
+
+fn line_keys(series: &[PlotSeries], band: &str) -> Vec<(Key, String)> {
+    let mut keys: Vec<(Key, String)> = series
+        .iter()
+        .enumerate()
+        .map(|(k, s)| (Key::Series { k, color: uav_color(k), marker: true }, s.name.clone()))
+        .collect();
+    if series.iter().any(|s| !s.invalid.is_empty()) {
+        keys.push((Key::Cross(BLACK), "fails verification".into()));
+    }
+    keys.push((Key::Note, format!("bars: {band}")));
+    keys
 }
 
 pub(super) fn draw_line_plot<DB: DrawingBackend>(
@@ -32,7 +49,7 @@ pub(super) fn draw_line_plot<DB: DrawingBackend>(
     title: &str,
     x_label: &str,
     y_label: &str,
-    band: &str,
+    keys: &[(Key, String)],
     series: &[PlotSeries],
 ) -> Res
 where
@@ -46,20 +63,34 @@ where
     let xpad = ((x1 - x0) * 0.05).max(0.5);
     let ypad = ((y1 - y0) * 0.1).max(y1.abs() * 0.02).max(1e-9);
     root.fill(&WHITE)?;
-    let (plot, legend) = root.split_horizontally(850);
+    let (plot, legend) = root.split_vertically(PLOT_H);
+    // An axis of counts (UAVs, MDs) gets integer ticks only.
+    let integers = all_integers(xs());
+    let distinct = {
+        let mut v: Vec<f64> = xs().collect();
+        v.sort_by(f64::total_cmp);
+        v.dedup();
+        v.len()
+    };
     let mut chart = ChartBuilder::on(&plot)
-        .caption(title, ("sans-serif", 24))
+        .caption(title, ("sans-serif", TITLE))
         .margin(18)
-        .x_label_area_size(56)
-        .y_label_area_size(86)
+        .margin_right(44)
+        .x_label_area_size(X_LABEL_AREA)
+        .y_label_area_size(Y_LABEL_AREA)
         .build_cartesian_2d(
             (x0 - xpad)..(x1 + xpad),
             if y0 >= 0.0 { (y0 - ypad).max(0.0) } else { y0 - ypad }..(y1 + ypad),
         )?;
+    let x_ticks: &dyn Fn(&f64) -> String = if integers { &integer_tick } else { &tick };
     chart
         .configure_mesh()
         .x_desc(x_label)
         .y_desc(y_label)
+        .x_labels(if integers { distinct.clamp(2, 8) } else { 6 })
+        .y_labels(6)
+        .x_label_formatter(x_ticks)
+        .y_label_formatter(&tick)
         .label_style(("sans-serif", LABEL))
         .axis_desc_style(("sans-serif", AXIS))
         .draw()?;
@@ -77,17 +108,8 @@ where
             draw_marker(&mut chart, p, k, c, 5)?;
         }
         let bad: Vec<(f64, f64)> = line.iter().copied().filter(|(x, _)| s.invalid.contains(x)).collect();
-        chart.draw_series(bad.into_iter().map(|p| Cross::new(p, 11, RED.stroke_width(3))))?;
+        chart.draw_series(bad.into_iter().map(|p| Cross::new(p, 13, BLACK.stroke_width(3))))?;
     }
-    let mut keys: Vec<(Key, String)> = series
-        .iter()
-        .enumerate()
-        .map(|(k, s)| (Key::Series { k, color: uav_color(k), marker: true }, s.name.clone()))
-        .collect();
-    if series.iter().any(|s| !s.invalid.is_empty()) {
-        keys.push((Key::Cross(RED), "a run fails verification".into()));
-    }
-    keys.push((Key::Note, format!("bars: {band}")));
-    draw_legend(&legend, 70, &keys)?;
+    draw_legend(&legend, 0, keys)?;
     Ok(())
 }

@@ -1,6 +1,7 @@
 //! The figures: each is drawn once by a function generic over the plotters
 //! backend, then rendered as SVG (for papers) and as PNG (for slides).
-//! Every figure keeps its legend outside the data, uses 16-26 px fonts,
+//! Every figure is drawn for one IEEE column (`style::WIDTH` px for 3.5 in)
+//! with text of 8 pt or more at that size, keeps its legend below the data,
 //! and tells series apart by line style and marker as well as colour. One
 //! file per figure; `style` holds what they share, `stats` the statistics.
 
@@ -18,7 +19,10 @@ pub use comparison_bars::comparison;
 pub use convergence_plot::convergence;
 pub use lines::{PlotSeries, line_plot};
 pub use stats::mean_ci95;
-pub use style::{Figure, TIGHT_MARGIN, equal_aspect};
+pub use style::{
+    DISTINCT_SERIES, Figure, MIN_TEXT_PX, Marker, PT_PER_PX, TIGHT_MARGIN, WIDTH, equal_aspect, integer_tick,
+    line_style, marker, tick,
+};
 pub use sweep::{sweep_axis, sweep_plots};
 pub use timeline_plot::timeline;
 pub use trajectory_map::trajectory;

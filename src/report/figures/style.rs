@@ -52,24 +52,100 @@ pub(super) fn encode_png(rgb: &[u8], w: u32, h: u32) -> Vec<u8> {
     out
 }
 
-pub(super) const TITLE: u32 = 26;
-pub(super) const LABEL: u32 = 17;
-pub(super) const AXIS: u32 = 19;
-pub(super) const KEY: u32 = 17;
+/// Every figure is drawn this many pixels wide, for one IEEE column
+/// (3.5 in, 252 pt): a pixel is [`PT_PER_PX`] points when it is placed
+/// at that width, as docs/figures.md documents.
+pub const WIDTH: u32 = 840;
+/// Points per pixel at the column width.
+pub const PT_PER_PX: f64 = 252.0 / WIDTH as f64;
+/// The smallest text of any figure, in plotters' font units: its SVG
+/// writes `font-size` as 1/1.24 of it (27.4 px), 8.2 pt at the column width.
+pub const MIN_TEXT_PX: u32 = 34;
+pub(super) const TITLE: u32 = 38;
+pub(super) const LABEL: u32 = MIN_TEXT_PX;
+pub(super) const AXIS: u32 = 36;
+pub(super) const KEY: u32 = MIN_TEXT_PX;
+/// The label areas beside the axes, for ticks of [`LABEL`] and a
+/// description of [`AXIS`].
+pub(super) const X_LABEL_AREA: u32 = 95;
+pub(super) const Y_LABEL_AREA: u32 = 150;
+
+/// A tick label: no spurious `.0`, no `-0`, at most four significant
+/// decimals; large and tiny magnitudes in scientific notation.
+pub fn tick(v: &f64) -> String {
+    let v = if v.abs() < 1e-12 { 0.0 } else { *v };
+    if v != 0.0 && (v.abs() >= 1e6 || v.abs() < 1e-3) {
+        return format!("{v:.1e}");
+    }
+    // Fewer decimals as the magnitude grows: ticks stay short beside the
+    // axis (a tick step is a round number at the axis' scale).
+    let digits = match v.abs() {
+        a if a >= 1000.0 => 0,
+        a if a >= 100.0 => 1,
+        a if a >= 1.0 => 3,
+        _ => 4,
+    };
+    let s = format!("{v:.digits$}");
+    let s = if s.contains('.') { s.trim_end_matches('0').trim_end_matches('.') } else { &s };
+    if s == "-0" { "0".to_string() } else { s.to_string() }
+}
+
+/// A tick label on an axis of whole numbers: the integers, nothing between.
+pub fn integer_tick(v: &f64) -> String {
+    if (v - v.round()).abs() < 1e-9 { tick(&v.round()) } else { String::new() }
+}
+
+/// Whether every value is a whole number (an axis of counts).
+pub fn all_integers(xs: impl IntoIterator<Item = f64>) -> bool {
+    xs.into_iter().all(|x| (x - x.round()).abs() < 1e-9)
+}
 pub(super) const GREY: RGBColor = RGBColor(120, 120, 120);
 pub(super) const LIGHT: RGBColor = RGBColor(235, 235, 235);
 pub(super) const ORANGE: RGBColor = RGBColor(230, 145, 0);
 /// A link is drawn as tight when its power margin is below this.
 pub const TIGHT_MARGIN: f64 = 0.05;
 
-/// Series `k`'s line: solid, dashed, dotted, dash-dot, in turn.
-pub(super) fn line_style(k: usize) -> Option<(u32, u32)> {
-    match k % 4 {
+/// How many series differ in both marker and dash before either repeats
+/// (colours repeat after 8: the marker and the dash still differ).
+pub const DISTINCT_SERIES: usize = 10;
+
+/// Series `k`'s line: solid, then nine dash patterns (dash, gap), each a
+/// different rhythm, so no two of the first [`DISTINCT_SERIES`] look alike
+/// in grey.
+pub fn line_style(k: usize) -> Option<(u32, u32)> {
+    match k % DISTINCT_SERIES {
         0 => None,
         1 => Some((12, 6)),
         2 => Some((3, 5)),
-        _ => Some((16, 4)),
+        3 => Some((20, 5)),
+        4 => Some((7, 3)),
+        5 => Some((2, 10)),
+        6 => Some((28, 10)),
+        7 => Some((5, 8)),
+        8 => Some((16, 3)),
+        _ => Some((9, 12)),
     }
+}
+
+/// Series `k`'s marker shape (see [`marker_points`]).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Marker {
+    Circle,
+    Triangle,
+    Square,
+    Diamond,
+    TriangleDown,
+    Cross,
+    Plus,
+    RingHollow,
+    SquareHollow,
+    Star,
+}
+
+/// The marker of series `k`: ten shapes, filled and hollow.
+pub fn marker(k: usize) -> Marker {
+    use Marker::*;
+    [Circle, Triangle, Square, Diamond, TriangleDown, Cross, Plus, RingHollow, SquareHollow, Star][k % DISTINCT_SERIES]
 }
 
 pub(super) fn draw_line<DB: DrawingBackend>(
@@ -100,14 +176,49 @@ pub(super) fn draw_marker<DB: DrawingBackend>(
 where
     DB::ErrorType: 'static,
 {
-    let area = chart.plotting_area();
-    match k % 4 {
-        0 => area.draw(&Circle::new(p, r, c.filled()))?,
-        1 => area.draw(&TriangleMarker::new(p, r + 1, c.filled()))?,
-        2 => area.draw(&(EmptyElement::at(p) + Rectangle::new([(-r, -r), (r, r)], c.filled())))?,
-        _ => area.draw(
-            &(EmptyElement::at(p) + Polygon::new(vec![(0, -r - 2), (r + 2, 0), (0, r + 2), (-r - 2, 0)], c.filled())),
+    draw_marker_at(chart.plotting_area(), p, k, c, r)
+}
+
+/// Series `k`'s marker at `p` (in `area`'s coordinates), `r` pixels wide.
+pub(super) fn draw_marker_at<DB, CT>(area: &DrawingArea<DB, CT>, p: CT::From, k: usize, c: RGBColor, r: i32) -> Res
+where
+    DB: DrawingBackend,
+    DB::ErrorType: 'static,
+    CT: plotters::coord::CoordTranslate,
+    CT::From: Clone,
+{
+    let at = || EmptyElement::at(p.clone());
+    let (f, w) = (c.filled(), c.stroke_width(3));
+    match marker(k) {
+        Marker::Circle => area.draw(&(at() + Circle::new((0, 0), r, f)))?,
+        Marker::Triangle => area.draw(&(at() + Polygon::new(vec![(0, -r - 2), (r + 2, r + 1), (-r - 2, r + 1)], f)))?,
+        Marker::Square => area.draw(&(at() + Rectangle::new([(-r, -r), (r, r)], f)))?,
+        Marker::Diamond => {
+            area.draw(&(at() + Polygon::new(vec![(0, -r - 2), (r + 2, 0), (0, r + 2), (-r - 2, 0)], f)))?
+        }
+        Marker::TriangleDown => {
+            area.draw(&(at() + Polygon::new(vec![(0, r + 2), (r + 2, -r - 1), (-r - 2, -r - 1)], f)))?
+        }
+        Marker::Cross => area.draw(
+            &(at() + PathElement::new(vec![(-r, -r), (r, r)], w) + PathElement::new(vec![(-r, r), (r, -r)], w)),
         )?,
+        Marker::Plus => area.draw(
+            &(at()
+                + PathElement::new(vec![(-r - 1, 0), (r + 1, 0)], w)
+                + PathElement::new(vec![(0, -r - 1), (0, r + 1)], w)),
+        )?,
+        Marker::RingHollow => area.draw(&(at() + Circle::new((0, 0), r, c.stroke_width(2))))?,
+        Marker::SquareHollow => area.draw(&(at() + Rectangle::new([(-r, -r), (r, r)], c.stroke_width(2))))?,
+        Marker::Star => {
+            let pts: Vec<(i32, i32)> = (0..10)
+                .map(|i| {
+                    let a = std::f64::consts::PI * (i as f64 / 5.0 - 0.5);
+                    let rr = if i % 2 == 0 { f64::from(r + 3) } else { f64::from(r) * 0.55 };
+                    ((rr * a.cos()).round() as i32, (rr * a.sin()).round() as i32)
+                })
+                .collect();
+            area.draw(&(at() + Polygon::new(pts, f)))?
+        }
     }
     Ok(())
 }
@@ -131,19 +242,55 @@ pub enum Key {
         filled: bool,
     },
     Triangle(RGBColor),
+    /// A hollow diamond (the goal).
+    Diamond(RGBColor),
     Cross(RGBColor),
     Bar(RGBColor),
+    /// A bar with series `k`'s marker on it.
+    BarMarker(usize, RGBColor),
     /// A note without a symbol.
     Note,
 }
 
+/// The height of one legend row.
+const ROW: u32 = 48;
+
+/// The width of one legend column: the symbol and the longest entry (an
+/// estimate of the text's width, 0.56 em per character).
+fn column_width(keys: &[(Key, String)]) -> u32 {
+    let chars = keys.iter().map(|(_, t)| t.chars().count()).max().unwrap_or(0) as f64;
+    (80.0 + chars * 0.56 * f64::from(KEY)).ceil() as u32
+}
+
+/// The columns a legend takes in `width` pixels (below the data).
+fn columns(keys: &[(Key, String)], width: u32) -> usize {
+    ((width.saturating_sub(20) / column_width(keys).max(1)) as usize).clamp(1, keys.len().max(1))
+}
+
+/// The height of the legend of `keys` laid out below the data in `width`.
+pub(super) fn legend_height(keys: &[(Key, String)], width: u32) -> u32 {
+    if keys.is_empty() {
+        return 0;
+    }
+    let rows = keys.len().div_ceil(columns(keys, width)) as u32;
+    rows * ROW + 24
+}
+
+/// The legend, below the data: its entries in as many columns as fit.
 pub(super) fn draw_legend<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, top: i32, keys: &[(Key, String)]) -> Res
 where
     DB::ErrorType: 'static,
 {
     let font = ("sans-serif", KEY).into_font();
+    let (w, _) = area.dim_in_pixel();
+    let cols = columns(keys, w);
+    let col_w = column_width(keys) as i32;
+    let rows = keys.len().div_ceil(cols);
     for (i, (key, text)) in keys.iter().enumerate() {
-        let y = top + 28 * i as i32;
+        let (col, row) = (i / rows, i % rows);
+        let x0 = 10 + col as i32 * col_w;
+        let y = top + ROW as i32 / 2 + ROW as i32 * row as i32;
+        let area = &area.clone().margin(0, 0, x0 as u32, 0);
         let seg = vec![(10, y), (50, y)];
         match key {
             Key::Series { k, color, marker } => {
@@ -152,13 +299,7 @@ where
                     Some((a, b)) => area.draw(&DashedPathElement::new(seg, a, b, color.stroke_width(2)))?,
                 }
                 if *marker {
-                    let c = *color;
-                    match k % 4 {
-                        0 => area.draw(&Circle::new((30, y), 5, c.filled()))?,
-                        1 => area.draw(&TriangleMarker::new((30, y), 6, c.filled()))?,
-                        2 => area.draw(&Rectangle::new([(25, y - 5), (35, y + 5)], c.filled()))?,
-                        _ => area.draw(&Polygon::new(vec![(30, y - 7), (37, y), (30, y + 7), (23, y)], c.filled()))?,
-                    }
+                    draw_marker_at(area, (30, y), *k, *color, 5)?;
                 }
             }
             Key::Line { color, width, dash } => match dash {
@@ -170,12 +311,20 @@ where
                 area.draw(&Circle::new((30, y), 6, style))?
             }
             Key::Triangle(c) => area.draw(&TriangleMarker::new((30, y), 7, c.filled()))?,
+            Key::Diamond(c) => area.draw(&PathElement::new(
+                vec![(30, y - 9), (39, y), (30, y + 9), (21, y), (30, y - 9)],
+                c.stroke_width(3),
+            ))?,
             Key::Cross(c) => area.draw(&Cross::new((30, y), 7, c.stroke_width(3)))?,
             Key::Bar(c) => area.draw(&Rectangle::new([(18, y - 7), (42, y + 7)], c.filled()))?,
+            Key::BarMarker(k, c) => {
+                area.draw(&Rectangle::new([(16, y - 13), (44, y + 13)], c.filled()))?;
+                draw_marker_at(area, (30, y), *k, WHITE, 6)?;
+            }
             Key::Note => {}
         }
-        let x = if matches!(key, Key::Note) { 10 } else { 60 };
-        area.draw(&Text::new(text.clone(), (x, y - 9), font.clone()))?;
+        let x = if matches!(key, Key::Note) { 10 } else { 62 };
+        area.draw(&Text::new(text.clone(), (x, y - KEY as i32 / 2 - 2), font.clone()))?;
     }
     Ok(())
 }

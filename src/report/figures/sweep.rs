@@ -49,7 +49,8 @@ pub fn sweep_plots(scenario: &str, rows: &[Row]) -> Vec<(String, Figure)> {
     let others: Vec<&str> = params.iter().copied().filter(|p| *p != x_param && !is_seed(p)).collect();
     let seeds = params.iter().any(|p| is_seed(p) && distinct(p) >= 2);
     let unit = rows.iter().find_map(|r| value(r, x_param)).map(|v| v.1).unwrap_or_default();
-    let x_label = if unit.is_empty() { x_param.to_string() } else { format!("{x_param} ({unit})") };
+    let name = axis_name(x_param);
+    let x_label = if unit.is_empty() { name } else { format!("{name} ({unit})") };
     let label = |r: &Row| {
         let mut l = r.method.clone();
         let extra: Vec<String> = others
@@ -110,4 +111,20 @@ pub fn sweep_plots(scenario: &str, rows: &[Row]) -> Vec<(String, Figure)> {
         out.push(("comparison-time".to_string(), f));
     }
     out
+}
+
+/// What a swept parameter is called on an axis: words for the fields the
+/// paper sweeps, the field's path otherwise.
+pub(super) fn axis_name(parameter: &str) -> String {
+    match parameter {
+        "fleet.uavs" => "number of UAVs".into(),
+        "devices.count" => "number of MDs".into(),
+        "isac.sinr" => "inter-UAV SINR threshold".into(),
+        "devices.sinr" => "MD SINR threshold".into(),
+        "isac.power" => "maximum transmit power".into(),
+        "fleet.speed" => "speed".into(),
+        "fleet.altitude" => "altitude".into(),
+        "horizon" => "horizon".into(),
+        p => p.to_string(),
+    }
 }

@@ -14,9 +14,40 @@ use plotters::prelude::*;
 /// with its edge at 0, infeasible slots marked.
 pub fn timeline(s: &Schedule) -> Figure {
     let m = s.uavs.len();
-    let gantt_h = 140 + 46 * m as u32;
+    let gantt_h = TITLE + 60 + X_LABEL_AREA + 80 * m as u32 + legend_height(&gantt_keys(), WIDTH);
     let panels = if s.links.is_empty() { 0 } else { 3 };
-    render!((1350, gantt_h + 280 * panels), draw_timeline(s, gantt_h))
+    let links_h = if panels == 0 { 0 } else { 3 * PANEL_H + legend_height(&link_keys(s), WIDTH) };
+    render!((WIDTH, gantt_h + links_h), draw_timeline(s, gantt_h))
+}
+
+/// The height of one link panel.
+const PANEL_H: u32 = 430;
+
+fn gantt_keys() -> Vec<(Key, String)> {
+    let c0 = uav_color(0);
+    vec![
+        (Key::Bar(c0), "collecting (MD above)".into()),
+        (Key::Bar(ORANGE), "SINR below threshold".into()),
+        (Key::Bar(faded(c0, 0.25)), "flying".into()),
+        (Key::Bar(RGBColor(200, 200, 200)), "hovering".into()),
+        (Key::Note, "colour: the UAV".into()),
+    ]
+}
+
+fn link_keys(s: &Schedule) -> Vec<(Key, String)> {
+    let mut keys: Vec<(Key, String)> = s
+        .links
+        .iter()
+        .enumerate()
+        .map(|(k, l)| {
+            (Key::Series { k, color: link_color(k), marker: false }, format!("link {}-{}", l.from + 1, l.to + 1))
+        })
+        .collect();
+    keys.push((Key::Line { color: BLACK, width: 2, dash: Some((8, 5)) }, "feasibility edge".to_string()));
+    if s.links.iter().any(|l| l.slots.iter().any(|r| !r.record.feasible)) {
+        keys.push((Key::Cross(BLACK), "infeasible slot".to_string()));
+    }
+    keys
 }
 
 pub(super) fn draw_timeline<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, s: &Schedule, gantt_h: u32) -> Res
@@ -29,13 +60,14 @@ where
     let end_slot = s.uavs.iter().map(|u| u.flown().len()).max().unwrap_or(0).max(1);
     let t_end = end_slot as f64 * s.slot_s;
     let (top, rest) = root.split_vertically(gantt_h);
-    let (plot, legend) = top.split_horizontally(1050);
-    let area = plot.titled(&format!("{}: slot by slot", title_of(s)), ("sans-serif", TITLE))?;
+    let (plot, legend) = top.split_vertically(gantt_h - legend_height(&gantt_keys(), WIDTH));
+    let area = plot.margin(12, 0, 0, 24).titled(&format!("{}: slot by slot", title_of(s)), ("sans-serif", TITLE))?;
     let m = s.uavs.len();
     let mut chart = ChartBuilder::on(&area)
         .margin(14)
-        .x_label_area_size(50)
-        .y_label_area_size(90)
+        .margin_right(44)
+        .x_label_area_size(X_LABEL_AREA)
+        .y_label_area_size(Y_LABEL_AREA)
         .build_cartesian_2d(0.0..t_end, -0.6..(m as f64 - 0.4))?;
     chart
         .configure_mesh()
@@ -46,6 +78,8 @@ where
             if (y - k).abs() < 1e-6 && k >= 0.0 { format!("UAV {}", k as usize + 1) } else { String::new() }
         })
         .x_desc("time (s)")
+        .x_labels(6)
+        .x_label_formatter(&tick)
         .label_style(("sans-serif", LABEL))
         .axis_desc_style(("sans-serif", AXIS))
         .light_line_style(LIGHT)
@@ -68,37 +102,30 @@ where
             })
             .collect();
         chart.draw_series(bars)?;
-        // The device id at the start of each run of slots serving it.
+        // The device number (from 1) at the start of each run of slots
+        // serving it, unless it would run into the previous number.
         let mut prev: Option<u32> = None;
+        let mut free_from = i32::MIN;
         for r in rows {
             if r.device.is_some() && r.device != prev {
-                // Numbered from 1, as in every text for people.
-                let id = r.device.unwrap_or(0) + 1;
-                chart.draw_series(std::iter::once(Text::new(
-                    format!("{id}"),
-                    (r.t as f64 * s.slot_s, y + 0.48),
-                    ("sans-serif", 13),
-                )))?;
+                let text = format!("{}", r.device.unwrap_or(0) + 1);
+                let at = (r.t as f64 * s.slot_s, y + 0.48);
+                let px = chart.backend_coord(&at).0;
+                let width = (text.chars().count() as f64 * 0.6 * f64::from(LABEL)).ceil() as i32 + 8;
+                if px >= free_from {
+                    chart.draw_series(std::iter::once(Text::new(text, at, ("sans-serif", LABEL))))?;
+                    free_from = px + width;
+                }
             }
             prev = r.device;
         }
     }
-    let c0 = uav_color(0);
-    draw_legend(
-        &legend,
-        60,
-        &[
-            (Key::Bar(c0), "collecting, SINR met (id above)".into()),
-            (Key::Bar(ORANGE), "scheduled, SINR below threshold".into()),
-            (Key::Bar(faded(c0, 0.25)), "flying".into()),
-            (Key::Bar(RGBColor(200, 200, 200)), "hovering".into()),
-            (Key::Note, "colour: the UAV".into()),
-        ],
-    )?;
+    draw_legend(&legend, 0, &gantt_keys())?;
     if s.links.is_empty() {
         return Ok(());
     }
-    let panels = rest.split_evenly((3, 1));
+    let (panels_area, links_legend) = rest.split_vertically(3 * PANEL_H);
+    let panels = panels_area.split_evenly((3, 1));
     let p_max = inst.isac.max_power_w;
     let series = |f: &dyn Fn(&crate::schedule::LinkRow) -> Option<f64>| -> Vec<Vec<(f64, f64)>> {
         s.links
@@ -126,57 +153,41 @@ where
     let dist = series(&|r| Some(r.distance_m));
     let pmin = series(&|r| r.record.p_min_w.filter(|p| p.is_finite()));
     let margin = series(&|r| r.record.margin.filter(|g| g.is_finite()));
-    let link_keys = |extra: Vec<(Key, String)>| {
-        let mut keys: Vec<(Key, String)> = s
-            .links
-            .iter()
-            .enumerate()
-            .map(|(k, l)| {
-                (Key::Series { k, color: link_color(k), marker: false }, format!("link {}-{}", l.from + 1, l.to + 1))
-            })
-            .collect();
-        keys.extend(extra);
-        keys
-    };
     let edge = BLACK;
     type Panel<'a> = (&'a str, &'a Vec<Vec<(f64, f64)>>, Option<f64>);
-    let specs: [Panel; 3] = [
-        ("inter-UAV distance (m)", &dist, None),
-        ("minimum total power p_min (W)", &pmin, Some(p_max)),
-        ("power margin (p_max - p_min) / p_max", &margin, Some(0.0)),
-    ];
-    for (panel, (label, data, edge_y)) in panels.iter().zip(specs) {
-        let (plot, legend) = panel.split_horizontally(1050);
+    let specs: [Panel; 3] =
+        [("distance (m)", &dist, None), ("p_min (W)", &pmin, Some(p_max)), ("power margin", &margin, Some(0.0))];
+    for (plot, (label, data, edge_y)) in panels.iter().zip(specs) {
         let ys = || data.iter().flatten().map(|p| p.1).chain(edge_y);
         let (lo, hi) = (ys().fold(f64::INFINITY, f64::min), ys().fold(f64::NEG_INFINITY, f64::max));
         let (lo, hi) = if lo.is_finite() { (lo, hi) } else { (0.0, 1.0) };
         let pad = ((hi - lo) * 0.08).max(hi.abs() * 0.02).max(1e-9);
-        let mut chart = ChartBuilder::on(&plot)
+        let mut chart = ChartBuilder::on(plot)
             .margin(14)
-            .x_label_area_size(50)
-            .y_label_area_size(90)
+            .margin_right(44)
+            .x_label_area_size(X_LABEL_AREA)
+            .y_label_area_size(Y_LABEL_AREA)
             .build_cartesian_2d(0.0..t_end, (lo - pad)..(hi + pad))?;
         chart
             .configure_mesh()
             .x_desc("time (s)")
             .y_desc(label)
+            .x_labels(6)
+            .y_labels(4)
+            .x_label_formatter(&tick)
+            .y_label_formatter(&tick)
             .label_style(("sans-serif", LABEL))
-            .axis_desc_style(("sans-serif", 16))
+            .axis_desc_style(("sans-serif", AXIS))
             .light_line_style(LIGHT)
             .draw()?;
         for (k, line) in data.iter().enumerate() {
             draw_line(&mut chart, line.clone(), k, link_color(k))?;
         }
-        let mut extra = Vec::new();
         if let Some(e) = edge_y {
             chart.draw_series(DashedLineSeries::new(vec![(0.0, e), (t_end, e)], 8, 5, edge.stroke_width(2)))?;
-            extra.push((Key::Line { color: edge, width: 2, dash: Some((8, 5)) }, "feasibility edge".to_string()));
-            chart.draw_series(infeasible.iter().map(|t| Cross::new((*t, e), 6, RED.stroke_width(2))))?;
-            if !infeasible.is_empty() {
-                extra.push((Key::Cross(RED), "infeasible slot".to_string()));
-            }
+            chart.draw_series(infeasible.iter().map(|t| Cross::new((*t, e), 8, BLACK.stroke_width(2))))?;
         }
-        draw_legend(&legend, 40, &link_keys(extra))?;
     }
+    draw_legend(&links_legend, 0, &link_keys(s))?;
     Ok(())
 }

@@ -40,74 +40,80 @@ pub(super) fn link_state(s: &Schedule, m: usize, t: usize) -> u8 {
 pub fn trajectory(s: &Schedule) -> Figure {
     let [w, h] = s.instance.area_m;
     let aspect = if w > 0.0 && h > 0.0 { w / h } else { 1.0 };
-    // The map's pixel size follows the area; the legend panel is beside it.
-    let (mut dw, mut dh) = if aspect >= 1.0 { (900.0, 900.0 / aspect) } else { (760.0 * aspect, 760.0) };
-    if dh < 320.0 {
-        dh = 320.0;
-        dw = (320.0 * aspect).min(1600.0);
-    }
-    if dw < 320.0 {
-        dw = 320.0;
-    }
-    let map_w = dw as u32 + 70 + 40;
+    // The map takes the column's width (its height follows the area, within
+    // bounds); the legend is below it.
+    let plot_w = f64::from(WIDTH - Y_LABEL_AREA - 40);
+    let plot_h = (plot_w / aspect).clamp(320.0, 1.2 * plot_w);
+    let map_h = plot_h as u32 + X_LABEL_AREA + 40 + TITLE + 30;
     let keys = trajectory_keys(s);
-    let map_h = (dh as u32 + 55 + 50 + 40).max(90 + 28 * keys.len() as u32);
-    render!((map_w + 330, map_h), draw_trajectory(s, map_w, &keys))
+    render!((WIDTH, map_h + legend_height(&keys, WIDTH)), draw_trajectory(s, map_h, &keys))
 }
 
 pub(super) fn trajectory_keys(s: &Schedule) -> Vec<(Key, String)> {
     let mut keys = vec![(Key::Triangle(BLACK), "tower".to_string())];
-    keys.push((Key::Line { color: RGBColor(150, 150, 150), width: 3, dash: None }, "power line".into()));
+    keys.push((Key::Line { color: RGBColor(150, 150, 150), width: 3, dash: None }, "line".into()));
     for u in &s.uavs {
         keys.push((
             Key::Series { k: u.id, color: uav_color(u.id), marker: true },
             format!("UAV {} ({:.1} kJ)", u.id + 1, u.energy_j / 1e3),
         ));
     }
-    keys.push((Key::Line { color: faded(GREY, 0.6), width: 1, dash: None }, "uplink (collection slot)".into()));
-    keys.push((Key::Dot { color: GREY, filled: true }, "device, collected (UAV colour)".into()));
-    keys.push((Key::Dot { color: GREY, filled: false }, "device, missed".into()));
-    keys.push((Key::Dot { color: GREEN, filled: true }, "start".into()));
-    keys.push((Key::Cross(RED), "goal".into()));
+    keys.push((Key::Line { color: faded(GREY, 0.6), width: 1, dash: None }, "uplink".into()));
+    keys.push((Key::Note, "MD collected: its UAV's marker".into()));
+    keys.push((Key::Dot { color: GREY, filled: false }, "MD missed".into()));
+    keys.push((Key::Dot { color: BLACK, filled: true }, "start".into()));
+    keys.push((Key::Diamond(BLACK), "goal".into()));
     if !s.links.is_empty() {
-        keys.push((
-            Key::Dot { color: ORANGE, filled: true },
-            format!("link tight (margin < {:.0} %)", 100.0 * TIGHT_MARGIN),
-        ));
-        keys.push((Key::Cross(RGBColor(200, 0, 0)), "link infeasible".into()));
+        keys.push((Key::Dot { color: ORANGE, filled: true }, format!("link tight (< {:.0} %)", 100.0 * TIGHT_MARGIN)));
+    }
+    // One overlay per link that failed, named, with its count of slots.
+    for (k, l) in s.links.iter().enumerate() {
+        let n = l.slots.iter().filter(|r| !r.record.feasible).count();
+        if n > 0 {
+            keys.push((
+                Key::Line { color: OVERLAY, width: 3, dash: line_style(k + 1) },
+                format!("link {}-{} infeasible ({n})", l.from + 1, l.to + 1),
+            ));
+        }
     }
     keys
 }
 
-/// Link `k`'s colour (a palette apart from the UAVs').
+/// The overlay of infeasible links on the map: dark grey (the UAVs own the
+/// colours there), one dash pattern per link.
+const OVERLAY: RGBColor = RGBColor(60, 60, 60);
+/// At most this many segments of one link are drawn (evenly spread over
+/// its infeasible slots), so the overlay never hides the tracks.
+const OVERLAY_SEGMENTS: usize = 12;
+
+/// Link `k`'s colour: the palette from its far end (vermillion first, so
+/// the first link's overlay stands apart from UAV 1's blue track).
 pub(super) fn link_color(k: usize) -> RGBColor {
-    const LINKS: [RGBColor; 6] = [
-        RGBColor(0, 114, 178),
-        RGBColor(213, 94, 0),
-        RGBColor(0, 158, 115),
-        RGBColor(204, 121, 167),
-        RGBColor(86, 180, 233),
-        RGBColor(120, 120, 40),
-    ];
-    LINKS[k % LINKS.len()]
+    let (r, g, b) = crate::report::palette(k + 1);
+    RGBColor(r, g, b)
 }
 
 pub(super) fn draw_trajectory<DB: DrawingBackend>(
     root: &DrawingArea<DB, Shift>,
     s: &Schedule,
-    map_w: u32,
+    map_h: u32,
     keys: &[(Key, String)],
 ) -> Res
 where
     DB::ErrorType: 'static,
 {
     root.fill(&WHITE)?;
-    let (map, legend) = root.split_horizontally(map_w);
+    let (map, legend) = root.split_vertically(map_h);
     let inst = &s.instance;
     let [w, h] = inst.area_m;
-    let area = map.titled(&title_of(s), ("sans-serif", TITLE))?;
+    let area = map.margin(12, 0, 0, 24).titled(&title_of(s), ("sans-serif", TITLE))?;
     let build = |x: std::ops::Range<f64>, y: std::ops::Range<f64>| {
-        ChartBuilder::on(&area).margin(20).x_label_area_size(55).y_label_area_size(70).build_cartesian_2d(x, y)
+        ChartBuilder::on(&area)
+            .margin(20)
+            .margin_right(44)
+            .x_label_area_size(X_LABEL_AREA)
+            .y_label_area_size(Y_LABEL_AREA)
+            .build_cartesian_2d(x, y)
     };
     // Equal aspect: widen the range of one axis to the pixel ratio.
     let probe = build(0.0..w, 0.0..h)?;
@@ -117,8 +123,12 @@ where
     let mut chart = build(xs, ys)?;
     chart
         .configure_mesh()
-        .x_desc("x, east (m)")
-        .y_desc("y, north (m)")
+        .x_desc("east (m)")
+        .y_desc("north (m)")
+        .x_labels(5)
+        .y_labels(5)
+        .x_label_formatter(&tick)
+        .y_label_formatter(&tick)
         .label_style(("sans-serif", LABEL))
         .axis_desc_style(("sans-serif", AXIS))
         .light_line_style(LIGHT)
@@ -168,27 +178,50 @@ where
             draw_marker(&mut chart, (r.position_m[0], r.position_m[1]), u.id, c, 5)?;
         }
     }
-    // The link state along the tracks.
+    // Tight links: a dot on the track where a link of the UAV is tight.
     for u in &s.uavs {
         for r in u.flown() {
-            let p = (r.position_m[0], r.position_m[1]);
-            match link_state(s, u.id, r.t) {
-                1 => chart.plotting_area().draw(&Circle::new(p, 3, ORANGE.filled()))?,
-                2 => chart.plotting_area().draw(&Cross::new(p, 5, RGBColor(200, 0, 0).stroke_width(2)))?,
-                _ => {}
+            if link_state(s, u.id, r.t) == 1 {
+                chart.plotting_area().draw(&Circle::new((r.position_m[0], r.position_m[1]), 3, ORANGE.filled()))?;
             }
         }
     }
+    // Infeasible links: the segment between the two ends, per link in its
+    // own colour and dash, in every slot the link failed.
+    let at = |m: usize, t: usize| -> Option<(f64, f64)> {
+        let rows = s.uavs.get(m)?.flown();
+        let r = rows.get(t).filter(|r| r.t == t).or_else(|| rows.iter().find(|r| r.t == t))?;
+        Some((r.position_m[0], r.position_m[1]))
+    };
+    for (k, l) in s.links.iter().enumerate() {
+        let bad: Vec<usize> = l.slots.iter().filter(|r| !r.record.feasible).map(|r| r.t).collect();
+        let every = bad.len().div_ceil(OVERLAY_SEGMENTS).max(1);
+        for &t in bad.iter().step_by(every) {
+            if let (Some(a), Some(b)) = (at(l.from, t), at(l.to, t)) {
+                let style = OVERLAY.mix(0.8).stroke_width(3);
+                match line_style(k + 1) {
+                    Some((d, g)) => chart.draw_series(DashedLineSeries::new(vec![a, b], d, g, style))?,
+                    None => chart.draw_series(LineSeries::new(vec![a, b], style))?,
+                };
+            }
+        }
+    }
+    // Devices: a collected one wears its UAV's marker and colour, a missed
+    // one is a hollow grey ring.
     let who = collectors(s);
-    chart.draw_series(inst.devices.iter().zip(&who).map(|(d, w)| {
-        let style = match w {
-            Some(m) => uav_color(*m).filled(),
-            None => GREY.stroke_width(2),
-        };
-        Circle::new((d.position_m[0], d.position_m[1]), 6, style)
-    }))?;
-    chart.draw_series(std::iter::once(Circle::new((inst.start_m[0], inst.start_m[1]), 9, GREEN.filled())))?;
-    chart.draw_series(std::iter::once(Cross::new((inst.goal_m[0], inst.goal_m[1]), 10, RED.stroke_width(3))))?;
-    draw_legend(&legend, 70, keys)?;
+    for (d, w) in inst.devices.iter().zip(&who) {
+        let p = (d.position_m[0], d.position_m[1]);
+        match w {
+            Some(m) => draw_marker(&mut chart, p, *m, uav_color(*m), 6)?,
+            None => chart.plotting_area().draw(&Circle::new(p, 6, GREY.stroke_width(2)))?,
+        }
+    }
+    chart.draw_series(std::iter::once(Circle::new((inst.start_m[0], inst.start_m[1]), 9, BLACK.filled())))?;
+    let (gx, gy) = (inst.goal_m[0], inst.goal_m[1]);
+    chart.plotting_area().draw(
+        &(EmptyElement::at((gx, gy))
+            + PathElement::new(vec![(0, -12), (12, 0), (0, 12), (-12, 0), (0, -12)], BLACK.stroke_width(3))),
+    )?;
+    draw_legend(&legend, 0, keys)?;
     Ok(())
 }

@@ -85,6 +85,17 @@ impl Cx<'_> {
             Some(a) => self.read_q(a, Dim::LENGTH, Bound::Any, "the altitude"),
             None => Some(0.0),
         };
+        if let (Some(a), Some(x)) = (items.get(2), alt)
+            && !crate::limits::ORIGIN_ALTITUDE_M.contains(&x)
+        {
+            let r = crate::limits::ORIGIN_ALTITUDE_M;
+            self.err(Diagnostic::out_of_range(
+                a.span,
+                format!("the ground's height lies in [{} m, {} m] (ellipsoidal), not {x} m", r.start(), r.end()),
+                "out of range",
+            ));
+            return None;
+        }
         let half = std::f64::consts::FRAC_PI_2;
         if let Some(x) = lat
             && !(-half..=half).contains(&x)

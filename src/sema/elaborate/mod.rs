@@ -47,9 +47,9 @@ pub(super) use super::fields::{Bound, CountSpec, FieldSpec};
 /// the model stay finite (docs/defaults.md).
 fn physical_max(dim: Dim) -> Option<f64> {
     Some(match dim {
-        Dim::LENGTH => 1e7,
+        Dim::LENGTH => crate::limits::MAX_LENGTH_M,
         Dim::SPEED => 1e4,
-        Dim::TIME => 1e9,
+        Dim::TIME => crate::limits::MAX_TIME_S,
         Dim::MASS => 1e6,
         Dim::AREA => 1e6,
         Dim::DENSITY => 1e4,
