@@ -36,7 +36,7 @@ pub enum Severity {
 }
 
 /// The catalogue of diagnostics. Codes are stable; docs/language.md lists them.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Serialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize)]
 pub enum Code {
     // E01xx: reading and parsing
     /// The file is not UTF-8.
@@ -242,13 +242,28 @@ impl Diagnostic {
 #[derive(Clone, Debug, Default)]
 pub struct Diagnostics {
     pub items: Vec<Diagnostic>,
+    /// For each (code, place, message) pushed, the indices of its items:
+    /// the duplicate check compares with those alone, so pushing n
+    /// diagnostics costs O(n), not O(n^2) (32 000 bad lines once took 18 s).
+    seen: std::collections::HashMap<(Code, Span, String), Vec<usize>>,
 }
 
 impl Diagnostics {
+    /// A list holding `items` (deduplicated as [`Diagnostics::push`] does).
+    pub fn from_items(items: Vec<Diagnostic>) -> Self {
+        let mut d = Diagnostics::default();
+        for x in items {
+            d.push(x);
+        }
+        d
+    }
     pub fn push(&mut self, d: Diagnostic) {
         // The same message at the same place (e.g. reached through two sweep
         // instances) is reported once.
-        if !self.items.contains(&d) {
+        let key = (d.code, d.primary.span, d.message.clone());
+        let same = self.seen.entry(key).or_default();
+        if same.iter().all(|&i| self.items[i] != d) {
+            same.push(self.items.len());
             self.items.push(d);
         }
     }

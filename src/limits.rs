@@ -8,10 +8,12 @@
 pub const MAX_UAVS: usize = 64;
 /// Antennas of the ULA (`L`).
 pub const MAX_ANTENNAS: usize = 256;
-/// Antennas the full `L x L` SDR on Clarabel can take: its KKT system holds
-/// dense blocks of `(2L)(2L+1)/2` squared entries (L = 64: about 0.5 GB;
-/// L = 128: 23 GB measured). The `reduced` and `span` forms take any `L`.
-pub const MAX_FULL_SDR_ANTENNAS: usize = 64;
+/// Antennas the full `L x L` SDR on Clarabel can take, set from measurement
+/// (`dlrc isac --method full`, 2 cores): L = 32 used 0.53 GB for 43 s,
+/// L = 40 1.26 GB for 145 s, and L = 64 passed 8 GB and was killed at 203 s.
+/// Its KKT system holds dense blocks of `(2L)(2L+1)/2` squared entries.
+/// The `reduced` and `span` forms take any `L`.
+pub const MAX_FULL_SDR_ANTENNAS: usize = 32;
 /// Sensing directions (`K`); the reduced solver's workspace holds `K + 1`
 /// constraints.
 pub const MAX_SENSE_DIRECTIONS: usize = 16;

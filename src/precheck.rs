@@ -59,7 +59,7 @@ pub fn causes(inst: &Instance) -> Vec<String> {
 /// the statements that explain them; an error removes the instances, as
 /// the front-end's errors do.
 pub fn attach(out: &mut CompileOutput) {
-    let mut diags = Diagnostics { items: std::mem::take(&mut out.diagnostics) };
+    let mut diags = Diagnostics::from_items(std::mem::take(&mut out.diagnostics));
     for (ir, spans) in out.instances.iter().zip(&out.spans) {
         let inst = Instance::from_ir(ir);
         let mut found = check(&inst);

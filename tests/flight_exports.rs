@@ -378,3 +378,27 @@ fn exports_refuse_what_no_file_can_hold() {
     assert!(!err.contains("panicked") && err.contains("times are at most"), "{err}");
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// Plans are simplified within 5 cm: far fewer waypoints than heading
+/// changes on a wiggly online track, holds kept, and every slot position
+/// still within the tolerance of the plan.
+#[test]
+fn plans_are_simplified_within_their_tolerance() {
+    let s = solved("greedy-online");
+    for u in &s.uavs {
+        let wps = export::waypoints(u, s.slot_s);
+        let rows = u.flown();
+        let turns = rows.windows(2).filter(|w| (w[0].heading_rad - w[1].heading_rad).abs() > 1e-9).count();
+        assert!(wps.len() <= turns + 2, "UAV {}: {} waypoints for {turns} turns", u.id + 1, wps.len());
+        let hover = rows.iter().filter(|r| r.speed_m_s == 0.0).count() as f64 * s.slot_s;
+        assert_eq!(wps.iter().map(|w| w.hold_s).sum::<f64>(), hover, "holds kept");
+        for r in rows {
+            let p = [r.position_m[0], r.position_m[1]];
+            let near = wps.windows(2).any(|w| {
+                segment_distance([w[0].position_m[0], w[0].position_m[1]], [w[1].position_m[0], w[1].position_m[1]], p)
+                    <= export::WAYPOINT_TOLERANCE_M + 1e-9
+            });
+            assert!(near || wps.len() == 1, "UAV {}: {p:?} is beyond the tolerance", u.id + 1);
+        }
+    }
+}

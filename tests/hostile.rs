@@ -297,7 +297,7 @@ fn the_full_form_refuses_sizes_it_cannot_take_before_allocating() {
     std::fs::write(&file, json).unwrap();
     let (code, _, err) = dlrc(&["isac", file.to_str().unwrap(), "--method", "full"]);
     assert_eq!(code, 1, "{err}");
-    assert!(err.contains("at most 64 antennas") && err.contains("--method span"), "{err}");
+    assert!(err.contains("at most 32 antennas") && err.contains("--method span"), "{err}");
     let (code, out, err) = dlrc(&["isac", file.to_str().unwrap(), "--method", "span"]);
     assert_eq!(code, 0, "{err}");
     assert!(out.contains("\"beam_ok\": true"), "{out}");

@@ -229,3 +229,26 @@ fn isac_command_solves_and_reports_bad_input() {
     assert_eq!(o.status.code(), Some(1));
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// Inputs the forms cannot handle are refused at parse: a gain to noise
+/// beyond 1e15 (at |f| = 1e20 span and full said `optimal` at +9.9 %), and
+/// entries beyond 1e15 (at f = 1e300 they said feasible at 0 W).
+#[test]
+fn extreme_channels_are_refused_at_parse() {
+    let l = 4;
+    let inst = |f: f64| {
+        serde_json::json!([{
+            "L": l, "angles_deg": [0.0], "p_max_w": 1.0, "sigma2_w": 3.98e-13, "gamma_th_lin": 6.31, "Gamma_w": 0.398,
+            "H": {"re": vec![vec![1e-5; l]; l], "im": vec![vec![0.0; l]; l]},
+            "f": {"re": vec![f; l], "im": vec![0.0; l]}
+        }])
+        .to_string()
+    };
+    let ok = dlrc::isac::batch::parse(&inst(0.5)).unwrap();
+    assert!(ok[0].is_ok(), "{:?}", ok[0].as_ref().err());
+    for (f, why) in [(1e12, "gain to noise"), (1e20, "beyond 1e15"), (1e300, "beyond 1e15")] {
+        let r = dlrc::isac::batch::parse(&inst(f)).unwrap();
+        let e = r[0].as_ref().err().unwrap_or_else(|| panic!("f = {f:e} accepted"));
+        assert!(e.contains(why), "{e}");
+    }
+}

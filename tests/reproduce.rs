@@ -114,7 +114,7 @@ fn a_reproduction_killed_with_sigkill_resumes_and_loses_nothing() {
     let (code, _, err) = run_dlrc(&["reproduce", "fig4", "--quick", "--out", killed.to_str().unwrap()]);
     assert_eq!(code, 0, "{err}");
     assert!(err.contains(&format!("{} already in", before.len())), "{err}");
-    assert!(err.contains("dropping 1 unreadable line"), "{err}");
+    assert!(err.contains("dropping 1 line(s) that are unreadable"), "{err}");
     let after = records(&results);
     assert_eq!(after.len(), total, "every run once");
     let mut keys: Vec<&str> = after.iter().map(|r| r.key.as_str()).collect();

@@ -355,7 +355,10 @@ fn load(results: &Path) -> Result<Vec<RunRecord>, String> {
     let text = String::from_utf8_lossy(&bytes);
     let (recs, bad) = reproduce::parse_results(&text);
     if bad > 0 || (!text.is_empty() && !text.ends_with('\n')) {
-        errln!("note: {}: dropping {bad} unreadable line(s) (a run cut off while writing)", results.display());
+        errln!(
+            "note: {}: dropping {bad} line(s) that are unreadable (a run cut off while writing) or do not match their seal (edited by hand); their runs are done again",
+            results.display()
+        );
         let clean: String = recs.iter().map(reproduce::record_line).collect();
         write_atomic(results, clean.as_bytes()).map_err(|e| format!("cannot rewrite {}: {e}", results.display()))?;
     }

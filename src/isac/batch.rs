@@ -102,6 +102,13 @@ fn complex_matrix(v: &Value, idx: usize, name: &str, n: usize) -> Result<Vec<C>,
     Ok(parts[0].iter().zip(&parts[1]).map(|(a, b)| C::new(*a, *b)).collect())
 }
 
+/// The largest magnitude of an entry of `H` or `f`.
+const MAX_ENTRY: f64 = 1e15;
+/// The gain-to-noise ratios `|g|^2 / sigma2` accepted (a link at 1 m with
+/// beta = -60 dB over -94 dBm noise is about 1e7; at 10 km about 1e-1).
+const MIN_GAIN_TO_NOISE: f64 = 1e-15;
+const MAX_GAIN_TO_NOISE: f64 = 1e15;
+
 /// Parses the input file: a JSON array of instances (extra fields ignored).
 pub fn parse(text: &str) -> Result<Vec<Result<LinkInstance, String>>, String> {
     let v: Value = serde_json::from_str(text).map_err(|e| format!("not valid JSON: {e}"))?;
@@ -135,8 +142,23 @@ fn parse_one(v: &Value, idx: usize) -> Result<LinkInstance, String> {
     let (p_max, sigma2, gamma, big_gamma) = (pos("p_max_w")?, pos("sigma2_w")?, pos("gamma_th_lin")?, pos("Gamma_w")?);
     let h = complex_matrix(field(o, idx, "H")?, idx, "H", l)?;
     let f = complex_vector(field(o, idx, "f")?, idx, "f", l)?;
+    for (name, xs) in [("H", &h), ("f", &f)] {
+        if let Some(x) = xs.iter().find(|x| x.re.abs() > MAX_ENTRY || x.im.abs() > MAX_ENTRY) {
+            return Err(format!("instance {idx}: an entry of `{name}` is {x}, beyond {MAX_ENTRY:e} in size"));
+        }
+    }
     // g_j = sum_i conj(H_ij) f_i
     let g: Vec<C> = (0..l).map(|j| (0..l).map(|i| h[i * l + j].conj() * f[i]).sum()).collect();
+    // What the SINR row sees is |g|^2 against the noise: beyond 15 orders
+    // either way the Clarabel forms report `optimal` at a wrong minimum
+    // (+9.9 % at |f| = 1e20) or `feasible` at zero power (|f| = 1e300).
+    let gain: f64 = g.iter().map(|x| x.norm_sqr()).sum();
+    let ratio = gain / sigma2;
+    if !(ratio.is_finite() && (MIN_GAIN_TO_NOISE..=MAX_GAIN_TO_NOISE).contains(&ratio)) {
+        return Err(format!(
+            "instance {idx}: the channel's gain to noise |g|^2 / sigma2 = {ratio:e} (g = H^H f) is outside {MIN_GAIN_TO_NOISE:e} to {MAX_GAIN_TO_NOISE:e}, where the solvers compute; scale H, f or sigma2_w"
+        ));
+    }
     let angles_rad: Vec<f64> = angles.iter().map(|a| a.to_radians()).collect();
     Ok(LinkInstance {
         id,

@@ -206,7 +206,7 @@ pub fn check_beam(p: &LinkProblem, b: &Beam, rel_tol: f64) -> BeamCheck {
         gw.norm_sqr() / (quad(g, &b.rs, l).max(0.0) + p.noise_w)
     });
     let tr = rs_tr.abs().max(power * 1e-3).max(f64::MIN_POSITIVE);
-    let rs_psd = min_eigenvalue_bound(p, &b.rs).is_none_or(|e| e >= -1e-9 * tr);
+    let rs_psd = min_eigenvalue_bound(p, &b.rs, power).is_none_or(|e| e >= -1e-9 * tr);
     let bp_ok = p.directions == 0 || min_bp >= p.beampattern_threshold_w * (1.0 - rel_tol);
     let sinr_ok = sinr.is_none_or(|s| s >= p.sinr_threshold * (1.0 - rel_tol));
     let power_ok = power <= p.max_power_w * (1.0 + rel_tol);
@@ -226,11 +226,19 @@ pub fn check_beam(p: &LinkProblem, b: &Beam, rel_tol: f64) -> BeamCheck {
 /// inequality gives `lambda_min(Rs) >= min(lambda_min(S), 0) - |E|_F`: an
 /// `r x r` eigenproblem and an `O(L^2 r)` residual instead of an `L x L`
 /// eigendecomposition (6.8 ms at L = 128). A design outside the span has a
-/// large residual and is checked in full.
-pub fn min_eigenvalue_bound(p: &LinkProblem, rs: &[C]) -> Option<f64> {
+/// large residual and is checked in full. An `rs` that is rounding noise
+/// against the design's `power` (its Frobenius norm below 1e-12 of it) is
+/// zero to within that norm, `lambda_min >= -|Rs|_F`: no eigenproblem at
+/// all (a recovered beam often leaves such an `Rs`, whose in-span test,
+/// relative to the noise itself, fails).
+pub fn min_eigenvalue_bound(p: &LinkProblem, rs: &[C], power: f64) -> Option<f64> {
     let l = p.antennas;
     if l == 0 {
         return None;
+    }
+    let norm: f64 = rs.iter().map(|x| x.norm_sqr()).sum::<f64>().sqrt();
+    if power.is_finite() && norm <= 1e-12 * power {
+        return Some(-norm);
     }
     let mut vs: Vec<&[C]> = (0..p.directions).map(|k| &p.steering[k * l..(k + 1) * l]).collect();
     if let Some(g) = p.channel {
@@ -297,4 +305,43 @@ pub fn span_basis(vs: &[&[C]], l: usize) -> (Vec<C>, usize) {
 pub fn rank_one_ratio(rc: &[C], l: usize) -> f64 {
     let tr: f64 = (0..l).map(|i| rc[i * l + i].re).sum();
     if tr <= 0.0 { 1.0 } else { hermitian_eigenvalues(rc, l).last().copied().unwrap_or(0.0) / tr }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// An `Rs` of rounding noise outside the span (as beam recovery leaves
+    /// it) takes the fast path: the bound is minus its norm, with no L x L
+    /// eigendecomposition (15-33 ms at L = 128 before), and the beam passes.
+    #[test]
+    fn a_numerically_zero_rs_is_zero() {
+        let l = 128;
+        let angles: Vec<f64> = [-10.0f64, 0.0, 10.0].iter().map(|a| a.to_radians()).collect();
+        let steering = steering_matrix(l, &angles);
+        let g: Vec<C> = (0..l).map(|i| C::new(1e-4 * (1.0 + 0.01 * i as f64), 0.0)).collect();
+        let p = LinkProblem {
+            antennas: l,
+            steering: &steering,
+            directions: 3,
+            channel: Some(&g),
+            sinr_threshold: 1.0,
+            noise_w: 1e-13,
+            beampattern_threshold_w: 1e-30,
+            max_power_w: 1.0,
+        };
+        // Noise of 1e-20 in every entry, Hermitian, outside the span.
+        let mut rs = vec![C::new(0.0, 0.0); l * l];
+        for i in 0..l {
+            for j in 0..=i {
+                let x = C::new(1e-20 * ((i * 7 + j * 3) % 11) as f64, if i == j { 0.0 } else { 1e-20 });
+                rs[i * l + j] = x;
+                rs[j * l + i] = x.conj();
+            }
+        }
+        let norm: f64 = rs.iter().map(|x| x.norm_sqr()).sum::<f64>().sqrt();
+        assert_eq!(min_eigenvalue_bound(&p, &rs, 0.05), Some(-norm));
+        let w: Vec<C> = g.iter().map(|x| x * 200.0).collect();
+        assert!(check_beam(&p, &Beam { w, rs }, 1e-6).rs_psd);
+    }
 }

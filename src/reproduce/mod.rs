@@ -125,6 +125,9 @@ const QUICK_SEARCH: &[&str] = &[
     "solver.ga.generations=8",
     "solver.milp.time_limit=5 s",
     "solver.milp-connected.time_limit=5 s",
+    // The learners train briefly: `--quick` is a first look, not a result.
+    "solver.mappo.episodes=40",
+    "solver.drl-sc.episodes=40",
 ];
 
 /// The shipped paper scenarios, embedded so that `dlrc reproduce` runs
@@ -321,6 +324,24 @@ pub struct RunRecord {
     pub seed: u64,
     #[serde(flatten)]
     pub run: RunSummary,
+    /// A checksum of the line's other fields, written with the run: a
+    /// value edited by hand no longer matches, and the run is done again
+    /// rather than published (it catches edits, not forgeries).
+    #[serde(default)]
+    pub seal: String,
+}
+
+/// The seal of a record: FNV-1a (64 bits) of its JSON line without the seal.
+pub fn seal_of(r: &RunRecord) -> String {
+    let mut unsealed = r.clone();
+    unsealed.seal.clear();
+    let text = serde_json::to_string(&unsealed).unwrap_or_default();
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    for b in text.bytes() {
+        h ^= u64::from(b);
+        h = h.wrapping_mul(0x0100_0000_01b3);
+    }
+    format!("{h:016x}")
 }
 
 impl std::ops::Deref for RunRecord {
@@ -338,7 +359,7 @@ pub fn run(job: &Job) -> Result<RunRecord, SolveError> {
 
 /// The record of a finished run of `job`.
 pub fn record(job: &Job, o: &Outcome) -> RunRecord {
-    RunRecord {
+    let mut r = RunRecord {
         key: job.key.clone(),
         target: job.target,
         reading: job.reading.to_string(),
@@ -348,18 +369,22 @@ pub fn record(job: &Job, o: &Outcome) -> RunRecord {
             instance: job.ir.instance.clone(),
             ..RunSummary::of(&o.schedule, &o.report, Some(&o.method.status))
         },
-    }
+        seal: String::new(),
+    };
+    r.seal = seal_of(&r);
+    r
 }
 
 /// Parses a results file: one record per line; a line that does not parse
-/// (the tail of a run killed while writing) is dropped and counted.
+/// (the tail of a run killed while writing) or does not match its seal
+/// (edited by hand) is dropped and counted, and its run is done again.
 pub fn parse_results(text: &str) -> (Vec<RunRecord>, usize) {
     let mut bad = 0;
     let mut out = Vec::new();
     for line in text.lines().filter(|l| !l.trim().is_empty()) {
         match serde_json::from_str::<RunRecord>(line) {
-            Ok(r) => out.push(r),
-            Err(_) => bad += 1,
+            Ok(r) if r.seal == seal_of(&r) => out.push(r),
+            _ => bad += 1,
         }
     }
     (out, bad)
@@ -434,11 +459,21 @@ mod tests {
                 target_s: Some(300.0),
                 status: "finished".into(),
             },
+            seal: String::new(),
         };
+        let r = RunRecord { seal: seal_of(&r), ..r };
         let line = record_line(&r);
         let text = format!("{line}{line}{}", &line[..line.len() / 2]);
         let (recs, bad) = parse_results(&text);
         assert_eq!((recs.len(), bad), (2, 1));
         assert_eq!(recs[0], r);
+        // A value edited by hand breaks the seal: dropped, run again.
+        let edited = line.replace("\"energy_j\":100000.0", "\"energy_j\":90000.0");
+        assert_ne!(edited, line);
+        let (recs, bad) = parse_results(&format!("{line}{edited}"));
+        assert_eq!((recs.len(), bad), (1, 1));
+        // An unsealed line (hand-written, or from before seals) too.
+        let unsealed = record_line(&RunRecord { seal: String::new(), ..r.clone() });
+        assert_eq!(parse_results(&unsealed).1, 1);
     }
 }

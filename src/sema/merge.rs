@@ -120,8 +120,14 @@ pub(super) fn block_stmts(b: &Block) -> Vec<Stmt> {
 /// and a bare block over a reference (`model { weight 25 N }` over
 /// `model zeng.rotary_wing`) overrides the definition's fields.
 pub(super) fn merge(mut base: Vec<Stmt>, over: Vec<Stmt>) -> Vec<Stmt> {
+    // The first statement of each head, by name: one lookup per statement
+    // (a linear search made 100 000 statements take 29 s).
+    let mut first: std::collections::HashMap<String, usize> = std::collections::HashMap::new();
+    for (i, b) in base.iter().enumerate() {
+        first.entry(b.head.name.clone()).or_insert(i);
+    }
     for s in over {
-        match base.iter().position(|b| b.head.name == s.head.name) {
+        match first.get(&s.head.name).copied() {
             Some(i) => {
                 let b = &mut base[i];
                 let bare = s.arg.is_none() && s.modifiers.is_empty();
@@ -137,7 +143,10 @@ pub(super) fn merge(mut base: Vec<Stmt>, over: Vec<Stmt>) -> Vec<Stmt> {
                     _ => *b = s,
                 }
             }
-            None => base.push(s),
+            None => {
+                first.insert(s.head.name.clone(), base.len());
+                base.push(s);
+            }
         }
     }
     base
