@@ -65,6 +65,9 @@ pub struct Relaxed<'a> {
     pub duals: &'a [f64],
     pub status: Status,
     pub iterations: u32,
+    /// The form's relative tolerance: a certified bracket `[p_lower, p_min]`
+    /// wider than this is `inaccurate`, whatever the solver said.
+    pub tolerance: f64,
 }
 
 /// The certified outcome and design for the relaxed solution `(rc, rs)`
@@ -73,7 +76,7 @@ pub struct Relaxed<'a> {
 /// `lambda_1..lambda_K` (and `nu` with a link) in the units of the dual
 /// above; `status` is the solver's (`Optimal` or `Inaccurate`).
 pub fn certify(p: &LinkProblem, u: &[C], r: usize, x: Relaxed) -> (LinkOutcome, Beam) {
-    let Relaxed { rc, rs, duals, status, iterations } = x;
+    let Relaxed { rc, rs, duals, status, iterations, tolerance } = x;
     let l = p.antennas;
     let zero = Beam { w: vec![C::new(0.0, 0.0); l], rs: vec![C::new(0.0, 0.0); l * l] };
     let fail = |st: Status| (LinkOutcome::new(st, f64::NAN, f64::NAN, p.max_power_w, iterations), zero.clone());
@@ -154,7 +157,12 @@ pub fn certify(p: &LinkProblem, u: &[C], r: usize, x: Relaxed) -> (LinkOutcome, 
     let p_lower = dual_bound(p, duals).min(p_min);
     let cap = p.max_power_w;
     let undecided = p_lower <= cap * (1.0 + 1e-9) && cap * (1.0 + 1e-9) < p_min;
-    let status = if undecided { Status::Inaccurate } else { status };
+    // One meaning of `inaccurate` in every form: the certified bracket is
+    // wider than the tolerance (the reduced form labels its own gap the same
+    // way), or the cap lies inside it. Clarabel once said `optimal` with its
+    // own certified gap at 51 %.
+    let loose = p_min - p_lower > tolerance * p_min;
+    let status = if undecided || loose { Status::Inaccurate } else { status };
     (LinkOutcome::new(status, p_min, p_lower, cap, iterations), Beam { w, rs: rs_l })
 }
 
@@ -188,4 +196,42 @@ pub fn dual_bound(p: &LinkProblem, duals: &[f64]) -> f64 {
     }
     // Guard the eigenvalue's own rounding: a bound, not an estimate.
     value / (lmax * (1.0 + 1e-12))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::isac::{span_basis, steering_matrix};
+
+    /// One sensing direction: the minimum is Gamma / L. With the exact
+    /// multiplier the bracket closes and the solver's `optimal` stands; with
+    /// a zero multiplier the certified lower bound is 0, the bracket is wide
+    /// open, and the outcome is `inaccurate` although the solver said
+    /// `optimal`.
+    #[test]
+    fn a_loose_bracket_is_inaccurate_whatever_the_solver_said() {
+        let l = 8;
+        let steering = steering_matrix(l, &[0.0]);
+        let p = LinkProblem {
+            antennas: l,
+            steering: &steering,
+            directions: 1,
+            channel: None,
+            sinr_threshold: 1.0,
+            noise_w: 1e-13,
+            beampattern_threshold_w: 0.4,
+            max_power_w: 1.0,
+        };
+        let (u, r) = span_basis(&[&steering[..]], l);
+        let rc = vec![C::new(0.05, 0.0); r * r];
+        let run = |duals: &[f64]| {
+            let x = Relaxed { rc: &rc, rs: None, duals, status: Status::Optimal, iterations: 1, tolerance: 1e-6 };
+            certify(&p, &u, r, x).0
+        };
+        let tight = run(&[1.0]);
+        assert_eq!(tight.status, Status::Optimal, "{tight:?}");
+        assert!((tight.p_min_w - 0.4 / l as f64).abs() < 1e-9, "{tight:?}");
+        let loose = run(&[0.0]);
+        assert_eq!(loose.status, Status::Inaccurate, "{loose:?}");
+    }
 }

@@ -196,6 +196,7 @@ impl FullSdr {
             duals: &raw.duals,
             status: raw.status,
             iterations: raw.iterations,
+            tolerance: self.tolerance,
         };
         let (o, beam) = certify(p, &u, r, relaxed);
         self.last_rc = raw.rc;
