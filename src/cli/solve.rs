@@ -5,7 +5,7 @@
 //! starting new runs, lets the ones in progress finish and be written, and
 //! says what was completed. `--shard` runs one shard, `--merge` merges.
 
-use super::io::{ReadError, ScheduleFileError, read_bounded, read_schedule, write_atomic, write_dir_atomic};
+use super::io::{ReadError, read_bounded, read_schedule, write_atomic, write_dir_atomic};
 use super::{EXIT_CANNOT_RUN, EXIT_INTERRUPTED, EXIT_OK, EXIT_VIOLATIONS, compile_checked, runner, worker_pool};
 use dlrc::methods::{self, Checkpoint, SolveError};
 use dlrc::model::Instance;
@@ -96,11 +96,23 @@ const MAX_RUN_RECORD_BYTES: u64 = 1 << 16;
 /// `run.json`, and a `schedule.json` that parses and is this run's (a torn
 /// or foreign schedule makes the shard solve the run again).
 fn finished_run(r: &Run) -> bool {
+    finished_schedule(r).is_ok()
+}
+
+/// The schedule of a finished run, read once: `Err` says why the run is
+/// not finished (no matching `run.json`; for a schedule that parses but is
+/// another run's, why).
+fn finished_schedule(r: &Run) -> Result<dlrc::schedule::Schedule, Option<String>> {
     let recorded = match read_bounded(&r.dir.join("run.json"), MAX_RUN_RECORD_BYTES) {
         Ok(b) => r.is_record(&String::from_utf8_lossy(&b)),
         Err(ReadError::NotFound | ReadError::TooLarge(_) | ReadError::Other(_)) => false,
     };
-    recorded && read_schedule(&r.dir.join("schedule.json")).is_ok_and(|s| foreign_schedule(r, &s).is_none())
+    let sched = read_schedule(&r.dir.join("schedule.json")).map_err(|_| None)?;
+    match foreign_schedule(r, &sched) {
+        Some(why) => Err(Some(why)),
+        None if recorded => Ok(sched),
+        None => Err(None),
+    }
 }
 
 /// Why a schedule found in a run's directory is not that run's: another
@@ -312,23 +324,14 @@ fn merge(jobs: &[Run], out: &Path, comparison: &Comparison) -> i32 {
     let mut missing = Vec::new();
     let mut code = EXIT_OK;
     for (i, j) in jobs.iter().enumerate() {
-        if !finished_run(j) {
-            // Say why when a schedule is there but is not this run's.
-            let why = read_schedule(&j.dir.join("schedule.json"))
-                .map_or_else(|_| None, |s| foreign_schedule(j, &s))
-                .map(|w| format!(": {w}"))
-                .unwrap_or_default();
-            missing.push(format!("{} {} (run {i}, in {}){why}", j.label(), j.method.name, j.dir.display()));
-            continue;
-        }
-        let sched = match read_schedule(&j.dir.join("schedule.json")) {
+        let sched = match finished_schedule(j) {
             Ok(s) => s,
-            Err(ScheduleFileError::Unreadable(e) | ScheduleFileError::Malformed(e)) => {
-                errln!("error: {e}");
-                return EXIT_CANNOT_RUN;
+            Err(why) => {
+                let why = why.map(|w| format!(": {w}")).unwrap_or_default();
+                missing.push(format!("{} {} (run {i}, in {}){why}", j.label(), j.method.name, j.dir.display()));
+                continue;
             }
         };
-
         let expected = InstanceData::from_instance(&dlrc::model::Instance::from_ir(&j.flown));
         let r = dlrc::verify::verify(&sched, Some(&expected));
         if !r.ok() {

@@ -178,7 +178,10 @@ pub fn search_and_fly(
         if history.is_empty() {
             history.push(f_greedy);
         }
-        if p.fitness(&plan) < f_greedy { plan } else { greedy }
+        // A search's curve ends at its plan's fitness (GA: its best ever,
+        // tested; PSO: its global best), so the plan is not simulated again.
+        let searched = h.last().copied().unwrap_or_else(|| p.fitness(&plan));
+        if searched < f_greedy { plan } else { greedy }
     });
     search_report(curve.0, curve.1, &history)
 }

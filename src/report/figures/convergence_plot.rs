@@ -82,18 +82,9 @@ where
         .build_cartesian_2d(0.0..xmax, (ymin - pad)..(ymax + pad))?;
     // Episodes, iterations, generations: whole numbers.
     let integers = all_integers(series.iter().flat_map(|h| h.points.iter().map(|p| p[0])));
-    let x_ticks: &dyn Fn(&f64) -> String = if integers { &integer_tick } else { &tick };
-    chart
-        .configure_mesh()
-        .x_desc(series[0].x_label.as_str())
-        .y_desc(series[0].y_label.as_str())
-        .x_labels(6)
-        .y_labels(6)
-        .x_label_formatter(x_ticks)
-        .y_label_formatter(&tick)
-        .label_style(("sans-serif", LABEL))
-        .axis_desc_style(("sans-serif", AXIS))
-        .draw()?;
+    let axes =
+        Axes { x: &series[0].x_label, y: &series[0].y_label, ticks: (6, 6), integer_x: integers, light_grid: false };
+    draw_axes(&mut chart, axes)?;
     for (k, h) in series.iter().enumerate() {
         draw_line(&mut chart, h.points.iter().map(|p| (p[0], p[1])).collect(), k, uav_color(k))?;
     }

@@ -82,18 +82,9 @@ where
             (x0 - xpad)..(x1 + xpad),
             if y0 >= 0.0 { (y0 - ypad).max(0.0) } else { y0 - ypad }..(y1 + ypad),
         )?;
-    let x_ticks: &dyn Fn(&f64) -> String = if integers { &integer_tick } else { &tick };
-    chart
-        .configure_mesh()
-        .x_desc(x_label)
-        .y_desc(y_label)
-        .x_labels(if integers { distinct.clamp(2, 8) } else { 6 })
-        .y_labels(6)
-        .x_label_formatter(x_ticks)
-        .y_label_formatter(&tick)
-        .label_style(("sans-serif", LABEL))
-        .axis_desc_style(("sans-serif", AXIS))
-        .draw()?;
+    let x_ticks = if integers { distinct.clamp(2, 8) } else { 6 };
+    let axes = Axes { x: x_label, y: y_label, ticks: (x_ticks, 6), integer_x: integers, light_grid: false };
+    draw_axes(&mut chart, axes)?;
     for (k, s) in series.iter().enumerate() {
         let c = uav_color(k);
         let line: Vec<(f64, f64)> = s.points.iter().map(|p| (p[0], p[1])).filter(|p| p.1.is_finite()).collect();

@@ -90,6 +90,39 @@ pub fn tick(v: &f64) -> String {
     if s == "-0" { "0".to_string() } else { s.to_string() }
 }
 
+/// The numeric axes of a chart: their names, how many ticks each, whether
+/// the x axis counts whole numbers, and whether the fine grid is the light
+/// grey of the maps and timelines (else plotters' own).
+pub(super) struct Axes<'a> {
+    pub x: &'a str,
+    pub y: &'a str,
+    pub ticks: (usize, usize),
+    pub integer_x: bool,
+    pub light_grid: bool,
+}
+
+/// Draws `axes` on `chart` with the shared fonts and tick formats.
+pub(super) fn draw_axes<DB: DrawingBackend>(chart: &mut Chart<'_, '_, DB>, axes: Axes<'_>) -> Res
+where
+    DB::ErrorType: 'static,
+{
+    let x_ticks: &dyn Fn(&f64) -> String = if axes.integer_x { &integer_tick } else { &tick };
+    let mut mesh = chart.configure_mesh();
+    mesh.x_desc(axes.x)
+        .y_desc(axes.y)
+        .x_labels(axes.ticks.0)
+        .y_labels(axes.ticks.1)
+        .x_label_formatter(x_ticks)
+        .y_label_formatter(&tick)
+        .label_style(("sans-serif", LABEL))
+        .axis_desc_style(("sans-serif", AXIS));
+    if axes.light_grid {
+        mesh.light_line_style(LIGHT);
+    }
+    mesh.draw()?;
+    Ok(())
+}
+
 /// A tick label on an axis of whole numbers: the integers, nothing between.
 pub fn integer_tick(v: &f64) -> String {
     if (v - v.round()).abs() < 1e-9 { tick(&v.round()) } else { String::new() }

@@ -168,18 +168,8 @@ where
             .x_label_area_size(X_LABEL_AREA)
             .y_label_area_size(Y_LABEL_AREA)
             .build_cartesian_2d(0.0..t_end, (lo - pad)..(hi + pad))?;
-        chart
-            .configure_mesh()
-            .x_desc("time (s)")
-            .y_desc(label)
-            .x_labels(6)
-            .y_labels(4)
-            .x_label_formatter(&tick)
-            .y_label_formatter(&tick)
-            .label_style(("sans-serif", LABEL))
-            .axis_desc_style(("sans-serif", AXIS))
-            .light_line_style(LIGHT)
-            .draw()?;
+        let axes = Axes { x: "time (s)", y: label, ticks: (6, 4), integer_x: false, light_grid: true };
+        draw_axes(&mut chart, axes)?;
         for (k, line) in data.iter().enumerate() {
             draw_line(&mut chart, line.clone(), k, link_color(k))?;
         }

@@ -121,18 +121,8 @@ where
     drop(probe);
     let (xs, ys) = equal_aspect(pw, ph, w, h);
     let mut chart = build(xs, ys)?;
-    chart
-        .configure_mesh()
-        .x_desc("east (m)")
-        .y_desc("north (m)")
-        .x_labels(5)
-        .y_labels(5)
-        .x_label_formatter(&tick)
-        .y_label_formatter(&tick)
-        .label_style(("sans-serif", LABEL))
-        .axis_desc_style(("sans-serif", AXIS))
-        .light_line_style(LIGHT)
-        .draw()?;
+    let axes = Axes { x: "east (m)", y: "north (m)", ticks: (5, 5), integer_x: false, light_grid: true };
+    draw_axes(&mut chart, axes)?;
     // The area's border.
     chart.draw_series(std::iter::once(PathElement::new(
         vec![(0.0, 0.0), (w, 0.0), (w, h), (0.0, h), (0.0, 0.0)],
