@@ -67,7 +67,9 @@ pub trait Loader {
     fn load(&self, path: &str) -> Result<String, LoadError>;
 }
 
-/// Files larger than this are refused with a diagnostic.
+/// Files larger than this are refused with a diagnostic. The densest file
+/// at this size (a sum or a list of one-digit numbers) compiles in about
+/// 3 s (a list: 7 s) and 470 MB of heap on one core (`tests/compile_memory.rs`).
 pub const MAX_SOURCE_BYTES: u64 = 4 * 1024 * 1024;
 
 /// Turns raw bytes into source text, or the reason it cannot be one.

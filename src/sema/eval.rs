@@ -123,7 +123,7 @@ impl Cx<'_> {
         let values = match &s.kind {
             SweepKind::List(items) => {
                 let mut out = Vec::new();
-                for e in items {
+                for e in items.iter() {
                     out.push(self.eval_expr(e)?);
                 }
                 out
@@ -334,7 +334,7 @@ impl Cx<'_> {
             ExprKind::Path(p) => self.eval_path(p, span),
             ExprKind::Tuple(items) => {
                 let mut out = Vec::new();
-                for i in items {
+                for i in items.iter() {
                     out.push(self.eval_expr(i)?);
                 }
                 Some(V { val: Val::Tuple(out), span })
@@ -342,7 +342,7 @@ impl Cx<'_> {
             ExprKind::List(items) => {
                 let mut out = Vec::new();
                 let mut ok = true;
-                for i in items {
+                for i in items.iter() {
                     match self.eval_expr(i) {
                         Some(v) => out.push(v),
                         None => ok = false,
@@ -383,7 +383,7 @@ impl Cx<'_> {
             }
             ExprKind::Chain { first, rest } => {
                 let mut acc = self.arith_operand(first)?;
-                for (op, rhs) in rest {
+                for (op, rhs) in rest.iter() {
                     let r = self.arith_operand(rhs)?;
                     acc = match op {
                         Op::Add | Op::Sub => {

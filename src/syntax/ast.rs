@@ -2,6 +2,8 @@
 
 use crate::diag::Span;
 
+use std::sync::Arc;
+
 #[derive(Clone, Debug, PartialEq)]
 pub struct Ident {
     pub name: String,
@@ -42,14 +44,22 @@ pub enum ExprKind {
     /// A number with an optional unit as written (`20`, `20 m/s`).
     Quantity {
         number: f64,
-        text: String,
-        unit: Option<Ident>,
+        /// The number as written, kept only when it is not finite (for the
+        /// message): a long list of numbers allocates nothing for it.
+        text: Box<str>,
+        /// Boxed: most numbers in a long list carry none, and the
+        /// expression node stays small.
+        unit: Option<Box<Ident>>,
     },
     Str(String),
     /// A name or a dotted path.
     Path(Vec<Ident>),
-    Tuple(Vec<Expr>),
-    List(Vec<Expr>),
+    // Sequences are shared, not copied: the compiler clones statements
+    // (a scenario's items, a merge, a block's fields), and a long list or
+    // chain cloned that way cost 150 MB a copy in a 4 MiB file. `Arc<Vec>`
+    // rather than `Arc<[T]>`: the parser's vector moves in without a copy.
+    Tuple(Arc<Vec<Expr>>),
+    List(Arc<Vec<Expr>>),
     /// `-e`, counted (`--e` is `e`): flat, so long chains cannot overflow.
     Neg {
         count: usize,
@@ -58,7 +68,7 @@ pub enum ExprKind {
     /// `a op b op c ...` at one precedence level, kept flat.
     Chain {
         first: Box<Expr>,
-        rest: Vec<(Op, Expr)>,
+        rest: Arc<Vec<(Op, Expr)>>,
     },
     Paren(Box<Expr>),
 }
@@ -71,7 +81,7 @@ pub struct Expr {
 
 #[derive(Clone, Debug, PartialEq)]
 pub enum SweepKind {
-    List(Vec<Expr>),
+    List(Arc<Vec<Expr>>),
     Range { from: Box<Expr>, to: Box<Expr>, step: Option<Box<Expr>> },
 }
 

@@ -9,6 +9,7 @@ use crate::source::FileId;
 use ast::*;
 use pest::Parser as _;
 use pest::iterators::Pair;
+use std::sync::Arc;
 
 #[derive(pest_derive::Parser)]
 #[grammar = "../grammar/dlr.pest"]
@@ -164,7 +165,7 @@ fn describe(rule: &Rule) -> Option<&'static str> {
         Rule::unit => "a unit",
         Rule::string => "a string",
         Rule::path | Rule::ident | Rule::head => "a name",
-        Rule::expr | Rule::product | Rule::unary | Rule::paren => "a value",
+        Rule::expr | Rule::paren => "a value",
         Rule::list => "a list `[a, b]`",
         Rule::sweep => "`sweep`",
         Rule::range => "a range `a..b`",
@@ -191,6 +192,10 @@ fn pest_error(file: FileId, text: &str, offset: usize, e: &pest::error::Error<Ru
         ErrorVariant::ParsingError { positives, .. } => positives.iter().filter_map(describe).collect(),
         ErrorVariant::CustomError { .. } => vec![],
     };
+    // The atoms a value may start with are one expectation, "a value".
+    if expected.contains(&"a value") {
+        expected.retain(|e| !matches!(*e, "a number" | "a string" | "a name" | "a list `[a, b]`"));
+    }
     expected.sort();
     expected.dedup();
     let found = found_at(text, pos);
@@ -439,7 +444,7 @@ impl Lower<'_> {
                         let step = it.next().map(|s| Box::new(self.expr(s)));
                         SweepKind::Range { from, to, step }
                     }
-                    _ => SweepKind::List(inner.into_inner().map(|e| self.expr(e)).collect()),
+                    _ => SweepKind::List(Arc::new(inner.into_inner().map(|e| self.expr(e)).collect())),
                 };
                 Value::Sweep(Box::new(Sweep { kind, span }))
             }
@@ -450,45 +455,76 @@ impl Lower<'_> {
     fn expr(&mut self, p: Pair<Rule>) -> Expr {
         let span = self.span(&p);
         match p.as_rule() {
-            Rule::expr | Rule::product => {
-                let mut it = p.into_inner();
-                let first = self.expr(it.next().expect("operand"));
-                let mut rest = Vec::new();
-                while let Some(op) = it.next() {
-                    let op = match op.as_str() {
-                        "+" => Op::Add,
-                        "-" => Op::Sub,
-                        "*" => Op::Mul,
-                        _ => Op::Div,
-                    };
-                    let rhs = self.expr(it.next().expect("rhs"));
-                    rest.push((op, rhs));
-                }
-                if rest.is_empty() {
-                    first
-                } else {
-                    Expr { kind: ExprKind::Chain { first: Box::new(first), rest }, span }
-                }
-            }
-            Rule::unary => {
-                let mut count = 0;
-                let mut atom = None;
+            Rule::expr => {
+                // Operands (each with its signs) and operators in a row,
+                // folded as they come: `*` and `/` bind first, and each
+                // level stays one flat chain.
+                let mut sum: Option<(Expr, Vec<(Op, Expr)>)> = None;
+                let mut product: Option<(Expr, Vec<(Op, Expr)>)> = None;
+                let mut op_before_product = Op::Add;
+                let mut op = Op::Add;
+                let mut negs: Option<(usize, usize)> = None; // (count, start)
+                let close = |sum: &mut Option<(Expr, Vec<(Op, Expr)>)>, (first, rest), op| {
+                    let term = chain(first, rest);
+                    match sum {
+                        None => *sum = Some((term, Vec::new())),
+                        Some((_, terms)) => terms.push((op, term)),
+                    }
+                };
                 for c in p.into_inner() {
-                    if c.as_rule() == Rule::neg {
-                        count += 1;
-                    } else {
-                        atom = Some(self.expr(c));
+                    match c.as_rule() {
+                        Rule::neg => {
+                            let start = c.as_span().start();
+                            negs = Some(negs.map_or((1, start), |(n, s)| (n + 1, s)));
+                        }
+                        Rule::add_op | Rule::mul_op => {
+                            op = match c.as_str() {
+                                "+" => Op::Add,
+                                "-" => Op::Sub,
+                                "*" => Op::Mul,
+                                _ => Op::Div,
+                            }
+                        }
+                        _ => {
+                            let atom = self.expr(c);
+                            let operand = match negs.take() {
+                                None => atom,
+                                Some((count, start)) => Expr {
+                                    span: Span::new(self.file, start, atom.span.end),
+                                    kind: ExprKind::Neg { count, expr: Box::new(atom) },
+                                },
+                            };
+                            match (&mut product, op) {
+                                (Some((_, factors)), Op::Mul | Op::Div) => factors.push((op, operand)),
+                                _ => {
+                                    if let Some(done) = product.take() {
+                                        close(&mut sum, done, op_before_product);
+                                    }
+                                    op_before_product = op;
+                                    product = Some((operand, Vec::new()));
+                                }
+                            }
+                        }
                     }
                 }
-                let atom = atom.expect("atom");
-                if count == 0 { atom } else { Expr { kind: ExprKind::Neg { count, expr: Box::new(atom) }, span } }
+                close(&mut sum, product.expect("operand"), op_before_product);
+                let (first, rest) = sum.expect("term");
+                chain(first, rest)
             }
             Rule::quantity => {
-                let mut it = p.into_inner();
-                let num = it.next().expect("number");
-                let text = num.as_str().to_string();
-                let number = text.parse::<f64>().unwrap_or(f64::NAN);
-                let unit = it.next().map(|u| self.ident(u));
+                // One atomic pair (no inner pairs for the parser to hold):
+                // the number, then the unit after optional blanks.
+                let all = p.as_str();
+                let (num, rest) = all.split_at(number_len(all));
+                let number = num.parse::<f64>().unwrap_or(f64::NAN);
+                // The text is kept only for the message about a number that
+                // is not finite: a long list of numbers allocates nothing here.
+                let text = if number.is_finite() { Box::default() } else { num.into() };
+                let name = rest.trim_start_matches([' ', '\t', '\r', '\u{FEFF}']);
+                let unit = (!name.is_empty()).then(|| {
+                    let start = span.end - name.len();
+                    Box::new(Ident { name: name.to_string(), span: Span::new(self.file, start, span.end) })
+                });
                 Expr { kind: ExprKind::Quantity { number, text, unit }, span }
             }
             Rule::string => {
@@ -496,7 +532,7 @@ impl Lower<'_> {
                 Expr { kind: ExprKind::Str(unescape(raw)), span }
             }
             Rule::path => Expr { kind: ExprKind::Path(p.into_inner().map(|i| self.ident(i)).collect()), span },
-            Rule::list => Expr { kind: ExprKind::List(p.into_inner().map(|e| self.expr(e)).collect()), span },
+            Rule::list => Expr { kind: ExprKind::List(Arc::new(p.into_inner().map(|e| self.expr(e)).collect())), span },
             Rule::paren => {
                 let mut it = p.into_inner();
                 let first = self.expr(it.next().expect("paren expr"));
@@ -505,12 +541,48 @@ impl Lower<'_> {
                     Some(tail) => {
                         let mut items = vec![first];
                         items.extend(tail.into_inner().map(|e| self.expr(e)));
-                        Expr { kind: ExprKind::Tuple(items), span }
+                        Expr { kind: ExprKind::Tuple(Arc::new(items)), span }
                     }
                     None => Expr { kind: ExprKind::Paren(Box::new(first)), span },
                 }
             }
             r => unreachable!("unexpected rule {r:?}"),
+        }
+    }
+}
+
+/// The length of the number at the start of a `quantity`, as the grammar's
+/// `number` reads it: an optional `-`, digits with an optional fraction, and
+/// an exponent only where `e` or `E` is followed by digits (`1em` is 1 em).
+fn number_len(s: &str) -> usize {
+    let b = s.as_bytes();
+    let digits = |mut i: usize| {
+        while i < b.len() && b[i].is_ascii_digit() {
+            i += 1;
+        }
+        i
+    };
+    let mut i = usize::from(b.first() == Some(&b'-'));
+    i = digits(i);
+    if b.get(i) == Some(&b'.') && b.get(i + 1).is_some_and(u8::is_ascii_digit) {
+        i = digits(i + 1);
+    }
+    if matches!(b.get(i), Some(b'e' | b'E')) {
+        let j = i + 1 + usize::from(matches!(b.get(i + 1), Some(b'+' | b'-')));
+        if b.get(j).is_some_and(u8::is_ascii_digit) {
+            i = digits(j);
+        }
+    }
+    i
+}
+
+/// `first op e op e ...` as one flat chain, or `first` alone.
+fn chain(first: Expr, rest: Vec<(Op, Expr)>) -> Expr {
+    match rest.last() {
+        None => first,
+        Some((_, last)) => {
+            let span = Span::new(first.span.file, first.span.start, last.span.end);
+            Expr { kind: ExprKind::Chain { first: Box::new(first), rest: Arc::new(rest) }, span }
         }
     }
 }
