@@ -74,3 +74,26 @@ fn seeds_are_exact_integers() {
     assert_eq!(max.seed, u64::MAX);
     assert!(compile(&["seed=18446744073709551616"]).is_err());
 }
+
+/// Signs bind first, then `*` and `/`, then `+` and `-`, each level from
+/// the left; a parenthesis groups. The grammar reads operands and operators
+/// flat, so the precedence lives in the syntax tree.
+#[test]
+fn arithmetic_follows_the_usual_precedence() {
+    let loader = common::DirLoader { root: common::manifest_dir().to_path_buf() };
+    for (expr, want) in [
+        ("(10 - 2 * 3 + 8 / 2 * 2) * 20 s", 240.0),
+        ("300 s - 80 s - 20 s", 200.0),
+        ("-2 * -3 * 10 s + 100 s", 160.0),
+        ("(250 - --50) * 1 s", 200.0),
+        ("1800 s / 2 / 3", 300.0),
+        ("900 s / (2 * 3) * 2 + 1 s", 301.0),
+    ] {
+        let base = std::fs::read_to_string(common::manifest_dir().join("scenarios/quickstart.dlr")).unwrap();
+        let text = base.replace("horizon   200 s", &format!("horizon   {expr}"));
+        let name = common::manifest_dir().join("scenarios/precedence.dlr");
+        let out = dlrc::compile_source(name.to_str().unwrap(), &text, &loader, &[]);
+        assert!(out.diagnostics.iter().all(|d| !d.is_error()), "{expr}: {:?}", out.diagnostics);
+        assert_eq!(out.instances[0].objective.horizon_s, want, "{expr}");
+    }
+}
