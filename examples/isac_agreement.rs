@@ -6,11 +6,13 @@
 //! labels differ only where a form says `inaccurate`.
 //!
 //!     cargo run --release --example isac_agreement -- 480
+//!     cargo run --release --example isac_agreement -- 60 128   # L = 128, span form only
 #![allow(clippy::disallowed_macros)]
 
 use dlrc::isac::full::{Form, FullSdr};
 use dlrc::isac::reduced::Reduced;
 use dlrc::isac::{LinkProblem, LowerLayer, Status, check_beam, steering_matrix};
+use dlrc::model::channel::LinkChannel;
 use dlrc::model::rng::Rng;
 use num_complex::Complex64 as C;
 
@@ -23,19 +25,41 @@ struct Tally {
     labels_differ: usize,
     labels_differ_unflagged: usize,
     inaccurate: usize,
+    /// Solved by the reduced form, but not by this one.
+    failed: usize,
+    /// `p_min` more than 1e-4 above the optimum, and of those labelled optimal.
+    loose: usize,
+    loose_optimal: usize,
 }
 
 fn main() {
     let n: usize = std::env::args().nth(1).and_then(|s| s.parse().ok()).unwrap_or(100);
     let mut rng = Rng::new(2026);
-    let mut tallies = [("span", Tally::default()), ("full", Tally::default())];
+    let fixed_l: Option<usize> = std::env::args().nth(2).and_then(|s| s.parse().ok());
+    let mut tallies = vec![("span", Tally::default())];
+    // The full form takes L <= 32 (`limits::MAX_FULL_SDR_ANTENNAS`).
+    if fixed_l.is_none_or(|l| l <= 32) {
+        tallies.push(("full", Tally::default()));
+    }
     let mut reduced_bad = 0;
     for _ in 0..n {
         let l = 4 + (rng.uniform() * 13.0) as usize;
+        let l = fixed_l.unwrap_or(l);
         let k = [1usize, 3, 5][(rng.uniform() * 3.0) as usize % 3];
-        let angles: Vec<f64> = (0..k).map(|_| rng.range(-60.0, 60.0).to_radians()).collect();
+        let spread = if fixed_l.is_some() { 80.0 } else { 60.0 };
+        let angles: Vec<f64> = (0..k).map(|_| rng.range(-spread, spread).to_radians()).collect();
         let amp = 10f64.powf(rng.range(-30.0, 10.0) / 20.0) * 1e-6;
-        let g: Vec<C> = (0..l).map(|_| (C::new(2.0, 0.0) + rng.complex_normal()) * amp).collect();
+        let mut g: Vec<C> = (0..l).map(|_| (C::new(2.0, 0.0) + rng.complex_normal()) * amp).collect();
+        if fixed_l.is_some() {
+            // Large arrays: the paper's Rician link (eq. 8) at 0.5..4 km.
+            let ch = LinkChannel {
+                antennas: l,
+                rician_k: rng.range(1.0, 20.0),
+                beta: 1e-6,
+                seed: (rng.uniform() * 1e9) as u64,
+            };
+            ch.effective_channel(0, 0, rng.range(500.0, 4000.0), &mut g);
+        }
         let steer = steering_matrix(l, &angles);
         let mut p = LinkProblem {
             antennas: l,
@@ -64,9 +88,19 @@ fn main() {
                 t.inaccurate += 1;
             }
             if !matches!(o.status, Status::Optimal | Status::Inaccurate) {
+                if matches!(base.status, Status::Optimal) {
+                    t.failed += 1;
+                }
                 continue;
             }
-            t.worst_above = t.worst_above.max((o.p_min_w - or.p_min_w) / or.p_min_w);
+            let above = (o.p_min_w - or.p_min_w) / or.p_min_w;
+            t.worst_above = t.worst_above.max(above);
+            if above > 1e-4 {
+                t.loose += 1;
+                if o.status == Status::Optimal {
+                    t.loose_optimal += 1;
+                }
+            }
             if o.p_min_w < or.p_lower_w * (1.0 - 1e-12) {
                 t.below_bound += 1;
             }
@@ -85,19 +119,24 @@ fn main() {
             }
         }
     }
-    println!("{n} instances (L = 4..16, K = 1, 3, 5; p_max at -20 %, -1e-6, +1e-6 or +20 % of p_min)");
+    let ls = fixed_l.map_or("L = 4..16".to_string(), |l| format!("L = {l}"));
+    println!("{n} instances ({ls}, K = 1, 3, 5; p_max at -20 %, -1e-6, +1e-6 or +20 % of p_min)");
     println!("reduced: recovered beams failing a constraint: {reduced_bad}");
     for (name, t) in &tallies {
         println!(
             "{name}: p_min at most {:.2e} above the optimum; below a certified bound: {}; p_lower above the optimum: {}; \
-             designs failing check_beam at p_min: {}; labels differing from reduced: {} ({} not flagged inaccurate); inaccurate: {}",
+             designs failing check_beam at p_min: {}; labels differing from reduced: {} ({} not flagged inaccurate); inaccurate: {}; \
+             unsolved where reduced solved: {}; more than 1e-4 above: {} ({} labelled optimal)",
             t.worst_above,
             t.below_bound,
             t.lower_above,
             t.beams_bad,
             t.labels_differ,
             t.labels_differ_unflagged,
-            t.inaccurate
+            t.inaccurate,
+            t.failed,
+            t.loose,
+            t.loose_optimal
         );
     }
 }

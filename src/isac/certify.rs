@@ -87,56 +87,45 @@ pub fn certify(p: &LinkProblem, u: &[C], r: usize, x: Relaxed) -> (LinkOutcome, 
     let steer: Vec<C> = (0..p.directions).flat_map(|k| project(u, r, &p.steering[k * l..(k + 1) * l])).collect();
     let g = p.channel.map(|g| project(u, r, g));
     let pr = LinkProblem { antennas: r, steering: &steer, channel: g.as_deref(), ..*p };
-    // Clip the solver's (tiny) negative eigenvalues, then recover.
-    let f = psd_factor(rc, r);
-    let rs_clean = rs.map(|x| {
-        let fs = psd_factor(x, r);
-        let mut out = vec![C::new(0.0, 0.0); r * r];
-        for i in 0..r {
-            for j in 0..r {
-                out[i * r + j] = (0..r).map(|c| fs[i * r + c] * fs[j * r + c].conj()).sum();
+    // Two recoveries, each scaled to meet every constraint exactly; the
+    // cheaper one is the certified design.
+    // - The solver's split (Rc, Rs), each clipped of its (tiny) negative
+    //   eigenvalues.
+    // - The total covariance R = Rc + Rs split as (R, 0): the beampattern
+    //   and the power depend on R alone, and the recovery puts all of R's
+    //   power along g into the beam, so the SINR is g^H R g / sigma^2, the
+    //   best any split of R achieves. Clarabel's split is not unique: at
+    //   L = 128 it put power along g into Rs, and the solver's split alone
+    //   then left a design far above the optimum, or none at all.
+    // On well-conditioned links the two agree to about 1e-6 either way.
+    let split = {
+        let f = psd_factor(rc, r);
+        let rs_clean = rs.map(|x| {
+            let fs = psd_factor(x, r);
+            let mut out = vec![C::new(0.0, 0.0); r * r];
+            for i in 0..r {
+                for j in 0..r {
+                    out[i * r + j] = (0..r).map(|c| fs[i * r + c] * fs[j * r + c].conj()).sum();
+                }
             }
-        }
-        out
-    });
-    let beam_r = recover(&pr, &f, r, rs_clean.as_deref());
-    // Measure the constraints of the recovered design.
-    let quad = |v: &[C], m: &[C]| -> f64 {
-        let mut s = C::new(0.0, 0.0);
-        for i in 0..r {
-            for j in 0..r {
-                s += v[i].conj() * m[i * r + j] * v[j];
-            }
-        }
-        s.re
+            out
+        });
+        let beam = recover(&pr, &f, r, rs_clean.as_deref());
+        scaled(&pr, &beam).map(|(t, power)| (t, power, beam))
     };
-    let dot = |a: &[C], b: &[C]| -> C { a.iter().zip(b).map(|(x, y)| x.conj() * y).sum() };
-    let power =
-        beam_r.w.iter().map(|x| x.norm_sqr()).sum::<f64>() + (0..r).map(|i| beam_r.rs[i * r + i].re).sum::<f64>();
-    let mut t: f64 = 0.0;
-    for k in 0..p.directions {
-        let a = &steer[k * r..(k + 1) * r];
-        let bp = dot(a, &beam_r.w).norm_sqr() + quad(a, &beam_r.rs);
-        if bp.is_nan() || bp <= 0.0 {
-            return fail(Status::NumericalTrouble);
-        }
-        t = t.max(p.beampattern_threshold_w / bp);
-    }
-    if let Some(g) = &g {
-        let s = dot(g, &beam_r.w).norm_sqr();
-        let i = quad(g, &beam_r.rs).max(0.0);
-        let room = s - p.sinr_threshold * i;
-        if room.is_nan() || room <= 0.0 {
-            return fail(Status::NumericalTrouble);
-        }
-        t = t.max(p.sinr_threshold * p.noise_w / room);
-    }
-    // A hair above the exact factor, so rounding never leaves a constraint
-    // short.
-    let t = t * (1.0 + 1e-12);
-    if !(t.is_finite() && power.is_finite()) {
+    let total = rs.map(|x| {
+        let sum: Vec<C> = rc.iter().zip(x).map(|(a, b)| a + b).collect();
+        let zero = vec![C::new(0.0, 0.0); r * r];
+        let beam = recover(&pr, &psd_factor(&sum, r), r, Some(&zero));
+        scaled(&pr, &beam).map(|(t, power)| (t, power, beam))
+    });
+    let best = match (split, total.flatten()) {
+        (Some(a), Some(b)) => Some(if b.0 * b.1 < a.0 * a.1 { b } else { a }),
+        (a, b) => a.or(b),
+    };
+    let Some((t, power, beam_r)) = best else {
         return fail(Status::NumericalTrouble);
-    }
+    };
     let p_min = t * power;
     // Lift the scaled design: w = U w_r sqrt(t), Rs = t U Rs_r U^H.
     let st = t.sqrt();
@@ -164,6 +153,47 @@ pub fn certify(p: &LinkProblem, u: &[C], r: usize, x: Relaxed) -> (LinkOutcome, 
     let loose = p_min - p_lower > tolerance * p_min;
     let status = if undecided || loose { Status::Inaccurate } else { status };
     (LinkOutcome::new(status, p_min, p_lower, cap, iterations), Beam { w, rs: rs_l })
+}
+
+/// The factor `t` that scales the design `beam` (in the coordinates of
+/// `p`) to meet every constraint of `p` exactly, with the design's power:
+/// `(t, power)`, or `None` when no scaling can (a direction or the link
+/// gets nothing).
+fn scaled(p: &LinkProblem, beam: &Beam) -> Option<(f64, f64)> {
+    let r = p.antennas;
+    let quad = |v: &[C], m: &[C]| -> f64 {
+        let mut s = C::new(0.0, 0.0);
+        for i in 0..r {
+            for j in 0..r {
+                s += v[i].conj() * m[i * r + j] * v[j];
+            }
+        }
+        s.re
+    };
+    let dot = |a: &[C], b: &[C]| -> C { a.iter().zip(b).map(|(x, y)| x.conj() * y).sum() };
+    let power = beam.w.iter().map(|x| x.norm_sqr()).sum::<f64>() + (0..r).map(|i| beam.rs[i * r + i].re).sum::<f64>();
+    let mut t: f64 = 0.0;
+    for k in 0..p.directions {
+        let a = &p.steering[k * r..(k + 1) * r];
+        let bp = dot(a, &beam.w).norm_sqr() + quad(a, &beam.rs);
+        if bp.is_nan() || bp <= 0.0 {
+            return None;
+        }
+        t = t.max(p.beampattern_threshold_w / bp);
+    }
+    if let Some(g) = p.channel {
+        let s = dot(g, &beam.w).norm_sqr();
+        let i = quad(g, &beam.rs).max(0.0);
+        let room = s - p.sinr_threshold * i;
+        if room.is_nan() || room <= 0.0 {
+            return None;
+        }
+        t = t.max(p.sinr_threshold * p.noise_w / room);
+    }
+    // A hair above the exact factor, so rounding never leaves a constraint
+    // short.
+    let t = t * (1.0 + 1e-12);
+    (t.is_finite() && power.is_finite()).then_some((t, power))
 }
 
 /// `(Gamma sum(lambda) + gamma sigma^2 nu) / lambda_max(sum lambda a a^H + nu g g^H)`
@@ -233,5 +263,43 @@ mod tests {
         assert!((tight.p_min_w - 0.4 / l as f64).abs() < 1e-9, "{tight:?}");
         let loose = run(&[0.0]);
         assert_eq!(loose.status, Status::Inaccurate, "{loose:?}");
+    }
+
+    /// A relaxed solution whose split puts half the power along the link's
+    /// channel into `Rs` (the channel is parallel to the sensing direction):
+    /// the recovered beam from `Rc` alone leaves the link's SINR at a tenth
+    /// of its target with nothing to scale (numerical trouble before). The
+    /// split `(Rc + Rs, 0)` meets everything at the optimum, 0.05 W.
+    #[test]
+    fn power_along_the_channel_in_rs_is_certified_from_the_total() {
+        let l = 8;
+        let steering = steering_matrix(l, &[0.0]);
+        let g: Vec<C> = steering.iter().map(|a| a * 1e-3).collect();
+        let p = LinkProblem {
+            antennas: l,
+            steering: &steering,
+            directions: 1,
+            channel: Some(&g),
+            sinr_threshold: 10.0,
+            noise_w: 1e-13,
+            beampattern_threshold_w: 0.4,
+            max_power_w: 1.0,
+        };
+        let (u, r) = span_basis(&[&steering[..], &g[..]], l);
+        assert_eq!(r, 1);
+        let half = vec![C::new(0.025, 0.0)];
+        let x = Relaxed {
+            rc: &half,
+            rs: Some(&half),
+            duals: &[0.125, 0.0],
+            status: Status::Optimal,
+            iterations: 1,
+            tolerance: 1e-6,
+        };
+        let (o, beam) = certify(&p, &u, r, x);
+        assert_eq!(o.status, Status::Optimal, "{o:?}");
+        assert!((o.p_min_w - 0.05).abs() < 1e-9, "{o:?}");
+        let at_min = LinkProblem { max_power_w: o.p_min_w * (1.0 + 1e-9), ..p };
+        assert!(crate::isac::check_beam(&at_min, &beam, 1e-9).ok);
     }
 }

@@ -365,6 +365,14 @@ impl FullSdr {
         let status = match sol.status {
             SolverStatus::Solved => Status::Optimal,
             SolverStatus::AlmostSolved => Status::Inaccurate,
+            // The min-power relaxation always has a solution (`Rc = c I`
+            // for a large c meets every row once g and each a_k are nonzero,
+            // which the checks above ensure), so an infeasibility claim there
+            // is the solver's numerical trouble, not a property of the link:
+            // at L = 128 Clarabel said so of links with margins of +0.75.
+            SolverStatus::PrimalInfeasible | SolverStatus::AlmostPrimalInfeasible if self.form == Form::MinPower => {
+                Status::NumericalTrouble
+            }
             SolverStatus::PrimalInfeasible | SolverStatus::AlmostPrimalInfeasible => Status::Infeasible,
             SolverStatus::MaxIterations | SolverStatus::MaxTime => Status::IterationLimit,
             _ => Status::NumericalTrouble,
