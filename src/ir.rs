@@ -101,7 +101,9 @@ pub struct Corridor {
 }
 
 /// A geodetic origin on WGS84: latitude and longitude in radians, the
-/// ellipsoidal height of the local frame's ground in metres.
+/// height of the local frame's ground above mean sea level (EGM96) in
+/// metres, as maps give it (exports add the geoid height where a format
+/// wants the ellipsoidal one).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct GeoOrigin {
     pub lat_rad: f64,

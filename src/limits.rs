@@ -40,6 +40,6 @@ pub const MAX_TRAINING_BYTES: f64 = 8.0 * (1u64 << 30) as f64;
 pub const MAX_LENGTH_M: f64 = 1e7;
 pub const MAX_TIME_S: f64 = 1e9;
 
-/// The heights the ground of an origin may have (ellipsoidal, m): below the
+/// The heights the ground of an origin may have (above mean sea level, m): below the
 /// Dead Sea's shore with the geoid's lowest undulation, above Everest.
 pub const ORIGIN_ALTITUDE_M: std::ops::RangeInclusive<f64> = -1_000.0..=10_000.0;

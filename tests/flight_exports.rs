@@ -20,7 +20,11 @@ fn solved(method: &str) -> Schedule {
 }
 
 fn georef(s: &Schedule) -> Georef {
-    Georef { origin: s.instance.origin.expect("the quickstart has an origin") }
+    Georef::new(s.instance.origin.expect("the quickstart has an origin"))
+}
+
+fn pads(s: &Schedule) -> export::Pads {
+    export::Pads::for_schedule(s)
 }
 
 fn close(a: [f64; 2], b: [f64; 2], what: &str) {
@@ -42,7 +46,8 @@ fn qgc_plans_hold_the_waypoints_and_fly_the_track() {
     for method in ["greedy-offline", "greedy-online"] {
         let s = solved(method);
         let g = georef(&s);
-        let plans = export::qgc_plans(&s, &g).unwrap();
+        let pads = pads(&s);
+        let plans = export::qgc_plans(&s, &g, &pads).unwrap();
         assert_eq!(plans.len(), s.uavs.len());
         for (id, text) in &plans {
             let plan: serde_json::Value = serde_json::from_str(text).unwrap();
@@ -64,24 +69,38 @@ fn qgc_plans_hold_the_waypoints_and_fly_the_track() {
             assert_eq!(cmd(&items[0]), 22, "takeoff first");
             assert_eq!(cmd(items.last().unwrap()), 21, "land last");
             let wps: Vec<&serde_json::Value> = items.iter().filter(|it| cmd(it) == 16).collect();
-            let expect = export::waypoints(&s.uavs[*id], s.slot_s);
+            let expect = export::plan_waypoints(&s, &s.uavs[*id], &pads);
+            // Take-off and landing at the UAV's own pads.
+            let at = |it: &serde_json::Value| {
+                let p = it["params"].as_array().unwrap();
+                let back = g.to_local(p[4].as_f64().unwrap(), p[5].as_f64().unwrap(), g.origin.alt_m + g.geoid_m);
+                [back[0], back[1]]
+            };
+            close(at(&items[0]), pads.takeoff(&s.instance, *id), "take-off pad");
+            close(at(items.last().unwrap()), pads.landing(&s.instance, *id), "landing pad");
+            // The home is the pad, at the ground's height above sea level.
+            let home = plan["mission"]["plannedHomePosition"].as_array().unwrap();
+            assert!((home[2].as_f64().unwrap() - g.origin.alt_m).abs() < 0.5, "home AMSL: {home:?}");
             assert_eq!(wps.len(), expect.len(), "{method} UAV {id}: waypoint count");
             let mut local = Vec::new();
             for (it, w) in wps.iter().zip(&expect) {
                 let p = it["params"].as_array().unwrap();
                 let (lat, lon) = (p[4].as_f64().unwrap(), p[5].as_f64().unwrap());
-                let back = g.to_local(lat, lon, g.origin.alt_m);
+                let back = g.to_local(lat, lon, g.origin.alt_m + g.geoid_m);
                 close([back[0], back[1]], [w.position_m[0], w.position_m[1]], "waypoint");
                 assert!((p[6].as_f64().unwrap() - w.position_m[2]).abs() < 0.1, "relative altitude");
                 assert_eq!(p[0].as_f64().unwrap(), w.hold_s, "hold time");
                 local.push([back[0], back[1]]);
             }
             // Flying the plan straight from waypoint to waypoint passes
-            // through every slot position of the track.
+            // through every slot position of the track, but for its first
+            // and last legs, which start and end at the pads: with the
+            // schedule's start and goal in their place, it passes through all.
             let t = track(&s, *id);
             assert!(t.len() >= 2);
-            close(local[0], [t[0][0], t[0][1]], "start");
-            close(*local.last().unwrap(), [t.last().unwrap()[0], t.last().unwrap()[1]], "end");
+            let last = local.len() - 1;
+            local[0] = [t[0][0], t[0][1]];
+            local[last] = [t.last().unwrap()[0], t.last().unwrap()[1]];
             for p in &t {
                 let on = local.windows(2).any(|w| segment_distance(w[0], w[1], [p[0], p[1]]) < 0.1) || local.len() == 1;
                 assert!(on, "{method} UAV {id}: {p:?} is off the plan");
@@ -119,7 +138,8 @@ fn a_hover_slot_becomes_a_hold_at_its_waypoint() {
 fn geojson_round_trips() {
     let s = solved("greedy-online");
     let g = georef(&s);
-    let text = export::geojson(&s, &g).unwrap();
+    let pads = pads(&s);
+    let text = export::geojson(&s, &g, &pads).unwrap();
     let gj: geojson::GeoJson = text.parse().unwrap();
     let geojson::GeoJson::FeatureCollection(fc) = gj else { panic!("not a FeatureCollection") };
     let kind = |f: &geojson::Feature| f.properties.as_ref().unwrap()["kind"].as_str().unwrap().to_string();
@@ -132,7 +152,16 @@ fn geojson_round_trips() {
         let geojson::GeometryValue::LineString { coordinates } = &f.geometry.as_ref().unwrap().value else {
             panic!("a track is a LineString")
         };
-        let t = track(&s, k);
+        // The flight: on the ground at the pad, the climb, the schedule's
+        // track (its first and last points over the pads), the descent.
+        let mut t = track(&s, k);
+        let (a, b) = (pads.takeoff(&s.instance, k), pads.landing(&s.instance, k));
+        let n = t.len();
+        t[0] = [a[0], a[1], t[0][2]];
+        t[n - 1] = [b[0], b[1], t[n - 1][2]];
+        let h = s.instance.altitude_m;
+        t.insert(0, [a[0], a[1], 0.0]);
+        t.push([b[0], b[1], 0.0]);
         let times = f.properties.as_ref().unwrap()["times_s"].as_array().unwrap();
         assert_eq!(coordinates.len(), t.len());
         assert_eq!(times.len(), t.len());
@@ -141,8 +170,16 @@ fn geojson_round_trips() {
             let back = g.to_local(c[1], c[0], c[2]);
             close([back[0], back[1]], [p[0], p[1]], "track point");
             assert!((back[2] - p[2]).abs() < 0.1, "height");
-            assert_eq!(times[i].as_f64().unwrap(), i as f64 * s.slot_s);
+            let want = match i {
+                0 => -h / export::Pads::CLIMB_M_S,
+                i if i == t.len() - 1 => (n - 1) as f64 * s.slot_s + h / export::Pads::DESCENT_M_S,
+                i => (i - 1) as f64 * s.slot_s,
+            };
+            assert!((times[i].as_f64().unwrap() - want).abs() <= 5e-4, "time {i}: to the millisecond");
         }
+        // Heights are ellipsoidal: the ground's AMSL height plus the geoid.
+        let ground = coordinates[0].as_slice()[2];
+        assert!((ground - (g.origin.alt_m + g.geoid_m)).abs() < 0.5, "{ground}");
     }
     let collected = fc
         .features
@@ -157,7 +194,7 @@ fn kml_tracks_round_trip() {
     let s = solved("greedy-online");
     let g = georef(&s);
     let start = export::parse_start("2026-06-01T09:00:00Z").unwrap();
-    let text = export::kml(&s, &g, start).unwrap();
+    let text = export::kml(&s, &g, &pads(&s), start).unwrap();
     let doc: kml::Kml = text.parse().unwrap();
     let mut placemarks = Vec::new();
     collect_placemarks(&doc, &mut placemarks);
@@ -179,16 +216,20 @@ fn kml_tracks_round_trip() {
             .map(|c| c.content.as_deref().unwrap())
             .collect();
         let t = track(&s, k);
-        assert_eq!(whens.len(), t.len());
-        assert_eq!(coords.len(), t.len());
-        assert_eq!(whens[0], "2026-06-01T09:00:00.000Z");
-        assert_eq!(whens[1], "2026-06-01T09:00:01.000Z");
-        for (c, p) in coords.iter().zip(&t) {
+        assert_eq!(whens.len(), t.len() + 2);
+        assert_eq!(coords.len(), t.len() + 2);
+        // The climb at 3 m/s to 80 m ends at the start time.
+        assert_eq!(whens[0], "2026-06-01T08:59:33.333Z");
+        assert_eq!(whens[1], "2026-06-01T09:00:00.000Z");
+        assert_eq!(whens[2], "2026-06-01T09:00:01.000Z");
+        for (c, p) in coords[2..coords.len() - 2].iter().zip(&t[1..t.len() - 1]) {
             let v: Vec<f64> = c.split_whitespace().map(|x| x.parse().unwrap()).collect();
-            let back = g.to_local(v[1], v[0], g.origin.alt_m);
+            let back = g.to_local(v[1], v[0], g.origin.alt_m + g.geoid_m);
             close([back[0], back[1]], [p[0], p[1]], "track point");
             assert!((v[2] - p[2]).abs() < 1e-9, "relative altitude");
         }
+        let height = |c: &str| c.split_whitespace().nth(2).unwrap().parse::<f64>().unwrap();
+        assert_eq!((height(coords[0]), height(coords.last().unwrap())), (0.0, 0.0), "on the ground");
     }
 }
 
@@ -204,9 +245,12 @@ fn collect_placemarks<'a>(k: &'a kml::Kml, out: &mut Vec<&'a kml::types::Placema
 
 #[test]
 fn the_georeference_round_trips_and_points_east_and_north() {
-    let g = Georef {
-        origin: dlrc::ir::GeoOrigin { lat_rad: 47.0f64.to_radians(), lon_rad: 8.0f64.to_radians(), alt_m: 400.0 },
-    };
+    let g =
+        Georef::new(dlrc::ir::GeoOrigin { lat_rad: 47.0f64.to_radians(), lon_rad: 8.0f64.to_radians(), alt_m: 400.0 });
+    // EGM96 puts the geoid about 48 m above the ellipsoid there.
+    assert!((g.geoid_m - 48.0).abs() < 3.0, "{}", g.geoid_m);
+    let (_, _, h) = g.to_geodetic([0.0, 0.0, 0.0]);
+    assert!((h - 400.0 - g.geoid_m).abs() < 1e-6, "the origin's ellipsoidal height");
     let (lat, lon, _) = g.to_geodetic([1000.0, 0.0, 0.0]);
     assert!(lon > 8.0 && (lat - 47.0).abs() < 1e-4, "east raises the longitude");
     let (lat, lon, _) = g.to_geodetic([0.0, 1000.0, 0.0]);
@@ -316,7 +360,7 @@ fn a_smaller_mission_leaves_no_stale_plan() {
 fn geojson_precision_antimeridian_and_kml_styles() {
     let s = solved("greedy-online");
     let g = georef(&s);
-    let text = export::geojson(&s, &g).unwrap();
+    let text = export::geojson(&s, &g, &pads(&s)).unwrap();
     let v: serde_json::Value = serde_json::from_str(&text).unwrap();
     let mut worst = 0;
     fn walk(v: &serde_json::Value, worst: &mut usize) {
@@ -342,7 +386,7 @@ fn geojson_precision_antimeridian_and_kml_styles() {
     assert!((parts[0].last().unwrap()[1] - 10.1).abs() < 1e-9, "{parts:?}");
     assert_eq!(export::split_antimeridian(vec![vec![8.5, 47.3], vec![8.6, 47.4]]).len(), 1);
     let start = export::parse_start("2026-06-01T09:00:00Z").unwrap();
-    let kml = export::kml(&s, &g, start).unwrap();
+    let kml = export::kml(&s, &g, &pads(&s), start).unwrap();
     assert!(kml.contains("<Style id=\"uav-1\">") && kml.contains("<styleUrl>#uav-1</styleUrl>"), "no KML styles");
     assert!(kml.contains("#md-collected") && kml.contains("MD 1<"), "devices styled and numbered from 1");
 }
@@ -401,4 +445,43 @@ fn plans_are_simplified_within_their_tolerance() {
             assert!(near || wps.len() == 1, "UAV {}: {p:?} is beyond the tolerance", u.id + 1);
         }
     }
+}
+
+/// Every UAV takes off from and lands on its own pad, side by side square
+/// to the start-goal line, `--pad-spacing` apart (the scenario's separation
+/// by default); the spacing and the rates are checked.
+#[test]
+fn each_uav_has_its_own_pads() {
+    let s = solved("greedy-offline");
+    let pads = pads(&s);
+    assert_eq!(pads.spacing_m, s.instance.safe_distance_m.max(export::Pads::MIN_DEFAULT_SPACING_M));
+    let inst = &s.instance;
+    let d = |a: [f64; 2], b: [f64; 2]| ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2)).sqrt();
+    for (a, b) in [(pads.takeoff(inst, 0), pads.takeoff(inst, 1)), (pads.landing(inst, 0), pads.landing(inst, 1))] {
+        assert!((d(a, b) - pads.spacing_m).abs() < 1e-9, "{a:?} {b:?}");
+    }
+    // Centred on the start, square to the flight's direction.
+    let (a, b) = (pads.takeoff(inst, 0), pads.takeoff(inst, 1));
+    close([(a[0] + b[0]) / 2.0, (a[1] + b[1]) / 2.0], inst.start_m, "centre");
+    let dir = [inst.goal_m[0] - inst.start_m[0], inst.goal_m[1] - inst.start_m[1]];
+    assert!(((b[0] - a[0]) * dir[0] + (b[1] - a[1]) * dir[1]).abs() < 1e-6, "square to the line");
+    for bad in
+        [(Some(-1.0), None, None), (Some(f64::NAN), None, None), (None, Some(0.0), None), (None, None, Some(99.0))]
+    {
+        assert!(pads.with(bad.0, bad.1, bad.2).is_err(), "{bad:?}");
+    }
+    let wide = pads.with(Some(40.0), Some(2.0), Some(1.0)).unwrap();
+    assert!((d(wide.takeoff(inst, 0), wide.takeoff(inst, 1)) - 40.0).abs() < 1e-9);
+    let dir = temp_dir("pads");
+    let out = dir.to_string_lossy().to_string();
+    let (code, _, err) = common::run_dlrc(&["solve", "scenarios/quickstart.dlr", "--out", &out]);
+    assert_eq!(code, 0, "{err}");
+    let sched = dir.join("quickstart/schedule.json").to_string_lossy().to_string();
+    let (code, _, err) = common::run_dlrc(&["export", &sched, "--to", "kml", "--pad-spacing", "-3"]);
+    assert_eq!(code, 2);
+    assert!(err.contains("pad spacing"), "{err}");
+    let (code, _, err) =
+        common::run_dlrc(&["export", &sched, "--to", "qgc", "--pad-spacing", "25", "--climb-rate", "2"]);
+    assert_eq!(code, 0, "{err}");
+    let _ = std::fs::remove_dir_all(&dir);
 }

@@ -14,6 +14,9 @@ pub struct ExportArgs {
     pub origin: Option<String>,
     pub out: Option<PathBuf>,
     pub start: String,
+    pub pad_spacing: Option<f64>,
+    pub climb_rate: Option<f64>,
+    pub descent_rate: Option<f64>,
 }
 
 /// `LAT,LON[,ALT]` in degrees (and metres).
@@ -31,7 +34,7 @@ fn parse_origin(s: &str) -> Result<GeoOrigin, String> {
     let heights = dlrc::limits::ORIGIN_ALTITUDE_M;
     if nums.get(2).is_some_and(|h| !heights.contains(h)) {
         return Err(format!(
-            "`--origin {s}`: the ground's height lies in [{}, {}] m (ellipsoidal)",
+            "`--origin {s}`: the ground's height lies in [{}, {}] m (above mean sea level)",
             heights.start(),
             heights.end()
         ));
@@ -94,20 +97,25 @@ pub fn run(args: ExportArgs) -> i32 {
             return EXIT_CANNOT_RUN;
         }
     };
-    let g = Georef { origin };
+    let g = Georef::new(origin);
+    let pads = match export::Pads::for_schedule(&sched).with(args.pad_spacing, args.climb_rate, args.descent_rate) {
+        Ok(p) => p,
+        Err(e) => {
+            errln!("error: {e}");
+            return EXIT_CANNOT_RUN;
+        }
+    };
     let dir = args.schedule.parent().map(Path::to_path_buf).unwrap_or_default();
     let made: Result<Vec<(PathBuf, String)>, export::ExportError> = match format {
         Format::Qgc => {
             let out = args.out.clone().unwrap_or(dir);
-            export::qgc_plans(&sched, &g)
+            export::qgc_plans(&sched, &g, &pads)
                 .map(|plans| plans.into_iter().map(|(id, t)| (out.join(format!("uav-{}.plan", id + 1)), t)).collect())
         }
-        Format::GeoJson => {
-            export::geojson(&sched, &g).map(|t| vec![(args.out.clone().unwrap_or(dir.join("mission.geojson")), t)])
-        }
-        Format::Kml => {
-            export::kml(&sched, &g, start).map(|t| vec![(args.out.clone().unwrap_or(dir.join("mission.kml")), t)])
-        }
+        Format::GeoJson => export::geojson(&sched, &g, &pads)
+            .map(|t| vec![(args.out.clone().unwrap_or(dir.join("mission.geojson")), t)]),
+        Format::Kml => export::kml(&sched, &g, &pads, start)
+            .map(|t| vec![(args.out.clone().unwrap_or(dir.join("mission.kml")), t)]),
     };
     let files = match made {
         Ok(f) => f,

@@ -317,6 +317,17 @@ enum Command {
         /// The mission's start time (RFC 3339), for the KML timestamps.
         #[arg(long, value_name = "TIME", default_value = dlrc::export::DEFAULT_START)]
         start: String,
+        /// Metres between the UAVs' take-off (and landing) pads, side by
+        /// side square to the start-goal line (default: the scenario's
+        /// separation, at least 5 m).
+        #[arg(long, value_name = "METRES", allow_hyphen_values = true)]
+        pad_spacing: Option<f64>,
+        /// The take-off climb's vertical speed in m/s (default 3, PX4's).
+        #[arg(long, value_name = "M/S", allow_hyphen_values = true)]
+        climb_rate: Option<f64>,
+        /// The landing descent's vertical speed in m/s (default 1.5, PX4's).
+        #[arg(long, value_name = "M/S", allow_hyphen_values = true)]
+        descent_rate: Option<f64>,
     },
     /// Solve a JSON array of lower-layer link instances (docs/isac.md).
     #[command(after_help = EXIT_CODES)]
@@ -435,8 +446,8 @@ fn run() -> i32 {
         Command::Reproduce { target, quick, out, page, threads } => {
             reproduce::run(reproduce::ReproduceArgs { target, quick, out, page, threads: threads.map(usize::from) })
         }
-        Command::Export { schedule, to, origin, out, start } => {
-            export::run(export::ExportArgs { schedule, to, origin, out, start })
+        Command::Export { schedule, to, origin, out, start, pad_spacing, climb_rate, descent_rate } => {
+            export::run(export::ExportArgs { schedule, to, origin, out, start, pad_spacing, climb_rate, descent_rate })
         }
         Command::Bound { file, method, set } => bound::bound(&file, method.as_deref(), &set),
         Command::Verify { schedule, scenario, set } => verify::verify(&schedule, scenario.as_deref(), &set),

@@ -33,18 +33,43 @@ impl Format {
 }
 
 /// Local east-north-up metres to WGS84 and back.
+///
+/// The origin's height is the ground's height above mean sea level (as maps
+/// and QGroundControl give it); the EGM96 geoid height `N` at the origin
+/// turns it into the ellipsoidal height that WGS84 conversions (and
+/// GeoJSON) use: `h = H + N`. Over a corridor of 10 km, `N` changes by
+/// well under a metre.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Georef {
     pub origin: GeoOrigin,
+    /// EGM96's geoid height at the origin (metres above the ellipsoid).
+    pub geoid_m: f64,
 }
 
 impl Georef {
+    pub fn new(origin: GeoOrigin) -> Georef {
+        let n = egm96::egm96_compute_altitude_offset(origin.lat_rad.to_degrees(), origin.lon_rad.to_degrees());
+        Georef { origin, geoid_m: if n.is_finite() { n } else { 0.0 } }
+    }
+
+    /// The origin's ellipsoidal height.
+    fn ellipsoidal_origin_m(&self) -> f64 {
+        self.origin.alt_m + self.geoid_m
+    }
+
     /// `(latitude deg, longitude deg, ellipsoidal height m)` of a local
     /// point `(east, north, up)`.
     pub fn to_geodetic(&self, p: [f64; 3]) -> (f64, f64, f64) {
         let o = self.origin;
-        let (lat, lon, h) =
-            map_3d::enu2geodetic(p[0], p[1], p[2], o.lat_rad, o.lon_rad, o.alt_m, map_3d::Ellipsoid::WGS84);
+        let (lat, lon, h) = map_3d::enu2geodetic(
+            p[0],
+            p[1],
+            p[2],
+            o.lat_rad,
+            o.lon_rad,
+            self.ellipsoidal_origin_m(),
+            map_3d::Ellipsoid::WGS84,
+        );
         (lat.to_degrees(), lon.to_degrees(), h)
     }
 
@@ -62,7 +87,8 @@ impl Georef {
         }
     }
 
-    /// The local point `(east, north, up)` of a geodetic position (degrees).
+    /// The local point `(east, north, up)` of a geodetic position (degrees,
+    /// ellipsoidal height).
     pub fn to_local(&self, lat_deg: f64, lon_deg: f64, h: f64) -> [f64; 3] {
         let o = self.origin;
         let (e, n, u) = map_3d::geodetic2enu(
@@ -71,7 +97,7 @@ impl Georef {
             h,
             o.lat_rad,
             o.lon_rad,
-            o.alt_m,
+            self.ellipsoidal_origin_m(),
             map_3d::Ellipsoid::WGS84,
         );
         [e, n, u]
@@ -104,6 +130,104 @@ impl std::fmt::Display for ExportError {
             ExportError::TimeOutOfRange(s) => write!(f, "{s}; nothing is exported"),
         }
     }
+}
+
+/// Where each UAV takes off and lands, and how fast it climbs and
+/// descends (docs/export.md, "Pads and the climb"). The schedule starts
+/// every UAV at the flight altitude over the one start and ends it over the
+/// one goal; a fleet on the ground stands on pads side by side. UAV `m`
+/// (of `M`) has its take-off pad at `start + spacing (m - (M-1)/2) n` and
+/// its landing pad at `goal` plus the same offset, `n` the unit vector
+/// square to the start-goal line (to its left). The first leg of each
+/// plan leaves from its pad and the last ends over its landing pad, so a
+/// plan departs from the schedule's track only there, by at most
+/// `spacing (M-1)/2`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Pads {
+    pub spacing_m: f64,
+    /// Vertical speeds of the take-off climb and the landing descent.
+    pub climb_m_s: f64,
+    pub descent_m_s: f64,
+}
+
+impl Pads {
+    /// PX4's defaults for automatic climbs and descents
+    /// (`MPC_Z_V_AUTO_UP`, `MPC_Z_V_AUTO_DN`).
+    pub const CLIMB_M_S: f64 = 3.0;
+    pub const DESCENT_M_S: f64 = 1.5;
+    /// The default spacing is the scenario's separation, but no less.
+    pub const MIN_DEFAULT_SPACING_M: f64 = 5.0;
+
+    /// The defaults for a schedule: spaced by its separation (at least 5 m).
+    pub fn for_schedule(s: &Schedule) -> Pads {
+        let d = s.instance.safe_distance_m;
+        let spacing_m = if d.is_finite() { d.clamp(Self::MIN_DEFAULT_SPACING_M, 1000.0) } else { 5.0 };
+        Pads { spacing_m, climb_m_s: Self::CLIMB_M_S, descent_m_s: Self::DESCENT_M_S }
+    }
+
+    /// `self` with the values given, each checked: a spacing in [0, 1000] m,
+    /// speeds in (0, 50] m/s.
+    pub fn with(
+        self,
+        spacing_m: Option<f64>,
+        climb_m_s: Option<f64>,
+        descent_m_s: Option<f64>,
+    ) -> Result<Pads, String> {
+        let spacing_m = spacing_m.unwrap_or(self.spacing_m);
+        let climb_m_s = climb_m_s.unwrap_or(self.climb_m_s);
+        let descent_m_s = descent_m_s.unwrap_or(self.descent_m_s);
+        if !(0.0..=1000.0).contains(&spacing_m) {
+            return Err(format!("the pad spacing lies in [0, 1000] m, not {spacing_m}"));
+        }
+        for (what, v) in [("climb", climb_m_s), ("descent", descent_m_s)] {
+            if !(v > 0.0 && v <= 50.0) {
+                return Err(format!("the {what} rate lies in (0, 50] m/s, not {v}"));
+            }
+        }
+        Ok(Pads { spacing_m, climb_m_s, descent_m_s })
+    }
+
+    /// UAV `uav`'s offset from the start (and from the goal).
+    pub fn offset(&self, inst: &crate::schedule::InstanceData, uav: usize) -> [f64; 2] {
+        let (dx, dy) = (inst.goal_m[0] - inst.start_m[0], inst.goal_m[1] - inst.start_m[1]);
+        let len = (dx * dx + dy * dy).sqrt();
+        let n = if len > 1e-9 { [-dy / len, dx / len] } else { [0.0, 1.0] };
+        let k = self.spacing_m * (uav as f64 - (inst.uavs.max(1) as f64 - 1.0) / 2.0);
+        [k * n[0], k * n[1]]
+    }
+
+    pub fn takeoff(&self, inst: &crate::schedule::InstanceData, uav: usize) -> [f64; 2] {
+        let o = self.offset(inst, uav);
+        [inst.start_m[0] + o[0], inst.start_m[1] + o[1]]
+    }
+
+    pub fn landing(&self, inst: &crate::schedule::InstanceData, uav: usize) -> [f64; 2] {
+        let o = self.offset(inst, uav);
+        [inst.goal_m[0] + o[0], inst.goal_m[1] + o[1]]
+    }
+}
+
+/// UAV `u`'s flight as the exports show it, with its times from the
+/// schedule's start: on the ground at its take-off pad (`-climb` s), over
+/// the pad at the flight altitude (0 s), the schedule's positions, over its
+/// landing pad at the arrival, on the ground there after the descent.
+pub fn flight_points(s: &Schedule, u: &UavTrack, pads: &Pads) -> Vec<([f64; 3], f64)> {
+    let inst = &s.instance;
+    let mut pts = track_points(u, s.slot_s);
+    if pts.len() == 1 {
+        pts.push(pts[0]);
+    }
+    let h = inst.altitude_m;
+    let (a, b) = (pads.takeoff(inst, u.id), pads.landing(inst, u.id));
+    let n = pts.len();
+    pts[0].0 = [a[0], a[1], pts[0].0[2]];
+    pts[n - 1].0 = [b[0], b[1], pts[n - 1].0[2]];
+    let t_end = pts[n - 1].1;
+    let mut out = Vec::with_capacity(n + 2);
+    out.push(([a[0], a[1], 0.0], -h / pads.climb_m_s));
+    out.extend(pts);
+    out.push(([b[0], b[1], 0.0], t_end + h / pads.descent_m_s));
+    out
 }
 
 /// One point of a flight plan: where the UAV turns (or hovers), and how
@@ -152,6 +276,25 @@ pub fn waypoints(u: &UavTrack, slot_s: f64) -> Vec<Waypoint> {
         out.push(Waypoint { position_m: end, time_s: t_end, hold_s: 0.0 });
     }
     simplify(out, WAYPOINT_TOLERANCE_M)
+}
+
+/// The waypoints a plan flies: [`waypoints`] with the first moved over the
+/// UAV's take-off pad and the last over its landing pad (holds kept).
+pub fn plan_waypoints(s: &Schedule, u: &UavTrack, pads: &Pads) -> Vec<Waypoint> {
+    let mut wps = waypoints(u, s.slot_s);
+    if wps.len() == 1 {
+        let mut end = wps[0];
+        end.hold_s = 0.0;
+        wps.push(end);
+    }
+    let (a, b) = (pads.takeoff(&s.instance, u.id), pads.landing(&s.instance, u.id));
+    if let Some(w) = wps.first_mut() {
+        w.position_m = [a[0], a[1], w.position_m[2]];
+    }
+    if let Some(w) = wps.last_mut() {
+        w.position_m = [b[0], b[1], w.position_m[2]];
+    }
+    wps
 }
 
 /// How far from the schedule's track a simplified plan may pass: 5 cm.
@@ -241,26 +384,30 @@ fn simple_item(id: usize, command: u32, frame: u32, params: [Value; 7]) -> Value
 }
 
 /// One QGroundControl `.plan` per UAV (QGC holds one mission per plan):
-/// takeoff at the start to the flight altitude, the cruise speed, a
-/// `NAV_WAYPOINT` at each waypoint (param 1 = hold time in seconds), and a
-/// land item at the last position. Altitudes are relative to home.
-pub fn qgc_plans(s: &Schedule, g: &Georef) -> Result<Vec<(usize, String)>, ExportError> {
+/// takeoff at the UAV's pad to the flight altitude, the cruise speed, a
+/// `NAV_WAYPOINT` at each waypoint (param 1 = hold time in seconds; the
+/// first over the take-off pad, the last over the landing pad), and a land
+/// item at the landing pad. Each plan's home is its own take-off pad, at
+/// the ground's height above mean sea level (`plannedHomePosition`, as QGC
+/// reads it); the items' altitudes are relative to that home.
+pub fn qgc_plans(s: &Schedule, g: &Georef, pads: &Pads) -> Result<Vec<(usize, String)>, ExportError> {
     let inst = &s.instance;
-    let home = g.checked([inst.start_m[0], inst.start_m[1], 0.0])?;
     s.uavs
         .iter()
         .map(|u| -> Result<(usize, String), ExportError> {
-            let wps = waypoints(u, s.slot_s);
+            let wps = plan_waypoints(s, u, pads);
+            let pad = pads.takeoff(inst, u.id);
+            let land = pads.landing(inst, u.id);
+            let (home_lat, home_lon, home_h) = g.checked([pad[0], pad[1], 0.0])?;
+            let home = (home_lat, home_lon, home_h - g.geoid_m);
             let mut items = Vec::new();
             let mut id = 1;
-            let first = wps.first().map(|w| w.position_m).unwrap_or([inst.start_m[0], inst.start_m[1], 0.0]);
-            let (lat, lon, _) = g.checked([first[0], first[1], 0.0])?;
             let null = || Value::Null;
             items.push(simple_item(
                 id,
                 mav::NAV_TAKEOFF,
                 mav::FRAME_RELATIVE_ALT,
-                [json!(0), json!(0), json!(0), null(), json!(lat), json!(lon), json!(inst.altitude_m)],
+                [json!(0), json!(0), json!(0), null(), json!(home_lat), json!(home_lon), json!(inst.altitude_m)],
             ));
             id += 1;
             items.push(simple_item(
@@ -280,8 +427,7 @@ pub fn qgc_plans(s: &Schedule, g: &Georef) -> Result<Vec<(usize, String)>, Expor
                 ));
                 id += 1;
             }
-            let last = wps.last().map(|w| w.position_m).unwrap_or(first);
-            let (lat, lon, _) = g.checked([last[0], last[1], 0.0])?;
+            let (lat, lon, _) = g.checked([land[0], land[1], 0.0])?;
             items.push(simple_item(
                 id,
                 mav::NAV_LAND,
@@ -327,11 +473,13 @@ fn feature(geometry: geojson::Geometry, properties: geojson::JsonObject) -> geoj
     geojson::Feature { geometry: Some(geometry), properties: Some(properties), ..Default::default() }
 }
 
-/// A GeoJSON FeatureCollection: one LineString per UAV (per-point times in
-/// `times_s`), a Point per device (who collected it and when), the towers
-/// and the lines. Positions are `[lon, lat, height]`, the height
-/// ellipsoidal (origin altitude plus the flight altitude).
-pub fn geojson(s: &Schedule, g: &Georef) -> Result<String, ExportError> {
+/// A GeoJSON FeatureCollection: one LineString per UAV ([`flight_points`],
+/// from its take-off pad on the ground to its landing pad, per-point times
+/// in `times_s`), a Point per device (who collected it and when), the
+/// towers and the lines. Positions are `[lon, lat, height]`, the height
+/// ellipsoidal (the origin's height above sea level, plus the geoid height
+/// there, plus the point's height above the ground).
+pub fn geojson(s: &Schedule, g: &Georef, pads: &Pads) -> Result<String, ExportError> {
     // 7 decimals of a degree are 1.1 cm at the equator; heights to the mm.
     let round = |x: f64, d: f64| (x * d).round() / d;
     let pos = |p: [f64; 3]| -> Result<Vec<f64>, ExportError> {
@@ -349,7 +497,7 @@ pub fn geojson(s: &Schedule, g: &Georef) -> Result<String, ExportError> {
     let inst = &s.instance;
     let mut features = Vec::new();
     for u in &s.uavs {
-        let pts = track_points(u, s.slot_s);
+        let pts = flight_points(s, u, pads);
         let coords = pts.iter().map(|(p, _)| pos(*p)).collect::<Result<Vec<_>, _>>()?;
         features.push(feature(
             line(coords),
@@ -358,7 +506,8 @@ pub fn geojson(s: &Schedule, g: &Georef) -> Result<String, ExportError> {
                 ("uav", json!(u.id + 1)),
                 ("energy_j", json!(u.energy_j)),
                 ("arrival_s", json!(u.arrival_slot.map(|a| a as f64 * s.slot_s))),
-                ("times_s", json!(pts.iter().map(|(_, t)| *t).collect::<Vec<_>>())),
+                // Times to the millisecond (the climb's is a fraction).
+                ("times_s", json!(pts.iter().map(|(_, t)| round(*t, 1e3)).collect::<Vec<_>>())),
             ]),
         ));
     }
@@ -456,10 +605,11 @@ fn placemark(name: String, description: String, geometry: Option<kml::types::Geo
     })
 }
 
-/// KML: a `gx:Track` per UAV (a `when` per point, coordinates relative to
-/// the ground), so Google Earth can play the mission back; the devices,
+/// KML: a `gx:Track` per UAV ([`flight_points`]: a `when` per point, the
+/// climb before `start`; coordinates relative to the ground), so Google
+/// Earth can play the mission back; the devices,
 /// towers and lines as placemarks.
-pub fn kml(s: &Schedule, g: &Georef, start: chrono::DateTime<chrono::Utc>) -> Result<String, ExportError> {
+pub fn kml(s: &Schedule, g: &Georef, pads: &Pads, start: chrono::DateTime<chrono::Utc>) -> Result<String, ExportError> {
     use kml::types::{AltitudeMode, Coord, Geometry, LineString, Point};
     let inst = &s.instance;
     let when = |t: f64| -> Result<String, ExportError> {
@@ -514,7 +664,7 @@ pub fn kml(s: &Schedule, g: &Georef, start: chrono::DateTime<chrono::Utc>) -> Re
     elements.push(style("tower".into(), vec![icon_style(abgr((90, 90, 90)), "0.6")]));
     elements.push(style("line".into(), vec![line_style(abgr((150, 150, 150)), "2")]));
     for u in &s.uavs {
-        let pts = track_points(u, s.slot_s);
+        let pts = flight_points(s, u, pads);
         let mut children = vec![element("altitudeMode", Some("relativeToGround".into()), vec![])];
         for (_, t) in &pts {
             children.push(element("when", Some(when(*t)?), vec![]));

@@ -91,7 +91,11 @@ impl Cx<'_> {
             let r = crate::limits::ORIGIN_ALTITUDE_M;
             self.err(Diagnostic::out_of_range(
                 a.span,
-                format!("the ground's height lies in [{} m, {} m] (ellipsoidal), not {x} m", r.start(), r.end()),
+                format!(
+                    "the ground's height lies in [{} m, {} m] (above mean sea level), not {x} m",
+                    r.start(),
+                    r.end()
+                ),
                 "out of range",
             ));
             return None;
