@@ -165,7 +165,7 @@ fn the_bound_is_below_every_verified_energy_and_a_wrong_one_is_caught() {
         let inst = Instance::from_ir(ir);
         let b = milp::bound(&inst, &EXACT);
         assert_eq!(b.status, MipStatus::Optimal);
-        let radius = milp::radii(&inst);
+        let radius = dlrc::plan::Radii::of(&inst).into_vec();
         let (route, ..) = milp::route_model(&inst, &radius, 3, 1000);
         let r = milp::solve(&route, &EXACT);
         let k = milp::joules_per_metre(&inst);
@@ -292,4 +292,33 @@ fn the_bound_phase_stops_when_asked() {
     assert_eq!(all.len(), 2);
     let (none, _) = dlrc::runs::bounds(&g.runs, &|| true);
     assert!(none.is_empty());
+}
+
+/// The two holes an audit found in the bound's proof, each on a scenario
+/// of its kind that `dlrc check` accepts (tests/bound/): a 1 kW device
+/// heard 12 km away, past the planners' 10 km radius search (`far`), and
+/// a device 70 m above the flight altitude with `nlos_attenuation 0`, not
+/// heard overhead but from an annulus around it (`above`). The bound now
+/// lies below every verified schedule of every method there, and the disks
+/// the bound used before (the planners' radii) put it above one of them.
+#[test]
+fn the_bound_holds_where_the_disks_were_wrong() {
+    for path in ["tests/bound/far.dlr", "tests/bound/above.dlr"] {
+        let ir = &compile(path, &[])[0];
+        let inst = Instance::from_ir(ir);
+        let b = milp::bound(&inst, &EXACT);
+        let k = milp::joules_per_metre(&inst);
+        let planners = dlrc::plan::Radii::of(&inst).into_vec();
+        let floor = inst.uavs as f64 * dlrc::plan::dist(inst.start_m, inst.goal_m);
+        let old = k * milp::solve(&milp::bound_model(&inst, &planners), &EXACT).bound_m.max(floor);
+        let mut old_above_a_schedule = false;
+        for m in ["greedy-offline", "greedy-online", "chain-offline", "milp", "ga"] {
+            let o = dlrc::methods::solve(ir, m).unwrap();
+            assert!(o.report.ok(), "{path} {m}: {:#?}", o.report.violations);
+            let e = o.schedule.summary.total_energy_j;
+            assert!(b.lower_bound_j <= e, "{path} {m}: bound {} above the verified {e}", b.lower_bound_j);
+            old_above_a_schedule |= old > e;
+        }
+        assert!(old_above_a_schedule, "{path}: the planners' disks should have broken the bound ({old} J)");
+    }
 }

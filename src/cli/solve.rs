@@ -388,6 +388,17 @@ fn write_comparison(jobs: &[Run], mut rows: Vec<Row>, out: &Path, comparison: &C
             r.lower_bound = runs::bound_of(jobs, &bounds, &r.instance, &r.method).cloned();
         }
         errln!("lower bounds of {} instance-hardware pair(s) in {:.2} s", bounds.len(), t.elapsed().as_secs_f64());
+        // A verified schedule below its proven bound means a defect in the
+        // bound or the verifier: say so, never print it as a plain gap.
+        for r in rows.iter().filter(|r| r.below_bound()) {
+            errln!(
+                "warning: {} {}: the verified energy {:.1} J is below the proven lower bound {:.1} J; this is a defect in dlrc (the bound or the verifier), please report it with the scenario",
+                r.instance,
+                r.method,
+                r.energy_j,
+                r.lower_bound.as_ref().map_or(f64::NAN, |b| b.value_j)
+            );
+        }
     }
     let scenario = jobs.first().map(|j| j.ir.scenario.clone()).unwrap_or_default();
     let dir = out.join(&scenario);

@@ -162,6 +162,12 @@ pub fn comparison_markdown(scenario: &str, rows: &[Row], not_run: &[NotRun]) -> 
             (Some(false), ..) => "missed".to_string(),
         };
         let bound = match (&r.lower_bound, r.gap_to_bound()) {
+            (Some(b), Some(g)) if r.below_bound() => format!(
+                " {:.3} ({}) | {:+.1} % **below the proven bound: a defect in dlrc, please report it** |",
+                b.value_j / 1e5,
+                b.status,
+                100.0 * g
+            ),
             (Some(b), Some(g)) => format!(" {:.3} ({}) | {:+.1} % |", b.value_j / 1e5, b.status, 100.0 * g),
             (Some(b), None) => format!(" - ({}) | - |", b.status),
             (None, _) if bounds => " - | - |".to_string(),
@@ -243,5 +249,25 @@ mod tests {
         insta::assert_snapshot!("comparison_table3_pivot", md);
         // Outside the paper's scenario, no paper column.
         assert!(!comparison_markdown("mine", &rows, &[]).contains("paper"));
+    }
+
+    /// A verified energy below its proven bound is flagged as a defect,
+    /// never printed as a plain negative gap.
+    #[test]
+    fn a_schedule_below_its_bound_is_flagged() {
+        let bound = |v: f64| crate::outcome::LowerBound {
+            value_j: v,
+            status: "optimal".into(),
+            gap: 0.0,
+            models: String::new(),
+        };
+        let mut below = row(1, "greedy-offline", false, 70_000.0, 360.0, 0);
+        below.lower_bound = Some(bound(71_000.0));
+        let mut above = row(1, "chain-offline", true, 72_000.0, 360.0, 0);
+        above.lower_bound = Some(bound(71_000.0));
+        assert!(below.below_bound() && !above.below_bound());
+        let md = comparison_markdown("mine", &[below, above], &[]);
+        assert_eq!(md.matches("below the proven bound").count(), 1, "{md}");
+        assert!(md.contains("+1.4 % |"), "{md}");
     }
 }

@@ -234,6 +234,12 @@ impl Row {
             .map(|b| self.energy_j / b.value_j - 1.0)
     }
 
+    /// A schedule that holds every constraint, below its proven lower bound
+    /// (beyond rounding): a defect in the bound or the verifier.
+    pub fn below_bound(&self) -> bool {
+        self.violations == 0 && self.gap_to_bound().is_some_and(|g| g < -1e-9)
+    }
+
     /// The row of a verified schedule; `status` from the method's report
     /// when there is one.
     pub fn of(s: &Schedule, r: &Report, status: Option<&RunStatus>) -> Row {

@@ -6,12 +6,15 @@
 use super::highs::solve_default as solve;
 use super::routing::{MipSettings, MipStatus, Routing, clearance};
 use crate::model::Instance;
-use crate::plan::{Radii, dist, ground};
+use crate::plan::{dist, ground, outer_radius};
 
-/// Each MD's collection disk radius (interference-free, at flight altitude)
-/// with a relative safety of 1e-9 so that the disk contains the region.
+/// Each MD's disk: a radius that contains every point where it is
+/// collectable ([`outer_radius`]), with a relative safety of 1e-9. It is the
+/// planners' collection radius where the gain falls with distance, and the
+/// gain's envelope elsewhere (a device above the flight altitude, or one
+/// heard beyond the planners' 10 km search).
 pub fn radii(inst: &Instance) -> Vec<f64> {
-    Radii::of(inst).iter().map(|&r| r * (1.0 + 1e-9)).collect()
+    (0..inst.devices.len()).map(|i| outer_radius(inst, i) * (1.0 + 1e-9)).collect()
 }
 
 /// The bound model of an instance (one node per MD, clearance costs).

@@ -133,7 +133,8 @@ pub struct Milp {
 impl Method for Milp {
     fn run(&mut self, sim: &mut Sim, lower: &mut dyn LowerLayer) -> MethodReport {
         let inst = sim.inst;
-        let radius = radii(inst);
+        // The planners' radius (the bound's disks may be wider: `radii`).
+        let radius = crate::plan::Radii::of(inst).into_vec();
         let (routing, points, owner) = route_model(inst, &radius, self.candidates, self.neighbours);
         let out = solve(&routing, &self.settings);
         let mut report = MethodReport::finished();
