@@ -268,7 +268,23 @@ const DRL_SC_OPTIONS: &[OptSpec] = learner_options![
     ),
 ];
 
-const MILP_TIME_LIMIT: OptSpec = qty("time_limit", Dim::TIME, 60.0, 0.0, 1e7, "HiGHS time limit per MIP");
+const MILP_TIME_LIMIT: OptSpec = qty(
+    "time_limit",
+    Dim::TIME,
+    600.0,
+    0.0,
+    1e7,
+    "wall-clock safety net per MIP, reported when it binds (the node limit is the deterministic stop)",
+);
+const MILP_NODES: OptSpec = int(
+    "nodes",
+    NODES_DEFAULT,
+    1,
+    1_000_000_000,
+    "HiGHS branch-and-bound node limit per MIP: the deterministic stop (the same plan under any load)",
+);
+/// The MILP's default node limit (docs/milp.md, "Deterministic limits").
+const NODES_DEFAULT: i64 = 20_000;
 const MILP_GAP: OptSpec = float("gap", 1e-3, 0.0, 1.0, "relative optimality gap at which HiGHS stops");
 const MILP_THREADS: OptSpec = int("threads", 1, 1, 256, "HiGHS threads (1: deterministic)");
 const MILP_CANDIDATES: OptSpec = int("candidates", 3, 1, 16, "pass points per MD in the route model");
@@ -285,10 +301,11 @@ const LEASH: OptSpec = float(
 );
 
 /// The options of the MILP models (`milp`, `milp-connected`, `dlrc bound`).
-pub const MILP_OPTIONS: &[OptSpec] = &[MILP_TIME_LIMIT, MILP_GAP, MILP_THREADS, MILP_CANDIDATES, MILP_NEIGHBOURS];
+pub const MILP_OPTIONS: &[OptSpec] =
+    &[MILP_TIME_LIMIT, MILP_NODES, MILP_GAP, MILP_THREADS, MILP_CANDIDATES, MILP_NEIGHBOURS];
 
 const MILP_CONNECTED_OPTIONS: &[OptSpec] =
-    &[MILP_TIME_LIMIT, MILP_GAP, MILP_THREADS, MILP_CANDIDATES, MILP_NEIGHBOURS, LEASH];
+    &[MILP_TIME_LIMIT, MILP_NODES, MILP_GAP, MILP_THREADS, MILP_CANDIDATES, MILP_NEIGHBOURS, LEASH];
 
 #[cfg(feature = "mappo")]
 const MAPPO: Availability = Availability::Built;

@@ -20,7 +20,7 @@ fn compile(path: &str, set: &[&str]) -> Vec<ScenarioIr> {
     out.instances
 }
 
-const EXACT: MipSettings = MipSettings { time_limit_s: 60.0, gap: 0.0, threads: 1 };
+const EXACT: MipSettings = MipSettings { time_limit_s: 60.0, node_limit: 1_000_000, gap: 0.0, threads: 1 };
 
 /// A tiny routing instance: `n` MDs with `k` candidates each at pseudo-random
 /// points, every arc kept.
@@ -52,6 +52,7 @@ fn tiny(seed: u64, vehicles: usize, n: usize, k: usize, budget_s: f64) -> Routin
         direct: d(st, go),
         speed_m_s: 20.0,
         budget_s,
+        warm_start: Vec::new(),
     }
 }
 
@@ -321,4 +322,55 @@ fn the_bound_holds_where_the_disks_were_wrong() {
         }
         assert!(old_above_a_schedule, "{path}: the planners' disks should have broken the bound ({old} J)");
     }
+}
+
+/// The MILP stops at a node limit, not a clock: the same scenario gives
+/// byte-identical schedules with `--threads 1` and `--threads 2`, and while
+/// other processes keep every core busy (the node limit binds here, so a
+/// wall-clock stop would have cut the search at a load-dependent point).
+/// The warm start solves smaller instances at the root, so this one is the
+/// paper's: 30 MDs, one UAV.
+#[test]
+fn milp_schedules_do_not_depend_on_threads_or_load() {
+    let base = std::env::temp_dir().join(format!("dlrc-milp-det-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&base);
+    // One UAV, 30 MDs: 20 nodes end the search at a 32 % gap (18 s).
+    let set = ["--set", "fleet.uavs=1", "--set", "solver.milp.nodes=20"];
+    let run = |name: &str, threads: &str| -> Vec<u8> {
+        let out = base.join(name);
+        let o = out.to_string_lossy().to_string();
+        let mut args = vec!["solve", "scenarios/paper/table3.dlr", "--methods", "milp", "--no-bound", "--out", &o];
+        args.extend(set);
+        args.extend(["--threads", threads]);
+        let (code, stdout, err) = common::run_dlrc(&args);
+        assert_eq!(code, 0, "{err}");
+        assert!(stdout.contains("milp"), "{stdout}");
+        let run = std::fs::read_to_string(out.join("table3/run.json")).expect("a run");
+        assert!(run.contains("iteration_limit"), "the node limit should bind: {run}");
+        std::fs::read(out.join("table3/schedule.json")).expect("a schedule")
+    };
+    let one = run("one", "1");
+    let two = run("two", "2");
+    assert_eq!(one, two, "--threads 1 and 2 differ");
+    // Busy every core while solving again.
+    let stop = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
+    let hogs: Vec<_> = (0..std::thread::available_parallelism().map_or(2, |n| n.get()) + 1)
+        .map(|_| {
+            let stop = stop.clone();
+            std::thread::spawn(move || {
+                let mut x = 1u64;
+                while !stop.load(std::sync::atomic::Ordering::Relaxed) {
+                    x = x.wrapping_mul(6364136223846793005).wrapping_add(1);
+                    std::hint::black_box(x);
+                }
+            })
+        })
+        .collect();
+    let loaded = run("loaded", "2");
+    stop.store(true, std::sync::atomic::Ordering::Relaxed);
+    for h in hogs {
+        let _ = h.join();
+    }
+    assert_eq!(one, loaded, "a loaded machine changed the schedule");
+    let _ = std::fs::remove_dir_all(&base);
 }

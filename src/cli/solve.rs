@@ -267,7 +267,9 @@ pub fn run(args: SolveArgs) -> i32 {
                 last_note = Instant::now();
                 // The share of the work done counts the runs in flight
                 // (a learner's episodes, a search's iterations).
-                let share = bar.position() as f64 / bar.length().unwrap_or(1).max(1) as f64;
+                // A hidden bar (no terminal) has no length: the total is
+                // the runs' (it printed "300000 %" when read from the bar).
+                let share = bar.position() as f64 / (1000 * todo.len()).max(1) as f64;
                 errln!(
                     "progress: {}/{} runs done, {:.0} % of the work, {:.0} s",
                     finished.get(),

@@ -47,6 +47,7 @@ pub fn bound_model_on(inst: &Instance, radius: &[f64], subset: &[usize]) -> Rout
         direct: dist(inst.start_m, inst.goal_m),
         speed_m_s: inst.speed_m_s,
         budget_s: inst.mission_budget_s.min(inst.slots as f64 * inst.slot_s),
+        warm_start: Vec::new(),
     }
 }
 

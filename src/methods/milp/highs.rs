@@ -34,6 +34,7 @@ fn solve(r: &Routing, s: &MipSettings) -> Solved {
             routes: Vec::new(),
             columns: 0,
             rows: 0,
+            nodes: 0,
         };
     }
     let n_md = r.groups.len();
@@ -111,10 +112,17 @@ fn solve(r: &Routing, s: &MipSettings) -> Solved {
     let mut model = p.into_inner();
     model.make_quiet();
     model.set_option("time_limit", s.time_limit_s.max(0.0));
+    // The deterministic stop (HiGHS reads it as an int).
+    model.set_option("mip_max_nodes", s.node_limit.clamp(1, i32::MAX as u64) as i32);
     model.set_option("mip_rel_gap", s.gap.max(0.0));
     model.set_option("threads", s.threads.max(1) as i32);
     // One thread and a fixed seed: the same model gives the same answer.
     model.set_option("random_seed", 0);
+    if let Some(cols) = warm_columns(r, columns) {
+        // A start HiGHS checks and drops when it does not fit (the
+        // heuristic's flight can exceed the model's budget): harmless.
+        let _ = model.try_set_solution(Some(&cols), None, None, None);
+    }
     let solved = match model.try_solve() {
         Ok(x) => x,
         Err(e) => return failed(format!("{e:?}"), columns, rows),
@@ -122,17 +130,27 @@ fn solve(r: &Routing, s: &MipSettings) -> Solved {
     use highs::{HighsModelStatus as H, HighsSolutionStatus};
     let status = match solved.status() {
         H::Optimal => MipStatus::Optimal,
-        H::ReachedTimeLimit | H::ReachedIterationLimit | H::ReachedSolutionLimit | H::ReachedInterrupt => {
-            MipStatus::TimeLimit
-        }
+        // HiGHS reports its node limit as a solution limit.
+        H::ReachedSolutionLimit | H::ReachedIterationLimit => MipStatus::NodeLimit,
+        H::ReachedTimeLimit | H::ReachedInterrupt => MipStatus::TimeLimit,
         H::Infeasible | H::UnboundedOrInfeasible => MipStatus::Infeasible,
         other => MipStatus::Failed(format!("{other:?}")),
     };
     let bound_m = solved.double_info_value(c"mip_dual_bound").unwrap_or(f64::NEG_INFINITY);
+    let nodes_used = node_count(&solved);
     let has = solved.primal_solution_status() == HighsSolutionStatus::Feasible;
     if !has {
         let status = if status == MipStatus::Infeasible { status } else { MipStatus::Failed("no incumbent".into()) };
-        return Solved { status, objective_m: None, bound_m, gap: f64::INFINITY, routes: Vec::new(), columns, rows };
+        return Solved {
+            status,
+            objective_m: None,
+            bound_m,
+            gap: f64::INFINITY,
+            routes: Vec::new(),
+            columns,
+            rows,
+            nodes: nodes_used,
+        };
     }
     let sol = solved.get_solution();
     let v = sol.columns();
@@ -167,7 +185,62 @@ fn solve(r: &Routing, s: &MipSettings) -> Solved {
     }
     let objective_m = solved.objective_value();
     let gap = if objective_m.abs() > 0.0 { ((objective_m - bound_m) / objective_m.abs()).max(0.0) } else { 0.0 };
-    Solved { status, objective_m: Some(objective_m), bound_m, gap, routes, columns, rows }
+    Solved { status, objective_m: Some(objective_m), bound_m, gap, routes, columns, rows, nodes: nodes_used }
+}
+
+/// The columns of `r.warm_start` (in the creation order above: x, xs, xg,
+/// y, z, f, fs, t), or `None` when there is none or it uses an arc the
+/// model does not keep. Each route's flow carries one unit per node still to
+/// visit; its times are the arc times from the start.
+fn warm_columns(r: &Routing, columns: usize) -> Option<Vec<f64>> {
+    if r.warm_start.iter().all(|w| w.is_empty()) || r.warm_start.len() > r.vehicles {
+        return None;
+    }
+    let nodes = r.from_start.len();
+    let arcs = r.arcs.len();
+    let arc_of: std::collections::HashMap<(usize, usize), usize> =
+        r.arcs.iter().enumerate().map(|(k, &(a, b, _))| ((a, b), k)).collect();
+    let (xs0, xg0, y0) = (arcs, arcs + nodes, arcs + 2 * nodes);
+    let (z0, f0) = (y0 + 1, y0 + 1 + nodes);
+    let (fs0, t0) = (f0 + arcs, f0 + arcs + nodes);
+    if t0 + nodes != columns {
+        return None;
+    }
+    let mut v = vec![0.0; columns];
+    let mut straight = r.vehicles;
+    for route in r.warm_start.iter().filter(|w| !w.is_empty()) {
+        straight -= 1;
+        let (first, last) = (route[0], route[route.len() - 1]);
+        if route.iter().any(|&c| c >= nodes || v[z0 + c] > 0.5) {
+            return None;
+        }
+        v[xs0 + first] = 1.0;
+        v[xg0 + last] = 1.0;
+        v[fs0 + first] = route.len() as f64;
+        let mut t = r.from_start[first] / r.speed_m_s;
+        v[t0 + first] = t;
+        v[z0 + first] = 1.0;
+        for (i, w) in route.windows(2).enumerate() {
+            let k = *arc_of.get(&(w[0], w[1]))?;
+            v[k] = 1.0;
+            v[f0 + k] = (route.len() - 1 - i) as f64;
+            t += r.arcs[k].2 / r.speed_m_s;
+            v[t0 + w[1]] = t;
+            v[z0 + w[1]] = 1.0;
+        }
+    }
+    v[y0] = straight as f64;
+    Some(v)
+}
+
+/// HiGHS's `mip_node_count` (an int64 info, which the wrapper's
+/// `int_info_value` cannot read).
+fn node_count(solved: &highs::SolvedModel) -> u64 {
+    let mut n: i64 = 0;
+    // SAFETY: the pointer is the live Highs instance of `solved`, the name a
+    // NUL-terminated info key, and `n` outlives the call.
+    let status = unsafe { highs_sys::Highs_getInt64InfoValue(solved.as_ptr(), c"mip_node_count".as_ptr(), &mut n) };
+    if status == highs_sys::STATUS_OK { n.max(0) as u64 } else { 0 }
 }
 
 fn failed(why: String, columns: usize, rows: usize) -> Solved {
@@ -179,5 +252,6 @@ fn failed(why: String, columns: usize, rows: usize) -> Solved {
         routes: Vec::new(),
         columns,
         rows,
+        nodes: 0,
     }
 }

@@ -115,6 +115,7 @@ pub fn route_model(
         speed_m_s: inst.speed_m_s,
         // A slot of slack per MD for the discrete steps.
         budget_s: (inst.mission_budget_s.min(inst.slots as f64 * inst.slot_s) - n as f64 * inst.slot_s).max(0.0),
+        warm_start: Vec::new(),
     };
     (routing, points, owner)
 }
@@ -135,24 +136,46 @@ impl Method for Milp {
         let inst = sim.inst;
         // The planners' radius (the bound's disks may be wider: `radii`).
         let radius = crate::plan::Radii::of(inst).into_vec();
-        let (routing, points, owner) = route_model(inst, &radius, self.candidates, self.neighbours);
+        let (mut routing, points, owner) = route_model(inst, &radius, self.candidates, self.neighbours);
+        // Greedy-offline's plan, mapped to pass points, is HiGHS's first
+        // incumbent: every solve has one from the start.
+        let greedy = split::plan(inst, Split::Lanes, &radius);
+        routing.warm_start = warm_routes(&mut routing, &points, inst.start_m, &greedy);
         let out = solve(&routing, &self.settings);
         let mut report = MethodReport::finished();
+        report.notes.push(match warm_length(&routing) {
+            Some((m, s)) if s <= routing.budget_s => {
+                format!("warm start: Greedy-offline's plan on the pass points, {m:.0} m, {s:.1} s for its longest UAV")
+            }
+            Some((m, s)) => format!(
+                "no warm start: Greedy-offline's plan on the pass points ({m:.0} m) needs {s:.1} s for its longest UAV, beyond the model's {:.1} s",
+                routing.budget_s
+            ),
+            None => "no warm start: Greedy-offline's plan covers no MD".into(),
+        });
         let k = joules_per_metre(inst);
         report.notes.push(format!(
-            "route model: {} pass points, {} arcs, {} columns, {} rows; {}, gap {:.2e}",
+            "route model: {} pass points, {} arcs, {} columns, {} rows; {}, gap {:.2e}, {} nodes",
             points.len(),
             routing.arcs.len(),
             out.columns,
             out.rows,
             out.status.name(),
-            out.gap
+            out.gap,
+            out.nodes
         ));
         if let Some(o) = out.objective_m {
             report.bounds.push(NamedBound { name: "route_model_flight_j".into(), value: k * o, unit: "J".into() });
         }
         match out.status {
-            MipStatus::TimeLimit => report.status = RunStatus::TimeLimit,
+            MipStatus::NodeLimit => report.status = RunStatus::IterationLimit,
+            MipStatus::TimeLimit => {
+                report.status = RunStatus::TimeLimit;
+                report.notes.push(format!(
+                    "the wall-clock safety net ({} s) ended the MIP before its node limit: this plan depends on the machine's load",
+                    self.settings.time_limit_s
+                ));
+            }
             MipStatus::Infeasible => {
                 let direct = routing.direct / inst.speed_m_s;
                 report.status = RunStatus::GaveUp(if direct > routing.budget_s {
@@ -192,7 +215,30 @@ impl Method for Milp {
             report.notes.push("no MIP incumbent: flew Greedy-offline's plan instead".into());
         }
         match self.connected {
-            None => fly(sim, lower, &routes, &radius, Some(&pass)),
+            None => {
+                // The MIP's plan flies only when it beats Greedy-offline's
+                // flown as Greedy-offline flies it (both in scratch
+                // simulations): `milp` never ends above Greedy-offline.
+                let scratch = |lower: &mut dyn LowerLayer, pass: Option<&[[f64; 2]]>, plan: &[Vec<usize>]| {
+                    let mut s = Sim::new(inst);
+                    s.record = false;
+                    s.evaluate_links = false;
+                    fly(&mut s, lower, plan, &radius, pass);
+                    let missed = s.collected.iter().filter(|c| !**c).count();
+                    (missed, s.energy_j.iter().sum::<f64>())
+                };
+                let mine = scratch(lower, Some(&pass), &routes);
+                let theirs = scratch(lower, None, &greedy);
+                if theirs.0 < mine.0 || (theirs.0 == mine.0 && theirs.1 < mine.1) {
+                    report.notes.push(format!(
+                        "flew Greedy-offline's plan: the MIP's plan flies {:.1} J with {} MD(s) missed, Greedy-offline's {:.1} J with {}",
+                        mine.1, mine.0, theirs.1, theirs.0
+                    ));
+                    fly(sim, lower, &greedy, &radius, None);
+                } else {
+                    fly(sim, lower, &routes, &radius, Some(&pass));
+                }
+            }
             Some(leash) => {
                 // The repair's cost: the plan flown without the links first.
                 let mut free = Sim::new(inst);
@@ -216,9 +262,62 @@ impl Method for Milp {
     }
 }
 
+/// A plan's device orders as route-model nodes, each MD's pass point the
+/// nearest to the previous one (to the start for the first); the arcs the
+/// model lacks for it are added (the route model only gains routes).
+pub fn warm_routes(r: &mut Routing, points: &[[f64; 2]], start: [f64; 2], plan: &[Vec<usize>]) -> Vec<Vec<usize>> {
+    let mut kept: std::collections::HashSet<(usize, usize)> = r.arcs.iter().map(|&(a, b, _)| (a, b)).collect();
+    let mut out = Vec::with_capacity(plan.len());
+    for route in plan {
+        let mut nodes: Vec<usize> = Vec::with_capacity(route.len());
+        for &d in route {
+            let Some(group) = r.groups.get(d) else { return Vec::new() };
+            let from = nodes.last().map_or(start, |&p| points[p]);
+            let Some(&c) =
+                group.iter().min_by(|&&a, &&b| dist(from, points[a]).total_cmp(&dist(from, points[b])).then(a.cmp(&b)))
+            else {
+                return Vec::new();
+            };
+            if let Some(&p) = nodes.last()
+                && kept.insert((p, c))
+            {
+                r.arcs.push((p, c, dist(points[p], points[c])));
+            }
+            nodes.push(c);
+        }
+        out.push(nodes);
+    }
+    out
+}
+
+/// The warm start's total length (m) and its longest UAV's time (s), or
+/// `None` when there is none.
+fn warm_length(r: &Routing) -> Option<(f64, f64)> {
+    if r.warm_start.iter().all(|w| w.is_empty()) {
+        return None;
+    }
+    let len: std::collections::HashMap<(usize, usize), f64> = r.arcs.iter().map(|&(a, b, l)| ((a, b), l)).collect();
+    let mut total = (r.vehicles - r.warm_start.iter().filter(|w| !w.is_empty()).count()) as f64 * r.direct;
+    let mut longest: f64 = 0.0;
+    for w in r.warm_start.iter().filter(|w| !w.is_empty()) {
+        let mut l = r.from_start[w[0]] + r.to_goal[w[w.len() - 1]];
+        for p in w.windows(2) {
+            l += len.get(&(p[0], p[1]))?;
+        }
+        total += l;
+        longest = longest.max(l / r.speed_m_s);
+    }
+    Some((total, longest))
+}
+
 /// The HiGHS settings of a method's options.
 pub fn settings(o: &Options) -> MipSettings {
-    MipSettings { time_limit_s: o.num("time_limit"), gap: o.num("gap"), threads: o.int("threads").max(1) as u32 }
+    MipSettings {
+        time_limit_s: o.num("time_limit"),
+        node_limit: o.int("nodes").max(1) as u64,
+        gap: o.num("gap"),
+        threads: o.int("threads").max(1) as u32,
+    }
 }
 
 /// Builds `milp` (the catalogue's entry).

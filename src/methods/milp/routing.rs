@@ -8,7 +8,13 @@ use crate::plan::dist;
 /// HiGHS's settings for one solve.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct MipSettings {
+    /// A wall-clock safety net only: when it binds, the result depends on
+    /// the machine's load, and the status says so (`time limit`).
     pub time_limit_s: f64,
+    /// The deterministic stop: HiGHS's branch-and-bound node limit
+    /// (`mip_max_nodes`). With one thread and a fixed seed, the same model
+    /// gives the same answer under any load.
+    pub node_limit: u64,
     pub gap: f64,
     pub threads: u32,
 }
@@ -31,6 +37,10 @@ pub struct Routing {
     /// must fit the budget.
     pub speed_m_s: f64,
     pub budget_s: f64,
+    /// A known cover to start from (per vehicle, its nodes in order; empty:
+    /// none). The backend hands it to the solver as its first incumbent
+    /// when it fits the model, so every solve has one from the start.
+    pub warm_start: Vec<Vec<usize>>,
 }
 
 /// How a MIP solve ended.
@@ -38,7 +48,11 @@ pub struct Routing {
 pub enum MipStatus {
     /// Optimal within the relative gap.
     Optimal,
-    /// The time limit ended it; the incumbent and the bound are valid.
+    /// The node limit ended it (deterministic); the incumbent and the
+    /// bound are valid.
+    NodeLimit,
+    /// The wall-clock safety net ended it; the incumbent and the bound are
+    /// valid, but depend on the machine's load.
     TimeLimit,
     /// No cover fits the budget.
     Infeasible,
@@ -50,7 +64,8 @@ impl MipStatus {
     pub fn name(&self) -> String {
         match self {
             MipStatus::Optimal => "optimal".into(),
-            MipStatus::TimeLimit => "time limit".into(),
+            MipStatus::NodeLimit => "node limit".into(),
+            MipStatus::TimeLimit => "time limit (the wall-clock safety net: depends on the load)".into(),
             MipStatus::Infeasible => "infeasible".into(),
             MipStatus::Failed(w) => format!("failed ({w})"),
         }
@@ -70,6 +85,8 @@ pub struct Solved {
     pub routes: Vec<Vec<usize>>,
     pub columns: usize,
     pub rows: usize,
+    /// Branch-and-bound nodes HiGHS explored.
+    pub nodes: u64,
 }
 
 /// A MIP solver for a routing instance.
