@@ -374,3 +374,31 @@ fn milp_schedules_do_not_depend_on_threads_or_load() {
     assert_eq!(one, loaded, "a loaded machine changed the schedule");
     let _ = std::fs::remove_dir_all(&base);
 }
+
+/// `milp` never ends above Greedy-offline and `milp-connected` never above
+/// chain-offline: each flies its MIP plan only when it beats the
+/// heuristic's flight, and the heuristic's own flight otherwise.
+#[test]
+fn the_milps_never_end_above_their_heuristics() {
+    for seed in [3, 4] {
+        let instances = compile(
+            "scenarios/paper/table3.dlr",
+            &["devices.count=8", &format!("devices.count.seed={seed}"), "fleet.uavs=sweep [1, 2, 3]"],
+        );
+        for ir in &instances {
+            let energy = |m: &str| {
+                let o = dlrc::methods::solve(ir, m).unwrap();
+                assert!(o.report.ok(), "{m}: {:#?}", o.report.violations);
+                o.schedule.summary.total_energy_j
+            };
+            let (milp, greedy) = (energy("milp"), energy("greedy-offline"));
+            assert!(milp <= greedy * (1.0 + 1e-12), "{}: milp {milp} above greedy-offline {greedy}", ir.instance);
+            let (connected, chain) = (energy("milp-connected"), energy("chain-offline"));
+            assert!(
+                connected <= chain * (1.0 + 1e-12),
+                "{}: milp-connected {connected} above chain-offline {chain}",
+                ir.instance
+            );
+        }
+    }
+}

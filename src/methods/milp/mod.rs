@@ -29,6 +29,7 @@ pub use bound::{
 pub use highs::{Highs, solve_default as solve};
 pub use routing::{MipBackend, MipSettings, MipStatus, Routing, Solved, clearance};
 
+use super::chain_offline::ChainOffline;
 use super::method::Method;
 use crate::catalogue::Options;
 use crate::isac::LowerLayer;
@@ -240,22 +241,61 @@ impl Method for Milp {
                 }
             }
             Some(leash) => {
-                // The repair's cost: the plan flown without the links first.
-                let mut free = Sim::new(inst);
-                free.record = false;
-                free.evaluate_links = false;
-                fly(&mut free, lower, &routes, &radius, Some(&pass));
-                let e_free: f64 = free.energy_j.iter().sum();
+                // The MIP's plan flies with the links kept only when it
+                // beats chain-offline (both in scratch simulations, links
+                // evaluated: fewer MDs missed, then fewer infeasible
+                // link-slots, then less energy): `milp-connected` never ends
+                // above chain-offline.
                 let reach = los_reach(sim, lower);
-                let c =
-                    fly_chain(sim, lower, &routes, &radius, Some(&pass), reach.map(|r| leash * r), Hold::FromLeader);
-                let e: f64 = sim.energy_j.iter().sum();
-                report.notes.push(format!(
-                    "link repair: {:+.2} % energy over the same plan flown without the links ({} UAV-slots held, {} closings in)",
-                    100.0 * (e / e_free - 1.0),
-                    c.held,
-                    c.closed
-                ));
+                let ours = |s: &mut Sim, lower: &mut dyn LowerLayer| {
+                    fly_chain(s, lower, &routes, &radius, Some(&pass), reach.map(|r| leash * r), Hold::FromLeader)
+                };
+                let theirs = |s: &mut Sim, lower: &mut dyn LowerLayer| {
+                    let mut chain = ChainOffline { leash, split: None };
+                    chain.run(s, lower)
+                };
+                let score = |s: &Sim| {
+                    let missed = s.collected.iter().filter(|c| !**c).count();
+                    let broken = s.link_history.iter().flatten().filter(|l| !l.outcome.feasible).count();
+                    (missed, broken, s.energy_j.iter().sum::<f64>())
+                };
+                let scratch = || {
+                    let mut s = Sim::new(inst);
+                    s.record = true;
+                    s.evaluate_links = true;
+                    s
+                };
+                let mut a = scratch();
+                ours(&mut a, lower);
+                let mine = score(&a);
+                let mut b = scratch();
+                theirs(&mut b, lower);
+                let chain = score(&b);
+                let better = (chain.0, chain.1) < (mine.0, mine.1)
+                    || ((chain.0, chain.1) == (mine.0, mine.1) && chain.2 < mine.2);
+                if better {
+                    report.notes.push(format!(
+                        "flew chain-offline's plan: the MIP's plan with the links kept flies {:.1} J ({} MD(s) missed, {} link-slots infeasible), chain-offline's {:.1} J ({}, {})",
+                        mine.2, mine.0, mine.1, chain.2, chain.0, chain.1
+                    ));
+                    let r = theirs(sim, lower);
+                    report.notes.extend(r.notes);
+                } else {
+                    // The repair's cost: the plan flown without the links first.
+                    let mut free = Sim::new(inst);
+                    free.record = false;
+                    free.evaluate_links = false;
+                    fly(&mut free, lower, &routes, &radius, Some(&pass));
+                    let e_free: f64 = free.energy_j.iter().sum();
+                    let c = ours(sim, lower);
+                    let e: f64 = sim.energy_j.iter().sum();
+                    report.notes.push(format!(
+                        "link repair: {:+.2} % energy over the same plan flown without the links ({} UAV-slots held, {} closings in)",
+                        100.0 * (e / e_free - 1.0),
+                        c.held,
+                        c.closed
+                    ));
+                }
             }
         }
         report
