@@ -23,20 +23,29 @@ pub const MAX_COLLECTION_RADIUS_M: f64 = 10_000.0;
 /// The largest horizontal distance at which `device` is collectable from
 /// flight altitude without interference, with SNR `margin` (linear) to spare.
 pub fn collection_radius(inst: &Instance, device: usize, margin: f64) -> f64 {
-    let d = &inst.devices[device];
-    let ok = |r: f64| {
-        let q = [d.position_m[0] + r, d.position_m[1], inst.altitude_m];
-        d.tx_power_w * inst.uplink.gain(q, d.position_m) / inst.md_noise_w >= inst.md_sinr_threshold * margin
-    };
-    if !ok(0.0) {
+    if !collectable(inst, device, 0.0, margin) {
         return 0.0;
     }
-    let (mut lo, mut hi) = (0.0, MAX_COLLECTION_RADIUS_M);
-    for _ in 0..60 {
+    bisect_edge(inst, device, margin, MAX_COLLECTION_RADIUS_M, 60).0
+}
+
+/// Whether `device` is collectable without interference from flight
+/// altitude at horizontal distance `r`, with SNR `margin` (linear) to spare.
+pub fn collectable(inst: &Instance, device: usize, r: f64, margin: f64) -> bool {
+    let d = &inst.devices[device];
+    let q = [d.position_m[0] + r, d.position_m[1], inst.altitude_m];
+    d.tx_power_w * inst.uplink.gain(q, d.position_m) / inst.md_noise_w >= inst.md_sinr_threshold * margin
+}
+
+/// `[lo, hi]` after `iterations` bisection steps on `[0, hi]` for the edge
+/// of the collectable distances (collectable at 0 assumed).
+fn bisect_edge(inst: &Instance, device: usize, margin: f64, hi: f64, iterations: usize) -> (f64, f64) {
+    let (mut lo, mut hi) = (0.0, hi);
+    for _ in 0..iterations {
         let mid = 0.5 * (lo + hi);
-        if ok(mid) { lo = mid } else { hi = mid }
+        if collectable(inst, device, mid, margin) { lo = mid } else { hi = mid }
     }
-    lo
+    (lo, hi)
 }
 
 /// A radius beyond which `device` is provably not collectable from flight
@@ -77,22 +86,13 @@ pub fn outer_radius(inst: &Instance, device: usize) -> f64 {
     }
     // The gain falls with distance: the edge of the disk, by bisection
     // inside the envelope (so no cap binds).
-    let ok = |r: f64| {
-        let q = [d.position_m[0] + r, d.position_m[1], inst.altitude_m];
-        d.tx_power_w * up.gain(q, d.position_m) / inst.md_noise_w >= inst.md_sinr_threshold
-    };
-    if !ok(0.0) {
+    if !collectable(inst, device, 0.0, 1.0) {
         return 0.0;
     }
-    let (mut lo, mut hi) = (0.0, envelope);
-    if ok(hi) {
-        return hi;
+    if collectable(inst, device, envelope, 1.0) {
+        return envelope;
     }
-    for _ in 0..100 {
-        let mid = 0.5 * (lo + hi);
-        if ok(mid) { lo = mid } else { hi = mid }
-    }
-    hi
+    bisect_edge(inst, device, 1.0, envelope, 100).1
 }
 
 /// Every device's interference-free collection radius (no margin): the
@@ -173,11 +173,7 @@ mod tests {
                 inst.devices[0].position_m[2] = height;
                 inst.devices[0].tx_power_w = 10f64.powf(log_power);
                 let outer = outer_radius(&inst, 0);
-                let d = &inst.devices[0];
-                let ok = |r: f64| {
-                    let q = [d.position_m[0] + r, d.position_m[1], inst.altitude_m];
-                    d.tx_power_w * inst.uplink.gain(q, d.position_m) / inst.md_noise_w >= inst.md_sinr_threshold
-                };
+                let ok = |r: f64| collectable(&inst, 0, r, 1.0);
                 // Out to 50 km, finer near the device.
                 for k in 0..4000 {
                     let r = 50_000.0 * (k as f64 / 4000.0).powi(2);

@@ -141,10 +141,11 @@ impl Method for Milp {
         // Greedy-offline's plan, mapped to pass points, is HiGHS's first
         // incumbent: every solve has one from the start.
         let greedy = split::plan(inst, Split::Lanes, &radius);
-        routing.warm_start = warm_routes(&mut routing, &points, inst.start_m, &greedy);
+        let (warm, warm_length) = warm_routes(&mut routing, &points, inst.start_m, &greedy);
+        routing.warm_start = warm;
         let out = solve(&routing, &self.settings);
         let mut report = MethodReport::finished();
-        report.notes.push(match warm_length(&routing) {
+        report.notes.push(match warm_length {
             Some((m, s)) if s <= routing.budget_s => {
                 format!("warm start: Greedy-offline's plan on the pass points, {m:.0} m, {s:.1} s for its longest UAV")
             }
@@ -304,50 +305,51 @@ impl Method for Milp {
 
 /// A plan's device orders as route-model nodes, each MD's pass point the
 /// nearest to the previous one (to the start for the first); the arcs the
-/// model lacks for it are added (the route model only gains routes).
-pub fn warm_routes(r: &mut Routing, points: &[[f64; 2]], start: [f64; 2], plan: &[Vec<usize>]) -> Vec<Vec<usize>> {
+/// model lacks for it are added (the route model only gains routes). Also
+/// the start's total length (m) and its longest UAV's time (s), `None`
+/// when it covers no MD (then the routes are empty).
+pub fn warm_routes(
+    r: &mut Routing,
+    points: &[[f64; 2]],
+    start: [f64; 2],
+    plan: &[Vec<usize>],
+) -> (Vec<Vec<usize>>, Option<(f64, f64)>) {
     let mut kept: std::collections::HashSet<(usize, usize)> = r.arcs.iter().map(|&(a, b, _)| (a, b)).collect();
     let mut out = Vec::with_capacity(plan.len());
+    let (mut total, mut longest) = (0.0, 0.0f64);
     for route in plan {
         let mut nodes: Vec<usize> = Vec::with_capacity(route.len());
+        let mut length = 0.0;
         for &d in route {
-            let Some(group) = r.groups.get(d) else { return Vec::new() };
+            let Some(group) = r.groups.get(d) else { return (Vec::new(), None) };
             let from = nodes.last().map_or(start, |&p| points[p]);
             let Some(&c) =
                 group.iter().min_by(|&&a, &&b| dist(from, points[a]).total_cmp(&dist(from, points[b])).then(a.cmp(&b)))
             else {
-                return Vec::new();
+                return (Vec::new(), None);
             };
-            if let Some(&p) = nodes.last()
-                && kept.insert((p, c))
-            {
-                r.arcs.push((p, c, dist(points[p], points[c])));
+            match nodes.last() {
+                None => length += r.from_start[c],
+                Some(&p) => {
+                    length += dist(points[p], points[c]);
+                    if kept.insert((p, c)) {
+                        r.arcs.push((p, c, dist(points[p], points[c])));
+                    }
+                }
             }
             nodes.push(c);
         }
+        length = match nodes.last() {
+            Some(&last) => length + r.to_goal[last],
+            None => r.direct,
+        };
+        total += length;
+        longest = longest.max(length / r.speed_m_s);
         out.push(nodes);
     }
-    out
-}
-
-/// The warm start's total length (m) and its longest UAV's time (s), or
-/// `None` when there is none.
-fn warm_length(r: &Routing) -> Option<(f64, f64)> {
-    if r.warm_start.iter().all(|w| w.is_empty()) {
-        return None;
-    }
-    let len: std::collections::HashMap<(usize, usize), f64> = r.arcs.iter().map(|&(a, b, l)| ((a, b), l)).collect();
-    let mut total = (r.vehicles - r.warm_start.iter().filter(|w| !w.is_empty()).count()) as f64 * r.direct;
-    let mut longest: f64 = 0.0;
-    for w in r.warm_start.iter().filter(|w| !w.is_empty()) {
-        let mut l = r.from_start[w[0]] + r.to_goal[w[w.len() - 1]];
-        for p in w.windows(2) {
-            l += len.get(&(p[0], p[1]))?;
-        }
-        total += l;
-        longest = longest.max(l / r.speed_m_s);
-    }
-    Some((total, longest))
+    total += r.vehicles.saturating_sub(plan.len()) as f64 * r.direct;
+    let covers = out.iter().any(|w| !w.is_empty());
+    if covers { (out, Some((total, longest))) } else { (Vec::new(), None) }
 }
 
 /// The HiGHS settings of a method's options.
