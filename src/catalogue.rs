@@ -304,8 +304,11 @@ const LEASH: OptSpec = float(
 pub const MILP_OPTIONS: &[OptSpec] =
     &[MILP_TIME_LIMIT, MILP_NODES, MILP_GAP, MILP_THREADS, MILP_CANDIDATES, MILP_NEIGHBOURS];
 
+const MILP_METHOD_OPTIONS: &[OptSpec] =
+    &[MILP_TIME_LIMIT, MILP_NODES, MILP_GAP, MILP_THREADS, MILP_CANDIDATES, MILP_NEIGHBOURS, PASSES];
+
 const MILP_CONNECTED_OPTIONS: &[OptSpec] =
-    &[MILP_TIME_LIMIT, MILP_NODES, MILP_GAP, MILP_THREADS, MILP_CANDIDATES, MILP_NEIGHBOURS, LEASH];
+    &[MILP_TIME_LIMIT, MILP_NODES, MILP_GAP, MILP_THREADS, MILP_CANDIDATES, MILP_NEIGHBOURS, LEASH, PASSES];
 
 #[cfg(feature = "mappo")]
 const MAPPO: Availability = Availability::Built;
@@ -325,6 +328,16 @@ const SPLIT: OptSpec = sym(
     "how devices are shared among UAVs: lateral lanes of the corridor, or round-robin nearest neighbour",
 );
 
+/// How the offline plans pass their devices: the SOCP's shortest pass
+/// points for the plan's order (`plan::pass`), the method's own, or the
+/// better of both in a scratch flight.
+const PASSES: OptSpec = sym(
+    "passes",
+    "best",
+    &["best", "socp", "own"],
+    "pass points: the better of the method's own and the SOCP's shortest for its order (each flown once in a scratch simulation), the SOCP's, or the method's own",
+);
+
 /// Every method, in a fixed order.
 pub const METHODS: &[MethodSpec] = &[
     MethodSpec {
@@ -332,7 +345,7 @@ pub const METHODS: &[MethodSpec] = &[
         aliases: &[],
         connected: false,
         doc: "plans each UAV's device order up front, then flies it (paper baseline, disconnected)",
-        options: &[SPLIT],
+        options: &[SPLIT, PASSES],
         availability: Availability::Built,
         hardware: Hardware::OwnArray,
     },
@@ -367,6 +380,7 @@ pub const METHODS: &[MethodSpec] = &[
                 &["best", "lanes", "nearest"],
                 "Greedy-offline's split to fly: lanes, round-robin nearest neighbour, or the better of both (each flown once in a scratch simulation)",
             ),
+            PASSES,
         ],
         availability: Availability::Built,
         hardware: Hardware::OwnArray,
@@ -383,6 +397,7 @@ pub const METHODS: &[MethodSpec] = &[
             float("cognitive", 1.49, 0.0, 10.0, "pull towards a particle's own best"),
             float("social", 1.49, 0.0, 10.0, "pull towards the swarm's best"),
             qty("miss_penalty", Dim::ENERGY, 1e5, 0.0, 1e15, "fitness penalty per missed device"),
+            PASSES,
         ],
         availability: Availability::Built,
         hardware: Hardware::OwnArray,
@@ -400,6 +415,7 @@ pub const METHODS: &[MethodSpec] = &[
             int("tournament", 3, 1, 1000, "tournament size"),
             int("elite", 2, 0, 1000, "individuals copied unchanged"),
             qty("miss_penalty", Dim::ENERGY, 1e5, 0.0, 1e15, "fitness penalty per missed device"),
+            PASSES,
         ],
         availability: Availability::Built,
         hardware: Hardware::OwnArray,
@@ -427,7 +443,7 @@ pub const METHODS: &[MethodSpec] = &[
         aliases: &[],
         connected: false,
         doc: "MILP route model over pass points in the MDs' disks (good_lp + HiGHS), flown as a plan (disconnected)",
-        options: MILP_OPTIONS,
+        options: MILP_METHOD_OPTIONS,
         availability: MILP,
         hardware: Hardware::OwnArray,
     },

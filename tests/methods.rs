@@ -66,7 +66,10 @@ fn every_method_verifies_on_every_shipped_scenario() {
 fn pso_and_ga_improve_on_their_initial_population() {
     let ir = compile("scenarios/paper/table3.dlr").into_iter().find(|i| i.fleet.uavs == 2).unwrap();
     let inst = Instance::from_ir(&ir);
-    let prob = Problem::new(&inst, 1e5);
+    // The classic populations (Greedy-offline's plan and random ones): the
+    // SOCP seeds are already near what 25 iterations of 12 particles find.
+    let mut prob = Problem::new(&inst, 1e5);
+    prob.socp_seeds = false;
     let seen = std::sync::Arc::new(std::sync::Mutex::new(Vec::new()));
     let s2 = seen.clone();
     let pso = dlrc::methods::pso::Pso {
@@ -227,4 +230,51 @@ fn every_planner_finishes_at_any_slot_length() {
             assert!(s.mission_time_s.is_some(), "{slot} {m}: unfinished");
         }
     }
+}
+
+/// The SOCP stage (`plan::pass`, option `passes`): on the paper corridor
+/// (two layout seeds, M = 1..5) Greedy-offline, chain-offline and the
+/// searches never fly more with `passes best` than with `own` (their own
+/// rule) or `socp`, every schedule verifies, and the SOCP's points save
+/// energy over Greedy-offline's aim on most instances (it is the stage's
+/// point, not a tie).
+#[test]
+fn the_socp_pass_points_never_fly_worse_than_a_methods_own() {
+    let mut saved = 0;
+    let mut instances = 0;
+    for seed in [7, 8] {
+        let loader = DirLoader { root: manifest_dir().to_path_buf() };
+        let ov = dlrc::Override::parse(&format!("devices.count.seed={seed}")).unwrap();
+        let out = dlrc::compile("scenarios/paper/table3.dlr", &loader, &[ov]);
+        assert!(!out.has_errors(), "{:?}", out.diagnostics);
+        for ir in out.instances {
+            let ir = small(ir);
+            let m = ir.fleet.uavs;
+            for method in ["greedy-offline", "chain-offline", "ga"] {
+                let energy = |passes: &str| {
+                    let mut ir = ir.clone();
+                    ir.solver
+                        .options
+                        .entry(method.into())
+                        .or_default()
+                        .insert("passes".into(), OptionValue::Text(passes.into()));
+                    let o = dlrc::methods::solve(&ir, method).unwrap();
+                    assert!(o.report.ok(), "{method} M={m} seed {seed} passes {passes}: {:#?}", o.report.violations);
+                    assert_eq!(
+                        o.schedule.summary.devices_collected,
+                        Instance::from_ir(&ir).devices.len(),
+                        "{method} M={m} {passes}"
+                    );
+                    o.schedule.summary.total_energy_j
+                };
+                let (best, own, socp) = (energy("best"), energy("own"), energy("socp"));
+                assert!(best <= own && best <= socp, "{method} M={m} seed {seed}: best {best}, own {own}, socp {socp}");
+                if method == "greedy-offline" {
+                    instances += 1;
+                    saved += usize::from(best < own);
+                }
+            }
+        }
+    }
+    assert!(saved * 2 > instances, "the SOCP saved energy on {saved} of {instances} instances only");
 }

@@ -167,7 +167,7 @@ fn the_bound_is_below_every_verified_energy_and_a_wrong_one_is_caught() {
         let b = milp::bound(&inst, &EXACT);
         assert_eq!(b.status, MipStatus::Optimal);
         let radius = dlrc::plan::Radii::of(&inst).into_vec();
-        let (route, ..) = milp::route_model(&inst, &radius, 3, 1000);
+        let (route, ..) = milp::route_model(&inst, &radius, 3, 1000, None);
         let r = milp::solve(&route, &EXACT);
         let k = milp::joules_per_metre(&inst);
         assert!(b.lower_bound_j <= k * r.objective_m.unwrap() * (1.0 + 1e-9), "bound model above the route model");

@@ -15,6 +15,10 @@
 //! both ends flying towards each other. Hovering cannot repair a link, as
 //! the next draw differs; closing in shrinks the gap by up to `2 V tau`.
 //!
+//! The plan's pass points (`passes`, default `best`): its own aim, or
+//! the SOCP's shortest for its order (`plan::pass`), each flown once with
+//! the leash in a scratch simulation beside the splits and hold rules.
+//!
 //! It is the connected reference for DRL-SDR: the same plan as the
 //! disconnected Greedy-offline, with the links kept.
 
@@ -23,8 +27,9 @@ use crate::catalogue::Options;
 use crate::isac::LowerLayer;
 use crate::outcome::{MethodReport, RunStatus};
 use crate::plan::Radii;
-use crate::plan::leash::{Hold, choose, fly_chain};
+use crate::plan::leash::{Hold, choose_passing, fly_chain};
 use crate::plan::links::los_reach;
+use crate::plan::pass::PassMode;
 use crate::plan::split::{self, Split};
 use crate::sim::Sim;
 
@@ -34,6 +39,8 @@ pub struct ChainOffline {
     pub leash: f64,
     /// The split of Greedy-offline's plan; `None`: the better of both.
     pub split: Option<Split>,
+    /// The plan's own aim, the SOCP's pass points, or the better.
+    pub passes: PassMode,
 }
 
 impl Method for ChainOffline {
@@ -62,14 +69,17 @@ impl Method for ChainOffline {
             Some(s) => vec![s],
             None => vec![Split::Lanes, Split::Nearest],
         };
-        let (split, hold) = match leash {
-            Some(l) => choose(inst, lower, &radius, l, &splits),
-            None => (splits[0], Hold::PullingAway),
+        let (split, hold, pass, passing) = match leash {
+            Some(l) => {
+                let c = choose_passing(inst, lower, &radius, l, &splits, self.passes);
+                (c.split, c.hold, c.pass, c.passing)
+            }
+            None => (splits[0], Hold::PullingAway, None, "its own aim".to_string()),
         };
         let plan = split::plan(inst, split, &radius);
-        let c = fly_chain(sim, lower, &plan, &radius, None, leash, hold);
+        let c = fly_chain(sim, lower, &plan, &radius, pass.as_deref(), leash, hold);
         report.notes.push(format!(
-            "split {}, holding the end {}; the leash redirected {} UAV-slots; {} link repairs closed in; {} slots with a link left infeasible",
+            "split {}, pass points {passing}, holding the end {}; the leash redirected {} UAV-slots; {} link repairs closed in; {} slots with a link left infeasible",
             if split == Split::Lanes { "lanes" } else { "nearest" },
             if hold == Hold::PullingAway { "pulling away" } else { "farther from the leader" },
             c.held,
@@ -87,5 +97,5 @@ pub fn build(o: &Options) -> Box<dyn Method> {
         "nearest" => Some(Split::Nearest),
         _ => None,
     };
-    Box::new(ChainOffline { leash: o.num("leash"), split })
+    Box::new(ChainOffline { leash: o.num("leash"), split, passes: PassMode::from_sym(o.sym("passes")) })
 }

@@ -6,7 +6,8 @@
 //! genes from either parent, mutation by swap or segment reversal, a cut
 //! shift and pass-point noise; tournament selection and elitism. Fitness is
 //! the simulated energy plus penalties; individual 0 starts at the
-//! Greedy-offline plan, the others at random.
+//! Greedy-offline plan, individuals 1 and 2 at its order under each
+//! split with the SOCP's pass points (`plan::pass`), the others at random.
 
 use super::method::Method;
 use super::offline::{History, Plan, Problem, Search, Searched};
@@ -56,7 +57,7 @@ impl Chrom {
             routes.push(self.perm[start..end.max(start)].to_vec());
             start = end.max(start);
         }
-        Plan { routes, angle: self.angle.clone(), rho: self.rho.clone(), adaptive: false }
+        Plan { routes, angle: self.angle.clone(), rho: self.rho.clone(), adaptive: false, pass: None }
     }
 
     fn from_plan(p: &Plan) -> Chrom {
@@ -130,8 +131,13 @@ impl Search for Ga {
             return (prob.seed_plan(), vec![prob.fitness(&prob.seed_plan())]);
         }
         let mut rng = Rng::new(mix(inst.seed, 0x4741));
+        let socp = prob.socp_seed_plans();
         let mut pop: Vec<Chrom> = (0..self.population)
-            .map(|k| if k == 0 { Chrom::from_plan(&prob.seed_plan()) } else { Chrom::random(n, m, &mut rng) })
+            .map(|k| match k {
+                0 => Chrom::from_plan(&prob.seed_plan()),
+                k if k <= socp.len() => Chrom::from_plan(&socp[k - 1]),
+                _ => Chrom::random(n, m, &mut rng),
+            })
             .collect();
         let mut fit = prob.fitness_all(&pop.iter().map(|c| c.plan(m)).collect::<Vec<_>>());
         let mut history = vec![fit.iter().copied().fold(f64::INFINITY, f64::min)];
@@ -224,13 +230,16 @@ impl Search for Ga {
 
 /// Builds GA from its options (the catalogue's entry).
 pub fn build(o: &Options) -> Box<dyn Method> {
-    Searched::boxed(Ga {
-        population: o.int("population").max(2),
-        generations: o.int("generations"),
-        crossover: o.num("crossover"),
-        mutation: o.num("mutation"),
-        tournament: o.int("tournament").max(1),
-        elite: o.int("elite"),
-        miss_penalty: o.num("miss_penalty"),
-    })
+    Searched::boxed(
+        Ga {
+            population: o.int("population").max(2),
+            generations: o.int("generations"),
+            crossover: o.num("crossover"),
+            mutation: o.num("mutation"),
+            tournament: o.int("tournament").max(1),
+            elite: o.int("elite"),
+            miss_penalty: o.num("miss_penalty"),
+        },
+        crate::plan::pass::PassMode::from_sym(o.sym("passes")),
+    )
 }

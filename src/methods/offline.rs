@@ -10,6 +10,7 @@ use crate::isac::reduced::Reduced;
 use crate::model::Instance;
 use crate::outcome::{MethodReport, Progress, RunStatus, Series};
 pub use crate::plan::fly::Plan;
+use crate::plan::pass::PassMode;
 use crate::plan::split::{self, Split};
 use crate::sim::Sim;
 use rayon::prelude::*;
@@ -36,15 +37,16 @@ pub trait Search {
 /// lower layer, and report the curve.
 pub struct Searched<S: Search> {
     pub search: S,
+    pub passes: PassMode,
     pub progress: Option<Progress>,
 }
 
 impl<S: Search> Searched<S> {
-    pub fn boxed(search: S) -> Box<dyn Method>
+    pub fn boxed(search: S, passes: PassMode) -> Box<dyn Method>
     where
         S: 'static,
     {
-        Box::new(Searched { search, progress: None })
+        Box::new(Searched { search, passes, progress: None })
     }
 }
 
@@ -54,7 +56,7 @@ impl<S: Search> Method for Searched<S> {
     }
     fn run(&mut self, sim: &mut Sim, lower: &mut dyn LowerLayer) -> MethodReport {
         let (search, progress) = (&self.search, self.progress.as_ref());
-        search_and_fly(sim, lower, search.miss_penalty(), S::CURVE, |p| search.optimize(p, progress))
+        search_and_fly(sim, lower, search.miss_penalty(), S::CURVE, self.passes, |p| search.optimize(p, progress))
     }
 }
 
@@ -62,9 +64,30 @@ impl<S: Search> Method for Searched<S> {
 /// best plan in `sim` with the scenario's lower layer (what PSO and GA do
 /// in `Method::run`).
 pub fn fly_best(sim: &mut Sim, lower: &mut dyn LowerLayer, miss_penalty: f64, optimize: impl FnOnce(&Problem) -> Plan) {
-    let prob = Problem::new(sim.inst, miss_penalty);
+    fly_best_with(sim, lower, Problem::new(sim.inst, miss_penalty), optimize)
+}
+
+/// [`fly_best`] on a prepared problem.
+fn fly_best_with(sim: &mut Sim, lower: &mut dyn LowerLayer, prob: Problem, optimize: impl FnOnce(&Problem) -> Plan) {
     let best = optimize(&prob);
     prob.fly(sim, lower, &best);
+}
+
+/// `plan`'s routes with the SOCP's pass points (`plan::pass`), at each of
+/// its radius shares, the fittest first (ties: the earlier share), with
+/// their fitness.
+pub fn with_socp_passes(prob: &Problem, plan: &Plan) -> (Plan, f64) {
+    let variant = |share: f64| {
+        let socp = crate::plan::pass::optimal(prob.inst, &plan.routes, &prob.radius, share);
+        let q = Plan { pass: Some(socp.points), ..plan.clone() };
+        let f = prob.fitness(&q);
+        (q, f)
+    };
+    let [first, rest @ ..] = crate::plan::pass::SHARES;
+    rest.iter().fold(variant(first), |best, &share| {
+        let v = variant(share);
+        if v.1 < best.1 { v } else { best }
+    })
 }
 
 /// The data a fitness evaluation needs, computed once.
@@ -72,12 +95,15 @@ pub struct Problem<'a> {
     pub inst: &'a Instance,
     pub radius: Vec<f64>,
     pub miss_penalty: f64,
+    /// Seed the search with [`Problem::socp_seed_plans`] too (not with
+    /// `passes own`).
+    pub socp_seeds: bool,
 }
 
 impl<'a> Problem<'a> {
     pub fn new(inst: &'a Instance, miss_penalty: f64) -> Self {
         let radius = crate::plan::Radii::of(inst).into_vec();
-        Problem { inst, radius, miss_penalty }
+        Problem { inst, radius, miss_penalty, socp_seeds: true }
     }
 
     pub fn pass_points(&self, plan: &Plan) -> Vec<[f64; 2]> {
@@ -95,7 +121,9 @@ impl<'a> Problem<'a> {
     /// Flies `plan` in `sim`; `lower` evaluates the links the simulation
     /// records (the offline methods do not keep them).
     pub fn fly(&self, sim: &mut Sim, lower: &mut dyn LowerLayer, plan: &Plan) {
-        if plan.adaptive {
+        if let Some(pass) = &plan.pass {
+            crate::plan::fly::fly(sim, lower, &plan.routes, &self.radius, Some(pass));
+        } else if plan.adaptive {
             crate::plan::fly::fly(sim, lower, &plan.routes, &self.radius, None);
         } else {
             let pass = self.pass_points(plan);
@@ -143,16 +171,42 @@ impl<'a> Problem<'a> {
                 libm::atan2(foot[1] - p[1], foot[0] - p[0])
             })
             .collect();
-        Plan { routes, angle, rho: vec![1.0; inst.devices.len()], adaptive: false }
+        Plan { routes, angle, rho: vec![1.0; inst.devices.len()], adaptive: false, pass: None }
     }
 
-    /// Greedy-offline's plan exactly as Greedy-offline flies it (its lanes
-    /// and order, adaptive passing): the incumbent every search starts
-    /// from, so that no search ends above Greedy-offline.
+    /// The SOCP seeds of every search: Greedy-offline's order under each
+    /// split (lanes, then round-robin nearest neighbour) with the SOCP's
+    /// shortest pass points (`plan::pass`, at the planners' aimed share),
+    /// written as pass angles and radius fractions. None without
+    /// `socp_seeds`.
+    pub fn socp_seed_plans(&self) -> Vec<Plan> {
+        if !self.socp_seeds {
+            return Vec::new();
+        }
+        [Split::Lanes, Split::Nearest]
+            .map(|split| {
+                let mut plan = self.seed_plan();
+                plan.routes = split::plan(self.inst, split, &self.radius);
+                let socp = crate::plan::pass::optimal(self.inst, &plan.routes, &self.radius, PASS);
+                for (i, d) in self.inst.devices.iter().enumerate() {
+                    let (p, r) = (socp.points[i], PASS * self.radius[i]);
+                    let (dx, dy) = (p[0] - d.position_m[0], p[1] - d.position_m[1]);
+                    plan.angle[i] = libm::atan2(dy, dx).rem_euclid(std::f64::consts::TAU);
+                    plan.rho[i] = if r > 0.0 { (libm::hypot(dx, dy) / r).clamp(0.0, 1.0) } else { 0.0 };
+                }
+                plan
+            })
+            .to_vec()
+    }
+
+    /// Greedy-offline's plan exactly as Greedy-offline flies it with
+    /// `passes own` (its lanes and order, adaptive passing); with its SOCP
+    /// variant, the incumbent every search starts from, so that no search
+    /// ends above Greedy-offline.
     pub fn greedy_plan(&self) -> Plan {
         let n = self.inst.devices.len();
         let routes = split::plan(self.inst, Split::Lanes, &self.radius);
-        Plan { routes, angle: vec![0.0; n], rho: vec![1.0; n], adaptive: true }
+        Plan { routes, angle: vec![0.0; n], rho: vec![1.0; n], adaptive: true, pass: None }
     }
 }
 
@@ -164,16 +218,30 @@ pub fn search_and_fly(
     lower: &mut dyn LowerLayer,
     miss_penalty: f64,
     curve: (&str, &str),
+    passes: PassMode,
     optimize: impl FnOnce(&Problem) -> (Plan, Vec<f64>),
 ) -> MethodReport {
     let mut history = Vec::new();
-    fly_best(sim, lower, miss_penalty, |p| {
+    let mut note = String::new();
+    let mut prob = Problem::new(sim.inst, miss_penalty);
+    prob.socp_seeds = passes != PassMode::Own;
+    fly_best_with(sim, lower, prob, |p| {
         let (plan, h) = optimize(p);
         // Greedy-offline's own plan is the incumbent from iteration 0: the
         // curve includes it, and the search's best replaces it only when
         // strictly better.
-        let greedy = p.greedy_plan();
-        let f_greedy = p.fitness(&greedy);
+        let (greedy, f_greedy) = {
+            let own = p.greedy_plan();
+            let f_own = p.fitness(&own);
+            if passes == PassMode::Own {
+                (own, f_own)
+            } else {
+                // Greedy-offline flies the better of its aim and the SOCP's
+                // points (`passes best`): so does the incumbent.
+                let (socp, f_socp) = with_socp_passes(p, &own);
+                if f_socp < f_own { (socp, f_socp) } else { (own, f_own) }
+            }
+        };
         history = h.iter().map(|&f| f.min(f_greedy)).collect();
         if history.is_empty() {
             history.push(f_greedy);
@@ -181,9 +249,34 @@ pub fn search_and_fly(
         // A search's curve ends at its plan's fitness (GA: its best ever,
         // tested; PSO: its global best), so the plan is not simulated again.
         let searched = h.last().copied().unwrap_or_else(|| p.fitness(&plan));
-        if searched < f_greedy { plan } else { greedy }
+        let (own, f_own, whose) =
+            if searched < f_greedy { (plan, searched, "the search's") } else { (greedy, f_greedy, "Greedy-offline's") };
+        match passes {
+            PassMode::Own => {
+                note = format!("pass points: the method's own (passes own); flew {whose} plan");
+                own
+            }
+            PassMode::Socp => {
+                note = format!("pass points: the SOCP's for {whose} plan (passes socp)");
+                with_socp_passes(p, &own).0
+            }
+            PassMode::Best => {
+                // The SOCP's points for the winner's order, flown once: the
+                // better of the two flies (fitness, ties to the plan's own).
+                let (socp, f_socp) = with_socp_passes(p, &own);
+                let take = f_socp < f_own;
+                note = format!(
+                    "pass points: {whose} plan flies {f_own:.1} (fitness, J + penalties) with its own, {f_socp:.1} with the SOCP's: flew {} ({:+.2} %)",
+                    if take { "the SOCP's" } else { "its own" },
+                    100.0 * (f_socp / f_own - 1.0)
+                );
+                if take { socp } else { own }
+            }
+        }
     });
-    search_report(curve.0, curve.1, &history)
+    let mut report = search_report(curve.0, curve.1, &history);
+    report.notes.push(note);
+    report
 }
 
 /// The method report of a search: its best-so-far curve, ended by the

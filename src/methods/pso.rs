@@ -5,7 +5,8 @@
 //! route), and a pass angle and radius fraction per device. Fitness is the
 //! simulated energy plus penalties (`offline::Problem::fitness`). The swarm
 //! is global-best PSO with inertia and velocity clamping; particle 0 starts
-//! at the Greedy-offline plan, the others at random.
+//! at the Greedy-offline plan, particles 1 and 2 at its order under each
+//! split with the SOCP's pass points (`plan::pass`), the others at random.
 
 use super::method::Method;
 use super::offline::{History, Plan, Problem, Search, Searched};
@@ -42,7 +43,7 @@ fn decode(x: &[f64], n: usize, m: usize) -> Plan {
         let u = (x[i].max(0.0) as usize).min(m - 1);
         routes[u].push(i);
     }
-    Plan { routes, angle: x[n..2 * n].to_vec(), rho: x[2 * n..3 * n].to_vec(), adaptive: false }
+    Plan { routes, angle: x[n..2 * n].to_vec(), rho: x[2 * n..3 * n].to_vec(), adaptive: false, pass: None }
 }
 
 fn encode(p: &Plan, n: usize) -> Vec<f64> {
@@ -84,16 +85,18 @@ impl Search for Pso {
             .collect();
         let vmax: Vec<f64> = (0..d).map(|k| VMAX_SHARE * (hi[k] - lo[k])).collect();
         let mut rng = Rng::new(mix(inst.seed, 0x0050_534f));
-        let mut xs: Vec<Vec<f64>> =
-            (0..self.particles)
-                .map(|p| {
-                    if p == 0 {
-                        encode(&prob.seed_plan(), n)
-                    } else {
-                        (0..d).map(|k| rng.range(lo[k], hi[k])).collect()
-                    }
-                })
-                .collect();
+        let socp = prob.socp_seed_plans();
+        let mut xs: Vec<Vec<f64>> = (0..self.particles)
+            .map(|p| {
+                if p == 0 {
+                    encode(&prob.seed_plan(), n)
+                } else if p <= socp.len() {
+                    encode(&socp[p - 1], n)
+                } else {
+                    (0..d).map(|k| rng.range(lo[k], hi[k])).collect()
+                }
+            })
+            .collect();
         let mut vs: Vec<Vec<f64>> =
             (0..self.particles).map(|_| (0..d).map(|k| rng.range(-vmax[k], vmax[k]) * V0_SHARE).collect()).collect();
         let plans: Vec<Plan> = xs.iter().map(|x| decode(x, n, m)).collect();
@@ -151,12 +154,15 @@ fn argmin(v: &[f64]) -> (usize, f64) {
 
 /// Builds PSO from its options (the catalogue's entry).
 pub fn build(o: &Options) -> Box<dyn Method> {
-    Searched::boxed(Pso {
-        particles: o.int("particles").max(2),
-        iterations: o.int("iterations"),
-        inertia: o.num("inertia"),
-        cognitive: o.num("cognitive"),
-        social: o.num("social"),
-        miss_penalty: o.num("miss_penalty"),
-    })
+    Searched::boxed(
+        Pso {
+            particles: o.int("particles").max(2),
+            iterations: o.int("iterations"),
+            inertia: o.num("inertia"),
+            cognitive: o.num("cognitive"),
+            social: o.num("social"),
+            miss_penalty: o.num("miss_penalty"),
+        },
+        crate::plan::pass::PassMode::from_sym(o.sym("passes")),
+    )
 }

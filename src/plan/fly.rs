@@ -20,6 +20,9 @@ pub struct Plan {
     /// Pass each device where the way onward crosses its disk, as
     /// Greedy-offline flies (`angle` and `rho` then unused).
     pub adaptive: bool,
+    /// Explicit pass points per device (by id), the SOCP's
+    /// (`plan::pass`): they override `angle`, `rho` and `adaptive`.
+    pub pass: Option<Vec<[f64; 2]>>,
 }
 
 /// Slots a UAV spends inside a device's aimed disk without collecting it
@@ -96,9 +99,11 @@ impl<'p> Flyer<'p> {
         let m = inst.uavs;
         let (queue, stuck, sched, radius) = (&mut self.queue, &mut self.stuck, &mut self.sched, self.radius);
         let t = sim.t;
+        // The devices first: what each UAV collects in this slot, resolved
+        // against the others' interference, so that a UAV collecting its
+        // next device now already heads for the one after it.
         for u in 0..m {
             if !sim.active(u) {
-                actions[u] = Action::HOVER;
                 sched[u] = None;
                 continue;
             }
@@ -121,11 +126,30 @@ impl<'p> Flyer<'p> {
                 .filter(|&(_, s)| s >= inst.md_sinr_threshold)
                 .max_by(|a, b| a.1.total_cmp(&b.1).then(b.0.cmp(&a.0)))
                 .map(|(i, _)| i as u32);
-            actions[u] = match queue[u].front().copied() {
+        }
+        sim.resolve_schedule(sched);
+        for u in 0..m {
+            if !sim.active(u) {
+                actions[u] = Action::HOVER;
+                continue;
+            }
+            let here = [sim.pos[u][0], sim.pos[u][1]];
+            // The front device is collected in this slot (the schedule is
+            // resolved, and the simulator collects at these positions): the
+            // next one is already the target (the queue drops the front in
+            // the next slot, once it is collected).
+            let now = queue[u].front().is_some_and(|&i| sched[u] == Some(i as u32));
+            if now {
+                stuck[u] = 0;
+            }
+            let mut ahead = queue[u].iter().copied().skip(usize::from(now)).filter(|&i| !sim.collected[i]);
+            let target = ahead.next();
+            let after = ahead.next();
+            actions[u] = match target {
                 None => sim.towards(u, inst.goal_m),
                 Some(i) => {
                     let c = ground(inst, i);
-                    let anchor = queue[u].get(1).map(|&j| ground(inst, j)).unwrap_or(inst.goal_m);
+                    let anchor = after.map(|j| ground(inst, j)).unwrap_or(inst.goal_m);
                     let r = AIM * radius[i];
                     let aim = self.pass.map(|p| p[i]);
                     if let Some(p) = aim.filter(|p| dist(here, *p) > inst.step_m()) {
@@ -147,7 +171,6 @@ impl<'p> Flyer<'p> {
                 }
             };
         }
-        sim.resolve_schedule(sched);
         for u in 0..m {
             actions[u].device = sched[u];
         }

@@ -13,6 +13,7 @@
 use super::dist;
 use super::fly::Flyer;
 use super::links::{broken_link, close_in, next_gap, ranks};
+use super::pass::{PassMode, SHARES, Score, optimal, scratch};
 use super::split::{self, Split};
 use crate::isac::LowerLayer;
 use crate::sim::{Action, Sim};
@@ -24,13 +25,8 @@ const TURN_STEPS: usize = 12;
 const TURN_STEP_RAD: f64 = std::f64::consts::PI / 12.0;
 
 /// The split of Greedy-offline's plan and the hold rule chain-offline
-/// flies with `leash`: each combination is flown once in a scratch
-/// simulation, and the one that misses fewest devices and landings, then
-/// uses least energy, wins (first in `splits` order on ties). Lanes suit a
-/// long leash, the round-robin split (the UAVs stay together) a short one.
-/// Which end of a binding link is held: the one pulling away (best while
-/// the leash binds now and then), or the one farther from the leader (the
-/// fleet then cannot deadlock under a short leash).
+/// flies with `leash`, over the plan's own aim alone: see
+/// [`choose_passing`].
 pub fn choose(
     inst: &crate::model::Instance,
     lower: &mut dyn LowerLayer,
@@ -38,22 +34,70 @@ pub fn choose(
     leash: f64,
     splits: &[Split],
 ) -> (Split, Hold) {
-    let mut best: Option<((Split, Hold), (usize, f64))> = None;
+    let c = choose_passing(inst, lower, radius, leash, splits, PassMode::Own);
+    (c.split, c.hold)
+}
+
+/// What [`choose_passing`] picked: the split, the hold rule, the pass
+/// points (`None`: the flyer's own aim), how the passing is named, and how
+/// its scratch flight went.
+pub struct Choice {
+    pub split: Split,
+    pub hold: Hold,
+    pub pass: Option<Vec<[f64; 2]>>,
+    pub passing: String,
+    pub score: Score,
+}
+
+/// The split of Greedy-offline's plan, its pass points and the hold rule
+/// chain-offline flies with `leash`: per split, the plan's own aim (unless
+/// `mode` is `Socp`) and, unless it is `Own`, the SOCP's pass points for
+/// the plan's order at each of [`SHARES`], each with both hold rules, are
+/// flown once in a scratch simulation with the links evaluated; the best
+/// by [`Score`] (devices and landings missed, then infeasible link-slots,
+/// then energy; ties: the earlier) wins. Lanes suit a long leash, the
+/// round-robin split (the UAVs stay together) a short one. Which end of a
+/// binding link is held: the one pulling away (best while the leash binds
+/// now and then), or the one farther from the leader (the fleet then
+/// cannot deadlock under a short leash).
+pub fn choose_passing(
+    inst: &crate::model::Instance,
+    lower: &mut dyn LowerLayer,
+    radius: &[f64],
+    leash: f64,
+    splits: &[Split],
+    mode: PassMode,
+) -> Choice {
+    let mut best: Option<Choice> = None;
     for &split in splits {
         let plan = split::plan(inst, split, radius);
-        for hold in [Hold::PullingAway, Hold::FromLeader] {
-            let mut scratch = Sim::new(inst);
-            scratch.record = false;
-            fly_chain(&mut scratch, lower, &plan, radius, None, Some(leash), hold);
-            let missed = scratch.collected.iter().filter(|c| !**c).count()
-                + scratch.arrival.iter().filter(|a| a.is_none()).count();
-            let score = (missed, scratch.energy_j.iter().sum::<f64>());
-            if best.is_none_or(|(_, b)| score.0 < b.0 || (score.0 == b.0 && score.1 < b.1)) {
-                best = Some(((split, hold), score));
+        let mut passings: Vec<(Option<Vec<[f64; 2]>>, String)> = Vec::new();
+        if mode != PassMode::Socp {
+            passings.push((None, "its own aim".into()));
+        }
+        if mode != PassMode::Own {
+            for share in SHARES {
+                passings.push((Some(optimal(inst, &plan, radius, share).points), format!("the SOCP's at {share} r")));
+            }
+        }
+        for (pass, passing) in passings {
+            for hold in [Hold::PullingAway, Hold::FromLeader] {
+                let mut s = scratch(inst, true);
+                fly_chain(&mut s, lower, &plan, radius, pass.as_deref(), Some(leash), hold);
+                let score = Score::of(&s);
+                if best.as_ref().is_none_or(|b| score.beats(&b.score)) {
+                    best = Some(Choice { split, hold, pass: pass.clone(), passing: passing.clone(), score });
+                }
             }
         }
     }
-    best.map_or((Split::Lanes, Hold::PullingAway), |b| b.0)
+    best.unwrap_or(Choice {
+        split: Split::Lanes,
+        hold: Hold::PullingAway,
+        pass: None,
+        passing: "its own aim".into(),
+        score: Score { missed: 0, broken: 0, energy_j: 0.0 },
+    })
 }
 
 /// Which end of a binding link the leash holds back.

@@ -7,6 +7,7 @@
 pub mod fly;
 pub mod leash;
 pub mod links;
+pub mod pass;
 pub mod split;
 
 use crate::model::Instance;

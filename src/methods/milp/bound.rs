@@ -105,6 +105,13 @@ pub struct Bound {
     pub tries: Vec<(usize, f64, MipStatus)>,
 }
 
+/// The bound's relative slack for floating-point rounding: the simulator
+/// sums a schedule's energy slot by slot, the bound multiplies metres by
+/// `P(V)/V`, and the two differ by a few ulps. Without it a schedule that
+/// flies the bound's path exactly (the straight line, when every disk lies
+/// on it) read 9e-11 J below its bound.
+pub const ROUNDING_SLACK: f64 = 1e-9;
+
 /// Energy per metre at the fleet speed: `P(V) / V`.
 pub fn joules_per_metre(inst: &Instance) -> f64 {
     inst.propulsion.power(inst.speed_m_s) / inst.speed_m_s
@@ -127,7 +134,7 @@ pub fn bound(inst: &Instance, s: &MipSettings) -> Bound {
             subsets.push(sub);
         }
     }
-    let k = joules_per_metre(inst);
+    let k = joules_per_metre(inst) * (1.0 - ROUNDING_SLACK);
     let floor = inst.uavs as f64 * dist(inst.start_m, inst.goal_m);
     let mut best: Option<Bound> = None;
     let mut tries = Vec::new();

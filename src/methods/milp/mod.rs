@@ -38,6 +38,7 @@ use crate::outcome::{MethodReport, NamedBound, RunStatus};
 use crate::plan::fly::fly;
 use crate::plan::leash::{Hold, fly_chain};
 use crate::plan::links::los_reach;
+use crate::plan::pass::{PassMode, Score, candidates, pick_free, scratch};
 use crate::plan::split::{self, Split};
 use crate::plan::{AIM, dist, ground};
 use crate::sim::Sim;
@@ -45,11 +46,14 @@ use crate::sim::Sim;
 /// The route model's candidates: per MD `k` pass points inside its aimed
 /// disk (the one nearest the straight start-goal line, then towards its
 /// nearest neighbours), and arcs to the `neighbours` nearest candidates.
+/// With `centred`, each MD's first candidate is its point there (the SOCP's
+/// pass point of the best heuristic plan: the model is re-centred on it).
 pub fn route_model(
     inst: &Instance,
     radius: &[f64],
     k: usize,
     neighbours: usize,
+    centred: Option<&[[f64; 2]]>,
 ) -> (Routing, Vec<[f64; 2]>, Vec<usize>) {
     let n = inst.devices.len();
     let c: Vec<[f64; 2]> = (0..n).map(|i| ground(inst, i)).collect();
@@ -72,7 +76,8 @@ pub fn route_model(
         let (dx, dy) = (g[0] - s[0], g[1] - s[1]);
         let l2 = (dx * dx + dy * dy).max(1e-12);
         let tt = (((c[i][0] - s[0]) * dx + (c[i][1] - s[1]) * dy) / l2).clamp(0.0, 1.0);
-        let mut cand = vec![toward([s[0] + tt * dx, s[1] + tt * dy])];
+        let mut cand: Vec<[f64; 2]> = centred.and_then(|c| c.get(i)).copied().into_iter().collect();
+        cand.push(toward([s[0] + tt * dx, s[1] + tt * dy]));
         let mut near: Vec<usize> = (0..n).filter(|&j| j != i).collect();
         near.sort_by(|&a, &b| dist(c[i], c[a]).total_cmp(&dist(c[i], c[b])).then(a.cmp(&b)));
         for &j in near.iter().take(k.saturating_sub(1)) {
@@ -130,6 +135,9 @@ pub struct Milp {
     pub neighbours: usize,
     /// `Some(leash)`: keep the links (milp-connected).
     pub connected: Option<f64>,
+    /// The MIP's candidate pass points, the SOCP's for its order, or the
+    /// better (`plan::pass`).
+    pub passes: PassMode,
 }
 
 impl Method for Milp {
@@ -137,23 +145,31 @@ impl Method for Milp {
         let inst = sim.inst;
         // The planners' radius (the bound's disks may be wider: `radii`).
         let radius = crate::plan::Radii::of(inst).into_vec();
-        let (mut routing, points, owner) = route_model(inst, &radius, self.candidates, self.neighbours);
-        // Greedy-offline's plan, mapped to pass points, is HiGHS's first
-        // incumbent: every solve has one from the start.
+        // The best heuristic plan: Greedy-offline's order under each split
+        // with the SOCP's pass points, by a scratch flight. The route model
+        // is centred on its pass points, and it is HiGHS's first incumbent
+        // there: every solve has one from the start.
         let greedy = split::plan(inst, Split::Lanes, &radius);
-        let (warm, warm_length) = warm_routes(&mut routing, &points, inst.start_m, &greedy);
+        let nearest = split::plan(inst, Split::Nearest, &radius);
+        let mut seeds = candidates(inst, &radius, "Greedy-offline's plan", &greedy, None, PassMode::Socp);
+        seeds.extend(candidates(inst, &radius, "the round-robin split's plan", &nearest, None, PassMode::Socp));
+        let (best_seed, _) = pick_free(inst, &radius, &seeds);
+        let seed = &seeds[best_seed];
+        let (mut routing, points, owner) =
+            route_model(inst, &radius, self.candidates, self.neighbours, seed.pass.as_deref());
+        let (warm, warm_length) = warm_routes(&mut routing, &points, inst.start_m, &seed.routes, true);
         routing.warm_start = warm;
         let out = solve(&routing, &self.settings);
         let mut report = MethodReport::finished();
         report.notes.push(match warm_length {
             Some((m, s)) if s <= routing.budget_s => {
-                format!("warm start: Greedy-offline's plan on the pass points, {m:.0} m, {s:.1} s for its longest UAV")
+                format!("warm start and centre: {}, {m:.0} m, {s:.1} s for its longest UAV", seed.name)
             }
             Some((m, s)) => format!(
-                "no warm start: Greedy-offline's plan on the pass points ({m:.0} m) needs {s:.1} s for its longest UAV, beyond the model's {:.1} s",
-                routing.budget_s
+                "no warm start: {} ({m:.0} m) needs {s:.1} s for its longest UAV, beyond the model's {:.1} s",
+                seed.name, routing.budget_s
             ),
-            None => "no warm start: Greedy-offline's plan covers no MD".into(),
+            None => format!("no warm start: {} covers no MD", seed.name),
         });
         let k = joules_per_metre(inst);
         report.notes.push(format!(
@@ -218,28 +234,20 @@ impl Method for Milp {
         }
         match self.connected {
             None => {
-                // The MIP's plan flies only when it beats Greedy-offline's
-                // flown as Greedy-offline flies it (both in scratch
-                // simulations): `milp` never ends above Greedy-offline.
-                let scratch = |lower: &mut dyn LowerLayer, pass: Option<&[[f64; 2]]>, plan: &[Vec<usize>]| {
-                    let mut s = Sim::new(inst);
-                    s.record = false;
-                    s.evaluate_links = false;
-                    fly(&mut s, lower, plan, &radius, pass);
-                    let missed = s.collected.iter().filter(|c| !**c).count();
-                    (missed, s.energy_j.iter().sum::<f64>())
-                };
-                let mine = scratch(lower, Some(&pass), &routes);
-                let theirs = scratch(lower, None, &greedy);
-                if theirs.0 < mine.0 || (theirs.0 == mine.0 && theirs.1 < mine.1) {
-                    report.notes.push(format!(
-                        "flew Greedy-offline's plan: the MIP's plan flies {:.1} J with {} MD(s) missed, Greedy-offline's {:.1} J with {}",
-                        mine.1, mine.0, theirs.1, theirs.0
-                    ));
-                    fly(sim, lower, &greedy, &radius, None);
-                } else {
-                    fly(sim, lower, &routes, &radius, Some(&pass));
-                }
+                // The MIP's plan (with its candidates' pass points, or the
+                // SOCP's for its order) flies only when it beats
+                // Greedy-offline's as Greedy-offline flies it, each in a
+                // scratch simulation: `milp` never ends above
+                // Greedy-offline (nor above the searches' SOCP seeds).
+                let mut cands = candidates(inst, &radius, "the MIP's plan", &routes, Some(pass.clone()), self.passes);
+                cands.extend(candidates(inst, &radius, "Greedy-offline's plan", &greedy, None, self.passes));
+                // The round-robin split's order too (chain-offline's and
+                // the searches' other seed).
+                cands.extend(candidates(inst, &radius, "the round-robin split's plan", &nearest, None, self.passes));
+                let (best, note) = pick_free(inst, &radius, &cands);
+                report.notes.push(note);
+                let c = &cands[best];
+                fly(sim, lower, &c.routes, &radius, c.pass.as_deref());
             }
             Some(leash) => {
                 // The MIP's plan flies with the links kept only when it
@@ -248,44 +256,47 @@ impl Method for Milp {
                 // link-slots, then less energy): `milp-connected` never ends
                 // above chain-offline.
                 let reach = los_reach(sim, lower);
+                // The MIP's pass points or the SOCP's for its order, as
+                // `passes` says, the better with the links kept.
+                let mut mine: Option<(Vec<[f64; 2]>, String, Score)> = None;
+                for c in candidates(inst, &radius, "the MIP's plan", &routes, Some(pass.clone()), self.passes) {
+                    let mut s = scratch(inst, true);
+                    let p = c.pass.unwrap_or_else(|| pass.clone());
+                    fly_chain(&mut s, lower, &routes, &radius, Some(&p), reach.map(|r| leash * r), Hold::FromLeader);
+                    let score = Score::of(&s);
+                    if mine.as_ref().is_none_or(|m| score.beats(&m.2)) {
+                        mine = Some((p, c.name, score));
+                    }
+                }
+                let (pass, passing) = match mine {
+                    Some((p, n, _)) => (p, n),
+                    None => (pass.clone(), "the MIP's plan with its own pass points".into()),
+                };
+                report.notes.push(format!("with the links kept, flies best as {passing}"));
                 let ours = |s: &mut Sim, lower: &mut dyn LowerLayer| {
                     fly_chain(s, lower, &routes, &radius, Some(&pass), reach.map(|r| leash * r), Hold::FromLeader)
                 };
                 let theirs = |s: &mut Sim, lower: &mut dyn LowerLayer| {
-                    let mut chain = ChainOffline { leash, split: None };
+                    let mut chain = ChainOffline { leash, split: None, passes: self.passes };
                     chain.run(s, lower)
                 };
-                let score = |s: &Sim| {
-                    let missed = s.collected.iter().filter(|c| !**c).count();
-                    let broken = s.link_history.iter().flatten().filter(|l| !l.outcome.feasible).count();
-                    (missed, broken, s.energy_j.iter().sum::<f64>())
-                };
-                let scratch = || {
-                    let mut s = Sim::new(inst);
-                    s.record = true;
-                    s.evaluate_links = true;
-                    s
-                };
-                let mut a = scratch();
+                let mut a = scratch(inst, true);
                 ours(&mut a, lower);
-                let mine = score(&a);
-                let mut b = scratch();
+                let mine = Score::of(&a);
+                let mut b = scratch(inst, true);
                 theirs(&mut b, lower);
-                let chain = score(&b);
-                let better = (chain.0, chain.1) < (mine.0, mine.1)
-                    || ((chain.0, chain.1) == (mine.0, mine.1) && chain.2 < mine.2);
+                let chain = Score::of(&b);
+                let better = chain.beats(&mine);
                 if better {
                     report.notes.push(format!(
-                        "flew chain-offline's plan: the MIP's plan with the links kept flies {:.1} J ({} MD(s) missed, {} link-slots infeasible), chain-offline's {:.1} J ({}, {})",
-                        mine.2, mine.0, mine.1, chain.2, chain.0, chain.1
+                        "flew chain-offline's plan: the MIP's plan with the links kept flies {:.1} J ({} MD(s) or landings missed, {} link-slots infeasible), chain-offline's {:.1} J ({}, {})",
+                        mine.energy_j, mine.missed, mine.broken, chain.energy_j, chain.missed, chain.broken
                     ));
                     let r = theirs(sim, lower);
                     report.notes.extend(r.notes);
                 } else {
                     // The repair's cost: the plan flown without the links first.
-                    let mut free = Sim::new(inst);
-                    free.record = false;
-                    free.evaluate_links = false;
+                    let mut free = scratch(inst, false);
                     fly(&mut free, lower, &routes, &radius, Some(&pass));
                     let e_free: f64 = free.energy_j.iter().sum();
                     let c = ours(sim, lower);
@@ -304,8 +315,9 @@ impl Method for Milp {
 }
 
 /// A plan's device orders as route-model nodes, each MD's pass point the
-/// nearest to the previous one (to the start for the first); the arcs the
-/// model lacks for it are added (the route model only gains routes). Also
+/// nearest to the previous one (to the start for the first), or with
+/// `first` its first candidate (the centre of a centred model); the arcs
+/// the model lacks for it are added (the route model only gains routes). Also
 /// the start's total length (m) and its longest UAV's time (s), `None`
 /// when it covers no MD (then the routes are empty).
 pub fn warm_routes(
@@ -313,6 +325,7 @@ pub fn warm_routes(
     points: &[[f64; 2]],
     start: [f64; 2],
     plan: &[Vec<usize>],
+    first: bool,
 ) -> (Vec<Vec<usize>>, Option<(f64, f64)>) {
     let mut kept: std::collections::HashSet<(usize, usize)> = r.arcs.iter().map(|&(a, b, _)| (a, b)).collect();
     let mut out = Vec::with_capacity(plan.len());
@@ -323,9 +336,12 @@ pub fn warm_routes(
         for &d in route {
             let Some(group) = r.groups.get(d) else { return (Vec::new(), None) };
             let from = nodes.last().map_or(start, |&p| points[p]);
-            let Some(&c) =
+            let pick = if first {
+                group.first()
+            } else {
                 group.iter().min_by(|&&a, &&b| dist(from, points[a]).total_cmp(&dist(from, points[b])).then(a.cmp(&b)))
-            else {
+            };
+            let Some(&c) = pick else {
                 return (Vec::new(), None);
             };
             match nodes.last() {
@@ -369,6 +385,7 @@ pub fn build(o: &Options) -> Box<dyn Method> {
         candidates: o.int("candidates").max(1),
         neighbours: o.int("neighbours").max(1),
         connected: None,
+        passes: PassMode::from_sym(o.sym("passes")),
     })
 }
 
@@ -379,5 +396,6 @@ pub fn build_connected(o: &Options) -> Box<dyn Method> {
         candidates: o.int("candidates").max(1),
         neighbours: o.int("neighbours").max(1),
         connected: Some(o.num("leash")),
+        passes: PassMode::from_sym(o.sym("passes")),
     })
 }
