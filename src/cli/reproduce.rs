@@ -284,6 +284,10 @@ fn run_target(t: Target, args: &ReproduceArgs, pool: &rayon::ThreadPool) -> Resu
         errln!("interrupted: the finished runs are in {}; run the same command again to go on", results.display());
         return Err(EXIT_INTERRUPTED);
     }
+    // Table III's certified gaps: the proven bound of every instance
+    // (not with --quick: a bound takes up to a minute at one UAV), kept
+    // in bounds.jsonl like the runs.
+    let bounds = if t == Target::Table3 && !args.quick { table3_bounds(&dir, &grids, pool)? } else { Vec::new() };
     // The outputs, from the records in the grid's order.
     let mut text = String::new();
     let mut files: Vec<(String, Vec<u8>)> = Vec::new();
@@ -312,6 +316,9 @@ fn run_target(t: Target, args: &ReproduceArgs, pool: &rayon::ThreadPool) -> Resu
             figure(format!("{stem}-time"), pages::plot(&g.exp, &cells, true));
         }
         text.push_str(&page);
+        if t == Target::Table3 && !args.quick {
+            text.push_str(&pages::gaps(&recs, &bounds, "M"));
+        }
         ordered.extend(recs);
     }
     files.push(("runs.csv".into(), pages::runs_csv(&ordered).into_bytes()));
@@ -332,6 +339,61 @@ fn run_target(t: Target, args: &ReproduceArgs, pool: &rayon::ThreadPool) -> Resu
         dir.join(format!("{}.md", t.name())).display()
     );
     Ok((code, text))
+}
+
+/// The bounds of every instance of `grids`: those in `DIR/bounds.jsonl`,
+/// the missing ones computed (in parallel) and appended.
+fn table3_bounds(dir: &Path, grids: &[Grid], pool: &rayon::ThreadPool) -> Result<Vec<reproduce::BoundRecord>, i32> {
+    use rayon::prelude::*;
+    let path = dir.join("bounds.jsonl");
+    let mut done = match std::fs::read_to_string(&path) {
+        Ok(text) => reproduce::parse_bounds(&text),
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => Vec::new(),
+        Err(e) => {
+            errln!("error: cannot read {}: {e}", path.display());
+            return Err(EXIT_CANNOT_RUN);
+        }
+    };
+    let have: HashSet<String> = done.iter().map(|b| b.key.clone()).collect();
+    let all: Vec<(String, &Job)> = grids.iter().flat_map(|g| reproduce::bound_jobs(&g.jobs)).collect();
+    let todo: Vec<&(String, &Job)> = all.iter().filter(|(k, _)| !have.contains(k)).collect();
+    errln!(
+        "table3: {} bounds, {} already in {}, {} to compute",
+        all.len(),
+        all.len() - todo.len(),
+        path.display(),
+        todo.len()
+    );
+    let t0 = Instant::now();
+    let fresh: Vec<Result<reproduce::BoundRecord, String>> =
+        pool.install(|| todo.par_iter().map(|(k, j)| reproduce::bound_record(k, j)).collect());
+    let mut lines = String::new();
+    for r in fresh {
+        match r {
+            Ok(b) => {
+                lines.push_str(&reproduce::bound_line(&b));
+                done.push(b);
+            }
+            Err(e) => {
+                errln!("note: table3: no bound: {e}");
+                break;
+            }
+        }
+    }
+    if !lines.is_empty() {
+        let appended = std::fs::OpenOptions::new()
+            .create(true)
+            .append(true)
+            .open(&path)
+            .and_then(|mut f| f.write_all(lines.as_bytes()).and_then(|_| f.sync_data()));
+        if let Err(e) = appended {
+            errln!("error: cannot append to {}: {e}", path.display());
+            return Err(EXIT_CANNOT_RUN);
+        }
+        errln!("table3: {} bounds in {:.1} s", todo.len(), t0.elapsed().as_secs_f64());
+    }
+    // The bounds of this grid only, in its order.
+    Ok(all.iter().filter_map(|(k, _)| done.iter().find(|b| b.key == *k).cloned()).collect())
 }
 
 /// The model facts the pages quote, from the grid's first instance.

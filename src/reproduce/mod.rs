@@ -335,13 +335,88 @@ pub struct RunRecord {
 pub fn seal_of(r: &RunRecord) -> String {
     let mut unsealed = r.clone();
     unsealed.seal.clear();
-    let text = serde_json::to_string(&unsealed).unwrap_or_default();
+    fnv(&serde_json::to_string(&unsealed).unwrap_or_default())
+}
+
+fn fnv(text: &str) -> String {
     let mut h: u64 = 0xcbf2_9ce4_8422_2325;
     for b in text.bytes() {
         h ^= u64::from(b);
         h = h.wrapping_mul(0x0100_0000_01b3);
     }
     format!("{h:016x}")
+}
+
+/// The proven lower bound of one instance of a grid (`dlrc bound`,
+/// docs/milp.md), as `<target>/bounds.jsonl` stores it: the certified
+/// gaps of the pages are each run's energy against it.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct BoundRecord {
+    /// Target, reading, instance and the fingerprint of the instance with
+    /// the MILP's options (which the bound model reads).
+    pub key: String,
+    pub instance: String,
+    pub x: f64,
+    pub seed: u64,
+    pub lower_bound_j: f64,
+    /// The MIP's status and relative gap (the bound is its dual bound).
+    pub status: String,
+    pub mip_gap: f64,
+    /// The models tried (all MDs, separated subsets).
+    pub models: String,
+    #[serde(default)]
+    pub seal: String,
+}
+
+impl BoundRecord {
+    fn sealed(mut self) -> BoundRecord {
+        self.seal.clear();
+        self.seal = fnv(&serde_json::to_string(&self).unwrap_or_default());
+        self
+    }
+}
+
+/// One job per instance of `jobs` (its first), with the key of its bound.
+pub fn bound_jobs(jobs: &[Job]) -> Vec<(String, &Job)> {
+    let mut out: Vec<(String, &Job)> = Vec::new();
+    for j in jobs {
+        let key =
+            format!("{}|{}|{}|bound|{:016x}", j.target.name(), j.reading, j.ir.instance, j.ir.run_fingerprint("milp"));
+        if !out.iter().any(|(k, _)| *k == key) {
+            out.push((key, j));
+        }
+    }
+    out
+}
+
+/// The bound of `job`'s instance (an error where this build has no MILP).
+pub fn bound_record(key: &str, job: &Job) -> Result<BoundRecord, String> {
+    let b = crate::runs::bound(&job.ir)?;
+    Ok(BoundRecord {
+        key: key.to_string(),
+        instance: job.ir.instance.clone(),
+        x: job.x,
+        seed: job.seed,
+        lower_bound_j: b.value_j,
+        status: b.status,
+        mip_gap: b.gap,
+        models: b.models,
+        seal: String::new(),
+    }
+    .sealed())
+}
+
+/// Parses a bounds file as [`parse_results`] does a results file.
+pub fn parse_bounds(text: &str) -> Vec<BoundRecord> {
+    text.lines()
+        .filter_map(|l| serde_json::from_str::<BoundRecord>(l).ok())
+        .filter(|b| b.clone().sealed().seal == b.seal)
+        .collect()
+}
+
+/// A bound as one line of the bounds file (with its newline).
+pub fn bound_line(b: &BoundRecord) -> String {
+    serde_json::to_string(b).unwrap_or_default() + "\n"
 }
 
 impl std::ops::Deref for RunRecord {

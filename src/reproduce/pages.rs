@@ -4,7 +4,7 @@
 //! grid, in the grid's order, so an interrupted and resumed reproduction
 //! writes the same bytes as an uninterrupted one.
 
-use super::{Experiment, Job, RunRecord, Target};
+use super::{BoundRecord, Experiment, Job, RunRecord, Target};
 use crate::outcome::RunSummary;
 use crate::report::{Figure, PlotSeries, line_plot};
 use std::fmt::Write as _;
@@ -455,6 +455,86 @@ fn findings(exp: &Experiment, cs: &[Cell], ctx: Context) -> Vec<String> {
         Target::Fig2 => {}
     }
     out
+}
+
+/// The certified gaps of a grid's runs: each run's energy against the
+/// proven lower bound of its instance (`energy / bound - 1`), per method
+/// and x the mean over the layout seeds and the largest; a run below its
+/// bound is a defect of the bound and is named as one.
+pub fn gaps(recs: &[Option<&RunRecord>], bounds: &[BoundRecord], x_label: &str) -> String {
+    let mut xv: Vec<f64> = Vec::new();
+    let mut ms: Vec<&str> = Vec::new();
+    for r in recs.iter().flatten() {
+        if !xv.contains(&r.x) {
+            xv.push(r.x);
+        }
+        if !ms.contains(&r.method.as_str()) {
+            ms.push(&r.method);
+        }
+    }
+    let bound_of = |r: &RunRecord| bounds.iter().find(|b| b.instance == r.instance).map(|b| b.lower_bound_j);
+    let mut o = String::new();
+    o.push_str("### Certified gaps\n\n");
+    if bounds.is_empty() {
+        o.push_str("No bounds: this build has no MILP (`dlrc bound` needs the default `milp` feature).\n\n");
+        return o;
+    }
+    o.push_str(&format!(
+        "Each run's energy against the proven lower bound on the propulsion energy of every feasible schedule of its instance \
+         (`dlrc bound`, [milp.md]({DOCS_LINK}milp.md)): `energy / bound - 1`, the mean over the layout seeds [the largest]. \
+         A gap is what a better plan could still save at most; the bound is not a schedule.\n\n",
+    ));
+    o.push_str(&format!(
+        "| | {} |\n|---|{}\n",
+        xv.iter().map(|x| format!("{x_label} = {}", fmt_x(*x))).collect::<Vec<_>>().join(" | "),
+        "---|".repeat(xv.len())
+    ));
+    let row_bound: Vec<String> = xv
+        .iter()
+        .map(|&x| {
+            let v: Vec<f64> =
+                bounds.iter().filter(|b| b.x == x && b.lower_bound_j.is_finite()).map(|b| b.lower_bound_j).collect();
+            Stat::of(&v).map_or("-".into(), |s| format!("{:.3}", s.mean / 1e5))
+        })
+        .collect();
+    o.push_str(&format!("| lower bound (x1e5 J, mean) | {} |\n", row_bound.join(" | ")));
+    let mut below: Vec<String> = Vec::new();
+    for m in &ms {
+        let row: Vec<String> = xv
+            .iter()
+            .map(|&x| {
+                let gs: Vec<f64> = recs
+                    .iter()
+                    .flatten()
+                    .filter(|r| r.x == x && r.method == *m)
+                    .filter_map(|r| {
+                        let b = bound_of(r)?;
+                        let g = r.energy_j / b - 1.0;
+                        if g < 0.0 {
+                            below.push(format!(
+                                "{m} on {}: {:.1} J below the bound {b:.1} J",
+                                r.instance,
+                                b - r.energy_j
+                            ));
+                        }
+                        b.is_finite().then_some(g)
+                    })
+                    .collect();
+                match Stat::of(&gs) {
+                    Some(s) => {
+                        format!("{:.1} % [{:.1}]", 100.0 * s.mean, 100.0 * gs.iter().copied().fold(f64::MIN, f64::max))
+                    }
+                    None => "-".into(),
+                }
+            })
+            .collect();
+        o.push_str(&format!("| {m} | {} |\n", row.join(" | ")));
+    }
+    o.push('\n');
+    for b in &below {
+        o.push_str(&format!("**Defect: a verified schedule below its bound:** {b}.\n\n"));
+    }
+    o
 }
 
 /// The sensitivity study's summary: per reading, from which threshold
