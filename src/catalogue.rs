@@ -304,11 +304,30 @@ const LEASH: OptSpec = float(
 pub const MILP_OPTIONS: &[OptSpec] =
     &[MILP_TIME_LIMIT, MILP_NODES, MILP_GAP, MILP_THREADS, MILP_CANDIDATES, MILP_NEIGHBOURS];
 
-const MILP_METHOD_OPTIONS: &[OptSpec] =
-    &[MILP_TIME_LIMIT, MILP_NODES, MILP_GAP, MILP_THREADS, MILP_CANDIDATES, MILP_NEIGHBOURS, PASSES];
+/// Route-model solves of the MILP methods: the first centred on the best
+/// heuristic plan's SOCP pass points, each later one on the last order's.
+const MILP_ROUNDS: OptSpec = int(
+    "rounds",
+    1,
+    1,
+    16,
+    "route-model solves: the first centred on the best heuristic plan's SOCP pass points, each later one on the last MIP order's (until the order stops changing)",
+);
 
-const MILP_CONNECTED_OPTIONS: &[OptSpec] =
-    &[MILP_TIME_LIMIT, MILP_NODES, MILP_GAP, MILP_THREADS, MILP_CANDIDATES, MILP_NEIGHBOURS, LEASH, PASSES];
+const MILP_METHOD_OPTIONS: &[OptSpec] =
+    &[MILP_TIME_LIMIT, MILP_NODES, MILP_GAP, MILP_THREADS, MILP_CANDIDATES, MILP_NEIGHBOURS, MILP_ROUNDS, PASSES];
+
+const MILP_CONNECTED_OPTIONS: &[OptSpec] = &[
+    MILP_TIME_LIMIT,
+    MILP_NODES,
+    MILP_GAP,
+    MILP_THREADS,
+    MILP_CANDIDATES,
+    MILP_NEIGHBOURS,
+    MILP_ROUNDS,
+    LEASH,
+    PASSES,
+];
 
 #[cfg(feature = "mappo")]
 const MAPPO: Availability = Availability::Built;

@@ -205,6 +205,24 @@ fn milp_flies_a_verified_golden_quickstart_schedule() {
     }
 }
 
+/// `rounds 3`: the later route models are centred on the last order's
+/// SOCP points; each round is noted, the rounds stop when the order stops
+/// changing, and the schedule flown verifies and is no dearer than with one
+/// round (every round's plan is a candidate beside the first).
+#[test]
+fn later_rounds_recentre_the_route_model_and_never_cost_energy() {
+    let one = &compile("scenarios/quickstart.dlr", &[])[0];
+    let three = &compile("scenarios/quickstart.dlr", &["solver.milp.rounds=3"])[0];
+    let a = dlrc::methods::solve(one, "milp").unwrap();
+    let b = dlrc::methods::solve(three, "milp").unwrap();
+    assert!(b.report.ok(), "{:#?}", b.report.violations);
+    assert!(!a.method.notes.iter().any(|n| n.starts_with("round ")), "{:?}", a.method.notes);
+    let rounds: Vec<&String> = b.method.notes.iter().filter(|n| n.starts_with("round ")).collect();
+    assert!(!rounds.is_empty() && rounds.len() <= 2, "{:?}", b.method.notes);
+    assert!(rounds.len() == 2 || rounds[0].contains("the order stopped changing"), "{rounds:?}");
+    assert!(b.schedule.summary.total_energy_j <= a.schedule.summary.total_energy_j);
+}
+
 /// `dlrc check` refuses this budget (the straight flight alone is 70.7 s);
 /// IR that bypasses the pre-checks (written by hand, or through the
 /// front-end alone) still gets an infeasible bound, not a panic.

@@ -38,7 +38,7 @@ use crate::outcome::{MethodReport, NamedBound, RunStatus};
 use crate::plan::fly::fly;
 use crate::plan::leash::{Hold, fly_chain};
 use crate::plan::links::los_reach;
-use crate::plan::pass::{PassMode, Score, candidates, pick_free, scratch};
+use crate::plan::pass::{Candidate, PassMode, Score, candidates, pick_free, scratch};
 use crate::plan::split::{self, Split};
 use crate::plan::{AIM, dist, ground};
 use crate::sim::Sim;
@@ -135,6 +135,9 @@ pub struct Milp {
     pub neighbours: usize,
     /// `Some(leash)`: keep the links (milp-connected).
     pub connected: Option<f64>,
+    /// Route-model solves: the first centred on the best heuristic plan,
+    /// each later one on the last order's SOCP points.
+    pub rounds: usize,
     /// The MIP's candidate pass points, the SOCP's for its order, or the
     /// better (`plan::pass`).
     pub passes: PassMode,
@@ -215,16 +218,44 @@ impl Method for Milp {
             MipStatus::Optimal => {}
         }
         // The plan: per UAV its MDs in order and the chosen pass points.
-        let mut pass: Vec<[f64; 2]> = (0..inst.devices.len()).map(|i| ground(inst, i)).collect();
-        let mut routes: Vec<Vec<usize>> = vec![Vec::new(); inst.uavs];
-        // Longer routes first, to the UAVs in index order (deterministic).
-        let mut rs = out.routes.clone();
-        rs.sort_by(|a, b| b.len().cmp(&a.len()).then(a.cmp(b)));
-        for (u, r) in rs.into_iter().take(inst.uavs).enumerate() {
-            for c in r {
-                routes[u].push(owner[c]);
-                pass[owner[c]] = points[c];
+        let (mut routes, mut pass) = decode(inst, &out, &points, &owner);
+        // Re-centring (`rounds`): the MIP's order on the SOCP's points is
+        // the next model's centre and incumbent, until the order stops
+        // changing; every round's plan is a candidate below.
+        let mut later: Vec<Candidate> = Vec::new();
+        let mut centre = routes.clone();
+        for round in 2..=self.rounds {
+            if out.objective_m.is_none() {
+                break;
             }
+            let socp = candidates(inst, &radius, "", &centre, None, PassMode::Socp);
+            let (b, _) = pick_free(inst, &radius, &socp);
+            let (mut r2, p2, o2) =
+                route_model(inst, &radius, self.candidates, self.neighbours, socp[b].pass.as_deref());
+            let (w2, _) = warm_routes(&mut r2, &p2, inst.start_m, &centre, true);
+            r2.warm_start = w2;
+            let out2 = solve(&r2, &self.settings);
+            if out2.objective_m.is_none() {
+                break;
+            }
+            let (routes2, pass2) = decode(inst, &out2, &p2, &o2);
+            let changed = routes2 != centre;
+            report.notes.push(format!(
+                "round {round}: centred on the last order's SOCP points; {}, {} nodes, {:.0} m{}",
+                out2.status.name(),
+                out2.nodes,
+                out2.objective_m.unwrap_or(f64::NAN),
+                if changed { "" } else { "; the order stopped changing" }
+            ));
+            later.push(Candidate {
+                name: format!("round {round}'s MIP plan"),
+                routes: routes2.clone(),
+                pass: Some(pass2),
+            });
+            if !changed {
+                break;
+            }
+            centre = routes2;
         }
         if out.objective_m.is_none() {
             // No incumbent: fly Greedy-offline's plan so that a schedule exists.
@@ -240,6 +271,9 @@ impl Method for Milp {
                 // scratch simulation: `milp` never ends above
                 // Greedy-offline (nor above the searches' SOCP seeds).
                 let mut cands = candidates(inst, &radius, "the MIP's plan", &routes, Some(pass.clone()), self.passes);
+                for c in &later {
+                    cands.extend(candidates(inst, &radius, &c.name, &c.routes, c.pass.clone(), self.passes));
+                }
                 cands.extend(candidates(inst, &radius, "Greedy-offline's plan", &greedy, None, self.passes));
                 // The round-robin split's order too (chain-offline's and
                 // the searches' other seed).
@@ -258,19 +292,23 @@ impl Method for Milp {
                 let reach = los_reach(sim, lower);
                 // The MIP's pass points or the SOCP's for its order, as
                 // `passes` says, the better with the links kept.
-                let mut mine: Option<(Vec<[f64; 2]>, String, Score)> = None;
-                for c in candidates(inst, &radius, "the MIP's plan", &routes, Some(pass.clone()), self.passes) {
+                let mut mine: Option<(Candidate, Score)> = None;
+                let mut cands = candidates(inst, &radius, "the MIP's plan", &routes, Some(pass.clone()), self.passes);
+                for c in &later {
+                    cands.extend(candidates(inst, &radius, &c.name, &c.routes, c.pass.clone(), self.passes));
+                }
+                for c in cands {
                     let mut s = scratch(inst, true);
-                    let p = c.pass.unwrap_or_else(|| pass.clone());
-                    fly_chain(&mut s, lower, &routes, &radius, Some(&p), reach.map(|r| leash * r), Hold::FromLeader);
+                    let p = c.pass.clone().unwrap_or_else(|| pass.clone());
+                    fly_chain(&mut s, lower, &c.routes, &radius, Some(&p), reach.map(|r| leash * r), Hold::FromLeader);
                     let score = Score::of(&s);
-                    if mine.as_ref().is_none_or(|m| score.beats(&m.2)) {
-                        mine = Some((p, c.name, score));
+                    if mine.as_ref().is_none_or(|m| score.beats(&m.1)) {
+                        mine = Some((Candidate { pass: Some(p), ..c }, score));
                     }
                 }
-                let (pass, passing) = match mine {
-                    Some((p, n, _)) => (p, n),
-                    None => (pass.clone(), "the MIP's plan with its own pass points".into()),
+                let (routes, pass, passing) = match mine {
+                    Some((c, _)) => (c.routes, c.pass.unwrap_or_else(|| pass.clone()), c.name),
+                    None => (routes.clone(), pass.clone(), "the MIP's plan with its own pass points".into()),
                 };
                 report.notes.push(format!("with the links kept, flies best as {passing}"));
                 let ours = |s: &mut Sim, lower: &mut dyn LowerLayer| {
@@ -312,6 +350,23 @@ impl Method for Milp {
         }
         report
     }
+}
+
+/// The MIP's routes as a plan: per UAV its MDs in order (longer routes
+/// first, to the UAVs in index order: deterministic) and per MD the chosen
+/// pass point (an MD in no route: its centre).
+fn decode(inst: &Instance, out: &Solved, points: &[[f64; 2]], owner: &[usize]) -> (Vec<Vec<usize>>, Vec<[f64; 2]>) {
+    let mut pass: Vec<[f64; 2]> = (0..inst.devices.len()).map(|i| ground(inst, i)).collect();
+    let mut routes: Vec<Vec<usize>> = vec![Vec::new(); inst.uavs];
+    let mut rs = out.routes.clone();
+    rs.sort_by(|a, b| b.len().cmp(&a.len()).then(a.cmp(b)));
+    for (u, r) in rs.into_iter().take(inst.uavs).enumerate() {
+        for c in r {
+            routes[u].push(owner[c]);
+            pass[owner[c]] = points[c];
+        }
+    }
+    (routes, pass)
 }
 
 /// A plan's device orders as route-model nodes, each MD's pass point the
@@ -385,6 +440,7 @@ pub fn build(o: &Options) -> Box<dyn Method> {
         candidates: o.int("candidates").max(1),
         neighbours: o.int("neighbours").max(1),
         connected: None,
+        rounds: o.int("rounds").max(1),
         passes: PassMode::from_sym(o.sym("passes")),
     })
 }
@@ -396,6 +452,7 @@ pub fn build_connected(o: &Options) -> Box<dyn Method> {
         candidates: o.int("candidates").max(1),
         neighbours: o.int("neighbours").max(1),
         connected: Some(o.num("leash")),
+        rounds: o.int("rounds").max(1),
         passes: PassMode::from_sym(o.sym("passes")),
     })
 }
