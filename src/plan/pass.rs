@@ -212,9 +212,9 @@ pub struct Passes {
 /// the planners' [`AIM`]. The flyer collects a device in the first slot
 /// inside its full disk and then already heads on, so a path tangent to
 /// 0.9 r still has a chord of 0.87 r inside the disk, a slot for any
-/// r >= 23 m at 20 m/s; on table3 (3 layout seeds, Greedy-offline's
-/// order, M = 1..5) 0.9 flew less energy than 0.8 in 12 of 15 instances,
-/// and 0.7 and 0.95 flew more than both.
+/// r >= 23 m at 20 m/s; on table3 (layout seeds 7, 11 and 13,
+/// Greedy-offline's order, M = 1..5) 0.9 flew less energy than 0.8 in 12
+/// of 15 instances, and on seed 7 0.7 and 0.95 flew more than both.
 pub const SHARES: [f64; 2] = [0.9, AIM];
 
 /// The shortest pass points of `routes` (per UAV, the devices in order)
