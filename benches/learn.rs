@@ -106,5 +106,51 @@ fn env_steps(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group!(benches, update, env_steps);
+/// The whole training loop, one core: one `Trainer::iterate` (a rollout of
+/// 8 episodes of 3 UAVs on the paper's 30-MD corridor through the reduced
+/// lower layer, GAE, then the PPO epochs on the active samples) with the
+/// registry's defaults (hidden 256, minibatch 256, 5 epochs, KL stop 0.02,
+/// the lane prior). The policy moves between iterations, as in training,
+/// so an iteration's sample count varies a little; the samples per second
+/// are printed beside criterion's time per iteration.
+#[allow(clippy::disallowed_macros)] // a bench reports on the terminal
+fn train_iteration(c: &mut Criterion) {
+    use dlrc::env::Env;
+    use dlrc::methods::mappo::train::{TrainConfig, Trainer};
+    use std::time::{Duration, Instant};
+    let text = "import \"std/paper/xie2026\"\nscenario bench extends xie2026.baseline { fleet { uavs 3 } }\n";
+    let out = dlrc::compile_source("bench.dlr", text, &dlrc::source::MemoryLoader::default(), &[]);
+    let ir = &out.instances[0];
+    let inst = dlrc::model::Instance::from_ir(ir);
+    let spec = dlrc::catalogue::method("mappo").expect("mappo is registered");
+    let cfg = TrainConfig::from_options(&dlrc::catalogue::Options { spec, values: None }, inst.seed);
+    let mut envs: Vec<Env<'_>> = (0..cfg.envs).map(|_| Env::new(&inst, dlrc::methods::lower_layer(ir), cfg.env)).collect();
+    let mut trainer = Trainer::new(&envs[0], cfg).expect("the faer backend always builds");
+    let pool = rayon::ThreadPoolBuilder::new().num_threads(1).build().expect("a one-thread pool");
+    let (mut samples, mut spent) = (0usize, Duration::ZERO);
+    let mut group = c.benchmark_group("mappo training");
+    group.sample_size(10);
+    group.bench_function("one iteration: 8 episodes x 3 UAVs, 30 MDs, then 5 epochs (one core)", |b| {
+        b.iter_custom(|n| {
+            let t = Instant::now();
+            for _ in 0..n {
+                let it = pool.install(|| trainer.iterate(&mut envs));
+                samples += it.episodes.iter().map(|e| e.slots * inst.uavs).sum::<usize>();
+            }
+            let d = t.elapsed();
+            spent += d;
+            d
+        })
+    });
+    group.finish();
+    if !spent.is_zero() {
+        println!(
+            "mappo training: {samples} UAV-slots in {:.1} s: {:.0} samples/s on one core (rollout and update)",
+            spent.as_secs_f64(),
+            samples as f64 / spent.as_secs_f64()
+        );
+    }
+}
+
+criterion_group!(benches, update, env_steps, train_iteration);
 criterion_main!(benches);

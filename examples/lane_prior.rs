@@ -1,7 +1,8 @@
-//! The lane prior of the MDP without learning: every UAV always flies
-//! "nearest device of my lane" at speed V and collects whatever it can,
-//! under the masks, on the paper's corridor for M = 1..5 and each lane
-//! rule. Prints the energy, devices, landings and link-slots lost.
+//! The lane prior of the MDP without learning (`Env::lane_action`, the
+//! `lane-greedy` method): every UAV always flies "nearest device of my
+//! lane" at speed V and collects whatever it can, under the masks, on the
+//! paper's corridor for M = 1..5 and each lane rule. Prints the energy,
+//! devices, landings and link-slots lost.
 //!
 //!     cargo run --release --example lane_prior
 #![allow(clippy::disallowed_methods, clippy::disallowed_macros)]
@@ -23,16 +24,12 @@ fn main() {
             let built = started.elapsed().as_secs_f64();
             let [nd, nh, ns] = env.heads();
             let (mut d, mut h, mut s) = (vec![false; nd], vec![false; nh], vec![false; ns]);
-            let mine = inst.headings as u32;
             let mut broken = 0;
             loop {
                 let mut joint: Vec<AgentAction> = Vec::new();
                 for u in 0..m {
-                    env.masks(u, &joint, &mut d, &mut h, &mut s);
-                    let device = d.iter().position(|x| *x).unwrap_or(nd - 1) as u32;
-                    let heading = if h[mine as usize] { mine } else { h.iter().position(|x| *x).unwrap_or(0) as u32 };
-                    let speed = if s[1] { 1 } else { 0 };
-                    joint.push(AgentAction { device, heading, speed });
+                    let a = env.lane_action(u, &joint, &mut d, &mut h, &mut s);
+                    joint.push(a);
                 }
                 let o = env.step(&joint);
                 broken += env.sim().links.iter().flatten().filter(|l| !l.outcome.feasible).count();

@@ -89,6 +89,11 @@ impl MethodSpec {
     pub fn available(&self) -> bool {
         self.availability == Availability::Built
     }
+    /// Whether the method trains on the instance (its runs take minutes to
+    /// hours; `dlrc reproduce` runs it with `--learners` only).
+    pub fn learns(&self) -> bool {
+        matches!(self.name, "mappo" | "drl-sc")
+    }
     /// Why the method cannot run here, if it cannot.
     pub fn unavailable_reason(&self) -> Option<String> {
         match self.availability {
@@ -182,6 +187,27 @@ const fn sym(name: &'static str, d: &'static str, allowed: &'static [&'static st
     OptSpec { name, kind: OptKind::Symbol(allowed), default: OptDefault::Symbol(d), doc }
 }
 
+/// The MDP's lanes and masks, shared by the learners and `lane-greedy`.
+const LANES: OptSpec = sym(
+    "lanes",
+    "best",
+    &["best", "lateral", "nearest"],
+    "the devices' lanes for \"nearest of my lane\": chain-offline's pick under the link reach, lateral lanes, or the round-robin nearest split",
+);
+const ENV_LINK_RESERVE: OptSpec = float(
+    "link_reserve",
+    0.1,
+    -1.0,
+    10.0,
+    "moves that take a chain link beyond its line-of-sight reach / (1 + this) are masked; negative: no link mask",
+);
+const BUDGET_MASK: OptSpec =
+    sym("budget_mask", "on", &["on", "off"], "mask the moves after which the goal cannot be reached within the budget");
+const BUDGET_RESERVE: OptSpec =
+    int("budget_reserve", 10, 0, 1_000_000, "slots of the budget kept back until a UAV heads home");
+const ALWAYS_COLLECT: OptSpec =
+    sym("always_collect", "on", &["on", "off"], "mask \"none\" while a device is collectable");
+
 /// The options `mappo` and `drl-sc` share (the learner, the MDP's reward
 /// weights and its masks), followed by `extra`.
 macro_rules! learner_options {
@@ -195,9 +221,28 @@ macro_rules! learner_options {
             float("entropy", 0.01, 0.0, 10.0, "entropy coefficient (paper Table I)"),
             int("minibatch", 256, 1, 1 << 20, "minibatch size (paper Table I)"),
             int("epochs", 5, 1, 100, "PPO epochs per update"),
+            float(
+                "target_kl",
+                0.02,
+                0.0,
+                10.0,
+                "KL early stop: an update's epochs end once a minibatch's approximate KL exceeds 1.5 times this (0: never)",
+            ),
             float("clip", 0.2, 0.0, 1.0, "PPO clip ratio (paper Table I)"),
             float("gae_lambda", 0.95, 0.0, 1.0, "GAE lambda (paper Table I)"),
-            float("discount", 0.99, 0.0, 1.0, "discount factor eta (paper Table I)"),
+            float(
+                "discount",
+                0.99,
+                0.0,
+                1.0,
+                "discount factor eta (paper Table I; 1, with complete_first and home_shaping on, makes the return rank schedules as P1 does, docs/drl-sdr.md)",
+            ),
+            sym(
+                "flown",
+                "best",
+                &["best", "greedy"],
+                "what is flown: the best of the greedy runs and the sampled training episodes, or of the greedy runs alone",
+            ),
             float(
                 "prior",
                 2.0,
@@ -209,30 +254,31 @@ macro_rules! learner_options {
             float("qos_penalty", 1.0, 0.0, 1e6, "Rq: penalty per inter-UAV link-slot the lower layer finds infeasible"),
             float("energy_penalty", 0.1, 0.0, 1e6, "Pe: penalty per kJ of propulsion energy"),
             float("distance_penalty", 1.0, 0.0, 1e6, "Pd: potential-based shaping per km of distance to the goal"),
+            sym(
+                "home_shaping",
+                "off",
+                &["on", "off"],
+                "potential-based shaping on the energy of flying straight home (energy_penalty x P(V) / V per km)",
+            ),
             float("goal_reward", 10.0, 0.0, 1e6, "terminal reward per UAV that lands"),
             float("missed_penalty", 10.0, 0.0, 1e6, "terminal penalty per device missed"),
+            sym(
+                "complete_first",
+                "off",
+                &["on", "off"],
+                "each device collected and UAV landed also earns the energy term of the costliest episode, so complete schedules return more than incomplete ones",
+            ),
             sym(
                 "headings",
                 "targets",
                 &["targets", "compass"],
                 "the heading head: the compass alone (the paper), or with the nearest device of the lane, of any lane, and the goal",
             ),
-            sym(
-                "lanes",
-                "best",
-                &["best", "lateral", "nearest"],
-                "the devices' lanes for \"nearest of my lane\": chain-offline's pick under the link reach, lateral lanes, or the round-robin nearest split",
-            ),
-            float(
-                "link_reserve",
-                0.1,
-                -1.0,
-                10.0,
-                "moves that take a chain link beyond its line-of-sight reach / (1 + this) are masked; negative: no link mask",
-            ),
-            sym("budget_mask", "on", &["on", "off"], "mask the moves after which the goal cannot be reached within the budget"),
-            int("budget_reserve", 10, 0, 1_000_000, "slots of the budget kept back until a UAV heads home"),
-            sym("always_collect", "on", &["on", "off"], "mask \"none\" while a device is collectable"),
+            LANES,
+            ENV_LINK_RESERVE,
+            BUDGET_MASK,
+            BUDGET_RESERVE,
+            ALWAYS_COLLECT,
             sym(
                 "backend",
                 "faer",
@@ -329,10 +375,9 @@ const MILP_CONNECTED_OPTIONS: &[OptSpec] = &[
     PASSES,
 ];
 
-#[cfg(feature = "mappo")]
+/// The learners are pure Rust (faer) and always built; `backend tch`
+/// needs the `tch` feature.
 const MAPPO: Availability = Availability::Built;
-#[cfg(not(feature = "mappo"))]
-const MAPPO: Availability = Availability::Feature("mappo");
 
 #[cfg(feature = "milp")]
 const MILP: Availability = Availability::Built;
@@ -436,6 +481,15 @@ pub const METHODS: &[MethodSpec] = &[
             qty("miss_penalty", Dim::ENERGY, 1e5, 0.0, 1e15, "fitness penalty per missed device"),
             PASSES,
         ],
+        availability: Availability::Built,
+        hardware: Hardware::OwnArray,
+    },
+    MethodSpec {
+        name: "lane-greedy",
+        aliases: &[],
+        connected: true,
+        doc: "the MDP's scripted lane policy: each UAV heads for the nearest device of its lane under the learners' masks (the prior DRL-SDR starts from)",
+        options: &[LANES, ENV_LINK_RESERVE, BUDGET_MASK, BUDGET_RESERVE, ALWAYS_COLLECT],
         availability: Availability::Built,
         hardware: Hardware::OwnArray,
     },

@@ -75,6 +75,48 @@ pub struct MethodReport {
     pub bounds: Vec<NamedBound>,
     pub notes: Vec<String>,
     pub artefacts: Vec<Artefact>,
+    /// What a learning method started from and where the flown policy was
+    /// found (`None` for the other methods).
+    pub learning: Option<Learning>,
+}
+
+/// A learning method's account of what it flies: the initial policy's
+/// greedy run (the same simulator as the flown one, so its energy is the
+/// energy its schedule would verify with) beside the flown run, and the
+/// episode whose policy flew it.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, serde::Deserialize)]
+pub struct Learning {
+    /// Episodes trained when the initial policy was evaluated (0, or a
+    /// checkpoint's count).
+    pub initial_episode: u64,
+    pub initial_energy_j: f64,
+    pub initial_devices: usize,
+    pub initial_landed: usize,
+    /// The episode count of the policy whose greedy run is flown.
+    pub found_at_episode: u64,
+    /// Episodes trained in all.
+    pub episodes: u64,
+    /// The flown run is a sampled training episode of that policy, not
+    /// its greedy run.
+    #[serde(default)]
+    pub sampled: bool,
+}
+
+impl Learning {
+    /// One line for reports: `flown: the policy after episode 320 of 2000;
+    /// the initial policy (episode 0) flew 88012 J, 30 devices, 3 landed`.
+    pub fn line(&self) -> String {
+        format!(
+            "flown: {} of the policy after episode {} of {}; the initial policy (episode {}) flew {:.0} J with {} devices and {} UAVs landed",
+            if self.sampled { "a sampled episode" } else { "the greedy run" },
+            self.found_at_episode,
+            self.episodes,
+            self.initial_episode,
+            self.initial_energy_j,
+            self.initial_devices,
+            self.initial_landed
+        )
+    }
 }
 
 impl MethodReport {
@@ -85,6 +127,7 @@ impl MethodReport {
             bounds: Vec::new(),
             notes: Vec::new(),
             artefacts: Vec::new(),
+            learning: None,
         }
     }
 }
@@ -138,12 +181,15 @@ pub struct RunSummary {
     /// method's report is not at hand, as in a merge).
     #[serde(default)]
     pub status: String,
+    /// A learning method's initial policy and the episode flown.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub learning: Option<Learning>,
 }
 
 impl RunSummary {
     /// The summary of a verified schedule; `status` from the method's
     /// report when there is one.
-    pub fn of(s: &Schedule, r: &Report, status: Option<&RunStatus>) -> RunSummary {
+    pub fn of(s: &Schedule, r: &Report, method: Option<&MethodReport>) -> RunSummary {
         RunSummary {
             instance: if s.instance_name.is_empty() { s.scenario.clone() } else { s.instance_name.clone() },
             method: s.method.clone(),
@@ -156,7 +202,8 @@ impl RunSummary {
             infeasible_link_slots: r.infeasible_link_slots,
             straight_line_j: s.summary.straight_line_energy_j,
             target_s: s.instance.target_s,
-            status: status.map(RunStatus::label).unwrap_or_default(),
+            status: method.map(|m| m.status.label()).unwrap_or_default(),
+            learning: method.and_then(|m| m.learning),
         }
     }
     pub fn verified(&self) -> bool {

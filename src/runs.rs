@@ -37,8 +37,11 @@ impl Run {
 
     /// The `run.json` a finished run leaves: its key, and how the
     /// method's run ended (which a merge reports).
-    pub fn record(&self, status: &str) -> String {
-        let v = serde_json::json!({ "format": RUN_FORMAT, "key": self.key(), "status": status });
+    pub fn record(&self, status: &str, learning: Option<&crate::outcome::Learning>) -> String {
+        let mut v = serde_json::json!({ "format": RUN_FORMAT, "key": self.key(), "status": status });
+        if let Some(l) = learning {
+            v["learning"] = serde_json::to_value(l).unwrap_or_default();
+        }
         serde_json::to_string_pretty(&v).unwrap_or_default() + "\n"
     }
 

@@ -227,10 +227,17 @@ fn one_exit_code_table_for_every_command() {
         (vec!["verify", "no/such.json"], 2),
         (vec!["isac", b], 1),
         (vec!["isac", "no/such.json"], 2),
-        (vec!["solve", "scenarios/quickstart.dlr", "--method", "mappo"], 2),
         (vec!["solve", "scenarios/quickstart.dlr", "--method", "nonsense"], 2),
         (vec!["frobnicate"], 2),
     ];
+    // An option this build cannot run (libtorch without the `tch` feature).
+    let mut table = table;
+    if !cfg!(feature = "tch") {
+        table.push((
+            vec!["solve", "scenarios/quickstart.dlr", "--method", "mappo", "--set", "solver.mappo.backend=tch"],
+            2,
+        ));
+    }
     for (args, want) in table {
         let (code, out, err) = dlrc(&args);
         assert_eq!(code, want, "{args:?}: {out}{err}");

@@ -1,6 +1,6 @@
 //! The MDP over the simulator: masks (no masked action is ever sampled;
 //! collected devices, unsafe moves and landed UAVs are masked), observation
-//! sizes and scales, and (with `--features mappo`) the trained method's
+//! sizes and scales, and the trained method's
 //! verified schedule, independent of the thread count.
 #![allow(clippy::disallowed_methods)]
 
@@ -93,7 +93,6 @@ fn masks_follow_the_simulator() {
     }
 }
 
-#[cfg(feature = "mappo")]
 #[test]
 fn mappo_trains_and_its_schedule_verifies_on_any_thread_count() {
     let ir = quickstart(&["solver.mappo.episodes=400", "solver.mappo.hidden=64"]);
@@ -213,7 +212,6 @@ fn drl_sc_flies_the_separate_radar_hardware() {
     assert_eq!(*dlrc::catalogue::method("mappo").unwrap().flown(&ir), ir);
 }
 
-#[cfg(feature = "mappo")]
 #[test]
 fn drl_sc_trains_and_its_schedule_verifies_connected() {
     let ir = quickstart(&["solver.drl-sc.episodes=400", "solver.drl-sc.hidden=64"]);

@@ -25,7 +25,7 @@ fn records(path: &Path) -> Vec<RunRecord> {
 }
 
 fn grid_size(t: Target) -> usize {
-    reproduce::experiments(t, true).iter().map(|e| reproduce::jobs(e).unwrap().0.len()).sum()
+    reproduce::experiments(t, true, false).iter().map(|e| reproduce::jobs(e).unwrap().0.len()).sum()
 }
 
 #[test]
@@ -147,7 +147,7 @@ fn docs_results_come_from_the_current_full_grid() {
     for t in [Target::Table3, Target::Fig3, Target::Fig4, Target::Sensitivity] {
         let recs = records(&docs.join(t.name()).join("runs.jsonl"));
         let keys: std::collections::HashSet<&str> = recs.iter().map(|r| r.key.as_str()).collect();
-        for exp in reproduce::experiments(t, false) {
+        for exp in reproduce::experiments(t, false, false) {
             for j in reproduce::jobs(&exp).unwrap().0 {
                 assert!(
                     keys.contains(j.key.as_str()),
@@ -169,7 +169,7 @@ fn docs_results_come_from_the_current_full_grid() {
     let text = std::fs::read_to_string(docs.join("table3/bounds.jsonl")).unwrap();
     let bounds = reproduce::parse_bounds(&text);
     let recs = records(&docs.join("table3/runs.jsonl"));
-    for exp in reproduce::experiments(Target::Table3, false) {
+    for exp in reproduce::experiments(Target::Table3, false, false) {
         let jobs = reproduce::jobs(&exp).unwrap().0;
         for (key, job) in reproduce::bound_jobs(&jobs) {
             let b = bounds

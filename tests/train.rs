@@ -24,8 +24,20 @@ fn train(out: &Path, episodes: &str, extra: &[&str]) -> (i32, String, String) {
     run_dlrc(&args)
 }
 
+/// The rows of a train.csv without the wall time (column 14) and the
+/// greedy evaluation's columns (23 on): a resumed session evaluates the
+/// policy it starts from, so those record its own evaluations.
 fn episodes_in(csv: &Path) -> Vec<String> {
-    std::fs::read_to_string(csv).unwrap().lines().skip(1).map(|l| l.rsplit_once(',').unwrap().0.to_string()).collect()
+    let text = std::fs::read_to_string(csv).unwrap();
+    let header: Vec<&str> = text.lines().next().unwrap().split(',').collect();
+    assert_eq!((header[14], header[23]), ("wall_s", "greedy_episode"), "train.csv's columns moved");
+    text.lines()
+        .skip(1)
+        .map(|l| {
+            let f: Vec<&str> = l.split(',').collect();
+            [&f[..14], &f[15..23]].concat().join(",")
+        })
+        .collect()
 }
 
 #[test]
@@ -102,7 +114,6 @@ fn several_seeds_train_apart_and_share_a_band_plot() {
 /// `solver mappo { checkpoint "DIR" }`: `dlrc solve` flies the policy that
 /// `dlrc train --out DIR` wrote (training no further when it has had its
 /// episodes), and refuses a checkpoint of other options.
-#[cfg(feature = "mappo")]
 #[test]
 fn solve_flies_a_trained_checkpoint() {
     let (dir, out) = (scratch("ckpt"), scratch("ckpt-solve"));
@@ -141,7 +152,6 @@ fn the_libtorch_backend_needs_its_feature() {
 /// A corrupt checkpoint is refused with its reason (exit 2), never a panic
 /// or a run on NaN weights: a non-ASCII stream seed, an impossible episode
 /// count, an edited value normaliser, NaN weights.
-#[cfg(feature = "mappo")]
 #[test]
 fn a_corrupt_checkpoint_is_refused_with_its_reason() {
     let dir = scratch("corrupt");

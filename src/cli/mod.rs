@@ -266,6 +266,9 @@ enum Command {
         /// Worker threads, 1 to 256 (results do not depend on it).
         #[arg(long, value_parser = clap::value_parser!(u16).range(1..=dlrc::limits::MAX_THREADS as i64))]
         threads: Option<u16>,
+        /// Also run the learning methods (mappo, drl-sc): each trains on every instance (hours on 2 cores).
+        #[arg(long)]
+        learners: bool,
     },
     /// Print the proven lower bound on the propulsion energy of every
     /// feasible schedule, per instance (the MILP bound model, docs/milp.md),
@@ -443,8 +446,15 @@ fn run() -> i32 {
             time,
             mem,
         }),
-        Command::Reproduce { target, quick, out, page, threads } => {
-            reproduce::run(reproduce::ReproduceArgs { target, quick, out, page, threads: threads.map(usize::from) })
+        Command::Reproduce { target, quick, out, page, threads, learners } => {
+            reproduce::run(reproduce::ReproduceArgs {
+                target,
+                quick,
+                out,
+                page,
+                threads: threads.map(usize::from),
+                learners,
+            })
         }
         Command::Export { schedule, to, origin, out, start, pad_spacing, climb_rate, descent_rate } => {
             export::run(export::ExportArgs { schedule, to, origin, out, start, pad_spacing, climb_rate, descent_rate })

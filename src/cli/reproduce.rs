@@ -22,6 +22,8 @@ pub struct ReproduceArgs {
     pub out: PathBuf,
     pub page: Option<PathBuf>,
     pub threads: Option<usize>,
+    /// Run the learning methods too.
+    pub learners: bool,
 }
 
 /// The results file may hold many runs; it is read whole (bounded).
@@ -65,7 +67,14 @@ pub fn run(args: ReproduceArgs) -> i32 {
     for t in &targets {
         if let Some(m) = t.needs() {
             let spec = dlrc::catalogue::method(m);
-            if let Some(why) = spec.and_then(|s| s.unavailable_reason()) {
+            let why = spec.and_then(|s| s.unavailable_reason()).or_else(|| {
+                Some(if args.learners {
+                    "the 5-seed convergence figure is not built yet".to_string()
+                } else {
+                    format!("`{m}` trains: `dlrc reproduce --learners`")
+                })
+            });
+            if let Some(why) = why {
                 errln!("{}: not reproduced: it needs `{m}`: {why}", t.name());
                 sections.push(pages::unavailable_page(*t, m, &why));
                 if targets.len() == 1 {
@@ -185,7 +194,7 @@ fn run_target(t: Target, args: &ReproduceArgs, pool: &rayon::ThreadPool) -> Resu
     let dir = args.out.join(t.name());
     let results = dir.join("runs.jsonl");
     let mut grids = Vec::new();
-    for exp in reproduce::experiments(t, args.quick) {
+    for exp in reproduce::experiments(t, args.quick, args.learners) {
         match reproduce::jobs(&exp) {
             Ok((jobs, skipped)) => grids.push(Grid { exp, jobs, skipped }),
             Err(GridError::Compile(out)) => {

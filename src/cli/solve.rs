@@ -243,18 +243,20 @@ pub fn run(args: SolveArgs) -> i32 {
                     code = code.max(EXIT_CANNOT_RUN);
                     format!("{label} {name}: {e}")
                 }
-                Ok((o, secs)) => match write_outputs(&j.dir, &o, &j.record(&o.method.status.label())) {
-                    Err(e) => {
-                        code = code.max(EXIT_CANNOT_RUN);
-                        format!("{label} {name}: solved, but cannot write {}: {e}", j.dir.display())
+                Ok((o, secs)) => {
+                    match write_outputs(&j.dir, &o, &j.record(&o.method.status.label(), o.method.learning.as_ref())) {
+                        Err(e) => {
+                            code = code.max(EXIT_CANNOT_RUN);
+                            format!("{label} {name}: solved, but cannot write {}: {e}", j.dir.display())
+                        }
+                        Ok(()) => {
+                            written += 1;
+                            violated |= !o.report.ok();
+                            rows[i] = Some(Row::of(&o.schedule, &o.report, Some(&o.method)));
+                            result_line(&label, name, &o, secs, j)
+                        }
                     }
-                    Ok(()) => {
-                        written += 1;
-                        violated |= !o.report.ok();
-                        rows[i] = Some(Row::of(&o.schedule, &o.report, Some(&o.method.status)));
-                        result_line(&label, name, &o, secs, j)
-                    }
-                },
+                }
             };
             if terminal {
                 bar.println(&line);

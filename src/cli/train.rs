@@ -9,7 +9,7 @@ use super::{EXIT_CANNOT_RUN, EXIT_INTERRUPTED, EXIT_OK, STOP, compile_checked};
 use dlrc::catalogue;
 use dlrc::methods::mappo::checkpoint;
 use dlrc::methods::mappo::session::Session;
-use dlrc::methods::mappo::train::EpisodeStats;
+use dlrc::methods::mappo::train::{EpisodeStats, Iteration};
 use dlrc::outcome::{MethodReport, Series};
 use std::io::IsTerminal;
 use std::ops::ControlFlow;
@@ -35,12 +35,21 @@ pub struct TrainArgs {
     pub set: Vec<String>,
 }
 
-const HEADER: &str = "episode,reward,collect,qos,energy_term,distance,terminal,value_loss,policy_loss,entropy,energy_j,devices,landed,infeasible_link_slots,wall_s";
+const HEADER: &str = "episode,reward,collect,qos,energy_term,distance,terminal,value_loss,policy_loss,entropy,energy_j,devices,landed,infeasible_link_slots,wall_s,approx_kl,clip_fraction,entropy_device,entropy_heading,entropy_speed,minibatches,sampled_mean_energy_j,sampled_min_energy_j,greedy_episode,greedy_energy_j,greedy_devices,greedy_landed";
 
-fn row(e: &EpisodeStats, u: &dlrc::methods::mappo::ppo::UpdateStats, wall: f64) -> String {
+/// One episode's row: its own terms, then its iteration's (the update's
+/// statistics, the sampled episodes' mean and least energy, and the last
+/// greedy evaluation at or before the iteration's end).
+fn row(e: &EpisodeStats, it: &Iteration, greedy: Option<&(u64, EpisodeStats)>, wall: f64) -> String {
     let r = &e.reward;
+    let u = &it.update;
+    let n = it.episodes.len().max(1) as f64;
+    let mean_e = it.episodes.iter().map(|x| x.energy_j).sum::<f64>() / n;
+    let min_e = it.episodes.iter().map(|x| x.energy_j).fold(f64::INFINITY, f64::min);
+    let g =
+        greedy.map_or_else(|| ",,,".to_string(), |(ep, s)| format!("{ep},{},{},{}", s.energy_j, s.devices, s.landed));
     format!(
-        "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{:.3}",
+        "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{:.3},{},{},{},{},{},{},{},{},{g}",
         e.episode,
         r.total(),
         r.collect,
@@ -55,7 +64,15 @@ fn row(e: &EpisodeStats, u: &dlrc::methods::mappo::ppo::UpdateStats, wall: f64) 
         e.devices,
         e.landed,
         e.infeasible_link_slots,
-        wall
+        wall,
+        u.approx_kl,
+        u.clip_fraction,
+        u.head_entropy[0],
+        u.head_entropy[1],
+        u.head_entropy[2],
+        u.minibatches,
+        mean_e,
+        min_e,
     )
 }
 
@@ -160,7 +177,7 @@ pub fn run(args: TrainArgs) -> i32 {
                 let before = s.log.len().checked_sub(2).map_or(s.started_at, |p| s.log[p].episodes);
                 let wall = started.elapsed().as_secs_f64();
                 for e in &it.episodes {
-                    rows.push(row(e, &it.update, wall));
+                    rows.push(row(e, it, s.evaluations.last(), wall));
                     reward.push([e.episode as f64, e.reward.total()]);
                     vloss.push([e.episode as f64, it.update.value_loss]);
                 }
@@ -271,6 +288,19 @@ fn write_checkpoint(
     let mut m = MethodReport::finished();
     m.history.push(Series::new("episode reward (20-episode mean)", "episode", "reward", smooth(reward, 20)));
     m.history.push(Series::new("value loss (20-episode mean)", "episode", "value loss", smooth(vloss, 20)));
+    // The energy panel, from the rows (so that a resumed run's curve is
+    // whole): the sampled episodes' energy and the greedy runs'.
+    let field = |r: &str, k: usize| r.split(',').nth(k).and_then(|x| x.parse::<f64>().ok());
+    let sampled: Vec<[f64; 2]> = rows.iter().filter_map(|r| Some([field(r, 0)?, field(r, 10)?])).collect();
+    let mut greedy: Vec<[f64; 2]> = rows.iter().filter_map(|r| Some([field(r, 23)?, field(r, 24)?])).collect();
+    greedy.dedup_by(|a, b| a[0] == b[0]);
+    m.history.push(Series::new(
+        "sampled episode energy (20-episode mean)",
+        "episode",
+        "energy (J)",
+        smooth(&sampled, 20),
+    ));
+    m.history.push(Series::new("greedy run energy", "episode", "energy (J)", greedy));
     let mut files: Vec<(&str, Vec<u8>)> =
         vec![("policy.safetensors", st), ("state.json", json.into_bytes()), ("train.csv", csv.into_bytes())];
     if let Some(f) = dlrc::report::convergence(title, &m) {

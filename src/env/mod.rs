@@ -64,9 +64,25 @@ pub struct EnvConfig {
     /// (gamma * phi(s') - phi(s), phi = -sum of distances; beyond the paper
     /// in form, not in intent).
     pub distance_penalty_per_km: f64,
+    /// Potential-based shaping on the energy of flying straight home:
+    /// `phi = -energy_penalty * sum over the UAVs of P(V) * distance / V`
+    /// (the least energy any schedule still spends). With `gamma` 1 it
+    /// telescopes to a constant for every schedule that lands, and the
+    /// shaped reward of a slot is minus the energy spent beyond what it
+    /// brought the UAVs nearer home: heading home costs nothing, waiting
+    /// costs a slot's energy. Without it, heading home early pays only
+    /// once a UAV lands, and PPO did not find it (docs/drl-sdr.md).
+    pub home_shaping: bool,
     /// Terminal: reward per UAV that lands, penalty per device missed.
     pub goal_reward: f64,
     pub missed_penalty: f64,
+    /// Each device collected and each UAV landed also earns the energy
+    /// term of the costliest episode the budget allows
+    /// ([`Env::completion_bonus`]), paid when it happens, so that with
+    /// `gamma` 1 every complete schedule returns more than every
+    /// incomplete one, whatever their energies (docs/drl-sdr.md, "The
+    /// return").
+    pub complete_first: bool,
     /// The discount the shaping uses (the learner's gamma).
     pub gamma: f64,
 }
@@ -102,8 +118,10 @@ impl Default for EnvConfig {
             qos_penalty: 1.0,
             energy_penalty_per_kj: 0.1,
             distance_penalty_per_km: 1.0,
+            home_shaping: false,
             goal_reward: 10.0,
             missed_penalty: 10.0,
+            complete_first: false,
             gamma: 0.99,
         }
     }
@@ -163,6 +181,12 @@ pub struct Env<'a> {
     targets: Vec<Option<u32>>,
     /// Per device, the lane (the UAV) it belongs to.
     lane: Vec<usize>,
+    /// The bonus per device collected and per UAV landed
+    /// ([`EnvConfig::complete_first`]).
+    completion: f64,
+    /// The shaping's weight per km: `distance_penalty_per_km`, plus the
+    /// energy term of a km flown at `V` with `home_shaping`.
+    home_per_km: f64,
 }
 
 /// What every environment of one instance and options shares, computed
@@ -232,6 +256,15 @@ impl<'a> Env<'a> {
             keep_m: layout.keep_m,
             targets: vec![None; inst.uavs],
             lane: layout.lanes,
+            completion: if cfg.complete_first { completion_bonus(inst, &cfg) } else { 0.0 },
+            home_per_km: cfg.distance_penalty_per_km
+                + if cfg.home_shaping {
+                    // P(V) / V in J/m is kJ/km.
+                    cfg.energy_penalty_per_kj * inst.propulsion.slot_energy(true, inst.speed_m_s, inst.slot_s)
+                        / (inst.speed_m_s * inst.slot_s).max(1e-9)
+                } else {
+                    0.0
+                },
         }
     }
 
@@ -501,6 +534,32 @@ impl<'a> Env<'a> {
         }
     }
 
+    /// The scripted lane policy (the `lane-greedy` method, and the argmax
+    /// the learner's `prior` starts near): collect the first device the
+    /// masks allow, head for the nearest device of the UAV's own lane (the
+    /// first allowed heading when that move is masked), and fly whenever
+    /// flying is allowed. The masks are filled as [`Env::masks`] fills
+    /// them; `before` are the actions of the UAVs before `u` this slot.
+    pub fn lane_action(
+        &self,
+        u: usize,
+        before: &[AgentAction],
+        device: &mut [bool],
+        heading: &mut [bool],
+        speed: &mut [bool],
+    ) -> AgentAction {
+        self.masks(u, before, device, heading, speed);
+        let none = device.len() - 1;
+        let d = device.iter().position(|x| *x).unwrap_or(none);
+        let mine = if self.cfg.target_relative { self.inst.headings.max(1) } else { self.goal_heading(u) };
+        let h = if heading.get(mine).copied().unwrap_or(false) {
+            mine
+        } else {
+            heading.iter().position(|x| *x).unwrap_or(0)
+        };
+        AgentAction { device: d as u32, heading: h as u32, speed: u32::from(speed[1]) }
+    }
+
     /// The heading index that flies at the goal: the target-relative one,
     /// or the compass heading nearest the goal's bearing.
     fn goal_heading(&self, u: usize) -> usize {
@@ -581,6 +640,39 @@ impl<'a> Env<'a> {
         for (t, n) in self.targets.iter_mut().zip(targets) {
             *t = n;
         }
+        self.advance()
+    }
+
+    /// Applies simulator actions directly, one per UAV (a schedule
+    /// replayed, a scripted policy), with the same schedule resolution,
+    /// separation and reward as [`Env::step`]; the "nearest device"
+    /// targets are cleared.
+    pub fn step_actions(&mut self, actions: &[Action]) -> StepOutcome {
+        for (a, b) in self.actions.iter_mut().zip(actions) {
+            *a = *b;
+        }
+        self.targets.fill(None);
+        self.advance()
+    }
+
+    /// The bonus per device collected and per UAV landed (0 with
+    /// `complete_first` off): the energy term of an episode in which every
+    /// UAV spends the whole budget at its costliest power, plus one. No
+    /// two schedules' energy terms differ by as much, so completion comes
+    /// first in the return. It is paid when earned, not as a terminal
+    /// penalty, so that the credit of a collection is where it happens (a
+    /// terminal penalty of that size, reaching the early slots only
+    /// through the critic, drove PPO away from collecting: 21 to 9 MDs
+    /// in 160 episodes at M = 2).
+    pub fn completion_bonus(&self) -> f64 {
+        self.completion
+    }
+
+    /// Resolves the schedule of `self.actions`, makes the moves safe,
+    /// steps the simulator and computes the reward.
+    fn advance(&mut self) -> StepOutcome {
+        let inst = self.inst;
+        let m = inst.uavs;
         for (s, a) in self.sched.iter_mut().zip(&self.actions) {
             *s = a.device;
         }
@@ -602,15 +694,15 @@ impl<'a> Env<'a> {
         self.sim.step(&self.actions, self.lower.as_mut());
         let mut r = RewardTerms::default();
         let collected = self.sim.collected.iter().filter(|c| **c).count();
-        r.collect = self.cfg.collect_reward * (collected - collected_before) as f64;
+        r.collect = (self.cfg.collect_reward + self.completion) * (collected - collected_before) as f64;
         let infeasible = self.sim.links.iter().flatten().filter(|l| !l.outcome.feasible).count();
         r.qos = -self.cfg.qos_penalty * infeasible as f64;
         let energy: f64 = self.sim.energy_j.iter().sum();
         r.energy = -self.cfg.energy_penalty_per_kj * (energy - energy_before) * 1e-3;
         let after_phi = -phi(&self.sim);
-        r.distance = self.cfg.distance_penalty_per_km * (self.cfg.gamma * after_phi - before_phi);
+        r.distance = self.home_per_km * (self.cfg.gamma * after_phi - before_phi);
         let arrived = self.sim.arrival.iter().filter(|a| a.is_some()).count();
-        r.terminal = self.cfg.goal_reward * (arrived - arrived_before) as f64;
+        r.terminal = (self.cfg.goal_reward + self.completion) * (arrived - arrived_before) as f64;
         let done = arrived == m;
         let truncated = !done && (self.sim.t >= self.budget_slots || self.sim.done());
         if done || truncated {
@@ -618,6 +710,14 @@ impl<'a> Env<'a> {
         }
         StepOutcome { reward: r, done, truncated }
     }
+}
+
+/// [`Env::completion_bonus`] of `inst` under `cfg`.
+fn completion_bonus(inst: &Instance, cfg: &EnvConfig) -> f64 {
+    let p = &inst.propulsion;
+    let slot_j =
+        p.slot_energy(true, inst.speed_m_s, inst.slot_s).max(p.slot_energy(false, inst.speed_m_s, inst.slot_s));
+    cfg.energy_penalty_per_kj * 1e-3 * slot_j * (inst.uavs * inst.budget_slots()) as f64 + 1.0
 }
 
 /// The length of one UAV's observation with `m` UAVs and `n` devices

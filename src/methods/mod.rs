@@ -8,6 +8,7 @@ pub mod chain_offline;
 pub mod ga;
 pub mod greedy_offline;
 pub mod greedy_online;
+pub mod lane_greedy;
 pub mod mappo;
 pub mod method;
 #[cfg(feature = "milp")]
@@ -50,14 +51,13 @@ impl std::fmt::Display for SolveError {
 /// Constructs the catalogue's method `spec` from its options; `None` when
 /// this build lacks it.
 fn construct(spec: &'static MethodSpec, o: &Options, ir: &ScenarioIr) -> Option<Box<dyn Method>> {
-    let _ = ir;
     Some(match spec.name {
         "greedy-offline" => greedy_offline::build(o),
         "greedy-online" => greedy_online::build(o),
         "chain-offline" => chain_offline::build(o),
         "pso" => pso::build(o),
         "ga" => ga::build(o),
-        #[cfg(feature = "mappo")]
+        "lane-greedy" => lane_greedy::build(o, &ir.solver.lower),
         "mappo" | "drl-sc" => mappo::build(o, &ir.solver.lower),
         #[cfg(feature = "milp")]
         "milp" => milp::build(o),
@@ -143,10 +143,6 @@ mod tests {
     fn the_catalogue_says_why_a_method_cannot_run() {
         let ir = ir();
         assert!(matches!(method(&ir, "nope"), Err(SolveError::UnknownMethod(_))));
-        if !cfg!(feature = "mappo") {
-            let e = method(&ir, "mappo").err().unwrap();
-            assert!(matches!(e, SolveError::Unavailable(..)) && e.to_string().contains("mappo"), "{e}");
-        }
         assert!(method(&ir, "pso-offline").is_ok());
         for spec in catalogue::METHODS {
             let built = construct(spec, &Options { spec, values: None }, &ir).is_some();

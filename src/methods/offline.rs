@@ -293,5 +293,6 @@ pub fn search_report(name: &str, x_label: &str, history: &[f64]) -> MethodReport
         bounds: Vec::new(),
         notes: Vec::new(),
         artefacts: Vec::new(),
+        learning: None,
     }
 }

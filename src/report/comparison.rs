@@ -196,6 +196,22 @@ pub fn comparison_markdown(scenario: &str, rows: &[Row], not_run: &[NotRun]) -> 
             "\nThe lower bound is proven for every feasible schedule of the instance (MILP bound model, docs/milp.md); the gap is `energy / bound - 1`."
         );
     }
+    let learned: Vec<&Row> = rows.iter().filter(|r| r.learning.is_some()).collect();
+    if !learned.is_empty() {
+        let _ = writeln!(o, "\nWhat the learning methods fly, beside their initial policy (the same simulator):\n");
+        for r in learned {
+            if let Some(l) = &r.learning {
+                let change = 100.0 * (r.energy_j / l.initial_energy_j - 1.0);
+                let _ = writeln!(
+                    o,
+                    "- {} `{}`: {change:+.1} % against the initial policy; {}",
+                    r.instance,
+                    r.method,
+                    l.line()
+                );
+            }
+        }
+    }
     let _ = writeln!(o, "\n![energy per method per instance](comparison.svg)");
     if let Some(x) = sweep_axis(rows) {
         let _ = writeln!(
@@ -227,6 +243,7 @@ mod tests {
                 straight_line_j: 31_526.0 * uavs as f64,
                 target_s: None,
                 status: "finished".into(),
+                learning: None,
             },
             sweep: vec![SweepPoint { parameter: "fleet.uavs".into(), value: uavs as f64, display: uavs.to_string() }],
             lower_bound: None,
@@ -244,7 +261,7 @@ mod tests {
             row(2, "greedy-offline", false, 75_700.0, 218.0, 12),
             row(2, "chain-offline", true, 77_900.0, 223.0, 0),
         ];
-        let not_run = [NotRun { method: "mappo".into(), why: "it needs the `mappo` feature".into() }];
+        let not_run = [NotRun { method: "mappo".into(), why: "its `tch` backend needs the `tch` feature".into() }];
         let md = comparison_markdown("table3", &rows, &not_run);
         insta::assert_snapshot!("comparison_table3_pivot", md);
         // Outside the paper's scenario, no paper column.

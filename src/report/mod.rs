@@ -172,6 +172,9 @@ pub fn markdown(s: &Schedule, r: &Report, m: &MethodReport) -> String {
         RunStatus::GaveUp(why) => format!("gave up: {why}"),
     };
     let _ = writeln!(o, "The method {status}.");
+    if let Some(l) = &m.learning {
+        let _ = writeln!(o, "- {}", l.line());
+    }
     for b in &m.bounds {
         let _ = writeln!(o, "- {}: {} {}", b.name, b.value, b.unit);
     }
@@ -242,8 +245,8 @@ impl Row {
 
     /// The row of a verified schedule; `status` from the method's report
     /// when there is one.
-    pub fn of(s: &Schedule, r: &Report, status: Option<&RunStatus>) -> Row {
-        Row { run: RunSummary::of(s, r, status), sweep: s.sweep.clone(), lower_bound: None }
+    pub fn of(s: &Schedule, r: &Report, method: Option<&MethodReport>) -> Row {
+        Row { run: RunSummary::of(s, r, method), sweep: s.sweep.clone(), lower_bound: None }
     }
 
     pub fn from_schedule(s: &Schedule, r: &Report) -> Row {

@@ -152,10 +152,12 @@ pub struct Experiment {
     /// The methods (canonical names), or the scenario's compare list.
     pub methods: Option<&'static [&'static str]>,
     pub quick: bool,
+    /// Whether the learning methods run ([`registry::MethodSpec::learns`]).
+    pub learners: bool,
 }
 
 /// The experiments behind `target`.
-pub fn experiments(target: Target, quick: bool) -> Vec<Experiment> {
+pub fn experiments(target: Target, quick: bool, learners: bool) -> Vec<Experiment> {
     let seeds = if quick { QUICK_SEEDS } else { SEEDS };
     let seed_sweep =
         format!("devices.count.seed=sweep [{}]", seeds.iter().map(|s| s.to_string()).collect::<Vec<_>>().join(", "));
@@ -183,6 +185,7 @@ pub fn experiments(target: Target, quick: bool) -> Vec<Experiment> {
             overrides,
             methods,
             quick,
+            learners,
         }
     };
     match target {
@@ -196,6 +199,7 @@ pub fn experiments(target: Target, quick: bool) -> Vec<Experiment> {
             overrides: with(&["fleet.uavs=sweep [1, 3]"]),
             methods: None,
             quick,
+            learners,
         }],
         Target::Fig3 => vec![Experiment {
             target,
@@ -207,6 +211,7 @@ pub fn experiments(target: Target, quick: bool) -> Vec<Experiment> {
             overrides: with(&["devices.count=sweep [10, 50]"]),
             methods: None,
             quick,
+            learners,
         }],
         Target::Fig4 => vec![fig4(BASELINE, None, &["isac.sinr=>= sweep [0 dB, 14 dB]"])],
         Target::Sensitivity => READINGS
@@ -267,6 +272,10 @@ pub fn methods(exp: &Experiment, ir: &ScenarioIr) -> (Vec<&'static str>, Vec<Ski
     let (mut ok, mut skipped) = (Vec::new(), Vec::new());
     for n in names {
         match registry::method(&n) {
+            Some(s) if s.learns() && !exp.learners => skipped.push((
+                s.name.to_string(),
+                "it trains on every instance: `dlrc reproduce --learners` runs it (hours on 2 cores)".into(),
+            )),
             Some(s) if s.available() => {
                 if !ok.contains(&s.name) {
                     ok.push(s.name)
@@ -442,7 +451,7 @@ pub fn record(job: &Job, o: &Outcome) -> RunRecord {
         seed: job.seed,
         run: RunSummary {
             instance: job.ir.instance.clone(),
-            ..RunSummary::of(&o.schedule, &o.report, Some(&o.method.status))
+            ..RunSummary::of(&o.schedule, &o.report, Some(&o.method))
         },
         seal: String::new(),
     };
@@ -485,7 +494,7 @@ mod tests {
     fn every_experiment_compiles_and_its_grid_is_what_it_says() {
         for t in Target::ALL {
             for quick in [true, false] {
-                for exp in experiments(t, quick) {
+                for exp in experiments(t, quick, false) {
                     let (jobs, _) = jobs(&exp).unwrap_or_else(|e| panic!("{} {quick}: {e:?}", t.name()));
                     assert!(!jobs.is_empty());
                     let seeds = if quick { QUICK_SEEDS } else { SEEDS };
@@ -504,8 +513,8 @@ mod tests {
 
     #[test]
     fn a_changed_instance_changes_the_key() {
-        let a = &jobs(&experiments(Target::Fig4, true)[0]).unwrap().0[0];
-        let mut exp = experiments(Target::Fig4, true).remove(0);
+        let a = &jobs(&experiments(Target::Fig4, true, false)[0]).unwrap().0[0];
+        let mut exp = experiments(Target::Fig4, true, false).remove(0);
         exp.overrides.push("fleet.speed=18 m/s".into());
         let b = &jobs(&exp).unwrap().0[0];
         assert_eq!((a.method, a.x, a.seed), (b.method, b.x, b.seed));
@@ -533,6 +542,7 @@ mod tests {
                 straight_line_j: 9e4,
                 target_s: Some(300.0),
                 status: "finished".into(),
+                learning: None,
             },
             seal: String::new(),
         };

@@ -202,7 +202,7 @@ pub fn page(
             String::new()
         } else {
             format!(
-                " Not in this build: {}.",
+                " Not run: {}.",
                 skipped.iter().map(|(m, why)| format!("`{m}` ({why})")).collect::<Vec<_>>().join("; ")
             )
         }
@@ -377,7 +377,7 @@ fn differences(cs: &[Cell], xv: &[f64], skipped: &[(String, String)]) -> Vec<Str
     let missing: Vec<&str> = ["mappo", "drl-sc"].into_iter().filter(|m| skipped.iter().any(|(s, _)| s == m)).collect();
     if !missing.is_empty() {
         out.push(format!(
-            "The DRL rows ({}) are not run in this build (they need the `mappo` feature), so the paper's own method is not compared here; [drl-sdr.md]({DOCS_LINK}drl-sdr.md) has its Table III runs.",
+            "The DRL rows ({}) are not run here: they train on every instance, and `dlrc reproduce --learners` runs them (hours on 2 cores); [drl-sdr.md]({DOCS_LINK}drl-sdr.md) has their Table III runs so far.",
             missing.iter().map(|m| format!("`{m}`")).collect::<Vec<_>>().join(", ")
         ));
     }
@@ -615,9 +615,10 @@ pub fn runs_csv(recs: &[Option<&RunRecord>]) -> String {
     String::from_utf8(w.into_inner().unwrap_or_default()).unwrap_or_default()
 }
 
-/// The page for a target that needs a method this build lacks (Fig. 2).
+/// The page for a target that needs a method this run does not train
+/// (Fig. 2).
 pub fn unavailable_page(target: Target, method: &str, why: &str) -> String {
-    format!("## {}\n\nNot reproduced: it needs `{method}`, which this build lacks ({why}).\n\n", target.title())
+    format!("## {}\n\nNot reproduced: it needs `{method}` ({why}).\n\n", target.title())
 }
 
 /// The reasons that hold whatever the numbers: what cannot reproduce.
@@ -639,9 +640,10 @@ pub const CANNOT_REPRODUCE: &str = "\
   infeasible: the link adds no energy until the chain must bend, then a lot. A smooth
   rise of energy with the threshold, as in the paper's Fig. 4, needs another reading
   (the sensitivity page runs three).
-- **DRL-SDR and DRL-S&C** need the `mappo` feature; in a default build the paper's own
-  method and Fig. 2 are not reproduced, and every other method is. Their Table III runs
-  are in docs/drl-sdr.md.
+- **DRL-SDR and DRL-S&C** are in every build, but they train on every instance, so
+  `dlrc reproduce` runs them only with `--learners` (hours on 2 cores); without it the
+  paper's own method and Fig. 2 are not reproduced, and every other method is. Their
+  Table III runs so far are in docs/drl-sdr.md.
 ";
 
 #[cfg(test)]

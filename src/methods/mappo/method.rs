@@ -1,4 +1,4 @@
-//! `mappo` and `drl-sc` as methods (feature `mappo`).
+//! `mappo` and `drl-sc` as methods.
 
 use super::session::{EVAL_EVERY_ITERATIONS, Session};
 use crate::catalogue::{MethodSpec, Options};
@@ -7,7 +7,7 @@ use crate::isac::LowerLayer;
 use crate::methods::method::{Checkpoint, Method};
 use crate::model::Instance;
 use crate::outcome::{MethodReport, Progress, RunStatus, Series};
-use crate::sim::{Action, Sim};
+use crate::sim::Sim;
 use std::ops::ControlFlow;
 
 pub struct Mappo {
@@ -34,10 +34,7 @@ pub fn build(o: &Options, lower: &ir::LowerLayer) -> Box<dyn Method> {
 }
 
 fn hover_to_end(sim: &mut Sim, lower: &mut dyn LowerLayer) {
-    let hover = vec![Action::HOVER; sim.inst.uavs];
-    while !sim.done() {
-        sim.step(&hover, lower);
-    }
+    crate::methods::method::replay(sim, lower, &[]);
 }
 
 impl Method for Mappo {
@@ -85,13 +82,7 @@ impl Method for Mappo {
             ControlFlow::Continue(())
         });
         let best = session.best().clone();
-        for acts in &best.actions {
-            if sim.done() {
-                break;
-            }
-            sim.step(acts, lower_layer);
-        }
-        hover_to_end(sim, lower_layer);
+        crate::methods::method::replay(sim, lower_layer, &best.actions);
         let mut report = MethodReport::finished();
         let curve = |f: fn(&super::session::Logged) -> f64| -> Vec<[f64; 2]> {
             session.log.iter().map(|l| [l.episodes as f64, f(l)]).collect()
@@ -107,9 +98,20 @@ impl Method for Mappo {
                 trainer.episodes - e
             ));
         }
+        if let Some((e0, s0)) = session.evaluations.first() {
+            report.learning = Some(crate::outcome::Learning {
+                initial_episode: *e0,
+                initial_energy_j: s0.energy_j,
+                initial_devices: s0.devices,
+                initial_landed: s0.landed,
+                found_at_episode: best.episode,
+                episodes: trainer.episodes,
+                sampled: best.sampled,
+            });
+        }
         let stats = best.stats;
         report.notes.push(format!(
-            "trained {} episodes in {} environments ({} iterations, hidden {}, {} actor and {} critic parameters, updates on {}); the greedy run flown is the best of those evaluated before training and every {} iterations (after episode {}): {} of {} devices, {} of {} UAVs landed",
+            "trained {} episodes in {} environments ({} iterations, hidden {}, {} actor and {} critic parameters, updates on {}); the run flown is the best of the greedy runs evaluated before training and every {} iterations{}: {} of the policy after episode {}, {} of {} devices, {} of {} UAVs landed",
             trainer.episodes,
             session.cfg.envs,
             session.log.len(),
@@ -118,6 +120,8 @@ impl Method for Mappo {
             trainer.policy.ppo.critic.parameters(),
             trainer.backend(),
             EVAL_EVERY_ITERATIONS,
+            if session.cfg.keep_sampled { " and of the sampled training episodes (`flown best`)" } else { "" },
+            if best.sampled { "a sampled episode" } else { "the greedy run" },
             best.episode,
             stats.devices,
             inst.devices.len(),

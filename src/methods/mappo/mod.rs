@@ -12,7 +12,7 @@
 //! - `checkpoint`: safetensors weights and moments, JSON state, the key;
 //! - `session`: the one training loop `dlrc solve` and `dlrc train` run.
 //!
-//! The method (feature `mappo`) trains on the instance through a
+//! The method trains on the instance through a
 //! [`session::Session`], then replays the best greedy run on the
 //! simulator the schedule comes from, so the schedule and its
 //! verification are those of every other method.
@@ -25,8 +25,6 @@ pub mod session;
 pub mod torch;
 pub mod train;
 
-#[cfg(feature = "mappo")]
 pub use method::build;
 
-#[cfg(feature = "mappo")]
 mod method;

@@ -59,10 +59,18 @@ pub struct UpdateStats {
     pub policy_loss: f64,
     pub value_loss: f64,
     pub entropy: f64,
+    /// The mean entropy of each of the first three heads (device,
+    /// heading, speed); a head with one allowed entry counts 0.
+    pub head_entropy: [f64; 3],
     pub clip_fraction: f64,
+    /// The mean of `(r - 1) - ln r` over the minibatch, `r` the
+    /// probability ratio (non-negative, unbiased for KL(old || new)).
     pub approx_kl: f64,
     pub actor_grad_norm: f64,
     pub critic_grad_norm: f64,
+    /// Minibatch updates made (the KL early stop may end an iteration's
+    /// epochs early).
+    pub minibatches: usize,
 }
 
 /// Masked log-softmax of one head: fills `logp` (invalid entries get
@@ -154,6 +162,7 @@ impl<T: Real> Ppo<T> {
         let (lo, hi) = (T::of(1.0 - self.cfg.clip), T::of(1.0 + self.cfg.clip));
         let c_ent = T::of(self.cfg.entropy_coef);
         let (mut loss, mut ent, mut clipped, mut kl) = (0.0, 0.0, 0usize, 0.0);
+        let mut head_ent = [0.0; 3];
         let logits = &self.actor_tape.acts[self.actor_tape.acts.len() - 1];
         let mut dz = self.actor_tape.grads.pop().unwrap_or_else(|| faer::Mat::zeros(nlog, b));
         let (col, entropies) = (&mut self.col, &mut self.entropies);
@@ -175,6 +184,9 @@ impl<T: Real> Ppo<T> {
                 off += n;
             }
             let h_sum: T = entropies.iter().fold(T::zero(), |s, x| s + *x);
+            for (acc, h) in head_ent.iter_mut().zip(entropies.iter()) {
+                *acc += h.as_f64() / b as f64;
+            }
             let ratio = (lp - mb.old_logp[j]).exp();
             let adv = mb.advantages[j];
             let s1 = ratio * adv;
@@ -182,7 +194,8 @@ impl<T: Real> Ppo<T> {
             let unclipped = s1 <= s2;
             loss -= s1.min(s2).as_f64() / b as f64;
             ent += h_sum.as_f64() / b as f64;
-            kl += (mb.old_logp[j] - lp).as_f64() / b as f64;
+            let log_ratio = (lp - mb.old_logp[j]).as_f64();
+            kl += (log_ratio.exp() - 1.0 - log_ratio) / b as f64;
             if !unclipped {
                 clipped += 1;
             }
@@ -211,6 +224,7 @@ impl<T: Real> Ppo<T> {
         self.actor_tape.grads.push(dz);
         stats.policy_loss = loss;
         stats.entropy = ent;
+        stats.head_entropy = head_ent;
         stats.clip_fraction = clipped as f64 / b as f64;
         stats.approx_kl = kl;
         let total = loss - self.cfg.entropy_coef * ent;

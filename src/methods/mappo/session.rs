@@ -5,7 +5,8 @@
 //! initial policy, or the checkpoint's), every [`EVAL_EVERY_ITERATIONS`]
 //! iterations and at the end, and the best greedy run is kept (PPO's last
 //! policy is not always its best; the simulator is deterministic, so the
-//! run evaluated is the run flown). Checkpoints go out and come in as
+//! run evaluated is the run flown). With `flown best` a sampled training
+//! episode better than every run so far is kept too. Checkpoints go out and come in as
 //! bytes; the caller does the IO.
 
 use super::checkpoint;
@@ -32,13 +33,15 @@ pub fn better(a: &EpisodeStats, b: &EpisodeStats, uavs: usize) -> bool {
     }
 }
 
-/// The best greedy run seen: its actions slot by slot, its stats, and the
-/// episode count of the policy that flew it.
+/// The best run seen: its actions slot by slot, its stats, the episode
+/// count of the policy that flew it, and whether it was a sampled
+/// training episode (`flown best`) rather than a greedy run.
 #[derive(Clone, Debug)]
 pub struct Best {
     pub actions: Vec<Vec<Action>>,
     pub stats: EpisodeStats,
     pub episode: u64,
+    pub sampled: bool,
 }
 
 /// One iteration's summary: episodes trained after it, the mean episode
@@ -148,7 +151,7 @@ impl<'a> Session<'a> {
         let (actions, stats) = greedy_actions(&mut self.eval, &self.trainer.policy);
         self.evaluations.push((self.trainer.episodes, stats));
         if self.best.as_ref().is_none_or(|b| better(&stats, &b.stats, self.inst.uavs)) {
-            self.best = Some(Best { actions, stats, episode: self.trainer.episodes });
+            self.best = Some(Best { actions, stats, episode: self.trainer.episodes, sampled: false });
         }
         self.since_eval = 0;
         stats
@@ -157,7 +160,19 @@ impl<'a> Session<'a> {
     /// One iteration (a rollout in every environment, then the updates),
     /// logged.
     pub fn iterate(&mut self) -> Iteration {
+        let before = self.trainer.episodes;
         let it = self.trainer.iterate(&mut self.envs);
+        // A sampled episode better than the best run so far is kept (its
+        // actions replay to the same schedule: the simulator is
+        // deterministic). The policy that sampled it is the one before
+        // this iteration's update.
+        let m = self.inst.uavs.max(1);
+        for (st, a) in it.episodes.iter().zip(&it.actions) {
+            if !a.is_empty() && self.best.as_ref().is_some_and(|b| better(st, &b.stats, self.inst.uavs)) {
+                let actions = a.chunks(m).map(<[Action]>::to_vec).collect();
+                self.best = Some(Best { actions, stats: *st, episode: before, sampled: true });
+            }
+        }
         let n = it.episodes.len().max(1) as f64;
         let mean = |f: &dyn Fn(&EpisodeStats) -> f64| it.episodes.iter().map(f).sum::<f64>() / n;
         self.log.push(Logged {

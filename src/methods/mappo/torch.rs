@@ -251,6 +251,7 @@ impl TchPpo {
         let actions = Tensor::from_slice(&actions).reshape([b, self.heads.len() as i64]).to_device(dev);
         let mut lp = Tensor::zeros([b], (Kind::Float, dev));
         let mut ent = Tensor::zeros([b], (Kind::Float, dev));
+        let mut head_entropy = [0.0; 3];
         let mut off = 0i64;
         for (h, &n) in self.heads.iter().enumerate() {
             let n = n as i64;
@@ -262,7 +263,12 @@ impl TchPpo {
             let p = logp.exp();
             let a = actions.narrow(1, h as i64, 1);
             lp += logp.gather(1, &a, false).reshape([-1]);
-            ent -= (p * logp.masked_fill(&m.logical_not(), 0.0)).sum_dim_intlist([1i64].as_slice(), false, Kind::Float);
+            let h_ent =
+                -(p * logp.masked_fill(&m.logical_not(), 0.0)).sum_dim_intlist([1i64].as_slice(), false, Kind::Float);
+            if let Some(e) = head_entropy.get_mut(h) {
+                *e = h_ent.mean(Kind::Float).double_value(&[]);
+            }
+            ent += h_ent;
             off += n;
         }
         let t = |x: &[f32]| Tensor::from_slice(x).to_device(dev);
@@ -286,7 +292,11 @@ impl TchPpo {
             value_loss: scalar(&value_loss),
             entropy: scalar(&entropy),
             clip_fraction: scalar(&s1.gt_tensor(&s2).to_kind(Kind::Float).mean(Kind::Float)),
-            approx_kl: scalar(&(&old_lp - &lp).mean(Kind::Float)),
+            approx_kl: scalar(&{
+                let log_ratio = &lp - &old_lp;
+                (log_ratio.exp() - 1.0 - log_ratio).mean(Kind::Float)
+            }),
+            head_entropy,
             ..UpdateStats::default()
         };
         (actor_total, critic_total, stats)

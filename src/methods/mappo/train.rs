@@ -6,7 +6,8 @@
 use super::nn::{Mlp, Tape};
 pub use super::ppo::TchDevice;
 use super::ppo::{Minibatch, Ppo, PpoBackend, PpoConfig, UpdateStats, ValueNorm, gae, masked_log_softmax};
-use crate::env::{AgentAction, Env, EnvConfig, LaneRule, RewardTerms};
+use crate::env::{AgentAction, Env, EnvConfig, RewardTerms};
+use crate::sim::Action;
 use faer::Mat;
 use rand_chacha::ChaCha8Rng;
 use rand_chacha::rand_core::{RngCore, SeedableRng};
@@ -22,6 +23,10 @@ pub struct TrainConfig {
     pub envs: usize,
     pub gamma: f64,
     pub lambda: f64,
+    /// The KL early stop: an iteration's epochs end after the minibatch
+    /// whose approximate KL to the sampling policy exceeds 1.5 times this
+    /// (0: never).
+    pub target_kl: f64,
     pub seed: u64,
     pub ppo: PpoConfig,
     pub env: EnvConfig,
@@ -33,6 +38,9 @@ pub struct TrainConfig {
     pub prior: f64,
     /// Where the PPO updates run (the rollouts always run on faer).
     pub backend: Backend,
+    /// Keep the sampled episodes' simulator actions, so that the best one
+    /// can be flown (`flown best`).
+    pub keep_sampled: bool,
 }
 
 /// Where the PPO updates run.
@@ -87,11 +95,13 @@ impl Default for TrainConfig {
             envs: 4,
             gamma: 0.99,
             lambda: 0.95,
+            target_kl: 0.02,
             seed: 1,
             ppo: PpoConfig::default(),
             env: EnvConfig::default(),
             prior: 2.0,
             backend: Backend::Faer,
+            keep_sampled: true,
         }
     }
 }
@@ -107,6 +117,7 @@ impl TrainConfig {
             envs: o.int("envs").max(1),
             gamma: o.num("discount"),
             lambda: o.num("gae_lambda"),
+            target_kl: o.num("target_kl"),
             seed: 1u64.wrapping_add(scenario_seed.wrapping_mul(0x9e37_79b9_7f4a_7c15)),
             ppo: PpoConfig {
                 clip: o.num("clip"),
@@ -115,27 +126,25 @@ impl TrainConfig {
                 critic_lr: o.num("critic_lr"),
                 ..PpoConfig::default()
             },
-            env: EnvConfig {
-                target_relative: o.sym("headings") != "compass",
-                lanes: match o.sym("lanes") {
-                    "lateral" => LaneRule::Lateral,
-                    "nearest" => LaneRule::Nearest,
-                    _ => LaneRule::Best,
+            env: crate::methods::method::masks_config(
+                o,
+                EnvConfig {
+                    target_relative: o.sym("headings") != "compass",
+                    collect_reward: o.num("collect_reward"),
+                    qos_penalty: o.num("qos_penalty"),
+                    energy_penalty_per_kj: o.num("energy_penalty"),
+                    distance_penalty_per_km: o.num("distance_penalty"),
+                    home_shaping: o.sym("home_shaping") != "off",
+                    goal_reward: o.num("goal_reward"),
+                    missed_penalty: o.num("missed_penalty"),
+                    complete_first: o.sym("complete_first") != "off",
+                    gamma: o.num("discount"),
+                    ..EnvConfig::default()
                 },
-                link_reserve: o.num("link_reserve"),
-                keep_budget: o.sym("budget_mask") != "off",
-                budget_reserve_slots: o.int("budget_reserve"),
-                always_collect: o.sym("always_collect") != "off",
-                collect_reward: o.num("collect_reward"),
-                qos_penalty: o.num("qos_penalty"),
-                energy_penalty_per_kj: o.num("energy_penalty"),
-                distance_penalty_per_km: o.num("distance_penalty"),
-                goal_reward: o.num("goal_reward"),
-                missed_penalty: o.num("missed_penalty"),
-                gamma: o.num("discount"),
-            },
+            ),
             prior: o.num("prior"),
             backend: Backend::from_names(o.sym("backend"), o.sym("device")),
+            keep_sampled: o.sym("flown") != "greedy",
         }
     }
 }
@@ -160,6 +169,11 @@ struct Sample {
     mask: Vec<bool>,
     logp: f32,
     value: f32,
+    /// The UAV was flying and had a choice (some head with two allowed
+    /// entries): the sample enters the losses. Landed UAVs and UAVs forced
+    /// home stay in the GAE (the team reward flows through them) but not
+    /// in the batch (MAPPO's active masks).
+    active: bool,
 }
 
 /// The policy: actor and critic on f32, with the value normaliser.
@@ -220,16 +234,20 @@ pub fn sample_head(logits: &[f32], mask: &[bool], rng: Option<&mut ChaCha8Rng>, 
 
 /// Runs one episode in `env` with `policy`, sampling from `rng` (or
 /// greedily), and returns its samples and stats.
-fn episode(
-    env: &mut Env<'_>,
-    policy: &Policy,
-    rng: Option<&mut ChaCha8Rng>,
-    collect: bool,
-) -> (Vec<Vec<Sample>>, Vec<f64>, EpisodeStats) {
-    episode_with(env, policy, rng, collect, &mut |_| {})
+fn episode(env: &mut Env<'_>, policy: &Policy, rng: Option<&mut ChaCha8Rng>, collect: bool, keep: bool) -> Run {
+    let mut plan = Vec::new();
+    let mut run = episode_with(env, policy, rng, collect, &mut |e| {
+        if keep {
+            plan.extend_from_slice(e.last_actions());
+        }
+    });
+    run.3 = plan;
+    run
 }
 
-type Run = (Vec<Vec<Sample>>, Vec<f64>, EpisodeStats);
+/// An episode's samples per agent, its rewards, its stats and (when kept)
+/// its simulator actions, slot-major (`agents` per slot).
+type Run = (Vec<Vec<Sample>>, Vec<f64>, EpisodeStats, Vec<Action>);
 
 fn episode_with(
     env: &mut Env<'_>,
@@ -280,26 +298,42 @@ fn episode_with(
             let (hm, sm) = rest.split_at_mut(heads[1]);
             env.masks(u, &joint[..u], dm, hm, sm);
             let col: Vec<f32> = (0..total).map(|k| atape.output()[(k, u)]).collect();
-            let mut lp = 0.0f32;
+            let mut lp = [0.0f32; 3];
             let mut off = 0;
             let mut a = [0u32; 3];
             for (h, &n) in heads.iter().enumerate() {
                 let (k, l) =
                     sample_head(&col[off..off + n], &masks[off..off + n], rng.as_deref_mut(), &mut logp[off..off + n]);
                 a[h] = k;
-                lp += l;
+                lp[h] = l;
                 off += n;
             }
             joint[u] = AgentAction { device: a[0], heading: a[1], speed: a[2] };
             if collect {
+                // Hovering, the heading has no effect: the head is stored
+                // as one allowed entry (no log-probability, no entropy,
+                // no gradient).
+                if a[2] == 0 {
+                    let hm = &mut masks[heads[0]..heads[0] + heads[1]];
+                    hm.fill(false);
+                    hm[a[1] as usize] = true;
+                    lp[1] = 0.0;
+                }
+                let mut free = false;
+                let mut off = 0;
+                for &n in &heads {
+                    free |= masks[off..off + n].iter().filter(|x| **x).count() > 1;
+                    off += n;
+                }
                 env.observe(u, &mut obs);
                 per_agent[u].push(Sample {
                     obs: obs.iter().map(|x| *x as f32).collect(),
                     state: sf.clone(),
                     action: a,
                     mask: masks.clone(),
-                    logp: lp,
+                    logp: lp.iter().sum(),
                     value,
+                    active: free && env.sim().active(u),
                 });
             }
         }
@@ -322,7 +356,7 @@ fn episode_with(
     stats.energy_j = sim.energy_j.iter().sum();
     stats.devices = sim.collected.iter().filter(|c| **c).count();
     stats.landed = sim.arrival.iter().filter(|a| a.is_some()).count();
-    (per_agent, rewards, stats)
+    (per_agent, rewards, stats, Vec::new())
 }
 
 /// Runs the policy greedily under the masks (for `dlrc solve`) and
@@ -330,7 +364,7 @@ fn episode_with(
 /// simulator the schedule comes from, and the episode's stats.
 pub fn greedy_actions(env: &mut Env<'_>, policy: &Policy) -> (Vec<Vec<crate::sim::Action>>, EpisodeStats) {
     let mut plan = Vec::new();
-    let (_, _, s) = episode_with(env, policy, None, false, &mut |e| plan.push(e.last_actions().to_vec()));
+    let (_, _, s, _) = episode_with(env, policy, None, false, &mut |e| plan.push(e.last_actions().to_vec()));
     (plan, s)
 }
 
@@ -350,6 +384,9 @@ pub struct Trainer {
 #[derive(Clone, Debug, Default)]
 pub struct Iteration {
     pub episodes: Vec<EpisodeStats>,
+    /// Each episode's simulator actions, slot-major (empty unless
+    /// [`TrainConfig::keep_sampled`]).
+    pub actions: Vec<Vec<Action>>,
     pub update: UpdateStats,
 }
 
@@ -387,15 +424,16 @@ impl Trainer {
         let base = self.episodes;
         let seed = self.cfg.seed;
         let policy = &self.policy;
-        let runs: Vec<(Vec<Vec<Sample>>, Vec<f64>, EpisodeStats)> = envs
+        let keep = self.cfg.keep_sampled;
+        let runs: Vec<Run> = envs
             .par_iter_mut()
             .enumerate()
             .map(|(k, env)| {
                 let mut rng = ChaCha8Rng::seed_from_u64(seed);
                 rng.set_stream(base + k as u64 + 1);
-                let (s, r, mut st) = episode(env, policy, Some(&mut rng), true);
+                let (s, r, mut st, a) = episode(env, policy, Some(&mut rng), true, keep);
                 st.episode = base + k as u64 + 1;
-                (s, r, st)
+                (s, r, st, a)
             })
             .collect();
         self.episodes += envs.len() as u64;
@@ -405,7 +443,7 @@ impl Trainer {
         let mut samples: Vec<Sample> = Vec::new();
         let mut advs: Vec<f64> = Vec::new();
         let mut rets: Vec<f64> = Vec::new();
-        for (agents, rewards, _) in &runs {
+        for (agents, rewards, _, _) in &runs {
             let done_last = true;
             for s in agents {
                 let mut values: Vec<f64> =
@@ -421,11 +459,19 @@ impl Trainer {
             }
         }
         let episodes: Vec<EpisodeStats> = runs.iter().map(|r| r.2).collect();
-        for (agents, _, _) in runs {
+        let mut actions = Vec::with_capacity(runs.len());
+        for (agents, _, _, a) in runs {
             for s in agents {
                 samples.extend(s);
             }
+            actions.push(a);
         }
+        // The active samples alone enter the normalisers and the losses.
+        let keep: Vec<bool> = samples.iter().map(|s| s.active).collect();
+        let pick =
+            |xs: Vec<f64>| -> Vec<f64> { xs.into_iter().zip(&keep).filter(|(_, k)| **k).map(|(x, _)| x).collect() };
+        let (advs, rets) = (pick(advs), pick(rets));
+        samples.retain(|s| s.active);
         self.policy.vnorm.update(&rets);
         let n = advs.len().max(1) as f64;
         let mean = advs.iter().sum::<f64>() / n;
@@ -433,7 +479,7 @@ impl Trainer {
         let adv_n: Vec<f32> = advs.iter().map(|a| ((a - mean) / sd) as f32).collect();
         let ret_n: Vec<f32> = rets.iter().map(|r| self.policy.vnorm.normalize(*r) as f32).collect();
         let update = self.update(&samples, &adv_n, &ret_n);
-        Iteration { episodes, update }
+        Iteration { episodes, actions, update }
     }
 
     fn update(&mut self, samples: &[Sample], adv: &[f32], ret: &[f32]) -> UpdateStats {
@@ -455,7 +501,10 @@ impl Trainer {
         let mut last = UpdateStats::default();
         let mut acc = UpdateStats::default();
         let mut count = 0.0;
-        for _ in 0..self.cfg.epochs {
+        let mut kl = 0.0;
+        let mut head_entropy = [0.0; 3];
+        let kl_stop = if self.cfg.target_kl > 0.0 { 1.5 * self.cfg.target_kl } else { f64::INFINITY };
+        'epochs: for _ in 0..self.cfg.epochs {
             // Fisher-Yates with the learner's stream.
             for i in (1..idx.len()).rev() {
                 let j = (self.rng.next_u64() % (i as u64 + 1)) as usize;
@@ -494,7 +543,15 @@ impl Trainer {
                 acc.policy_loss += last.policy_loss;
                 acc.value_loss += last.value_loss;
                 acc.entropy += last.entropy;
+                acc.clip_fraction += last.clip_fraction;
+                for (a, h) in head_entropy.iter_mut().zip(last.head_entropy) {
+                    *a += h;
+                }
+                kl = last.approx_kl;
                 count += 1.0;
+                if last.approx_kl > kl_stop {
+                    break 'epochs;
+                }
             }
         }
         if let Some(l) = &self.learner {
@@ -504,7 +561,13 @@ impl Trainer {
             last.policy_loss = acc.policy_loss / count;
             last.value_loss = acc.value_loss / count;
             last.entropy = acc.entropy / count;
+            last.clip_fraction = acc.clip_fraction / count;
+            last.head_entropy = head_entropy.map(|h| h / count);
         }
+        // The KL of the last minibatch update (the one the early stop
+        // looks at).
+        last.approx_kl = kl;
+        last.minibatches = count as usize;
         last
     }
 }
