@@ -124,7 +124,8 @@ fn train_iteration(c: &mut Criterion) {
     let inst = dlrc::model::Instance::from_ir(ir);
     let spec = dlrc::catalogue::method("mappo").expect("mappo is registered");
     let cfg = TrainConfig::from_options(&dlrc::catalogue::Options { spec, values: None }, inst.seed);
-    let mut envs: Vec<Env<'_>> = (0..cfg.envs).map(|_| Env::new(&inst, dlrc::methods::lower_layer(ir), cfg.env)).collect();
+    let mut envs: Vec<Env<'_>> =
+        (0..cfg.envs).map(|_| Env::new(&inst, dlrc::methods::lower_layer(ir), cfg.env)).collect();
     let mut trainer = Trainer::new(&envs[0], cfg).expect("the faer backend always builds");
     let pool = rayon::ThreadPoolBuilder::new().num_threads(1).build().expect("a one-thread pool");
     let (mut samples, mut spent) = (0usize, Duration::ZERO);
