@@ -360,8 +360,26 @@ const MILP_ROUNDS: OptSpec = int(
     "route-model solves: the first centred on the best heuristic plan's SOCP pass points, each later one on the last MIP order's (until the order stops changing)",
 );
 
-const MILP_METHOD_OPTIONS: &[OptSpec] =
-    &[MILP_TIME_LIMIT, MILP_NODES, MILP_GAP, MILP_THREADS, MILP_CANDIDATES, MILP_NEIGHBOURS, MILP_ROUNDS, PASSES];
+/// The plans `milp` starts from: the best is the route model's centre and
+/// HiGHS's first incumbent, and each is a candidate for the plan flown.
+const MILP_INCUMBENTS: OptSpec = sym(
+    "incumbents",
+    "searches",
+    &["searches", "greedy"],
+    "the plans milp starts from and flies if none is beaten: Greedy-offline's and the round-robin split's, plus GA's and PSO's at their defaults (searches), or only the first two (greedy)",
+);
+
+const MILP_METHOD_OPTIONS: &[OptSpec] = &[
+    MILP_TIME_LIMIT,
+    MILP_NODES,
+    MILP_GAP,
+    MILP_THREADS,
+    MILP_CANDIDATES,
+    MILP_NEIGHBOURS,
+    MILP_ROUNDS,
+    MILP_INCUMBENTS,
+    PASSES,
+];
 
 const MILP_CONNECTED_OPTIONS: &[OptSpec] = &[
     MILP_TIME_LIMIT,

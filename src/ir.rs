@@ -34,6 +34,11 @@ pub struct ScenarioIr {
     pub solver: Solver,
 }
 
+/// The methods whose runs read other methods' options, with those
+/// methods: `milp` runs GA and PSO for its incumbents (their options are
+/// part of a milp run's fingerprint, [`ScenarioIr::run_fingerprint`]).
+pub const RUN_READS: &[(&str, &[&str])] = &[("milp", &["ga", "pso"])];
+
 impl ScenarioIr {
     /// A stable fingerprint of the compiled instance and the dlrc version
     /// (FNV-1a, 64 bit, of the version and the IR's JSON; not a security
@@ -44,13 +49,15 @@ impl ScenarioIr {
     }
 
     /// The fingerprint of one method's run: [`ScenarioIr::fingerprint`] of
-    /// the IR with only that method's options (and no default method or
-    /// comparison list), so that a new or changed option of one method
-    /// never invalidates the finished runs of another. `method` is the
+    /// the IR with only that method's options and those of the methods it
+    /// runs inside ([`RUN_READS`]: GA's and PSO's for `milp`), and no
+    /// default method or comparison list, so that a new or changed option
+    /// of one method never invalidates the finished runs of another. `method` is the
     /// registry name (aliases resolved by the caller).
     pub fn run_fingerprint(&self, method: &str) -> u64 {
         let mut ir = self.clone();
-        ir.solver.options.retain(|k, _| k == method);
+        let reads = RUN_READS.iter().find(|(m, _)| *m == method).map_or(&[][..], |(_, r)| r);
+        ir.solver.options.retain(|k, _| k == method || reads.contains(&k.as_str()));
         ir.solver.method.clear();
         ir.solver.compare.clear();
         ir.fingerprint()

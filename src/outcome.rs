@@ -78,6 +78,10 @@ pub struct MethodReport {
     /// What a learning method started from and where the flown policy was
     /// found (`None` for the other methods).
     pub learning: Option<Learning>,
+    /// Whose plan was flown when it is not the method's own (`GA's plan`:
+    /// the MILP's own plan flew no better than its incumbent), so every
+    /// output can say so; `None` when the method flew its own.
+    pub flew: Option<String>,
 }
 
 /// A learning method's account of what it flies: the initial policy's
@@ -128,6 +132,7 @@ impl MethodReport {
             notes: Vec::new(),
             artefacts: Vec::new(),
             learning: None,
+            flew: None,
         }
     }
 }
@@ -184,6 +189,10 @@ pub struct RunSummary {
     /// A learning method's initial policy and the episode flown.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub learning: Option<Learning>,
+    /// Whose plan was flown when not the method's own
+    /// ([`MethodReport::flew`]).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub flew: Option<String>,
 }
 
 impl RunSummary {
@@ -204,6 +213,7 @@ impl RunSummary {
             target_s: s.instance.target_s,
             status: method.map(|m| m.status.label()).unwrap_or_default(),
             learning: method.and_then(|m| m.learning),
+            flew: method.and_then(|m| m.flew.clone()),
         }
     }
     pub fn verified(&self) -> bool {
@@ -216,7 +226,7 @@ impl RunSummary {
 
     /// The CSV columns of a summary, after the instance (every CSV that
     /// lists runs writes these, in this order).
-    pub const CSV_COLUMNS: [&'static str; 12] = [
+    pub const CSV_COLUMNS: [&'static str; 13] = [
         "method",
         "connected",
         "energy_j",
@@ -229,10 +239,11 @@ impl RunSummary {
         "target_s",
         "target_met",
         "status",
+        "flew",
     ];
 
     /// The values of [`Self::CSV_COLUMNS`].
-    pub fn csv_values(&self) -> [String; 12] {
+    pub fn csv_values(&self) -> [String; 13] {
         [
             self.method.clone(),
             self.connected.to_string(),
@@ -246,6 +257,7 @@ impl RunSummary {
             self.target_s.map(|t| t.to_string()).unwrap_or_default(),
             self.target_met().map(|m| m.to_string()).unwrap_or_default(),
             self.status.clone(),
+            self.flew.clone().unwrap_or_default(),
         ]
     }
 }

@@ -37,10 +37,13 @@ impl Run {
 
     /// The `run.json` a finished run leaves: its key, and how the
     /// method's run ended (which a merge reports).
-    pub fn record(&self, status: &str, learning: Option<&crate::outcome::Learning>) -> String {
+    pub fn record(&self, status: &str, method: &crate::outcome::MethodReport) -> String {
         let mut v = serde_json::json!({ "format": RUN_FORMAT, "key": self.key(), "status": status });
-        if let Some(l) = learning {
+        if let Some(l) = &method.learning {
             v["learning"] = serde_json::to_value(l).unwrap_or_default();
+        }
+        if let Some(f) = &method.flew {
+            v["flew"] = serde_json::Value::String(f.clone());
         }
         serde_json::to_string_pretty(&v).unwrap_or_default() + "\n"
     }
@@ -51,6 +54,11 @@ impl Run {
             .ok()
             .and_then(|v| v["status"].as_str().map(String::from))
             .unwrap_or_default()
+    }
+
+    /// Whose plan a `run.json` records as flown, when not the method's own.
+    pub fn recorded_flew(text: &str) -> Option<String> {
+        serde_json::from_str::<serde_json::Value>(text).ok().and_then(|v| v["flew"].as_str().map(String::from))
     }
 
     /// Whether `text` (a `run.json`) is this run's record.

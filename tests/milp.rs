@@ -394,7 +394,8 @@ fn milp_schedules_do_not_depend_on_threads_or_load() {
 }
 
 /// `milp` never ends above Greedy-offline and `milp-connected` never above
-/// chain-offline: each flies its MIP plan only when it beats the
+/// chain-offline, and `milp` never above GA or PSO (its incumbents by
+/// default): each flies its MIP plan only when it beats the
 /// heuristic's flight, and the heuristic's own flight otherwise.
 #[test]
 fn the_milps_never_end_above_their_heuristics() {
@@ -409,8 +410,27 @@ fn the_milps_never_end_above_their_heuristics() {
                 assert!(o.report.ok(), "{m}: {:#?}", o.report.violations);
                 o.schedule.summary.total_energy_j
             };
-            let (milp, greedy) = (energy("milp"), energy("greedy-offline"));
-            assert!(milp <= greedy * (1.0 + 1e-12), "{}: milp {milp} above greedy-offline {greedy}", ir.instance);
+            let m = dlrc::methods::solve(ir, "milp").unwrap();
+            assert!(m.report.ok(), "milp: {:#?}", m.report.violations);
+            let milp = m.schedule.summary.total_energy_j;
+            // `incumbents searches` (the default): GA's and PSO's plans
+            // are incumbents too, each flown exactly as its method flies it.
+            for other in ["greedy-offline", "ga", "pso"] {
+                let e = energy(other);
+                assert!(milp <= e * (1.0 + 1e-12), "{}: milp {milp} above {other} {e}", ir.instance);
+                let name = match other {
+                    "greedy-offline" => "Greedy-offline's plan",
+                    "ga" => "GA's plan",
+                    _ => "PSO's plan",
+                };
+                if m.method.flew.as_deref() == Some(name) {
+                    assert!(
+                        (milp - e).abs() <= 1e-9 * e,
+                        "{}: milp flew {name} at {milp} J, {other} {e} J",
+                        ir.instance
+                    );
+                }
+            }
             let (connected, chain) = (energy("milp-connected"), energy("chain-offline"));
             assert!(
                 connected <= chain * (1.0 + 1e-12),
@@ -419,4 +439,18 @@ fn the_milps_never_end_above_their_heuristics() {
             );
         }
     }
+}
+
+/// `milp` runs GA and PSO for its incumbents, so their options are part of
+/// a milp run's fingerprint (a finished milp run is never kept after a
+/// change to them), and of no other method's.
+#[test]
+fn a_milp_run_is_keyed_by_the_searches_it_runs() {
+    let base = &compile("scenarios/paper/table3.dlr", &["fleet.uavs=2"])[0];
+    let changed = &compile("scenarios/paper/table3.dlr", &["fleet.uavs=2", "solver.ga.generations=5"])[0];
+    assert_ne!(base.run_fingerprint("milp"), changed.run_fingerprint("milp"));
+    for other in ["milp-connected", "chain-offline", "greedy-offline", "pso"] {
+        assert_eq!(base.run_fingerprint(other), changed.run_fingerprint(other), "{other}");
+    }
+    assert_ne!(base.run_fingerprint("ga"), changed.run_fingerprint("ga"));
 }

@@ -243,20 +243,18 @@ pub fn run(args: SolveArgs) -> i32 {
                     code = code.max(EXIT_CANNOT_RUN);
                     format!("{label} {name}: {e}")
                 }
-                Ok((o, secs)) => {
-                    match write_outputs(&j.dir, &o, &j.record(&o.method.status.label(), o.method.learning.as_ref())) {
-                        Err(e) => {
-                            code = code.max(EXIT_CANNOT_RUN);
-                            format!("{label} {name}: solved, but cannot write {}: {e}", j.dir.display())
-                        }
-                        Ok(()) => {
-                            written += 1;
-                            violated |= !o.report.ok();
-                            rows[i] = Some(Row::of(&o.schedule, &o.report, Some(&o.method)));
-                            result_line(&label, name, &o, secs, j)
-                        }
+                Ok((o, secs)) => match write_outputs(&j.dir, &o, &j.record(&o.method.status.label(), &o.method)) {
+                    Err(e) => {
+                        code = code.max(EXIT_CANNOT_RUN);
+                        format!("{label} {name}: solved, but cannot write {}: {e}", j.dir.display())
                     }
-                }
+                    Ok(()) => {
+                        written += 1;
+                        violated |= !o.report.ok();
+                        rows[i] = Some(Row::of(&o.schedule, &o.report, Some(&o.method)));
+                        result_line(&label, name, &o, secs, j)
+                    }
+                },
             };
             if terminal {
                 bar.println(&line);
@@ -343,7 +341,9 @@ fn merge(jobs: &[Run], out: &Path, comparison: &Comparison) -> i32 {
         }
         let mut row = Row::from_schedule(&sched, &r);
         if let Ok(b) = read_bounded(&j.dir.join("run.json"), MAX_RUN_RECORD_BYTES) {
-            row.run.status = Run::recorded_status(&String::from_utf8_lossy(&b));
+            let text = String::from_utf8_lossy(&b);
+            row.run.status = Run::recorded_status(&text);
+            row.run.flew = Run::recorded_flew(&text);
         }
         rows.push(row);
     }
@@ -443,8 +443,9 @@ fn result_line(label: &str, method: &str, o: &Outcome, secs: f64, run: &Run) -> 
     let failed = !o.report.ok() || sm.mission_time_s.is_none() || sm.devices_collected < sm.devices_total;
     let causes = if failed { dlrc::precheck::causes(&Instance::from_ir(&run.flown)) } else { Vec::new() };
     let cause = if causes.is_empty() { String::new() } else { format!("; cause: {}", causes.join("; ")) };
+    let flew = o.method.flew.as_ref().map(|f| format!(", flew {f}")).unwrap_or_default();
     format!(
-        "{label} {method}: {:.3}e5 J, {time}, {}/{} devices, {verdict}{cause} ({secs:.2} s) -> {}",
+        "{label} {method}: {:.3}e5 J, {time}, {}/{} devices, {verdict}{cause}{flew} ({secs:.2} s) -> {}",
         sm.total_energy_j / 1e5,
         sm.devices_collected,
         sm.devices_total,

@@ -29,7 +29,7 @@ pub const PASS_MUTATION_SHARE: f64 = 0.2;
 pub const ANGLE_SIGMA: f64 = 0.5;
 /// ...and moving its radius fraction by N(0, 0.2).
 pub const RHO_SIGMA: f64 = 0.2;
-#[derive(Clone)]
+#[derive(Clone, Debug)]
 pub struct Ga {
     pub population: usize,
     pub generations: usize,
@@ -228,9 +228,9 @@ impl Search for Ga {
     }
 }
 
-/// Builds GA from its options (the catalogue's entry).
-pub fn build(o: &Options) -> Box<dyn Method> {
-    Searched::boxed(
+impl Ga {
+    /// GA's search with these options.
+    pub fn from_options(o: &Options) -> Ga {
         Ga {
             population: o.int("population").max(2),
             generations: o.int("generations"),
@@ -239,7 +239,11 @@ pub fn build(o: &Options) -> Box<dyn Method> {
             tournament: o.int("tournament").max(1),
             elite: o.int("elite"),
             miss_penalty: o.num("miss_penalty"),
-        },
-        crate::plan::pass::PassMode::from_sym(o.sym("passes")),
-    )
+        }
+    }
+}
+
+/// Builds GA from its options (the catalogue's entry).
+pub fn build(o: &Options) -> Box<dyn Method> {
+    Searched::boxed(Ga::from_options(o), crate::plan::pass::PassMode::from_sym(o.sym("passes")))
 }

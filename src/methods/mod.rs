@@ -60,7 +60,7 @@ fn construct(spec: &'static MethodSpec, o: &Options, ir: &ScenarioIr) -> Option<
         "lane-greedy" => lane_greedy::build(o, &ir.solver.lower),
         "mappo" | "drl-sc" => mappo::build(o, &ir.solver.lower),
         #[cfg(feature = "milp")]
-        "milp" => milp::build(o),
+        "milp" => milp::build(o, ir),
         #[cfg(feature = "milp")]
         "milp-connected" => milp::build_connected(o),
         _ => return None,

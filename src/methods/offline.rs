@@ -118,17 +118,21 @@ impl<'a> Problem<'a> {
             .collect()
     }
 
+    /// The pass points `plan` flies through, as [`Problem::fly`] flies it;
+    /// `None` for Greedy-offline's adaptive aim.
+    pub fn flown_passes(&self, plan: &Plan) -> Option<Vec<[f64; 2]>> {
+        match &plan.pass {
+            Some(pass) => Some(pass.clone()),
+            None if plan.adaptive => None,
+            None => Some(self.pass_points(plan)),
+        }
+    }
+
     /// Flies `plan` in `sim`; `lower` evaluates the links the simulation
     /// records (the offline methods do not keep them).
     pub fn fly(&self, sim: &mut Sim, lower: &mut dyn LowerLayer, plan: &Plan) {
-        if let Some(pass) = &plan.pass {
-            crate::plan::fly::fly(sim, lower, &plan.routes, &self.radius, Some(pass));
-        } else if plan.adaptive {
-            crate::plan::fly::fly(sim, lower, &plan.routes, &self.radius, None);
-        } else {
-            let pass = self.pass_points(plan);
-            crate::plan::fly::fly(sim, lower, &plan.routes, &self.radius, Some(&pass));
-        }
+        let pass = self.flown_passes(plan);
+        crate::plan::fly::fly(sim, lower, &plan.routes, &self.radius, pass.as_deref());
     }
 
     /// Simulated energy plus penalties: each missed device, each UAV that
@@ -225,58 +229,91 @@ pub fn search_and_fly(
     let mut note = String::new();
     let mut prob = Problem::new(sim.inst, miss_penalty);
     prob.socp_seeds = passes != PassMode::Own;
+    let mut greedy = false;
     fly_best_with(sim, lower, prob, |p| {
-        let (plan, h) = optimize(p);
-        // Greedy-offline's own plan is the incumbent from iteration 0: the
-        // curve includes it, and the search's best replaces it only when
-        // strictly better.
-        let (greedy, f_greedy) = {
-            let own = p.greedy_plan();
-            let f_own = p.fitness(&own);
-            if passes == PassMode::Own {
-                (own, f_own)
-            } else {
-                // Greedy-offline flies the better of its aim and the SOCP's
-                // points (`passes best`): so does the incumbent.
-                let (socp, f_socp) = with_socp_passes(p, &own);
-                if f_socp < f_own { (socp, f_socp) } else { (own, f_own) }
-            }
-        };
-        history = h.iter().map(|&f| f.min(f_greedy)).collect();
-        if history.is_empty() {
-            history.push(f_greedy);
-        }
-        // A search's curve ends at its plan's fitness (GA: its best ever,
-        // tested; PSO: its global best), so the plan is not simulated again.
-        let searched = h.last().copied().unwrap_or_else(|| p.fitness(&plan));
-        let (own, f_own, whose) =
-            if searched < f_greedy { (plan, searched, "the search's") } else { (greedy, f_greedy, "Greedy-offline's") };
-        match passes {
-            PassMode::Own => {
-                note = format!("pass points: the method's own (passes own); flew {whose} plan");
-                own
-            }
-            PassMode::Socp => {
-                note = format!("pass points: the SOCP's for {whose} plan (passes socp)");
-                with_socp_passes(p, &own).0
-            }
-            PassMode::Best => {
-                // The SOCP's points for the winner's order, flown once: the
-                // better of the two flies (fitness, ties to the plan's own).
-                let (socp, f_socp) = with_socp_passes(p, &own);
-                let take = f_socp < f_own;
-                note = format!(
-                    "pass points: {whose} plan flies {f_own:.1} (fitness, J + penalties) with its own, {f_socp:.1} with the SOCP's: flew {} ({:+.2} %)",
-                    if take { "the SOCP's" } else { "its own" },
-                    100.0 * (f_socp / f_own - 1.0)
-                );
-                if take { socp } else { own }
-            }
-        }
+        let f = flown_plan(p, optimize(p), passes);
+        (history, note, greedy) = (f.history, f.note, f.greedy);
+        f.plan
     });
     let mut report = search_report(curve.0, curve.1, &history);
     report.notes.push(note);
+    if greedy {
+        report.flew = Some("Greedy-offline's plan".into());
+    }
     report
+}
+
+/// What a search flies ([`flown_plan`]).
+pub struct Flown {
+    pub plan: Plan,
+    /// The best-so-far curve, Greedy-offline's plan the incumbent from
+    /// iteration 0.
+    pub history: Vec<f64>,
+    pub note: String,
+    /// Greedy-offline's plan is flown: the search found none better.
+    pub greedy: bool,
+}
+
+/// The plan a search flies, given what it found (its best plan and curve):
+/// Greedy-offline's plan unless the search's is strictly better, with the
+/// pass points `passes` says; also the curve (with Greedy-offline's plan as
+/// the incumbent from iteration 0) and a note on what was chosen.
+pub fn flown_plan(p: &Problem, found: (Plan, Vec<f64>), passes: PassMode) -> Flown {
+    let (plan, h) = found;
+    // Greedy-offline's own plan is the incumbent from iteration 0: the
+    // curve includes it, and the search's best replaces it only when
+    // strictly better.
+    let (greedy, f_greedy) = {
+        let own = p.greedy_plan();
+        let f_own = p.fitness(&own);
+        if passes == PassMode::Own {
+            (own, f_own)
+        } else {
+            // Greedy-offline flies the better of its aim and the SOCP's
+            // points (`passes best`): so does the incumbent.
+            let (socp, f_socp) = with_socp_passes(p, &own);
+            if f_socp < f_own { (socp, f_socp) } else { (own, f_own) }
+        }
+    };
+    let mut history: Vec<f64> = h.iter().map(|&f| f.min(f_greedy)).collect();
+    if history.is_empty() {
+        history.push(f_greedy);
+    }
+    // A search's curve ends at its plan's fitness (GA: its best ever,
+    // tested; PSO: its global best), so the plan is not simulated again.
+    let searched = h.last().copied().unwrap_or_else(|| p.fitness(&plan));
+    let won = searched < f_greedy;
+    let (own, f_own, whose) =
+        if won { (plan, searched, "the search's") } else { (greedy, f_greedy, "Greedy-offline's") };
+    let (flown, note) = match passes {
+        PassMode::Own => (own, format!("pass points: the method's own (passes own); flew {whose} plan")),
+        PassMode::Socp => {
+            (with_socp_passes(p, &own).0, format!("pass points: the SOCP's for {whose} plan (passes socp)"))
+        }
+        PassMode::Best => {
+            // The SOCP's points for the winner's order, flown once: the
+            // better of the two flies (fitness, ties to the plan's own).
+            let (socp, f_socp) = with_socp_passes(p, &own);
+            let take = f_socp < f_own;
+            let note = format!(
+                "pass points: {whose} plan flies {f_own:.1} (fitness, J + penalties) with its own, {f_socp:.1} with the SOCP's: flew {} ({:+.2} %)",
+                if take { "the SOCP's" } else { "its own" },
+                100.0 * (f_socp / f_own - 1.0)
+            );
+            (if take { socp } else { own }, note)
+        }
+    };
+    Flown { plan: flown, history, note, greedy: !won }
+}
+
+/// The plan `search` flies on `inst` with `passes`, exactly as its method
+/// (`Searched`) flies it, without flying it: what another method (the
+/// MILP) takes as an incumbent.
+pub fn search_plan<S: Search>(inst: &Instance, search: &S, passes: PassMode) -> Plan {
+    let mut prob = Problem::new(inst, search.miss_penalty());
+    prob.socp_seeds = passes != PassMode::Own;
+    let found = search.optimize(&prob, None);
+    flown_plan(&prob, found, passes).plan
 }
 
 /// The method report of a search: its best-so-far curve, ended by the
@@ -294,5 +331,6 @@ pub fn search_report(name: &str, x_label: &str, history: &[f64]) -> MethodReport
         notes: Vec::new(),
         artefacts: Vec::new(),
         learning: None,
+        flew: None,
     }
 }

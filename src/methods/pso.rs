@@ -15,7 +15,7 @@ use crate::model::rng::{Rng, mix};
 use crate::outcome::Progress;
 use std::f64::consts::TAU;
 
-#[derive(Clone)]
+#[derive(Clone, Debug)]
 pub struct Pso {
     pub particles: usize,
     pub iterations: usize,
@@ -152,9 +152,9 @@ fn argmin(v: &[f64]) -> (usize, f64) {
     v.iter().enumerate().fold((0, f64::INFINITY), |(bi, bf), (i, &f)| if f < bf { (i, f) } else { (bi, bf) })
 }
 
-/// Builds PSO from its options (the catalogue's entry).
-pub fn build(o: &Options) -> Box<dyn Method> {
-    Searched::boxed(
+impl Pso {
+    /// PSO's search with these options.
+    pub fn from_options(o: &Options) -> Pso {
         Pso {
             particles: o.int("particles").max(2),
             iterations: o.int("iterations"),
@@ -162,7 +162,11 @@ pub fn build(o: &Options) -> Box<dyn Method> {
             cognitive: o.num("cognitive"),
             social: o.num("social"),
             miss_penalty: o.num("miss_penalty"),
-        },
-        crate::plan::pass::PassMode::from_sym(o.sym("passes")),
-    )
+        }
+    }
+}
+
+/// Builds PSO from its options (the catalogue's entry).
+pub fn build(o: &Options) -> Box<dyn Method> {
+    Searched::boxed(Pso::from_options(o), crate::plan::pass::PassMode::from_sym(o.sym("passes")))
 }

@@ -196,6 +196,13 @@ pub fn comparison_markdown(scenario: &str, rows: &[Row], not_run: &[NotRun]) -> 
             "\nThe lower bound is proven for every feasible schedule of the instance (MILP bound model, docs/milp.md); the gap is `energy / bound - 1`."
         );
     }
+    let borrowed: Vec<&Row> = rows.iter().filter(|r| r.flew.is_some()).collect();
+    if !borrowed.is_empty() {
+        let _ = writeln!(o, "\nRuns that flew another plan than their own (each run's `report.md` says why):\n");
+        for r in borrowed {
+            let _ = writeln!(o, "- {} `{}`: flew {}", r.instance, r.method, r.flew.as_deref().unwrap_or_default());
+        }
+    }
     let learned: Vec<&Row> = rows.iter().filter(|r| r.learning.is_some()).collect();
     if !learned.is_empty() {
         let _ = writeln!(o, "\nWhat the learning methods fly, beside their initial policy (the same simulator):\n");
@@ -244,6 +251,7 @@ mod tests {
                 target_s: None,
                 status: "finished".into(),
                 learning: None,
+                flew: None,
             },
             sweep: vec![SweepPoint { parameter: "fleet.uavs".into(), value: uavs as f64, display: uavs.to_string() }],
             lower_bound: None,
@@ -266,6 +274,24 @@ mod tests {
         insta::assert_snapshot!("comparison_table3_pivot", md);
         // Outside the paper's scenario, no paper column.
         assert!(!comparison_markdown("mine", &rows, &[]).contains("paper"));
+    }
+
+    /// A run that flew another plan than its own says whose, in the
+    /// comparison and in its CSV row.
+    #[test]
+    fn a_run_that_flew_another_plan_says_whose() {
+        let mut milp = row(1, "milp", false, 63_845.0, 358.0, 0);
+        milp.run.flew = Some("GA's plan".into());
+        let rows = vec![row(1, "ga", false, 63_845.0, 358.0, 0), milp];
+        let md = comparison_markdown("mine", &rows, &[]);
+        assert!(md.contains("- fleet.uavs=1 `milp`: flew GA's plan"), "{md}");
+        assert_eq!(md.matches(": flew ").count(), 1, "{md}");
+        let csv = crate::report::comparison_csv(&rows);
+        let mut lines = csv.lines();
+        assert!(lines.next().is_some_and(|h| h.contains(",flew,")), "{csv}");
+        assert!(lines.nth(1).is_some_and(|l| l.contains(",GA's plan,")), "{csv}");
+        // Without such a run, no such section.
+        assert!(!comparison_markdown("mine", &rows[..1], &[]).contains("another plan"));
     }
 
     /// A verified energy below its proven bound is flagged as a defect,

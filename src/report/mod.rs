@@ -175,6 +175,9 @@ pub fn markdown(s: &Schedule, r: &Report, m: &MethodReport) -> String {
     if let Some(l) = &m.learning {
         let _ = writeln!(o, "- {}", l.line());
     }
+    if let Some(f) = &m.flew {
+        let _ = writeln!(o, "- flew {f}, not its own plan (the notes say why)");
+    }
     for b in &m.bounds {
         let _ = writeln!(o, "- {}: {} {}", b.name, b.value, b.unit);
     }

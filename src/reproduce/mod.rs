@@ -543,6 +543,7 @@ mod tests {
                 target_s: Some(300.0),
                 status: "finished".into(),
                 learning: None,
+                flew: None,
             },
             seal: String::new(),
         };

@@ -30,8 +30,12 @@ pub use highs::{Highs, solve_default as solve};
 pub use routing::{MipBackend, MipSettings, MipStatus, Routing, Solved, clearance};
 
 use super::chain_offline::ChainOffline;
+use super::ga::Ga;
 use super::method::Method;
+use super::offline::{Problem, search_plan};
+use super::pso::Pso;
 use crate::catalogue::Options;
+use crate::ir::ScenarioIr;
 use crate::isac::LowerLayer;
 use crate::model::Instance;
 use crate::outcome::{MethodReport, NamedBound, RunStatus};
@@ -141,6 +145,47 @@ pub struct Milp {
     /// The MIP's candidate pass points, the SOCP's for its order, or the
     /// better (`plan::pass`).
     pub passes: PassMode,
+    /// Start from GA's and PSO's plans too (`incumbents searches`), not
+    /// only from Greedy-offline's and the round-robin split's.
+    pub searches: Option<Searches>,
+}
+
+/// GA and PSO as the scenario sets them (their options, or the catalogue's
+/// defaults), whose plans are the MILP's incumbents beside
+/// Greedy-offline's.
+#[derive(Clone, Debug)]
+pub struct Searches {
+    pub ga: (Ga, PassMode),
+    pub pso: (Pso, PassMode),
+}
+
+impl Searches {
+    /// GA and PSO with the scenario's options for them (`None` in a
+    /// catalogue without them).
+    pub fn of(ir: &ScenarioIr) -> Option<Searches> {
+        let options = |name| {
+            crate::catalogue::method(name).map(|spec| Options { spec, values: ir.solver.options.get(spec.name) })
+        };
+        let (ga, pso) = (options("ga")?, options("pso")?);
+        Some(Searches {
+            ga: (Ga::from_options(&ga), PassMode::from_sym(ga.sym("passes"))),
+            pso: (Pso::from_options(&pso), PassMode::from_sym(pso.sym("passes"))),
+        })
+    }
+
+    /// Their plans, each exactly as that method flies it (its order, and
+    /// its pass points or Greedy-offline's aim).
+    pub fn plans(&self, inst: &Instance) -> Vec<Candidate> {
+        let plans = [
+            ("GA's plan", search_plan(inst, &self.ga.0, self.ga.1)),
+            ("PSO's plan", search_plan(inst, &self.pso.0, self.pso.1)),
+        ];
+        let prob = Problem::new(inst, 0.0);
+        plans
+            .into_iter()
+            .map(|(name, plan)| Candidate { name: name.into(), pass: prob.flown_passes(&plan), routes: plan.routes })
+            .collect()
+    }
 }
 
 impl Method for Milp {
@@ -156,6 +201,11 @@ impl Method for Milp {
         let nearest = split::plan(inst, Split::Nearest, &radius);
         let mut seeds = candidates(inst, &radius, "Greedy-offline's plan", &greedy, None, PassMode::Socp);
         seeds.extend(candidates(inst, &radius, "the round-robin split's plan", &nearest, None, PassMode::Socp));
+        // GA's and PSO's plans, each exactly as that method flies it
+        // (`incumbents searches`): centre and first incumbent when best, and
+        // candidates for the plan flown, so `milp` never ends above them.
+        let searched = self.searches.as_ref().map(|s| s.plans(inst)).unwrap_or_default();
+        seeds.extend(searched.iter().cloned());
         let (best_seed, _) = pick_free(inst, &radius, &seeds);
         let seed = &seeds[best_seed];
         let (mut routing, points, owner) =
@@ -261,7 +311,10 @@ impl Method for Milp {
             // No incumbent: fly Greedy-offline's plan so that a schedule exists.
             routes = split::plan(inst, Split::Lanes, &radius);
             pass = (0..inst.devices.len()).map(|i| ground(inst, i)).collect();
-            report.notes.push("no MIP incumbent: flew Greedy-offline's plan instead".into());
+            report.notes.push(
+                "no MIP incumbent: milp-connected flies Greedy-offline's order aimed at the device centres, milp the best of its incumbents below"
+                    .into(),
+            );
         }
         match self.connected {
             None => {
@@ -269,17 +322,39 @@ impl Method for Milp {
                 // SOCP's for its order) flies only when it beats
                 // Greedy-offline's as Greedy-offline flies it, each in a
                 // scratch simulation: `milp` never ends above
-                // Greedy-offline (nor above the searches' SOCP seeds).
-                let mut cands = candidates(inst, &radius, "the MIP's plan", &routes, Some(pass.clone()), self.passes);
-                for c in &later {
-                    cands.extend(candidates(inst, &radius, &c.name, &c.routes, c.pass.clone(), self.passes));
+                // Greedy-offline (nor above GA, PSO or the searches' SOCP
+                // seeds). Without a MIP incumbent there is no MIP plan: the
+                // best incumbent flies, exactly as its method flies it.
+                let mut cands = Vec::new();
+                if out.objective_m.is_some() {
+                    cands = candidates(inst, &radius, "the MIP's plan", &routes, Some(pass.clone()), self.passes);
+                    for c in &later {
+                        cands.extend(candidates(inst, &radius, &c.name, &c.routes, c.pass.clone(), self.passes));
+                    }
                 }
-                cands.extend(candidates(inst, &radius, "Greedy-offline's plan", &greedy, None, self.passes));
+                // Whose plan each candidate is: the MIP's own above, the
+                // incumbents' below.
+                let mut whose: Vec<Option<String>> = vec![None; cands.len()];
+                let mut add = |name: &str, more: Vec<Candidate>| {
+                    whose.extend(std::iter::repeat_n(Some(name.to_string()), more.len()));
+                    cands.extend(more);
+                };
+                add(
+                    "Greedy-offline's plan",
+                    candidates(inst, &radius, "Greedy-offline's plan", &greedy, None, self.passes),
+                );
                 // The round-robin split's order too (chain-offline's and
                 // the searches' other seed).
-                cands.extend(candidates(inst, &radius, "the round-robin split's plan", &nearest, None, self.passes));
+                add(
+                    "the round-robin split's plan",
+                    candidates(inst, &radius, "the round-robin split's plan", &nearest, None, self.passes),
+                );
+                for c in &searched {
+                    add(&c.name, vec![c.clone()]);
+                }
                 let (best, note) = pick_free(inst, &radius, &cands);
                 report.notes.push(note);
+                report.flew = whose[best].clone();
                 let c = &cands[best];
                 fly(sim, lower, &c.routes, &radius, c.pass.as_deref());
             }
@@ -326,6 +401,7 @@ impl Method for Milp {
                 let chain = Score::of(&b);
                 let better = chain.beats(&mine);
                 if better {
+                    report.flew = Some("chain-offline's plan".into());
                     report.notes.push(format!(
                         "flew chain-offline's plan: the MIP's plan with the links kept flies {:.1} J ({} MD(s) or landings missed, {} link-slots infeasible), chain-offline's {:.1} J ({}, {})",
                         mine.energy_j, mine.missed, mine.broken, chain.energy_j, chain.missed, chain.broken
@@ -433,8 +509,9 @@ pub fn settings(o: &Options) -> MipSettings {
     }
 }
 
-/// Builds `milp` (the catalogue's entry).
-pub fn build(o: &Options) -> Box<dyn Method> {
+/// Builds `milp` (the catalogue's entry); GA and PSO, its incumbents, with
+/// the scenario's options for them.
+pub fn build(o: &Options, ir: &ScenarioIr) -> Box<dyn Method> {
     Box::new(Milp {
         settings: settings(o),
         candidates: o.int("candidates").max(1),
@@ -442,6 +519,7 @@ pub fn build(o: &Options) -> Box<dyn Method> {
         connected: None,
         rounds: o.int("rounds").max(1),
         passes: PassMode::from_sym(o.sym("passes")),
+        searches: if o.sym("incumbents") == "searches" { Searches::of(ir) } else { None },
     })
 }
 
@@ -454,5 +532,6 @@ pub fn build_connected(o: &Options) -> Box<dyn Method> {
         connected: Some(o.num("leash")),
         rounds: o.int("rounds").max(1),
         passes: PassMode::from_sym(o.sym("passes")),
+        searches: None,
     })
 }
