@@ -39,6 +39,10 @@ pub struct ScenarioIr {
 /// part of a milp run's fingerprint, [`ScenarioIr::run_fingerprint`]).
 pub const RUN_READS: &[(&str, &[&str])] = &[("milp", &["ga", "pso"])];
 
+/// The `milp` options the bound model reads (`methods::milp::settings`):
+/// a bound is keyed on these alone ([`ScenarioIr::bound_fingerprint`]).
+pub const BOUND_READS: &[&str] = &["time_limit", "nodes", "gap", "threads"];
+
 impl ScenarioIr {
     /// A stable fingerprint of the compiled instance and the dlrc version
     /// (FNV-1a, 64 bit, of the version and the IR's JSON; not a security
@@ -58,6 +62,21 @@ impl ScenarioIr {
         let mut ir = self.clone();
         let reads = RUN_READS.iter().find(|(m, _)| *m == method).map_or(&[][..], |(_, r)| r);
         ir.solver.options.retain(|k, _| k == method || reads.contains(&k.as_str()));
+        ir.solver.method.clear();
+        ir.solver.compare.clear();
+        ir.fingerprint()
+    }
+
+    /// The fingerprint of the instance's proven bound: [`ScenarioIr::fingerprint`]
+    /// of the IR with only the `milp` options the bound model reads
+    /// ([`BOUND_READS`]), so that a plan option of the MILP (its pass
+    /// points, incumbents, rounds) never recomputes a bound.
+    pub fn bound_fingerprint(&self) -> u64 {
+        let mut ir = self.clone();
+        ir.solver.options.retain(|k, _| k == "milp");
+        if let Some(o) = ir.solver.options.get_mut("milp") {
+            o.retain(|k, _| BOUND_READS.contains(&k.as_str()));
+        }
         ir.solver.method.clear();
         ir.solver.compare.clear();
         ir.fingerprint()

@@ -454,3 +454,19 @@ fn a_milp_run_is_keyed_by_the_searches_it_runs() {
     }
     assert_ne!(base.run_fingerprint("ga"), changed.run_fingerprint("ga"));
 }
+
+/// A bound is keyed on the MILP options the bound model reads: a plan
+/// option (candidates, incumbents) leaves it, a solver setting (nodes)
+/// changes it.
+#[test]
+fn a_bound_is_keyed_by_the_options_it_reads() {
+    let key = |sets: &[&str]| {
+        let mut all = vec!["fleet.uavs=2"];
+        all.extend_from_slice(sets);
+        compile("scenarios/paper/table3.dlr", &all)[0].bound_fingerprint()
+    };
+    let base = key(&[]);
+    assert_eq!(base, key(&["solver.milp.candidates=4", "solver.milp.incumbents=greedy", "solver.ga.generations=5"]));
+    assert_ne!(base, key(&["solver.milp.nodes=100"]));
+    assert_ne!(base, key(&["fleet.uavs=3"]));
+}

@@ -499,7 +499,8 @@ pub fn warm_routes(
     if covers { (out, Some((total, longest))) } else { (Vec::new(), None) }
 }
 
-/// The HiGHS settings of a method's options.
+/// The HiGHS settings of a method's options (the bound model reads only
+/// these: `ir::BOUND_READS` lists them, and keys the bound on them).
 pub fn settings(o: &Options) -> MipSettings {
     MipSettings {
         time_limit_s: o.num("time_limit"),
