@@ -123,8 +123,11 @@ const QUICK_SEARCH: &[&str] = &[
     "solver.pso.iterations=8",
     "solver.ga.population=8",
     "solver.ga.generations=8",
-    "solver.milp.time_limit=5 s",
-    "solver.milp-connected.time_limit=5 s",
+    // A node limit, not a clock: the quick grid gives the same bytes under
+    // any load (a 5 s wall-clock limit here made a resumed reproduction
+    // differ from a clean one once milp joined Fig. 4).
+    "solver.milp.nodes=200",
+    "solver.milp-connected.nodes=200",
     // The learners train briefly: `--quick` is a first look, not a result.
     "solver.mappo.episodes=40",
     "solver.drl-sc.episodes=40",
@@ -362,7 +365,7 @@ fn fnv(text: &str) -> String {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct BoundRecord {
     /// Target, reading, instance and the fingerprint of the instance with
-    /// the MILP's options (which the bound model reads).
+    /// the MILP options the bound model reads (`ScenarioIr::bound_fingerprint`).
     pub key: String,
     pub instance: String,
     pub x: f64,
@@ -390,7 +393,7 @@ pub fn bound_jobs(jobs: &[Job]) -> Vec<(String, &Job)> {
     let mut out: Vec<(String, &Job)> = Vec::new();
     for j in jobs {
         let key =
-            format!("{}|{}|{}|bound|{:016x}", j.target.name(), j.reading, j.ir.instance, j.ir.run_fingerprint("milp"));
+            format!("{}|{}|{}|bound|{:016x}", j.target.name(), j.reading, j.ir.instance, j.ir.bound_fingerprint());
         if !out.iter().any(|(k, _)| *k == key) {
             out.push((key, j));
         }
