@@ -346,9 +346,20 @@ const LEASH: OptSpec = float(
     "share of the line-of-sight link reach the chain links are kept within (the Rician draw moves the reach by a few per cent)",
 );
 
+/// The order bound's SOCP-solve limit (`dlrc bound`, the comparisons'
+/// certified gaps; docs/milp.md, "The order bound"). The bound alone reads
+/// it, so it is no part of a milp run's fingerprint (`ir::BOUND_ONLY`).
+const MILP_ORDER_SOLVES: OptSpec = int(
+    "order_solves",
+    20_000,
+    0,
+    100_000_000,
+    "SOCP solves of the proven bound's branch and bound over visiting orders: its deterministic stop (it ends exact far sooner on the paper's scenarios); the bound only",
+);
+
 /// The options of the MILP models (`milp`, `milp-connected`, `dlrc bound`).
 pub const MILP_OPTIONS: &[OptSpec] =
-    &[MILP_TIME_LIMIT, MILP_NODES, MILP_GAP, MILP_THREADS, MILP_CANDIDATES, MILP_NEIGHBOURS];
+    &[MILP_TIME_LIMIT, MILP_NODES, MILP_GAP, MILP_THREADS, MILP_CANDIDATES, MILP_NEIGHBOURS, MILP_ORDER_SOLVES];
 
 /// Route-model solves of the MILP methods: the first centred on the best
 /// heuristic plan's SOCP pass points, each later one on the last order's.
@@ -379,6 +390,7 @@ const MILP_METHOD_OPTIONS: &[OptSpec] = &[
     MILP_ROUNDS,
     MILP_INCUMBENTS,
     PASSES,
+    MILP_ORDER_SOLVES,
 ];
 
 const MILP_CONNECTED_OPTIONS: &[OptSpec] = &[

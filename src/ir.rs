@@ -39,9 +39,15 @@ pub struct ScenarioIr {
 /// part of a milp run's fingerprint, [`ScenarioIr::run_fingerprint`]).
 pub const RUN_READS: &[(&str, &[&str])] = &[("milp", &["ga", "pso"])];
 
-/// The `milp` options the bound model reads (`methods::milp::settings`):
-/// a bound is keyed on these alone ([`ScenarioIr::bound_fingerprint`]).
-pub const BOUND_READS: &[&str] = &["time_limit", "nodes", "gap", "threads"];
+/// The `milp` options the bound reads (`methods::milp::settings` and
+/// `order_solves`): a bound is keyed on these alone
+/// ([`ScenarioIr::bound_fingerprint`]).
+pub const BOUND_READS: &[&str] = &["time_limit", "nodes", "gap", "threads", "order_solves"];
+
+/// The `milp` options that only the bound reads: no part of a milp run's
+/// fingerprint ([`ScenarioIr::run_fingerprint`]), so that the bound's
+/// limit never reruns a plan.
+pub const BOUND_ONLY: &[&str] = &["order_solves"];
 
 impl ScenarioIr {
     /// A stable fingerprint of the compiled instance and the dlrc version
@@ -62,6 +68,9 @@ impl ScenarioIr {
         let mut ir = self.clone();
         let reads = RUN_READS.iter().find(|(m, _)| *m == method).map_or(&[][..], |(_, r)| r);
         ir.solver.options.retain(|k, _| k == method || reads.contains(&k.as_str()));
+        if let Some(o) = ir.solver.options.get_mut("milp") {
+            o.retain(|k, _| !BOUND_ONLY.contains(&k.as_str()));
+        }
         ir.solver.method.clear();
         ir.solver.compare.clear();
         ir.fingerprint()

@@ -150,13 +150,14 @@ pub struct Outcome {
 }
 
 /// A proven lower bound on the energy of every feasible schedule of an
-/// instance (the MILP bound model), with the MIP's status and gap.
+/// instance (the order bound, or the MILP bound model), with its status
+/// (`exact`: the order bound's relaxation solved; `MIP optimal`, ...) and gap.
 #[derive(Clone, Debug, PartialEq)]
 pub struct LowerBound {
     pub value_j: f64,
     pub status: String,
     pub gap: f64,
-    /// The models tried (`30 MDs: 31526 J (optimal); 14 MDs: ...`).
+    /// The models tried (`order bound (800 SOCPs, ...): 63776.4 J (exact)`).
     pub models: String,
 }
 

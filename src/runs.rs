@@ -202,14 +202,16 @@ pub fn bound(ir: &ScenarioIr) -> Result<LowerBound, String> {
         let spec = catalogue::method("milp").ok_or("no milp in the catalogue")?;
         let o = Options { spec, values: ir.solver.options.get("milp") };
         let inst = crate::model::Instance::from_ir(ir);
-        let b = crate::methods::milp::bound(&inst, &crate::methods::milp::settings(&o));
-        let models = b
-            .tries
-            .iter()
-            .map(|(n, j, st)| format!("{n} MDs: {j:.1} J ({})", st.name()))
-            .collect::<Vec<_>>()
-            .join("; ");
-        Ok(LowerBound { value_j: b.lower_bound_j, status: b.status.name(), gap: b.gap, models })
+        let solves = o.int("order_solves") as u64;
+        let b = crate::methods::milp::bound(&inst, &crate::methods::milp::settings(&o), solves);
+        let models = b.tries.iter().map(|(n, j, st)| format!("{n}: {j:.1} J ({st})")).collect::<Vec<_>>().join("; ");
+        let status = match b.status {
+            crate::methods::milp::MipStatus::Optimal if b.model == "order bound" => "exact".into(),
+            crate::methods::milp::MipStatus::Infeasible => "infeasible".into(),
+            crate::methods::milp::MipStatus::NodeLimit if b.model == "order bound" => "order bound solve limit".into(),
+            ref st => format!("{} {}", b.model, st.name()),
+        };
+        Ok(LowerBound { value_j: b.lower_bound_j, status, gap: b.gap, models })
     }
     #[cfg(not(feature = "milp"))]
     {

@@ -164,7 +164,7 @@ fn the_bound_is_below_every_verified_energy_and_a_wrong_one_is_caught() {
     let mut wrong_caught = false;
     for ir in &instances {
         let inst = Instance::from_ir(ir);
-        let b = milp::bound(&inst, &EXACT);
+        let b = milp::bound(&inst, &EXACT, milp::ORDER_SOLVES_DEFAULT);
         assert_eq!(b.status, MipStatus::Optimal);
         let radius = dlrc::plan::Radii::of(&inst).into_vec();
         let (route, ..) = milp::route_model(&inst, &radius, 3, 1000, None);
@@ -235,7 +235,7 @@ fn a_budget_too_short_for_any_cover_is_infeasible_not_a_panic() {
     let out = dlrc::sema::compile("scenarios/quickstart.dlr", &loader, &set);
     let ir = &out.instances[0];
     let inst = Instance::from_ir(ir);
-    let b = milp::bound(&inst, &EXACT);
+    let b = milp::bound(&inst, &EXACT, milp::ORDER_SOLVES_DEFAULT);
     assert_eq!(b.status, MipStatus::Infeasible);
     assert!(b.lower_bound_j.is_infinite());
     let o = dlrc::methods::solve(ir, "milp").unwrap();
@@ -266,7 +266,7 @@ fn separated_subsets_lift_the_bound_where_disks_overlap() {
             }
         }
     }
-    let b = milp::bound(&inst, &EXACT);
+    let b = milp::mip_bound(&inst, &EXACT);
     let straight = inst.straight_line_bound().energy_total_j;
     assert!(b.lower_bound_j > 1.4 * straight, "bound {} vs straight line {straight}", b.lower_bound_j);
     assert!(b.devices < inst.devices.len() && b.tries.len() >= 4, "{:?}", b.tries);
@@ -283,9 +283,13 @@ fn separated_subsets_lift_the_bound_where_disks_overlap() {
 #[test]
 fn the_separate_radar_has_its_own_higher_bound() {
     let ir = &compile("scenarios/quickstart.dlr", &[])[0];
-    let isac = milp::bound(&Instance::from_ir(ir), &EXACT).lower_bound_j;
-    let radar =
-        milp::bound(&Instance::from_ir(&dlrc::catalogue::method("drl-sc").unwrap().flown(ir)), &EXACT).lower_bound_j;
+    let isac = milp::bound(&Instance::from_ir(ir), &EXACT, milp::ORDER_SOLVES_DEFAULT).lower_bound_j;
+    let radar = milp::bound(
+        &Instance::from_ir(&dlrc::catalogue::method("drl-sc").unwrap().flown(ir)),
+        &EXACT,
+        milp::ORDER_SOLVES_DEFAULT,
+    )
+    .lower_bound_j;
     assert!(radar > isac && radar.is_finite(), "drl-sc hardware {radar} J against {isac} J");
     let number = |out: &str| -> f64 {
         let s = out.split("lower bound ").nth(1).and_then(|r| r.split(' ').next()).unwrap_or("nan");
@@ -325,7 +329,7 @@ fn the_bound_holds_where_the_disks_were_wrong() {
     for path in ["tests/bound/far.dlr", "tests/bound/above.dlr"] {
         let ir = &compile(path, &[])[0];
         let inst = Instance::from_ir(ir);
-        let b = milp::bound(&inst, &EXACT);
+        let b = milp::bound(&inst, &EXACT, milp::ORDER_SOLVES_DEFAULT);
         let k = milp::joules_per_metre(&inst);
         let planners = dlrc::plan::Radii::of(&inst).into_vec();
         let floor = inst.uavs as f64 * dlrc::plan::dist(inst.start_m, inst.goal_m);

@@ -99,15 +99,22 @@ fn several_seeds_train_apart_and_share_a_band_plot() {
     assert_eq!(code, 0, "{err}");
     assert!(stdout.contains("band over 2 seeds"), "{stdout}");
     let q = out.join("quickstart");
-    for f in
-        ["convergence.svg", "convergence.png", "convergence-value-loss.svg", "seed-1/state.json", "seed-2/train.csv"]
-    {
+    for f in [
+        "convergence.svg",
+        "convergence.png",
+        "convergence-energy.svg",
+        "convergence-value-loss.svg",
+        "seed-1/state.json",
+        "seed-2/train.csv",
+    ] {
         assert!(q.join(f).is_file(), "{f} missing");
     }
     let a = std::fs::read(q.join("seed-1/policy.safetensors")).unwrap();
     let b = std::fs::read(q.join("seed-2/policy.safetensors")).unwrap();
     assert!(a != b, "two seeds trained the same weights");
     assert!(std::fs::read_to_string(q.join("convergence.svg")).unwrap().contains("range over seeds"));
+    let energy = std::fs::read_to_string(q.join("convergence-energy.svg")).unwrap();
+    assert!(energy.contains("range over seeds") && energy.contains("greedy run energy"), "{energy:.400}");
     let _ = std::fs::remove_dir_all(&out);
 }
 

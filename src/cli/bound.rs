@@ -50,7 +50,7 @@ fn bound_line(label: &str, b: &dlrc::outcome::LowerBound, straight_j: f64, secs:
         );
     }
     format!(
-        "{label}: lower bound {:.1} J ({:.4}e5 J; MIP {}, gap {:.2e}); straight line {straight_j:.1} J ({secs:.2} s)\n  models: {}",
+        "{label}: lower bound {:.1} J ({:.4}e5 J; {}, gap {:.2e}); straight line {straight_j:.1} J ({secs:.2} s)\n  models: {}",
         b.value_j,
         b.value_j / 1e5,
         b.status,

@@ -6,6 +6,7 @@
 mod term;
 mod bound;
 mod export;
+mod fig2;
 mod io;
 mod isac;
 mod reproduce;
@@ -168,8 +169,9 @@ enum Command {
         /// the comparison, re-verifying each; byte-identical to a local run.
         #[arg(long)]
         merge: bool,
-        /// Write the comparison without the proven lower bounds (they
-        /// solve a MIP per instance: tens of seconds at one UAV).
+        /// Write the comparison without the proven lower bounds (a branch
+        /// and bound over visiting orders per instance: under a second on
+        /// the paper's scenarios, a MIP where it stops at its limit).
         #[arg(long)]
         no_bound: bool,
     },
@@ -266,13 +268,17 @@ enum Command {
         /// Worker threads, 1 to 256 (results do not depend on it).
         #[arg(long, value_parser = clap::value_parser!(u16).range(1..=dlrc::limits::MAX_THREADS as i64))]
         threads: Option<u16>,
-        /// Also run the learning methods (mappo, drl-sc): each trains on every instance (hours on 2 cores).
+        /// Also run the learning methods (mappo, drl-sc): each trains on every instance (hours on 2 cores); and Fig. 2, 5 learner seeds at M = 3, each kept in OUT/fig2/seed-k.
         #[arg(long)]
         learners: bool,
+        /// Train Fig. 2's seeds afresh instead of going on from their checkpoints (which a regenerated page otherwise reuses).
+        #[arg(long)]
+        retrain: bool,
     },
     /// Print the proven lower bound on the propulsion energy of every
-    /// feasible schedule, per instance (the MILP bound model, docs/milp.md),
-    /// beside the straight-line bound.
+    /// feasible schedule, per instance (the order bound, or the MILP bound
+    /// model where it stops at its limit; docs/milp.md), beside the
+    /// straight-line bound.
     #[command(after_help = EXIT_CODES)]
     Bound {
         /// The scenario (`.dlr`).
@@ -446,7 +452,7 @@ fn run() -> i32 {
             time,
             mem,
         }),
-        Command::Reproduce { target, quick, out, page, threads, learners } => {
+        Command::Reproduce { target, quick, out, page, threads, learners, retrain } => {
             reproduce::run(reproduce::ReproduceArgs {
                 target,
                 quick,
@@ -454,6 +460,7 @@ fn run() -> i32 {
                 page,
                 threads: threads.map(usize::from),
                 learners,
+                retrain,
             })
         }
         Command::Export { schedule, to, origin, out, start, pad_spacing, climb_rate, descent_rate } => {

@@ -24,6 +24,8 @@ pub struct ReproduceArgs {
     pub threads: Option<usize>,
     /// Run the learning methods too.
     pub learners: bool,
+    /// Train Fig. 2's seeds afresh rather than from their checkpoints.
+    pub retrain: bool,
 }
 
 /// The results file may hold many runs; it is read whole (bounded).
@@ -67,13 +69,25 @@ pub fn run(args: ReproduceArgs) -> i32 {
     for t in &targets {
         if let Some(m) = t.needs() {
             let spec = dlrc::catalogue::method(m);
-            let why = spec.and_then(|s| s.unavailable_reason()).or_else(|| {
-                Some(if args.learners {
-                    "the 5-seed convergence figure is not built yet".to_string()
-                } else {
-                    format!("`{m}` trains: `dlrc reproduce --learners`")
-                })
-            });
+            let mut why = spec
+                .and_then(|s| s.unavailable_reason())
+                .or_else(|| (!args.learners).then(|| format!("`{m}` trains: `dlrc reproduce --learners`")));
+            // Fig. 2 without --learners: its page from finished
+            // checkpoints, if every seed has one.
+            if *t == Target::Fig2 && why.is_some() && spec.is_some_and(|s| s.unavailable_reason().is_none()) {
+                match super::fig2::run_fig2(&args.out, args.quick, super::fig2::Fig2Mode::Reuse, &pool) {
+                    Ok(Ok((c, text))) => {
+                        code = code.max(c);
+                        sections.push(rebase_docs(
+                            &rebase_images(&text, &format!("{prefix}{}/", t.name())),
+                            page_dir(&page_path),
+                        ));
+                        continue;
+                    }
+                    Ok(Err(w)) => why = Some(format!("{} ({w})", why.unwrap_or_default())),
+                    Err(c) => return c,
+                }
+            }
             if let Some(why) = why {
                 errln!("{}: not reproduced: it needs `{m}`: {why}", t.name());
                 sections.push(pages::unavailable_page(*t, m, &why));
@@ -83,12 +97,22 @@ pub fn run(args: ReproduceArgs) -> i32 {
                 continue;
             }
         }
-        match run_target(*t, &args, &pool) {
+        let ran = if *t == Target::Fig2 {
+            let mode = if args.retrain { super::fig2::Fig2Mode::Retrain } else { super::fig2::Fig2Mode::Train };
+            super::fig2::run_fig2(&args.out, args.quick, mode, &pool).and_then(|r| {
+                r.map_err(|w| {
+                    errln!("error: fig2: {w}");
+                    EXIT_CANNOT_RUN
+                })
+            })
+        } else {
+            run_target(*t, &args, &pool)
+        };
+        match ran {
             Ok((c, text)) => {
                 code = code.max(c);
-                let page_dir = page_path.parent().unwrap_or(Path::new("."));
-                let page_dir = if page_dir.as_os_str().is_empty() { Path::new(".") } else { page_dir };
-                sections.push(rebase_docs(&rebase_images(&text, &format!("{prefix}{}/", t.name())), page_dir));
+                sections
+                    .push(rebase_docs(&rebase_images(&text, &format!("{prefix}{}/", t.name())), page_dir(&page_path)));
             }
             Err(c) => return c,
         }
@@ -293,10 +317,10 @@ fn run_target(t: Target, args: &ReproduceArgs, pool: &rayon::ThreadPool) -> Resu
         errln!("interrupted: the finished runs are in {}; run the same command again to go on", results.display());
         return Err(EXIT_INTERRUPTED);
     }
-    // Table III's certified gaps: the proven bound of every instance
-    // (not with --quick: a bound takes up to a minute at one UAV), kept
-    // in bounds.jsonl like the runs.
-    let bounds = if t == Target::Table3 && !args.quick { table3_bounds(&dir, &grids, pool)? } else { Vec::new() };
+    // The certified gaps: the proven bound of every instance (not with
+    // --quick, whose pages are for the tests), kept in bounds.jsonl like
+    // the runs.
+    let bounds = if !args.quick { grid_bounds(t, &dir, &grids, pool)? } else { Vec::new() };
     // The outputs, from the records in the grid's order.
     let mut text = String::new();
     let mut files: Vec<(String, Vec<u8>)> = Vec::new();
@@ -325,8 +349,14 @@ fn run_target(t: Target, args: &ReproduceArgs, pool: &rayon::ThreadPool) -> Resu
             figure(format!("{stem}-time"), pages::plot(&g.exp, &cells, true));
         }
         text.push_str(&page);
-        if t == Target::Table3 && !args.quick {
-            text.push_str(&pages::gaps(&recs, &bounds, "M"));
+        if !args.quick {
+            // This grid's bounds (a sensitivity reading shares its
+            // instances' names with the others).
+            let mine: Vec<reproduce::BoundRecord> = reproduce::bound_jobs(&g.jobs)
+                .iter()
+                .filter_map(|(k, _)| bounds.iter().find(|b| b.key == *k).cloned())
+                .collect();
+            text.push_str(&pages::gaps(&recs, &mine, gap_label(t)));
         }
         ordered.extend(recs);
     }
@@ -350,9 +380,32 @@ fn run_target(t: Target, args: &ReproduceArgs, pool: &rayon::ThreadPool) -> Resu
     Ok((code, text))
 }
 
+/// The directory of the results page (`.` for a bare file name).
+fn page_dir(page: &Path) -> &Path {
+    match page.parent() {
+        Some(d) if !d.as_os_str().is_empty() => d,
+        _ => Path::new("."),
+    }
+}
+
+/// How the certified-gap table names a target's x values.
+fn gap_label(t: Target) -> &'static str {
+    match t {
+        Target::Table3 | Target::Fig2 => "M",
+        Target::Fig3 => "MDs",
+        Target::Fig4 | Target::Sensitivity => "SINR (dB)",
+    }
+}
+
 /// The bounds of every instance of `grids`: those in `DIR/bounds.jsonl`,
 /// the missing ones computed (in parallel) and appended.
-fn table3_bounds(dir: &Path, grids: &[Grid], pool: &rayon::ThreadPool) -> Result<Vec<reproduce::BoundRecord>, i32> {
+fn grid_bounds(
+    t: Target,
+    dir: &Path,
+    grids: &[Grid],
+    pool: &rayon::ThreadPool,
+) -> Result<Vec<reproduce::BoundRecord>, i32> {
+    let name = t.name();
     use rayon::prelude::*;
     let path = dir.join("bounds.jsonl");
     let mut done = match std::fs::read_to_string(&path) {
@@ -367,7 +420,7 @@ fn table3_bounds(dir: &Path, grids: &[Grid], pool: &rayon::ThreadPool) -> Result
     let all: Vec<(String, &Job)> = grids.iter().flat_map(|g| reproduce::bound_jobs(&g.jobs)).collect();
     let todo: Vec<&(String, &Job)> = all.iter().filter(|(k, _)| !have.contains(k)).collect();
     errln!(
-        "table3: {} bounds, {} already in {}, {} to compute",
+        "{name}: {} bounds, {} already in {}, {} to compute",
         all.len(),
         all.len() - todo.len(),
         path.display(),
@@ -384,7 +437,7 @@ fn table3_bounds(dir: &Path, grids: &[Grid], pool: &rayon::ThreadPool) -> Result
                 done.push(b);
             }
             Err(e) => {
-                errln!("note: table3: no bound: {e}");
+                errln!("note: {name}: no bound: {e}");
                 break;
             }
         }
@@ -399,7 +452,7 @@ fn table3_bounds(dir: &Path, grids: &[Grid], pool: &rayon::ThreadPool) -> Result
             errln!("error: cannot append to {}: {e}", path.display());
             return Err(EXIT_CANNOT_RUN);
         }
-        errln!("table3: {} bounds in {:.1} s", todo.len(), t0.elapsed().as_secs_f64());
+        errln!("{name}: {} bounds in {:.1} s", todo.len(), t0.elapsed().as_secs_f64());
     }
     // The bounds of this grid only, in its order.
     Ok(all.iter().filter_map(|(k, _)| done.iter().find(|b| b.key == *k).cloned()).collect())

@@ -76,8 +76,32 @@ fn row(e: &EpisodeStats, it: &Iteration, greedy: Option<&(u64, EpisodeStats)>, w
     )
 }
 
-/// One seed's smoothed (reward, value loss) curves.
-type Curves = (Vec<[f64; 2]>, Vec<[f64; 2]>);
+/// Column `k` of a train.csv row ([`HEADER`]) as a number, if it has one.
+pub(super) fn field(row: &str, k: usize) -> Option<f64> {
+    row.split(',').nth(k).and_then(|x| x.parse::<f64>().ok())
+}
+
+/// One seed's curves, per episode: the smoothed reward and value loss,
+/// and the energy of the last greedy run at or before the episode.
+pub(super) struct Curves {
+    reward: Vec<[f64; 2]>,
+    value_loss: Vec<[f64; 2]>,
+    greedy_j: Vec<[f64; 2]>,
+}
+
+/// Which of [`Curves`] a band plots.
+#[derive(Clone, Copy)]
+pub(super) enum Curve {
+    Reward,
+    ValueLoss,
+    GreedyEnergy,
+}
+
+/// Per episode row of train.csv, the last greedy run's energy (J), where
+/// there has been one.
+pub(super) fn greedy_curve(rows: &[String]) -> Vec<[f64; 2]> {
+    rows.iter().filter_map(|r| Some([field(r, 0)?, field(r, 24)?])).collect()
+}
 
 /// Moving mean over `w` points.
 fn smooth(points: &[[f64; 2]], w: usize) -> Vec<[f64; 2]> {
@@ -124,131 +148,69 @@ pub fn run(args: TrainArgs) -> i32 {
         let mut curves: Vec<Curves> = Vec::new();
         for k in 0..seeds {
             let dir = if seeds > 1 { base.join(format!("seed-{}", k + 1)) } else { base.clone() };
-            let key = checkpoint::learn_key(ir, spec.name);
-            let mut s = match Session::new(&inst, &o, &ir.solver.lower, key, k) {
-                Ok(s) => s,
-                Err(e) => {
-                    errln!("error: {e}");
-                    return EXIT_CANNOT_RUN;
-                }
-            };
-            let mut rows: Vec<String> = Vec::new();
-            let mut reward: Vec<[f64; 2]> = Vec::new();
-            let mut vloss: Vec<[f64; 2]> = Vec::new();
-            if args.resume && dir.join("state.json").is_file() {
-                let loaded = (|| -> Result<(), String> {
-                    let json = read_text(&dir.join("state.json"))?;
-                    let st = read_bounded(&dir.join("policy.safetensors"), super::io::MAX_CHECKPOINT_BYTES)
-                        .map_err(|e| format!("{}: {e}", dir.join("policy.safetensors").display()))?;
-                    s.restore(&st, &json)?;
-                    let csv = read_text(&dir.join("train.csv"))?;
-                    for line in csv.lines().skip(1) {
-                        let f: Vec<&str> = line.split(',').collect();
-                        let ep: u64 = f.first().and_then(|x| x.parse().ok()).unwrap_or(u64::MAX);
-                        if ep <= s.episodes() {
-                            reward.push([ep as f64, f.get(1).and_then(|x| x.parse().ok()).unwrap_or(f64::NAN)]);
-                            vloss.push([ep as f64, f.get(7).and_then(|x| x.parse().ok()).unwrap_or(f64::NAN)]);
-                            rows.push(line.to_string());
-                        }
-                    }
-                    Ok(())
-                })();
-                if let Err(e) = loaded {
-                    errln!("error: cannot resume from {}: {e}", dir.display());
-                    return EXIT_CANNOT_RUN;
-                }
-                errln!("resuming {} at episode {} (updates on {})", dir.display(), s.episodes(), s.trainer.backend());
-            }
             let terminal = std::io::stderr().is_terminal();
             let bar = if terminal { indicatif::ProgressBar::new(episodes) } else { indicatif::ProgressBar::hidden() };
             bar.set_style(
                 indicatif::ProgressStyle::with_template("{bar:30} {pos}/{len} episodes {elapsed_precise} {msg}")
                     .unwrap_or(indicatif::ProgressStyle::default_bar()),
             );
-            bar.set_position(s.episodes().min(episodes));
-            let started = Instant::now();
             let mut last_note = Instant::now();
-            let title = format!("{}: {} training", ir.scenario, spec.name);
-            let write = |s: &Session, rows: &[String], reward: &[[f64; 2]], vloss: &[[f64; 2]]| {
-                write_checkpoint(&dir, &title, s, rows, reward, vloss)
+            let job = SeedJob {
+                inst: &inst,
+                options: &o,
+                ir,
+                seed: k,
+                dir: &dir,
+                title: &format!("{}: {} training", ir.scenario, spec.name),
+                episodes,
+                resume: args.resume,
+                every: args.every,
             };
-            let mut failed: Option<i32> = None;
-            s.train_to(episodes, |s, it| {
-                let before = s.log.len().checked_sub(2).map_or(s.started_at, |p| s.log[p].episodes);
-                let wall = started.elapsed().as_secs_f64();
-                for e in &it.episodes {
-                    rows.push(row(e, it, s.evaluations.last(), wall));
-                    reward.push([e.episode as f64, e.reward.total()]);
-                    vloss.push([e.episode as f64, it.update.value_loss]);
-                }
-                let l = s.log.last().copied();
-                let best = s.evaluations.iter().map(|(_, st)| st.energy_j).fold(f64::INFINITY, f64::min);
-                let msg = l.map_or(String::new(), |l| {
-                    format!(
-                        "reward {:.1}, energy {:.0} J, devices {:.1}; best greedy run {best:.0} J",
-                        l.mean_reward, l.mean_energy_j, l.mean_devices
-                    )
-                });
-                bar.set_position(s.episodes().min(episodes));
-                bar.set_message(msg.clone());
+            let run = train_seed(&job, &mut |done, msg| {
+                bar.set_position(done.min(episodes));
+                bar.set_message(msg.to_string());
                 if !terminal && last_note.elapsed() >= PROGRESS_EVERY {
                     last_note = Instant::now();
-                    errln!("{label}: episode {}/{episodes}: {msg}", s.episodes());
+                    errln!("{label}: episode {done}/{episodes}: {msg}");
                 }
-                if STOP.load(Ordering::SeqCst) {
-                    let _ = write(s, &rows, &reward, &vloss);
-                    failed = Some(EXIT_INTERRUPTED);
-                    return ControlFlow::Break(());
-                }
-                let crossed = args.every > 0 && before / args.every != s.episodes() / args.every;
-                if (crossed || s.episodes() >= episodes)
-                    && let Err(e) = write(s, &rows, &reward, &vloss)
-                {
-                    errln!("error: cannot write the checkpoint: {e}");
-                    failed = Some(EXIT_CANNOT_RUN);
-                    return ControlFlow::Break(());
-                }
-                ControlFlow::Continue(())
             });
             bar.finish_and_clear();
-            match failed {
-                Some(EXIT_INTERRUPTED) => {
-                    errln!("interrupted at episode {}; `dlrc train --resume` goes on from there", s.episodes());
+            let run = match run {
+                Ok(r) => r,
+                Err(SeedError::Interrupted(at)) => {
+                    errln!("interrupted at episode {at}; `dlrc train --resume` goes on from there");
                     return EXIT_INTERRUPTED;
                 }
-                Some(code) => return code,
-                None => {}
-            }
-            // Nothing to train (already at the target): still leave the files.
-            if s.log.is_empty()
-                && let Err(e) = write(&s, &rows, &reward, &vloss)
-            {
-                errln!("error: cannot write the checkpoint: {e}");
-                return EXIT_CANNOT_RUN;
-            }
-            let last = reward.iter().rev().take(20).map(|p| p[1]).sum::<f64>() / reward.len().clamp(1, 20) as f64;
-            let trained = s.episodes() - s.started_at;
-            let best = s.best().clone();
+                Err(SeedError::Failed(e)) => {
+                    errln!("error: {e}");
+                    return EXIT_CANNOT_RUN;
+                }
+            };
+            let last =
+                run.reward.iter().rev().take(20).map(|p| p[1]).sum::<f64>() / run.reward.len().clamp(1, 20) as f64;
             outln!(
-                "{label}: trained {} episodes ({trained} in this run) in {:.1} s (updates on {}); mean reward of the last {} episodes: {last:.1}; best greedy run {:.0} J, {}/{} devices (after episode {}) -> {}",
-                s.episodes(),
-                started.elapsed().as_secs_f64(),
-                s.trainer.backend(),
-                reward.len().clamp(1, 20),
-                best.stats.energy_j,
-                best.stats.devices,
+                "{label}: trained {} episodes ({} in this run) in {:.1} s (updates on {}); mean reward of the last {} episodes: {last:.1}; best greedy run {:.0} J, {}/{} devices (after episode {}) -> {}",
+                run.episodes,
+                run.trained,
+                run.secs,
+                run.backend,
+                run.reward.len().clamp(1, 20),
+                run.best.stats.energy_j,
+                run.best.stats.devices,
                 inst.devices.len(),
-                best.episode,
+                run.best.episode,
                 dir.display()
             );
-            curves.push((smooth(&reward, 20), smooth(&vloss, 20)));
+            curves.push(run.curves());
         }
         if seeds > 1 {
-            for (name, value, label) in
-                [("convergence", true, "episode reward"), ("convergence-value-loss", false, "value loss")]
-            {
+            for (name, curve, label) in [
+                ("convergence", Curve::Reward, "episode reward (20-episode mean)"),
+                ("convergence-energy", Curve::GreedyEnergy, "greedy run energy (J)"),
+                ("convergence-value-loss", Curve::ValueLoss, "value loss (20-episode mean)"),
+            ] {
                 let f =
-                    band(&curves, value, &format!("{}: {} training over {seeds} seeds", ir.scenario, spec.name), label);
+                    band(&curves, curve, &format!("{}: {} training over {seeds} seeds", ir.scenario, spec.name), label);
                 if let Some(f) = f {
                     for (ext, bytes) in [("svg", f.svg.into_bytes()), ("png", f.png)] {
                         let p = base.join(format!("{name}.{ext}"));
@@ -263,6 +225,146 @@ pub fn run(args: TrainArgs) -> i32 {
         }
     }
     EXIT_OK
+}
+
+/// One learner seed's training, as `dlrc train` and `dlrc reproduce fig2`
+/// run it: its instance, options, seed, directory and episodes.
+pub(super) struct SeedJob<'a> {
+    pub inst: &'a dlrc::model::Instance,
+    pub options: &'a catalogue::Options<'a>,
+    pub ir: &'a dlrc::ir::ScenarioIr,
+    /// The learner seed's index (0-based; `seed-{k + 1}`).
+    pub seed: u64,
+    pub dir: &'a std::path::Path,
+    pub title: &'a str,
+    pub episodes: u64,
+    /// Go on from the checkpoint in `dir`, if there is one.
+    pub resume: bool,
+    /// Write the checkpoint every this many episodes (0: at the end only).
+    pub every: u64,
+}
+
+/// Why a seed's training stopped early.
+pub(super) enum SeedError {
+    /// Ctrl-C, at this episode (the checkpoint is written).
+    Interrupted(u64),
+    Failed(String),
+}
+
+/// What one seed's training left: train.csv's rows, the reward and value
+/// loss per episode, and the best greedy run.
+pub(super) struct SeedRun {
+    pub rows: Vec<String>,
+    pub reward: Vec<[f64; 2]>,
+    pub vloss: Vec<[f64; 2]>,
+    /// Episodes trained in all, and in this run.
+    pub episodes: u64,
+    pub trained: u64,
+    pub secs: f64,
+    pub backend: String,
+    pub best: dlrc::methods::mappo::session::Best,
+}
+
+impl SeedRun {
+    pub(super) fn curves(&self) -> Curves {
+        Curves {
+            reward: smooth(&self.reward, 20),
+            value_loss: smooth(&self.vloss, 20),
+            greedy_j: greedy_curve(&self.rows),
+        }
+    }
+}
+
+/// Trains one seed to `job.episodes` (from its checkpoint with
+/// `job.resume`), writing the checkpoint, train.csv and the convergence
+/// plot every `job.every` episodes and at the end; `progress` hears the
+/// episodes done and a line of news after every iteration.
+pub(super) fn train_seed(job: &SeedJob, progress: &mut dyn FnMut(u64, &str)) -> Result<SeedRun, SeedError> {
+    let (ir, dir) = (job.ir, job.dir);
+    let key = checkpoint::learn_key(ir, job.options.spec.name);
+    let mut s = Session::new(job.inst, job.options, &ir.solver.lower, key, job.seed).map_err(SeedError::Failed)?;
+    let mut rows: Vec<String> = Vec::new();
+    let mut reward: Vec<[f64; 2]> = Vec::new();
+    let mut vloss: Vec<[f64; 2]> = Vec::new();
+    if job.resume && dir.join("state.json").is_file() {
+        let loaded = (|| -> Result<(), String> {
+            let json = read_text(&dir.join("state.json"))?;
+            let st = read_bounded(&dir.join("policy.safetensors"), super::io::MAX_CHECKPOINT_BYTES)
+                .map_err(|e| format!("{}: {e}", dir.join("policy.safetensors").display()))?;
+            s.restore(&st, &json)?;
+            let csv = read_text(&dir.join("train.csv"))?;
+            for line in csv.lines().skip(1) {
+                let f: Vec<&str> = line.split(',').collect();
+                let ep: u64 = f.first().and_then(|x| x.parse().ok()).unwrap_or(u64::MAX);
+                if ep <= s.episodes() {
+                    reward.push([ep as f64, f.get(1).and_then(|x| x.parse().ok()).unwrap_or(f64::NAN)]);
+                    vloss.push([ep as f64, f.get(7).and_then(|x| x.parse().ok()).unwrap_or(f64::NAN)]);
+                    rows.push(line.to_string());
+                }
+            }
+            Ok(())
+        })();
+        if let Err(e) = loaded {
+            return Err(SeedError::Failed(format!("cannot resume from {}: {e}", dir.display())));
+        }
+        errln!("resuming {} at episode {} (updates on {})", dir.display(), s.episodes(), s.trainer.backend());
+    }
+    progress(s.episodes(), "");
+    let started = Instant::now();
+    let write = |s: &Session, rows: &[String], reward: &[[f64; 2]], vloss: &[[f64; 2]]| {
+        write_checkpoint(dir, job.title, s, rows, reward, vloss)
+    };
+    let mut failed: Option<SeedError> = None;
+    s.train_to(job.episodes, |s, it| {
+        let before = s.log.len().checked_sub(2).map_or(s.started_at, |p| s.log[p].episodes);
+        let wall = started.elapsed().as_secs_f64();
+        for e in &it.episodes {
+            rows.push(row(e, it, s.evaluations.last(), wall));
+            reward.push([e.episode as f64, e.reward.total()]);
+            vloss.push([e.episode as f64, it.update.value_loss]);
+        }
+        let l = s.log.last().copied();
+        let best = s.evaluations.iter().map(|(_, st)| st.energy_j).fold(f64::INFINITY, f64::min);
+        let msg = l.map_or(String::new(), |l| {
+            format!(
+                "reward {:.1}, energy {:.0} J, devices {:.1}; best greedy run {best:.0} J",
+                l.mean_reward, l.mean_energy_j, l.mean_devices
+            )
+        });
+        progress(s.episodes(), &msg);
+        if STOP.load(Ordering::SeqCst) {
+            let _ = write(s, &rows, &reward, &vloss);
+            failed = Some(SeedError::Interrupted(s.episodes()));
+            return ControlFlow::Break(());
+        }
+        let crossed = job.every > 0 && before / job.every != s.episodes() / job.every;
+        if (crossed || s.episodes() >= job.episodes)
+            && let Err(e) = write(s, &rows, &reward, &vloss)
+        {
+            failed = Some(SeedError::Failed(format!("cannot write the checkpoint: {e}")));
+            return ControlFlow::Break(());
+        }
+        ControlFlow::Continue(())
+    });
+    if let Some(e) = failed {
+        return Err(e);
+    }
+    // Nothing to train (already at the target): still leave the files.
+    if s.log.is_empty() {
+        write(&s, &rows, &reward, &vloss)
+            .map_err(|e| SeedError::Failed(format!("cannot write the checkpoint: {e}")))?;
+    }
+    let best = s.best().clone();
+    Ok(SeedRun {
+        episodes: s.episodes(),
+        trained: s.episodes() - s.started_at,
+        secs: started.elapsed().as_secs_f64(),
+        backend: s.trainer.backend(),
+        best,
+        rows,
+        reward,
+        vloss,
+    })
 }
 
 /// How often a plain progress line is printed when standard error is not a
@@ -290,7 +392,6 @@ fn write_checkpoint(
     m.history.push(Series::new("value loss (20-episode mean)", "episode", "value loss", smooth(vloss, 20)));
     // The energy panel, from the rows (so that a resumed run's curve is
     // whole): the sampled episodes' energy and the greedy runs'.
-    let field = |r: &str, k: usize| r.split(',').nth(k).and_then(|x| x.parse::<f64>().ok());
     let sampled: Vec<[f64; 2]> = rows.iter().filter_map(|r| Some([field(r, 0)?, field(r, 10)?])).collect();
     let mut greedy: Vec<[f64; 2]> = rows.iter().filter_map(|r| Some([field(r, 23)?, field(r, 24)?])).collect();
     greedy.dedup_by(|a, b| a[0] == b[0]);
@@ -313,11 +414,21 @@ fn write_checkpoint(
     Ok(())
 }
 
-/// The mean over seeds of the smoothed curves, with the range over seeds,
-/// every 20 episodes.
-fn band(curves: &[Curves], reward: bool, title: &str, y: &str) -> Option<dlrc::report::Figure> {
-    let pick = |c: &Curves| if reward { c.0.clone() } else { c.1.clone() };
+/// The mean over seeds of a curve, with the range over seeds, every 20
+/// episodes (of the episodes every seed has).
+pub(super) fn band(curves: &[Curves], curve: Curve, title: &str, y: &str) -> Option<dlrc::report::Figure> {
+    fn pick(c: &Curves, curve: Curve) -> &[[f64; 2]] {
+        match curve {
+            Curve::Reward => &c.reward,
+            Curve::ValueLoss => &c.value_loss,
+            Curve::GreedyEnergy => &c.greedy_j,
+        }
+    }
+    let pick = |c| pick(c, curve);
     let n = curves.iter().map(|c| pick(c).len()).min().unwrap_or(0);
+    if n == 0 {
+        return None;
+    }
     let mut points = Vec::new();
     for i in (0..n).step_by(20).chain(n.checked_sub(1)) {
         let v: Vec<f64> = curves.iter().map(|c| pick(c)[i][1]).collect();
@@ -327,6 +438,6 @@ fn band(curves: &[Curves], reward: bool, title: &str, y: &str) -> Option<dlrc::r
         points.push([pick(&curves[0])[i][0], mean, lo, hi]);
     }
     points.dedup_by(|a, b| a[0] == b[0]);
-    let s = dlrc::report::PlotSeries { name: "20-episode mean".into(), points, invalid: Vec::new() };
+    let s = dlrc::report::PlotSeries { name: "mean over seeds".into(), points, invalid: Vec::new() };
     dlrc::report::line_plot(title, "episode", y, "range over seeds", &[s])
 }

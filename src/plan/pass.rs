@@ -61,6 +61,111 @@ pub fn shortest_through(
     if n == 0 {
         return Ok((Vec::new(), dist(start, goal)));
     }
+    let raw = socp(start, goal, centres, radii, Some(area))?;
+    let inside = |c: [f64; 2]| (0.0..=area[0]).contains(&c[0]) && (0.0..=area[1]).contains(&c[1]);
+    // Each point projected into its disk and the box (the interior-point
+    // solution may sit a tolerance outside), and the length measured on
+    // the projected points.
+    let mut points: Vec<[f64; 2]> = Vec::with_capacity(n);
+    for (k, &p) in raw.points.iter().enumerate() {
+        let (c, r) = (centres[k], radii[k].max(0.0));
+        let d = dist(p, c);
+        let mut p = p;
+        if d > r {
+            p = if d > 0.0 { [c[0] + (p[0] - c[0]) * r / d, c[1] + (p[1] - c[1]) * r / d] } else { c };
+        }
+        if inside(c) {
+            p = [p[0].clamp(0.0, area[0]), p[1].clamp(0.0, area[1])];
+        }
+        points.push(p);
+    }
+    let length = path_length(start, goal, &points);
+    Ok((points, length))
+}
+
+/// The length of the path `start`, `points` in order, `goal`.
+pub fn path_length(start: [f64; 2], goal: [f64; 2], points: &[[f64; 2]]) -> f64 {
+    let mut length = 0.0;
+    let mut at = start;
+    for &p in points {
+        length += dist(at, p);
+        at = p;
+    }
+    length + dist(at, goal)
+}
+
+/// The SOCP's solution as Clarabel returns it: the points (m, not
+/// projected: they may sit a tolerance outside their disks) and, per leg
+/// `j` (from point `j` to point `j + 1`, the start and goal at the ends),
+/// the vector part of its cone's dual.
+pub struct RawPath {
+    pub points: Vec<[f64; 2]>,
+    pub leg_duals: Vec<[f64; 2]>,
+}
+
+/// A certified lower bound on the length of every path from `start`
+/// through one point of each disk (in this order) to `goal`, by weak
+/// duality: for any vectors `u_0..u_n` of norm at most 1 (one per leg),
+/// every such path is at least
+/// `u_n . goal - u_0 . start + sum_k (u_{k-1} - u_k) . c_k - r_k |u_{k-1} - u_k|`
+/// (each leg is at least `u_j . (P_{j+1} - P_j)`, and the sum regrouped per
+/// point is least on each disk at the value given). So the bound holds
+/// whatever the solver's accuracy; the SOCP only proposes the `u`: its
+/// legs' duals (either sign) and the directions of its own legs, the best
+/// of the three, and never below the straight line (all `u` the start-goal
+/// direction). Returns the bound (m) and the SOCP's points.
+pub fn length_lower_bound(
+    start: [f64; 2],
+    goal: [f64; 2],
+    centres: &[[f64; 2]],
+    radii: &[f64],
+) -> Result<(f64, Vec<[f64; 2]>), PassTrouble> {
+    let direct = dist(start, goal);
+    if centres.is_empty() {
+        return Ok((direct, Vec::new()));
+    }
+    let raw = socp(start, goal, centres, radii, None)?;
+    let unit = |v: [f64; 2]| {
+        let l = libm::hypot(v[0], v[1]);
+        if l > 1.0 { [v[0] / l, v[1] / l] } else { v }
+    };
+    let neg: Vec<[f64; 2]> = raw.leg_duals.iter().map(|&z| unit([-z[0], -z[1]])).collect();
+    let pos: Vec<[f64; 2]> = raw.leg_duals.iter().map(|&z| unit(z)).collect();
+    let mut at = start;
+    let mut dirs = Vec::with_capacity(centres.len() + 1);
+    for &p in raw.points.iter().chain(std::iter::once(&goal)) {
+        let l = dist(at, p);
+        dirs.push(if l > 0.0 { [(p[0] - at[0]) / l, (p[1] - at[1]) / l] } else { [0.0, 0.0] });
+        at = p;
+    }
+    let best = [&neg, &pos, &dirs].iter().map(|u| dual_length(start, goal, centres, radii, u)).fold(direct, f64::max);
+    Ok((best, raw.points))
+}
+
+/// The weak-duality bound of [`length_lower_bound`] for the leg vectors
+/// `u` (one per leg, each of norm at most 1).
+pub fn dual_length(start: [f64; 2], goal: [f64; 2], centres: &[[f64; 2]], radii: &[f64], u: &[[f64; 2]]) -> f64 {
+    let n = centres.len();
+    debug_assert_eq!(u.len(), n + 1);
+    let dot = |a: [f64; 2], b: [f64; 2]| a[0] * b[0] + a[1] * b[1];
+    let mut v = dot(u[n], goal) - dot(u[0], start);
+    for k in 0..n {
+        let w = [u[k][0] - u[k + 1][0], u[k][1] - u[k + 1][1]];
+        v += dot(w, centres[k]) - radii[k].max(0.0) * libm::hypot(w[0], w[1]);
+    }
+    v
+}
+
+/// The SOCP on Clarabel, inside the box `area` where given (and where a
+/// centre lies in it).
+fn socp(
+    start: [f64; 2],
+    goal: [f64; 2],
+    centres: &[[f64; 2]],
+    radii: &[f64],
+    area: Option<[f64; 2]>,
+) -> Result<RawPath, PassTrouble> {
+    let n = centres.len();
     let s = SCALE_M;
     let np = 2 * n;
     let vars = np + n + 1;
@@ -68,11 +173,12 @@ pub fn shortest_through(
     let mut b: Vec<f64> = Vec::new();
     let mut cones: Vec<SupportedConeT<f64>> = Vec::new();
     let mut row = 0usize;
-    let inside = |c: [f64; 2]| (0.0..=area[0]).contains(&c[0]) && (0.0..=area[1]).contains(&c[1]);
+    let inside =
+        |c: [f64; 2]| area.is_some_and(|area| (0.0..=area[0]).contains(&c[0]) && (0.0..=area[1]).contains(&c[1]));
     // The box, where the centre is inside it (a device outside the area
     // keeps its point free rather than making the problem infeasible).
     let boxed: Vec<usize> = (0..n).filter(|&k| radii[k] > 0.0 && inside(centres[k])).collect();
-    if !boxed.is_empty() {
+    if let (false, Some(area)) = (boxed.is_empty(), area) {
         for &k in &boxed {
             for d in 0..2 {
                 // p >= 0: s = p.
@@ -167,33 +273,15 @@ pub fn shortest_through(
         SolverStatus::MaxIterations | SolverStatus::MaxTime => return Err(PassTrouble::IterationLimit),
         _ => return Err(PassTrouble::NumericalTrouble),
     }
-    // Back to metres, each point projected into its disk and the box (the
-    // interior-point solution may sit a tolerance outside), and the length
-    // measured on the projected points.
-    let mut points: Vec<[f64; 2]> = Vec::with_capacity(n);
-    for k in 0..n {
-        let (c, r) = (centres[k], radii[k].max(0.0));
-        let mut p = [sol.x[2 * k] * s, sol.x[2 * k + 1] * s];
-        if !(p[0].is_finite() && p[1].is_finite()) {
-            return Err(PassTrouble::NumericalTrouble);
-        }
-        let d = dist(p, c);
-        if d > r {
-            p = if d > 0.0 { [c[0] + (p[0] - c[0]) * r / d, c[1] + (p[1] - c[1]) * r / d] } else { c };
-        }
-        if inside(c) {
-            p = [p[0].clamp(0.0, area[0]), p[1].clamp(0.0, area[1])];
-        }
-        points.push(p);
+    // Back to metres; the legs' cones are the first after the box and the
+    // pins (their dual vectors are unit-free).
+    let points: Vec<[f64; 2]> = (0..n).map(|k| [sol.x[2 * k] * s, sol.x[2 * k + 1] * s]).collect();
+    if points.iter().any(|p| !(p[0].is_finite() && p[1].is_finite())) {
+        return Err(PassTrouble::NumericalTrouble);
     }
-    let mut length = 0.0;
-    let mut at = start;
-    for &p in &points {
-        length += dist(at, p);
-        at = p;
-    }
-    length += dist(at, goal);
-    Ok((points, length))
+    let first_leg = 4 * boxed.len() + 2 * pinned.len();
+    let leg_duals = (0..=n).map(|j| [sol.z[first_leg + 3 * j + 1], sol.z[first_leg + 3 * j + 2]]).collect();
+    Ok(RawPath { points, leg_duals })
 }
 
 /// The SOCP's pass points of a plan: per device (by id) where its UAV
@@ -412,6 +500,31 @@ mod tests {
         // A zero radius pins the point.
         let (p, _) = shortest_through([0.0, 0.0], [1000.0, 0.0], &[[500.0, 300.0]], &[0.0], [2000.0, 2000.0]).unwrap();
         assert!(dist(p[0], [500.0, 300.0]) < 1e-9);
+    }
+
+    /// The duality bound is below the SOCP's own path (projected into its
+    /// disks, so a real path) and within 1e-5 of it: the bound is
+    /// valid whatever the solver's accuracy, and tight when it converged.
+    #[test]
+    fn the_length_bound_is_below_the_socp_path_and_tight() {
+        use proptest::prelude::*;
+        let mut runner = proptest::test_runner::TestRunner::deterministic();
+        let disk = ((-500.0f64..1500.0, -500.0f64..1500.0), 0.0f64..300.0);
+        runner
+            .run(&proptest::collection::vec(disk, 1..8), |disks| {
+                // Far inside the box, which the bound does not have.
+                let o = 1e6;
+                let c: Vec<[f64; 2]> = disks.iter().map(|((x, y), _)| [o + *x, o + *y]).collect();
+                let r: Vec<f64> = disks.iter().map(|(_, r)| *r).collect();
+                let (s, g) = ([o, o], [o + 1000.0, o + 1000.0]);
+                let (_, path) = shortest_through(s, g, &c, &r, [1e9, 1e9]).unwrap();
+                let (lower, _) = length_lower_bound(s, g, &c, &r).unwrap();
+                prop_assert!(lower <= path * (1.0 + 1e-12), "bound {lower} above a path of {path}");
+                prop_assert!(lower >= path * (1.0 - 1e-5), "bound {lower} loose against {path}");
+                prop_assert!(lower >= dist(s, g) - 1e-9);
+                Ok(())
+            })
+            .unwrap();
     }
 
     /// Against brute force: for two disks, every pair of points on a fine

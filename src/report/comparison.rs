@@ -193,7 +193,7 @@ pub fn comparison_markdown(scenario: &str, rows: &[Row], not_run: &[NotRun]) -> 
     if bounds {
         let _ = writeln!(
             o,
-            "\nThe lower bound is proven for every feasible schedule of the instance (MILP bound model, docs/milp.md); the gap is `energy / bound - 1`."
+            "\nThe lower bound is proven for every feasible schedule of the instance (the order bound or the MILP bound model, docs/milp.md); the gap is `energy / bound - 1`."
         );
     }
     let borrowed: Vec<&Row> = rows.iter().filter(|r| r.flew.is_some()).collect();

@@ -191,19 +191,20 @@ pub fn experiments(target: Target, quick: bool, learners: bool) -> Vec<Experimen
             learners,
         }
     };
+    let table3 = |overrides: Vec<String>, methods: Option<&'static [&'static str]>| Experiment {
+        target,
+        reading: BASELINE,
+        scenario: "scenarios/paper/table3.dlr",
+        source: TABLE3_DLR,
+        x_param: "fleet.uavs",
+        x_label: "number of UAVs",
+        overrides,
+        methods,
+        quick,
+        learners,
+    };
     match target {
-        Target::Table3 => vec![Experiment {
-            target,
-            reading: BASELINE,
-            scenario: "scenarios/paper/table3.dlr",
-            source: TABLE3_DLR,
-            x_param: "fleet.uavs",
-            x_label: "number of UAVs",
-            overrides: with(&["fleet.uavs=sweep [1, 3]"]),
-            methods: None,
-            quick,
-            learners,
-        }],
+        Target::Table3 => vec![table3(with(&["fleet.uavs=sweep [1, 3]"]), None)],
         Target::Fig3 => vec![Experiment {
             target,
             reading: BASELINE,
@@ -221,7 +222,17 @@ pub fn experiments(target: Target, quick: bool, learners: bool) -> Vec<Experimen
             .iter()
             .map(|r| fig4(*r, Some(SENSITIVITY_METHODS), &["isac.sinr=>= sweep [0 dB, 8 dB, 14 dB]"]))
             .collect(),
-        Target::Fig2 => Vec::new(),
+        // DRL-SDR's training at M = 3 on Table III's corridor (layout seed
+        // 7), one instance; the learner seeds are the CLI's (`dlrc
+        // reproduce fig2`). Nothing without the learners.
+        Target::Fig2 if !learners => Vec::new(),
+        Target::Fig2 => {
+            let mut overrides = vec!["devices.count.seed=7".to_string(), "fleet.uavs=3".to_string()];
+            if quick {
+                overrides.extend(["solver.mappo.episodes=16", "solver.mappo.hidden=16"].map(String::from));
+            }
+            vec![table3(overrides, Some(&["mappo"]))]
+        }
     }
 }
 

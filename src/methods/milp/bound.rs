@@ -4,6 +4,7 @@
 //! propulsion energy of every feasible schedule (docs/milp.md proves it).
 
 use super::highs::solve_default as solve;
+use super::orders::{OrderStatus, order_bound};
 use super::routing::{MipSettings, MipStatus, Routing, clearance};
 use crate::model::Instance;
 use crate::plan::{dist, ground, outer_radius};
@@ -88,10 +89,14 @@ pub fn separated_subset(inst: &Instance, radius: &[f64], gap: f64) -> Vec<usize>
 pub const BOUND_SEPARATIONS: [f64; 8] = [0.0, 0.25, 0.5, 1.0, 2.0, 4.0, 8.0, 16.0];
 
 /// The lower bound on the propulsion energy of every P1-feasible schedule
-/// of `inst` (J), with the MIP's status and gap.
+/// of `inst` (J), with the status and gap of the model that gave it.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Bound {
     pub lower_bound_j: f64,
+    /// The model that gave the bound: `order bound` or `MIP`.
+    pub model: &'static str,
+    /// Its status: optimal (the order bound exact, or the MIP solved), a
+    /// node or solve limit, infeasible.
     pub status: MipStatus,
     /// The bound model's best cover (J), if found; the bound is below it.
     pub incumbent_j: Option<f64>,
@@ -101,8 +106,8 @@ pub struct Bound {
     /// How many MDs the model that gave the bound holds (all, or a
     /// separated subset).
     pub devices: usize,
-    /// Every model tried: (MDs, its bound in J, its status).
-    pub tries: Vec<(usize, f64, MipStatus)>,
+    /// Every model tried: what it is, its bound in J, its status.
+    pub tries: Vec<(String, f64, String)>,
 }
 
 /// The bound's relative slack for floating-point rounding: the simulator
@@ -117,11 +122,65 @@ pub fn joules_per_metre(inst: &Instance) -> f64 {
     inst.propulsion.power(inst.speed_m_s) / inst.speed_m_s
 }
 
-/// The proven lower bound of an instance (docs/milp.md): the bound model
-/// over every MD and over separated subsets of them, the largest dual
-/// bound, and never below the straight-line bound.
-pub fn bound(inst: &Instance, s: &MipSettings) -> Bound {
+/// The order bound's default SOCP-solve limit (option
+/// `solver.milp.order_solves`): on every shipped scenario it ends exact
+/// long before (at most 800 solves on table3).
+pub const ORDER_SOLVES_DEFAULT: u64 = 20_000;
+
+/// The proven lower bound of an instance (docs/milp.md): the order bound
+/// (branch and bound over visiting orders, [`order_bound`]) and, unless it
+/// is exact, the MIP's bound model over every MD and over separated
+/// subsets of them; the largest, never below the straight line.
+pub fn bound(inst: &Instance, s: &MipSettings, order_solves: u64) -> Bound {
     let radius = radii(inst);
+    let k = joules_per_metre(inst) * (1.0 - ROUNDING_SLACK);
+    let o = order_bound(inst, &radius, order_solves);
+    let status = match o.status {
+        OrderStatus::Exact => MipStatus::Optimal,
+        OrderStatus::SolveLimit => MipStatus::NodeLimit,
+        OrderStatus::Infeasible => MipStatus::Infeasible,
+    };
+    let mut b = Bound {
+        lower_bound_j: k * o.lower_m,
+        model: "order bound",
+        status,
+        incumbent_j: o.incumbent_m.map(|m| k * m),
+        gap: o.gap(),
+        columns: 0,
+        rows: 0,
+        devices: (0..inst.devices.len()).filter(|&i| radius[i].is_finite()).count(),
+        tries: Vec::new(),
+    };
+    let said = format!(
+        "order bound ({} SOCPs, {} nodes, {} MDs deepest{})",
+        o.solves,
+        o.expanded,
+        o.deepest,
+        if o.troubled > 0 { format!(", {} unsolved", o.troubled) } else { String::new() }
+    );
+    b.tries.push((said, b.lower_bound_j, o.status.name().to_string()));
+    // Exact or infeasible: the order bound is the relaxation's optimum,
+    // which no MIP bound of the clearance model exceeds.
+    if o.status != OrderStatus::SolveLimit {
+        return b;
+    }
+    let mip = mip_bound_on(inst, s, &radius);
+    let tries = [b.tries.clone(), mip.tries.clone()].concat();
+    if mip.lower_bound_j > b.lower_bound_j {
+        b = mip;
+    }
+    b.tries = tries;
+    b
+}
+
+/// The MIP's bound model over every MD and over separated subsets of them,
+/// the largest dual bound, never below the straight-line bound.
+pub fn mip_bound(inst: &Instance, s: &MipSettings) -> Bound {
+    mip_bound_on(inst, s, &radii(inst))
+}
+
+/// [`mip_bound`] on the disks `radius` ([`radii`], computed once by [`bound`]).
+fn mip_bound_on(inst: &Instance, s: &MipSettings, radius: &[f64]) -> Bound {
     let n = inst.devices.len();
     let mean_r = if n == 0 { 0.0 } else { radius.iter().sum::<f64>() / n as f64 };
     // Two overlapping disks cost nothing to hop between, so the full set is
@@ -129,7 +188,7 @@ pub fn bound(inst: &Instance, s: &MipSettings) -> Bound {
     // disks are apart (docs/milp.md, "Separated subsets").
     let mut subsets: Vec<Vec<usize>> = Vec::new();
     for g in BOUND_SEPARATIONS {
-        let sub = separated_subset(inst, &radius, g * mean_r);
+        let sub = separated_subset(inst, radius, g * mean_r);
         if !sub.is_empty() && !subsets.contains(&sub) {
             subsets.push(sub);
         }
@@ -139,7 +198,7 @@ pub fn bound(inst: &Instance, s: &MipSettings) -> Bound {
     let mut best: Option<Bound> = None;
     let mut tries = Vec::new();
     for sub in &subsets {
-        let r = bound_model_on(inst, &radius, sub);
+        let r = bound_model_on(inst, radius, sub);
         let out = solve(&r, s);
         // Every UAV flies at least start -> goal: the bound is never below it.
         let lower = match out.status {
@@ -148,6 +207,7 @@ pub fn bound(inst: &Instance, s: &MipSettings) -> Bound {
         };
         let b = Bound {
             lower_bound_j: k * lower,
+            model: "MIP",
             status: out.status,
             incumbent_j: out.objective_m.map(|o| k * o),
             gap: out.gap,
@@ -156,7 +216,7 @@ pub fn bound(inst: &Instance, s: &MipSettings) -> Bound {
             devices: sub.len(),
             tries: Vec::new(),
         };
-        tries.push((sub.len(), b.lower_bound_j, b.status.clone()));
+        tries.push((format!("MIP over {} MDs", sub.len()), b.lower_bound_j, b.status.name()));
         if best.as_ref().is_none_or(|x| b.lower_bound_j > x.lower_bound_j) {
             best = Some(b);
         }
@@ -166,6 +226,7 @@ pub fn bound(inst: &Instance, s: &MipSettings) -> Bound {
     }
     let mut b = best.unwrap_or(Bound {
         lower_bound_j: k * floor,
+        model: "MIP",
         status: MipStatus::Optimal,
         incumbent_j: None,
         gap: 0.0,

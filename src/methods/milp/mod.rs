@@ -21,12 +21,15 @@
 
 mod bound;
 mod highs;
+mod orders;
 mod routing;
 
 pub use bound::{
-    BOUND_SEPARATIONS, Bound, bound, bound_model, bound_model_on, joules_per_metre, radii, separated_subset,
+    BOUND_SEPARATIONS, Bound, ORDER_SOLVES_DEFAULT, bound, bound_model, bound_model_on, joules_per_metre, mip_bound,
+    radii, separated_subset,
 };
 pub use highs::{Highs, solve_default as solve};
+pub use orders::{OrderBound, OrderStatus, order_bound};
 pub use routing::{MipBackend, MipSettings, MipStatus, Routing, Solved, clearance};
 
 use super::chain_offline::ChainOffline;
@@ -499,8 +502,9 @@ pub fn warm_routes(
     if covers { (out, Some((total, longest))) } else { (Vec::new(), None) }
 }
 
-/// The HiGHS settings of a method's options (the bound model reads only
-/// these: `ir::BOUND_READS` lists them, and keys the bound on them).
+/// The HiGHS settings of a method's options (the bound reads only these
+/// and `order_solves`: `ir::BOUND_READS` lists them, and keys the bound on
+/// them).
 pub fn settings(o: &Options) -> MipSettings {
     MipSettings {
         time_limit_s: o.num("time_limit"),

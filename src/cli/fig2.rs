@@ -1,0 +1,281 @@
+//! `dlrc reproduce fig2 --learners`: the paper's Fig. 2, DRL-SDR's
+//! training on Table III's corridor at M = 3 (layout seed 7) over
+//! [`FIG2_SEEDS`] learner seeds, in parallel on the worker pool. Each seed
+//! keeps its checkpoint, train.csv and convergence plot in
+//! `OUT/fig2/seed-k/`, so regenerating the page trains no further than the
+//! episodes asked for (`--retrain` starts every seed afresh). The page
+//! plots the episode reward (20-episode means, as the paper's caption says)
+//! and the greedy run's energy, each as the mean over the seeds with the
+//! range, and tabulates each seed's initial, best and last greedy energy
+//! beside chain-offline's and lane-greedy's schedules of the instance.
+
+use super::io::write_atomic;
+use super::train::{Curve, SeedError, SeedJob, SeedRun, band, field, train_seed};
+use super::{EXIT_CANNOT_RUN, EXIT_INTERRUPTED, EXIT_OK};
+use dlrc::catalogue;
+use dlrc::reproduce::{self, GridError, Target};
+use rayon::prelude::*;
+use std::fmt::Write as _;
+use std::time::Instant;
+
+/// Learner seeds of Fig. 2.
+pub const FIG2_SEEDS: u64 = 5;
+
+/// Checkpoints are written every this many episodes (a killed run goes on
+/// from the last one).
+const EVERY: u64 = 200;
+
+/// One seed's greedy runs from its train.csv rows: (episode, energy J,
+/// devices, landed) per evaluation.
+fn greedy_runs(rows: &[String]) -> Vec<(u64, f64, usize, usize)> {
+    let mut out: Vec<(u64, f64, usize, usize)> = Vec::new();
+    for r in rows {
+        let get = |k: usize| field(r, k);
+        if let (Some(ep), Some(e), Some(d), Some(l)) = (get(23), get(24), get(25), get(26)) {
+            let run = (ep as u64, e, d as usize, l as usize);
+            if out.last().is_none_or(|x| x.0 != run.0) {
+                out.push(run);
+            }
+        }
+    }
+    out
+}
+
+/// How Fig. 2 may get its seeds' training.
+#[derive(Clone, Copy, PartialEq, Eq)]
+pub enum Fig2Mode {
+    /// Train what the checkpoints lack (`--learners`).
+    Train,
+    /// Every seed afresh (`--learners --retrain`).
+    Retrain,
+    /// Only from finished checkpoints (no `--learners`): the page is
+    /// regenerated without training, or not written.
+    Reuse,
+}
+
+/// The least-energy sampled episode that collected all `devices` and
+/// landed all `uavs` (episode, J), from train.csv's rows.
+fn sampled_best(rows: &[String], devices: usize, uavs: usize) -> Option<(u64, f64)> {
+    rows.iter()
+        .filter_map(|r| {
+            let get = |k: usize| field(r, k);
+            let (ep, e, d, l) = (get(0)?, get(10)?, get(11)?, get(12)?);
+            (d as usize == devices && l as usize == uavs).then_some((ep as u64, e))
+        })
+        .min_by(|a, b| a.1.total_cmp(&b.1))
+}
+
+/// Runs Fig. 2 and returns the page's text; `Ok(Err(why))` when `Reuse`
+/// finds a seed without a finished checkpoint (or the exit code of a
+/// failure).
+pub fn run_fig2(
+    out: &std::path::Path,
+    quick: bool,
+    mode: Fig2Mode,
+    pool: &rayon::ThreadPool,
+) -> Result<Result<(i32, String), String>, i32> {
+    let retrain = mode == Fig2Mode::Retrain;
+    let exp = reproduce::experiments(Target::Fig2, quick, true).into_iter().next().ok_or(EXIT_CANNOT_RUN)?;
+    let (jobs, _) = match reproduce::jobs(&exp) {
+        Ok(j) => j,
+        Err(GridError::Compile(o)) => {
+            super::report(&o);
+            return Err(EXIT_CANNOT_RUN);
+        }
+        Err(GridError::Override(e)) => {
+            errln!("error: fig2: {e}");
+            return Err(EXIT_CANNOT_RUN);
+        }
+    };
+    let Some(job) = jobs.iter().find(|j| j.method == "mappo") else {
+        errln!("error: fig2: no mappo run in its grid");
+        return Err(EXIT_CANNOT_RUN);
+    };
+    let spec = catalogue::method("mappo").ok_or(EXIT_CANNOT_RUN)?;
+    let ir = &*spec.flown(&job.ir);
+    let inst = dlrc::model::Instance::from_ir(ir);
+    let o = catalogue::Options { spec, values: ir.solver.options.get(spec.name) };
+    let episodes = (o.int("episodes") as u64).max(1);
+    let dir = out.join("fig2");
+    let title = format!("{}: {} training (Fig. 2)", ir.scenario, spec.name);
+    if mode == Fig2Mode::Reuse {
+        for k in 0..FIG2_SEEDS {
+            let d = dir.join(format!("seed-{}", k + 1));
+            let trained = std::fs::read_to_string(d.join("train.csv"))
+                .ok()
+                .and_then(|t| t.lines().last().and_then(|l| l.split(',').next()?.parse::<u64>().ok()));
+            if !d.join("state.json").is_file() || trained.is_none_or(|e| e < episodes) {
+                return Ok(Err(format!(
+                    "seed {} has no finished checkpoint in {}: `dlrc reproduce fig2 --learners` trains it",
+                    k + 1,
+                    d.display()
+                )));
+            }
+        }
+    }
+    let started = Instant::now();
+    errln!(
+        "fig2: {FIG2_SEEDS} learner seeds x {episodes} episodes at M = {} (checkpoints in {})",
+        inst.uavs,
+        dir.display()
+    );
+    let runs: Vec<Result<SeedRun, SeedError>> = pool.install(|| {
+        (0..FIG2_SEEDS)
+            .into_par_iter()
+            .map(|k| {
+                let d = dir.join(format!("seed-{}", k + 1));
+                if retrain {
+                    let _ = std::fs::remove_dir_all(&d);
+                }
+                if let Err(e) = std::fs::create_dir_all(&d) {
+                    return Err(SeedError::Failed(format!("cannot create {}: {e}", d.display())));
+                }
+                let mut last = Instant::now();
+                let mut progress = |done: u64, msg: &str| {
+                    if last.elapsed().as_secs() >= 30 {
+                        last = Instant::now();
+                        errln!("fig2 seed {}: episode {done}/{episodes}: {msg}", k + 1);
+                    }
+                };
+                let mut sj = SeedJob {
+                    inst: &inst,
+                    options: &o,
+                    ir,
+                    seed: k,
+                    dir: &d,
+                    title: &title,
+                    episodes,
+                    resume: true,
+                    every: EVERY,
+                };
+                match train_seed(&sj, &mut progress) {
+                    // A checkpoint of other options (or a torn one): afresh.
+                    Err(SeedError::Failed(e)) if e.starts_with("cannot resume") && mode != Fig2Mode::Reuse => {
+                        errln!("note: fig2 seed {}: {e}; training afresh", k + 1);
+                        sj.resume = false;
+                        train_seed(&sj, &mut progress)
+                    }
+                    r => r,
+                }
+            })
+            .collect()
+    });
+    let mut done: Vec<SeedRun> = Vec::new();
+    for r in runs {
+        match r {
+            Ok(r) => done.push(r),
+            Err(SeedError::Interrupted(at)) => {
+                errln!("interrupted at episode {at}: the checkpoints are kept; run the same command again to go on");
+                return Err(EXIT_INTERRUPTED);
+            }
+            Err(SeedError::Failed(e)) => {
+                errln!("error: fig2: {e}");
+                return Err(EXIT_CANNOT_RUN);
+            }
+        }
+    }
+    // What learning must beat on this instance.
+    let mut refs: Vec<(&str, Option<f64>)> = Vec::new();
+    for m in ["lane-greedy", "chain-offline"] {
+        let e =
+            dlrc::methods::solve(&job.ir, m).ok().filter(|s| s.report.ok()).map(|s| s.schedule.summary.total_energy_j);
+        refs.push((m, e));
+    }
+    let curves: Vec<_> = done.iter().map(SeedRun::curves).collect();
+    let mut files: Vec<(String, Vec<u8>)> = Vec::new();
+    for (name, curve, y) in [
+        ("fig2-reward", Curve::Reward, "episode reward (20-episode mean)"),
+        ("fig2-energy", Curve::GreedyEnergy, "greedy run energy (J)"),
+    ] {
+        let t = format!("DRL-SDR at M = {} over {FIG2_SEEDS} learner seeds", inst.uavs);
+        if let Some(f) = band(&curves, curve, &t, y) {
+            files.push((format!("{name}.svg"), f.svg.into_bytes()));
+            files.push((format!("{name}.png"), f.png));
+        }
+    }
+    let mut page = String::new();
+    let _ = writeln!(page, "## {}\n", Target::Fig2.title());
+    let _ = writeln!(
+        page,
+        "`scenarios/paper/table3.dlr` at M = {} (layout seed 7), `mappo`{}, {episodes} episodes, learner \
+         seeds 1 to {FIG2_SEEDS}, each trained apart (`fig2/seed-k/`: checkpoint, `train.csv`, convergence plot). The \
+         reward is the mean of each 20 episodes; the energy is the last greedy run's at or before each episode, what \
+         the policy would fly. Lines: the mean over the seeds; bars: their range.\n",
+        inst.uavs,
+        if quick { " (the quick grid's network and episodes)" } else { " with its defaults" }
+    );
+    let _ = writeln!(page, "![episode reward](fig2-reward.svg)\n\n![greedy run energy](fig2-energy.svg)\n");
+    let _ = writeln!(
+        page,
+        "| learner seed | initial policy (greedy, episode 0) | best greedy run (episode) | last greedy run | best of both and the sampled episodes (`flown best`) |"
+    );
+    let _ = writeln!(page, "|---|---|---|---|---|");
+    let kj = |e: f64| format!("{:.1} kJ", e / 1e3);
+    let n = inst.devices.len();
+    let mut change: Vec<f64> = Vec::new();
+    for (k, r) in done.iter().enumerate() {
+        let g = greedy_runs(&r.rows);
+        let complete = |x: &&(u64, f64, usize, usize)| x.2 == n && x.3 == inst.uavs;
+        let first = g.first();
+        let best = g.iter().filter(complete).min_by(|a, b| a.1.total_cmp(&b.1));
+        let last = g.last();
+        let cell = |x: Option<&(u64, f64, usize, usize)>, ep: bool| {
+            x.map_or("-".into(), |x| {
+                let miss = if x.2 < n || x.3 < inst.uavs {
+                    format!(", {}/{n} MDs, {} landed", x.2, x.3)
+                } else {
+                    String::new()
+                };
+                if ep { format!("{} ({}{miss})", kj(x.1), x.0) } else { format!("{}{miss}", kj(x.1)) }
+            })
+        };
+        if let (Some(f), Some(b)) = (first, best) {
+            change.push(b.1 / f.1 - 1.0);
+        }
+        // What `flown best` flies: the better of the best complete greedy
+        // run and the best complete sampled episode (from the rows, so a
+        // regenerated page says the same).
+        let sampled = sampled_best(&r.rows, n, inst.uavs);
+        let flown = match (best, sampled) {
+            (Some(b), Some(e)) if e.1 < b.1 => format!("{} (sampled episode {})", kj(e.1), e.0),
+            (Some(b), _) => format!("{} (the greedy run after episode {})", kj(b.1), b.0),
+            (None, Some(e)) => format!("{} (sampled episode {})", kj(e.1), e.0),
+            (None, None) => "- (no complete run)".into(),
+        };
+        let _ = writeln!(
+            page,
+            "| {} | {} | {} | {} | {flown} |",
+            k + 1,
+            cell(first, false),
+            cell(best, true),
+            cell(last, false)
+        );
+    }
+    let _ = writeln!(page);
+    if !change.is_empty() {
+        let mean = change.iter().sum::<f64>() / change.len() as f64;
+        let (lo, hi) = change.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &c| (a.min(c), b.max(c)));
+        let _ = writeln!(
+            page,
+            "Best greedy run against the initial policy: {:+.1} % on the mean over the seeds ({:+.1} to {:+.1} %).",
+            100.0 * mean,
+            100.0 * lo,
+            100.0 * hi
+        );
+    }
+    let r: Vec<String> =
+        refs.iter().map(|(m, e)| format!("`{m}` {}", e.map_or("no verified schedule".into(), kj))).collect();
+    let _ = writeln!(page, "The same instance: {}.\n", r.join(", "));
+    let trained: u64 = done.iter().map(|r| r.trained).sum();
+    errln!("fig2: {trained} episodes trained in {:.1} s", started.elapsed().as_secs_f64());
+    files.push(("fig2.md".into(), page.replacen("## ", "# ", 1).into_bytes()));
+    for (name, body) in &files {
+        let p = dir.join(name);
+        if let Err(e) = write_atomic(&p, body) {
+            errln!("error: cannot write {}: {e}", p.display());
+            return Err(EXIT_CANNOT_RUN);
+        }
+    }
+    errln!("fig2: {}", dir.join("fig2.md").display());
+    Ok(Ok((EXIT_OK, page)))
+}
