@@ -119,12 +119,13 @@ fn learners(ir: &ScenarioIr, inst: &Instance, out: &mut Vec<Finding>) {
 /// the critic (two hidden layers of `hidden` units each) in f32 with their
 /// gradients and Adam's two moments, and one iteration's rollouts (`envs`
 /// episodes of the budget's slots, each UAV's observation and the critic's
-/// state in f64).
+/// state in f64; the tour head's few more inputs, 4 per candidate, are
+/// left out).
 pub fn training_bytes(inst: &Instance, hidden: usize, envs: usize) -> f64 {
     let (m, n) = (inst.uavs as f64, inst.devices.len() as f64);
     let (obs, state) = (
-        crate::env::obs_dim(inst.uavs, inst.devices.len()) as f64,
-        crate::env::state_dim(inst.uavs, inst.devices.len()) as f64,
+        crate::env::obs_dim(inst.uavs, inst.devices.len(), 0) as f64,
+        crate::env::state_dim(inst.uavs, inst.devices.len(), 0) as f64,
     );
     let h = hidden as f64;
     let heads = n + 1.0 + inst.headings as f64 + 3.0 + 2.0;

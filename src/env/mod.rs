@@ -32,6 +32,16 @@ pub struct EnvConfig {
     /// lane (each the nearest point of the device's collection disk), and
     /// towards the goal. The lanes are those of `lanes`.
     pub target_relative: bool,
+    /// Beyond the paper: the "next MD to visit" head (`headings tour`),
+    /// with this many candidates (0: off, the slot-level headings of
+    /// `target_relative`). The target-relative headings become a choice
+    /// among candidate devices, the first the nearest of the UAV's own
+    /// lane, the others the nearest of any lane, then the goal. A UAV
+    /// that picks one commits to it until it is collected: while
+    /// committed, its one choice is to fly on (a compass move or a hover
+    /// only when that move is masked), so the policy decides at each
+    /// device, a few dozen times per episode, and controls the tour order.
+    pub tour: usize,
     /// How the devices are shared into the UAVs' lanes.
     pub lanes: LaneRule,
     /// Beyond the paper: mask the moves after which a chain link would be
@@ -109,6 +119,7 @@ impl Default for EnvConfig {
     fn default() -> Self {
         EnvConfig {
             target_relative: true,
+            tour: 0,
             lanes: LaneRule::Best,
             link_reserve: 0.1,
             keep_budget: true,
@@ -177,7 +188,8 @@ pub struct Env<'a> {
     /// The chain links' line-of-sight reach shrunk by `link_reserve`
     /// (infinite with the mask off).
     keep_m: f64,
-    /// The device each UAV last headed for with "nearest device".
+    /// The device each UAV last headed for with "nearest device" (with
+    /// `tour`, the device it is committed to).
     targets: Vec<Option<u32>>,
     /// Per device, the lane (the UAV) it belongs to.
     lane: Vec<usize>,
@@ -345,12 +357,113 @@ impl<'a> Env<'a> {
                 best = Some((gap, i));
             }
         }
-        let (gap, i) = best?;
+        let (_, i) = best?;
+        Some((i as u32, self.aim(u, i)))
+    }
+
+    /// The point UAV `u` aims at to collect device `i`: the nearest point
+    /// of the disk of `AIM` times its collection radius (the device itself
+    /// from inside).
+    fn aim(&self, u: usize, i: usize) -> [f64; 2] {
+        let p = self.sim.pos[u];
         let d = self.inst.devices[i].position_m;
         let (dx, dy) = (d[0] - p[0], d[1] - p[1]);
         let r = libm::hypot(dx, dy);
-        let aim = if gap <= 0.0 || r <= 1e-9 { [d[0], d[1]] } else { [p[0] + dx * gap / r, p[1] + dy * gap / r] };
-        Some((i as u32, aim))
+        let gap = r - AIM * self.radius[i];
+        if gap <= 0.0 || r <= 1e-9 { [d[0], d[1]] } else { [p[0] + dx * gap / r, p[1] + dy * gap / r] }
+    }
+
+    /// The point UAV `u` aims at on its way to device `i` with `tour`: the
+    /// point of the disk of `AIM` times its radius that makes the path
+    /// from the UAV through it to the next stop shortest. The next stop is
+    /// the nearest point of the disk of the uncollected device nearest to
+    /// `i`, of `u`'s own lane while it has one (the goal when none is
+    /// left): a one-step lookahead of the pass points an offline planner
+    /// optimises over the whole tour.
+    fn tour_aim(&self, u: usize, i: usize) -> [f64; 2] {
+        let p = self.sim.pos[u];
+        let c = self.inst.devices[i].position_m;
+        let r = AIM * self.radius[i];
+        let mut next: Option<(bool, f64, usize)> = None;
+        for (j, d) in self.inst.devices.iter().enumerate() {
+            if j == i || self.sim.collected[j] {
+                continue;
+            }
+            let other = self.lane[j] != u;
+            let g = libm::hypot(d.position_m[0] - c[0], d.position_m[1] - c[1]) - AIM * self.radius[j];
+            if next.is_none_or(|(o, b, _)| (other, g) < (o, b)) {
+                next = Some((other, g, j));
+            }
+        }
+        let q = match next {
+            Some((_, g, j)) if g > 0.0 => {
+                let d = self.inst.devices[j].position_m;
+                let k = g / libm::hypot(d[0] - c[0], d[1] - c[1]).max(1e-9);
+                [c[0] + (d[0] - c[0]) * k, c[1] + (d[1] - c[1]) * k]
+            }
+            Some(_) => [c[0], c[1]],
+            None => self.inst.goal_m,
+        };
+        crate::plan::pass::through_disk([p[0], p[1]], [c[0], c[1]], r, q)
+    }
+
+    /// The device UAV `u` is committed to (`tour`), while uncollected.
+    pub fn committed(&self, u: usize) -> Option<u32> {
+        self.targets[u].filter(|&t| !self.sim.collected[t as usize])
+    }
+
+    /// UAV `u`'s candidates of the "next MD to visit" head (`tour`), each
+    /// a device and the point aimed at: first its committed device, or,
+    /// uncommitted, the nearest uncollected device of its own lane (of any
+    /// lane when its lane is done) that no other UAV is committed to; then
+    /// the next nearest such devices of any lane, by the distance to their
+    /// collection disks. (The masks offer a committed UAV its first
+    /// candidate alone, while that move is allowed.)
+    pub fn candidates(&self, u: usize) -> [Option<(u32, [f64; 2])>; MAX_TOUR] {
+        let mut out = [None; MAX_TOUR];
+        let k = self.cfg.tour.min(MAX_TOUR);
+        if k == 0 || !self.sim.active(u) {
+            return out;
+        }
+        let first = match self.committed(u) {
+            Some(t) => (t, self.tour_aim(u, t as usize)),
+            None => match self.nearest_device(u, true) {
+                Some((i, _)) => (i, self.tour_aim(u, i as usize)),
+                None => return out,
+            },
+        };
+        out[0] = Some(first);
+        // The k - 1 nearest others, by insertion into a sorted prefix.
+        let p = self.sim.pos[u];
+        let mut gaps = [f64::INFINITY; MAX_TOUR];
+        let mut filled = 1;
+        for (i, d) in self.inst.devices.iter().enumerate().filter(|_| k > 1) {
+            let taken = self.targets.iter().enumerate().any(|(v, t)| v != u && *t == Some(i as u32));
+            if self.sim.collected[i] || taken || i as u32 == first.0 {
+                continue;
+            }
+            let gap = libm::hypot(d.position_m[0] - p[0], d.position_m[1] - p[1]) - AIM * self.radius[i];
+            let mut j = filled;
+            if j == k {
+                if gap >= gaps[k - 1] {
+                    continue;
+                }
+                j = k - 1;
+            } else {
+                filled += 1;
+            }
+            while j > 1 && gaps[j - 1] > gap {
+                gaps[j] = gaps[j - 1];
+                out[j] = out[j - 1];
+                j -= 1;
+            }
+            gaps[j] = gap;
+            out[j] = Some((i as u32, [0.0; 2]));
+        }
+        for (i, aim) in out.iter_mut().take(filled).skip(1).flatten() {
+            *aim = self.tour_aim(u, *i as usize);
+        }
+        out
     }
 
     /// The simulator actions the last step applied (after the schedule was
@@ -372,19 +485,26 @@ impl<'a> Env<'a> {
     }
     /// Sizes of the three action heads.
     pub fn heads(&self) -> [usize; 3] {
-        [self.devices() + 1, self.inst.headings + if self.cfg.target_relative { 3 } else { 0 }, 2]
+        [self.devices() + 1, self.inst.headings + target_headings(&self.cfg), 2]
     }
     pub fn obs_dim(&self) -> usize {
-        obs_dim(self.agents(), self.devices())
+        obs_dim(self.agents(), self.devices(), self.tour())
     }
     pub fn state_dim(&self) -> usize {
-        state_dim(self.agents(), self.devices())
+        state_dim(self.agents(), self.devices(), self.tour())
+    }
+
+    /// The candidates of the "next MD to visit" head (0: off).
+    pub fn tour(&self) -> usize {
+        if self.cfg.target_relative { self.cfg.tour.min(MAX_TOUR) } else { 0 }
     }
 
     /// UAV `u`'s observation, normalised to O(1): heading (cos, sin),
     /// position, residual energy, every device's relative position and
     /// collected flag, the landing point, the other UAVs, time, the slack
-    /// to the budget, agent id.
+    /// to the budget, agent id; with `tour`, each candidate's aim point
+    /// (relative), whether it is there and whether it is of the UAV's own
+    /// lane, and whether the UAV is committed.
     pub fn observe(&self, u: usize, out: &mut [f64]) {
         let inst = self.inst;
         let [w, h] = inst.area_m;
@@ -422,6 +542,26 @@ impl<'a> Env<'a> {
         put(self.slack(u) / self.budget_slots.max(1) as f64);
         for v in 0..inst.uavs {
             put(if v == u { 1.0 } else { 0.0 });
+        }
+        let k = self.tour();
+        if k > 0 {
+            let cands = self.candidates(u);
+            for c in &cands[..k] {
+                match c {
+                    Some((i, aim)) => {
+                        put((aim[0] - p[0]) / s);
+                        put((aim[1] - p[1]) / s);
+                        put(1.0);
+                        put(if self.lane[*i as usize] == u { 1.0 } else { 0.0 });
+                    }
+                    None => {
+                        for _ in 0..4 {
+                            put(0.0);
+                        }
+                    }
+                }
+            }
+            put(if self.committed(u).is_some() { 1.0 } else { 0.0 });
         }
     }
 
@@ -481,32 +621,16 @@ impl<'a> Env<'a> {
         if self.cfg.always_collect && device[..n].iter().any(|x| *x) {
             device[n] = false;
         }
-        // The moves already fixed this slot, the others where they are.
-        let mut ends = [None; crate::limits::MAX_UAVS];
-        for v in 0..inst.uavs.min(ends.len()) {
-            ends[v] = self.sim.active(v).then_some(self.sim.pos[v]);
-        }
-        for (v, a) in before.iter().enumerate() {
-            if self.sim.active(v) {
-                ends[v] = Some(self.sim.next_position(v, &self.to_action(v, a)));
-            }
-        }
+        let ends = self.ends_of(before);
         let m = inst.uavs.min(ends.len());
-        let goal = inst.goal3();
-        let remaining = self.budget_slots.saturating_sub(self.sim.t + 1);
         let slack = self.slack(u);
-        let reserve = self.cfg.budget_reserve_slots as f64;
-        let late = self.cfg.keep_budget && slack <= reserve + 1.0;
-        // Out of the late phase the reserve is kept back; in it the whole
-        // budget counts.
-        let keep = if late { remaining } else { remaining.saturating_sub(self.cfg.budget_reserve_slots) };
+        let (late, keep) = self.budget_phase(u);
+        // A target of the tour head is offered: the flyer picks the move,
+        // and flying is the one speed.
+        let mut tour_move = false;
         let allow = |k: usize, links: bool| -> bool {
             let a = self.to_action(u, &AgentAction { device: n as u32, heading: k as u32, speed: 1 });
-            let end = self.sim.next_position(u, &a);
-            let lands = crate::model::dist2(end, goal) <= 1e-12;
-            self.sim.safe_move(u, end, &ends[..m])
-                && (lands || !self.cfg.keep_budget || self.slots_to_goal(end) <= keep)
-                && (lands || !links || self.keeps_links(u, end, &ends[..m]))
+            self.move_allowed(u, self.sim.next_position(u, &a), &ends[..m], keep, links)
         };
         if late {
             // Home: straight for the goal; a turn (or hovering, while
@@ -517,6 +641,26 @@ impl<'a> Env<'a> {
             if !heading[to_goal] {
                 for k in 0..heading.len() {
                     heading[k] = allow(k, false);
+                }
+            }
+        } else if self.tour() > 0 {
+            // A committed UAV flies on; an uncommitted one picks the next
+            // device to visit, or the goal once its own lane is done. The
+            // flyer makes the move safe (`resolve`), so the masks offer
+            // targets, not moves; a compass move only if no target is
+            // left (never, since the goal is then offered).
+            let cands = self.candidates(u);
+            let h = inst.headings.max(1);
+            let k = self.tour();
+            let on = self.committed(u).is_some();
+            for j in 0..k {
+                heading[h + j] = cands[j].is_some() && (j == 0 || !on);
+            }
+            heading[h + k] = !on && self.nearest_in(u, Some(u)).is_none();
+            tour_move = heading[h..].iter().any(|x| *x);
+            if !tour_move {
+                for k in 0..h {
+                    heading[k] = allow(k, true);
                 }
             }
         } else {
@@ -531,6 +675,9 @@ impl<'a> Env<'a> {
             // Home without a detour: hovering would eat slack that a
             // conflict later may need (or leave too few slots).
             speed[0] = slack >= 1.0 && !heading[self.goal_heading(u)];
+        }
+        if tour_move {
+            speed[0] = false;
         }
     }
 
@@ -560,13 +707,84 @@ impl<'a> Env<'a> {
         AgentAction { device: d as u32, heading: h as u32, speed: u32::from(speed[1]) }
     }
 
+    /// The moves of the UAVs before `before.len()` this slot resolved
+    /// ([`Env::resolve`]), in turn, and the others where they are.
+    fn ends_of(&self, before: &[AgentAction]) -> [Option<[f64; 3]>; crate::limits::MAX_UAVS] {
+        let mut ends = [None; crate::limits::MAX_UAVS];
+        for v in 0..self.inst.uavs.min(ends.len()) {
+            ends[v] = self.sim.active(v).then_some(self.sim.pos[v]);
+        }
+        for (v, a) in before.iter().enumerate().take(ends.len()) {
+            if self.sim.active(v) {
+                let act = self.resolve(v, a, &ends);
+                ends[v] = Some(self.sim.next_position(v, &act));
+            }
+        }
+        ends
+    }
+
+    /// Whether UAV `u` is in the late phase of its budget (heading home),
+    /// and the slots it may spend before it must be home: out of the late
+    /// phase the reserve is kept back; in it the whole budget counts.
+    fn budget_phase(&self, u: usize) -> (bool, usize) {
+        let remaining = self.budget_slots.saturating_sub(self.sim.t + 1);
+        let late = self.cfg.keep_budget && self.slack(u) <= self.cfg.budget_reserve_slots as f64 + 1.0;
+        (late, if late { remaining } else { remaining.saturating_sub(self.cfg.budget_reserve_slots) })
+    }
+
+    /// Whether UAV `u` may end its move at `end`, the others at `ends`:
+    /// safe, home within `keep` slots (with the budget mask), and with its
+    /// chain links within the kept reach (when `links`); landing is always
+    /// allowed but for safety.
+    fn move_allowed(&self, u: usize, end: [f64; 3], ends: &[Option<[f64; 3]>], keep: usize, links: bool) -> bool {
+        let lands = crate::model::dist2(end, self.inst.goal3()) <= 1e-12;
+        self.sim.safe_move(u, end, ends)
+            && (lands || !self.cfg.keep_budget || self.slots_to_goal(end) <= keep)
+            && (lands || !links || self.keeps_links(u, end, ends))
+    }
+
+    /// The simulator action of UAV `u`'s agent action, the UAVs before it
+    /// this slot ending at `ends`: [`Env::to_action`], except that a target
+    /// of the tour head out of the late phase is flown by the flyer: the
+    /// straight move when the masks would allow it, else the allowed
+    /// compass move nearest the bearing of the goal (a link that holds a
+    /// UAV back is mostly to a UAV ahead along the corridor, as
+    /// `lane-greedy` finds), else a hover.
+    pub fn resolve(&self, u: usize, a: &AgentAction, ends: &[Option<[f64; 3]>]) -> Action {
+        let direct = self.to_action(u, a);
+        let h = self.inst.headings.max(1);
+        let target = a.heading as usize >= h && a.speed == 1;
+        if self.tour() == 0 || !target || !self.sim.active(u) || direct.speed_m_s <= 0.0 {
+            return direct;
+        }
+        let (late, keep) = self.budget_phase(u);
+        let m = self.inst.uavs.min(ends.len());
+        if late || self.move_allowed(u, self.sim.next_position(u, &direct), &ends[..m], keep, true) {
+            return direct;
+        }
+        let p = self.sim.pos[u];
+        let home = libm::atan2(self.inst.goal_m[1] - p[1], self.inst.goal_m[0] - p[0]);
+        let mut best: Option<(f64, Action)> = None;
+        for k in 0..h {
+            let th = std::f64::consts::TAU * k as f64 / h as f64;
+            let mv = Action { device: direct.device, heading_rad: th, speed_m_s: self.inst.speed_m_s };
+            if self.move_allowed(u, self.sim.next_position(u, &mv), &ends[..m], keep, true) {
+                let c = libm::cos(th - home);
+                if best.is_none_or(|(b, _)| c > b) {
+                    best = Some((c, mv));
+                }
+            }
+        }
+        best.map_or(Action { device: direct.device, ..Action::HOVER }, |(_, mv)| mv)
+    }
+
     /// The heading index that flies at the goal: the target-relative one,
     /// or the compass heading nearest the goal's bearing.
     fn goal_heading(&self, u: usize) -> usize {
         let inst = self.inst;
         let h = inst.headings.max(1);
         if self.cfg.target_relative {
-            return h + 2;
+            return h + target_headings(&self.cfg) - 1;
         }
         let p = self.sim.pos[u];
         let b = libm::atan2(inst.goal_m[1] - p[1], inst.goal_m[0] - p[0]).rem_euclid(std::f64::consts::TAU);
@@ -608,9 +826,15 @@ impl<'a> Env<'a> {
         let k = a.heading as usize;
         let p = self.sim.pos[u];
         let near_goal = libm::hypot(inst.goal_m[0] - p[0], inst.goal_m[1] - p[1]) <= inst.step_m();
+        let tour = self.tour();
         let mv = if k < h && !near_goal {
             Action { device: None, heading_rad: std::f64::consts::TAU * k as f64 / h as f64, speed_m_s: inst.speed_m_s }
-        } else if (k == h || k == h + 1) && !near_goal {
+        } else if tour > 0 && k < h + tour && !near_goal {
+            match self.candidates(u)[k - h] {
+                Some((_, aim)) => self.sim.towards(u, aim),
+                None => self.sim.towards(u, inst.goal_m),
+            }
+        } else if tour == 0 && (k == h || k == h + 1) && !near_goal {
             match self.nearest_device(u, k == h) {
                 Some((_, aim)) => self.sim.towards(u, aim),
                 None => self.sim.towards(u, inst.goal_m),
@@ -630,17 +854,44 @@ impl<'a> Env<'a> {
         // Every move from the targets of the last slot (those the masks
         // saw), then the new targets.
         let h = inst.headings.max(1);
+        let tour = self.tour();
         let mut targets = [None; crate::limits::MAX_UAVS];
+        let mut ends = [None; crate::limits::MAX_UAVS];
+        for v in 0..m.min(ends.len()) {
+            ends[v] = self.sim.active(v).then_some(self.sim.pos[v]);
+        }
         for (u, a) in joint.iter().enumerate().take(m.min(targets.len())) {
-            self.actions[u] = self.to_action(u, a);
-            let nearest =
-                self.cfg.target_relative && a.speed == 1 && (a.heading as usize == h || a.heading as usize == h + 1);
-            targets[u] = if nearest { self.nearest_device(u, a.heading as usize == h).map(|(i, _)| i) } else { None };
+            self.actions[u] = self.resolve(u, a, &ends);
+            if self.sim.active(u) {
+                ends[u] = Some(self.sim.next_position(u, &self.actions[u]));
+            }
+            let k = a.heading as usize;
+            targets[u] = if tour > 0 {
+                // A candidate picked commits to it; a compass move or a
+                // hover keeps the commitment; the goal drops it.
+                // Two UAVs picking one device in a slot: the first keeps it.
+                let t = match (a.speed, k.checked_sub(h)) {
+                    (1, Some(j)) if j < tour => self.candidates(u)[j].map(|(i, _)| i),
+                    (1, Some(_)) => None,
+                    _ => self.committed(u),
+                };
+                t.filter(|i| !targets[..u].contains(&Some(*i)))
+            } else if self.cfg.target_relative && a.speed == 1 && (k == h || k == h + 1) {
+                self.nearest_device(u, k == h).map(|(i, _)| i)
+            } else {
+                None
+            };
         }
         for (t, n) in self.targets.iter_mut().zip(targets) {
             *t = n;
         }
-        self.advance()
+        let out = self.advance();
+        for t in self.targets.iter_mut() {
+            if t.is_some_and(|i| self.sim.collected[i as usize]) {
+                *t = None;
+            }
+        }
+        out
     }
 
     /// Applies simulator actions directly, one per UAV (a schedule
@@ -720,13 +971,26 @@ fn completion_bonus(inst: &Instance, cfg: &EnvConfig) -> f64 {
     cfg.energy_penalty_per_kj * 1e-3 * slot_j * (inst.uavs * inst.budget_slots()) as f64 + 1.0
 }
 
-/// The length of one UAV's observation with `m` UAVs and `n` devices
-/// ([`Env::observe`]).
-pub fn obs_dim(m: usize, n: usize) -> usize {
-    2 + 2 + 1 + 3 * n + 2 + 2 * m.saturating_sub(1) + 2 + m
+/// The most candidates of the "next MD to visit" head.
+pub const MAX_TOUR: usize = 16;
+
+/// The entries of the heading head after the compass: none, the three
+/// target-relative ones, or the tour's candidates and the goal.
+fn target_headings(cfg: &EnvConfig) -> usize {
+    match (cfg.target_relative, cfg.tour.min(MAX_TOUR)) {
+        (false, _) => 0,
+        (true, 0) => 3,
+        (true, k) => k + 1,
+    }
+}
+
+/// The length of one UAV's observation with `m` UAVs, `n` devices and
+/// `tour` candidates ([`Env::observe`]).
+pub fn obs_dim(m: usize, n: usize, tour: usize) -> usize {
+    2 + 2 + 1 + 3 * n + 2 + 2 * m.saturating_sub(1) + 2 + m + if tour > 0 { 4 * tour + 1 } else { 0 }
 }
 
 /// The length of the centralised critic's input ([`Env::state`]).
-pub fn state_dim(m: usize, n: usize) -> usize {
-    m * obs_dim(m, n) + 3 * n
+pub fn state_dim(m: usize, n: usize, tour: usize) -> usize {
+    m * obs_dim(m, n, tour) + 3 * n
 }

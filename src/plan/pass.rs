@@ -83,6 +83,47 @@ pub fn shortest_through(
     Ok((points, length))
 }
 
+/// The point of the disk (`c`, `r`) on the shortest path from `p` through
+/// the disk to `q`, without a solver (one disk, per slot): the first point
+/// of the segment inside the disk when the segment meets it, else the best
+/// of 64 points of the circle refined once around the best (within
+/// r * 2 pi / 512 of the optimum's angle); the centre from inside.
+pub fn through_disk(p: [f64; 2], c: [f64; 2], r: f64, q: [f64; 2]) -> [f64; 2] {
+    let (fx, fy) = (p[0] - c[0], p[1] - c[1]);
+    if fx * fx + fy * fy <= r * r {
+        return c;
+    }
+    let (sx, sy) = (q[0] - p[0], q[1] - p[1]);
+    let l2 = sx * sx + sy * sy;
+    let t = if l2 > 1e-12 { (-(fx * sx + fy * sy) / l2).clamp(0.0, 1.0) } else { 0.0 };
+    if dist([p[0] + t * sx, p[1] + t * sy], c) <= r {
+        // |p + t s - c|^2 = r^2, the smaller root (p is outside).
+        let (b, cc) = (fx * sx + fy * sy, fx * fx + fy * fy - r * r);
+        let t0 = ((-b - (b * b - l2 * cc).max(0.0).sqrt()) / l2).clamp(0.0, 1.0);
+        return [p[0] + t0 * sx, p[1] + t0 * sy];
+    }
+    let at = |th: f64| [c[0] + r * th.cos(), c[1] + r * th.sin()];
+    let cost = |x: [f64; 2]| dist(p, x) + dist(x, q);
+    let step = std::f64::consts::TAU / 64.0;
+    let mut best = (f64::INFINITY, 0.0);
+    for k in 0..64 {
+        let th = k as f64 * step;
+        let f = cost(at(th));
+        if f < best.0 {
+            best = (f, th);
+        }
+    }
+    let th0 = best.1;
+    for k in -8..=8 {
+        let th = th0 + k as f64 * step / 8.0;
+        let f = cost(at(th));
+        if f < best.0 {
+            best = (f, th);
+        }
+    }
+    at(best.1)
+}
+
 /// The length of the path `start`, `points` in order, `goal`.
 pub fn path_length(start: [f64; 2], goal: [f64; 2], points: &[[f64; 2]]) -> f64 {
     let mut length = 0.0;
@@ -482,6 +523,36 @@ pub fn fly_free(
 
 #[cfg(test)]
 mod tests {
+    use super::through_disk;
+
+    /// The one-disk pass point is the brute-force optimum over the disk
+    /// (a fine polar grid), to within the refinement's angle.
+    #[test]
+    fn through_disk_is_the_shortest_pass_point() {
+        let d = |a: [f64; 2], b: [f64; 2]| (a[0] - b[0]).hypot(a[1] - b[1]);
+        let cases = [
+            ([0.0, 0.0], [100.0, 50.0], 30.0, [200.0, 0.0]),
+            ([0.0, 0.0], [100.0, 100.0], 30.0, [0.0, 10.0]),
+            ([0.0, 0.0], [100.0, 10.0], 30.0, [200.0, 0.0]),
+            ([0.0, 0.0], [5.0, 5.0], 30.0, [200.0, 0.0]),
+            ([0.0, 0.0], [100.0, 0.0], 30.0, [100.0, 0.0]),
+        ];
+        for (p, c, r, q) in cases {
+            let x = through_disk(p, c, r, q);
+            assert!(d(x, c) <= r + 1e-9, "{x:?} outside the disk");
+            let f = d(p, x) + d(x, q);
+            let mut best = f64::INFINITY;
+            for i in 0..=200 {
+                for k in 0..720 {
+                    let (rr, th) = (r * i as f64 / 200.0, std::f64::consts::TAU * k as f64 / 720.0);
+                    let y = [c[0] + rr * th.cos(), c[1] + rr * th.sin()];
+                    best = best.min(d(p, y) + d(y, q));
+                }
+            }
+            let inside = d(p, c) <= r;
+            assert!(inside || f <= best + 0.05, "{p:?} {c:?} {r} {q:?}: {f} against {best}");
+        }
+    }
     use super::*;
 
     #[test]

@@ -130,6 +130,7 @@ impl TrainConfig {
                 o,
                 EnvConfig {
                     target_relative: o.sym("headings") != "compass",
+                    tour: if o.sym("headings") == "tour" { o.int("tour_candidates") } else { 0 },
                     collect_reward: o.num("collect_reward"),
                     qos_penalty: o.num("qos_penalty"),
                     energy_penalty_per_kj: o.num("energy_penalty"),
@@ -194,10 +195,12 @@ impl Policy {
         if prior != 0.0
             && let Some(out) = actor.layers.last_mut()
         {
-            // Heads: devices, headings (the lane heading first of the three
-            // target-relative ones, after the compass), speeds (fly last).
-            if cfg.env.target_relative && heads[1] >= 3 {
-                out.b[heads[0] + heads[1] - 3] += prior;
+            // Heads: devices, headings (the lane heading first of the
+            // target-relative ones, or of the tour's candidates, after the
+            // compass), speeds (fly last).
+            let after_compass = if cfg.env.tour > 0 { cfg.env.tour.min(crate::env::MAX_TOUR) + 1 } else { 3 };
+            if cfg.env.target_relative && heads[1] >= after_compass {
+                out.b[heads[0] + heads[1] - after_compass] += prior;
             }
             out.b[heads[0] + heads[1] + 1] += prior;
         }
