@@ -270,8 +270,8 @@ macro_rules! learner_options {
             ),
             sym(
                 "headings",
-                "targets",
-                &["targets", "compass", "tour"],
+                "tour",
+                &["tour", "targets", "compass"],
                 "the heading head: the compass alone (the paper); with the nearest device of the lane, of any lane, and the goal; or the next device to visit among `tour_candidates`, committed to until collected",
             ),
             int("tour_candidates", 4, 1, 16, "with `headings tour`: the devices offered as the next to visit (the nearest of the lane, then of any lane)"),

@@ -289,7 +289,9 @@ fn the_mdp_options_come_from_the_scenario() {
     for name in ["mappo", "drl-sc"] {
         let spec = method(name).unwrap();
         let c = TrainConfig::from_options(&Options { spec, values: None }, 0);
-        assert_eq!(c.env, EnvConfig::default(), "{name}");
+        // The learners' default heading head is the tour head; the
+        // environment's own default (and lane-greedy's) is the slot-level one.
+        assert_eq!(c.env, EnvConfig { tour: 4, ..EnvConfig::default() }, "{name}");
     }
     let ir = quickstart(&[
         "solver.mappo.headings=compass",

@@ -643,7 +643,7 @@ pub const CANNOT_REPRODUCE: &str = "\
 - **DRL-SDR and DRL-S&C** are in every build, but they train on every instance, so
   `dlrc reproduce` runs them only with `--learners` (hours on 2 cores); without it the
   paper's own method is not in the tables, and every other method is. Fig. 2 trains 5
-  learner seeds once (`--learners`, about 40 minutes on 2 cores) and is regenerated from
+  learner seeds once (`--learners`, about 9 minutes on 2 cores) and is regenerated from
   their checkpoints after that. Their Table III runs so far are in docs/drl-sdr.md.
 ";
 
