@@ -38,9 +38,9 @@ pub struct EnvConfig {
     /// among candidate devices, the first the nearest of the UAV's own
     /// lane, the others the nearest of any lane, then the goal. A UAV
     /// that picks one commits to it until it is collected: while
-    /// committed, its one choice is to fly on (a compass move or a hover
-    /// only when that move is masked), so the policy decides at each
-    /// device, a few dozen times per episode, and controls the tour order.
+    /// committed, its one choice is to fly on (the flyer, `Env::resolve`,
+    /// makes the move safe), so the policy decides at each device, a few
+    /// dozen times per episode, and controls the tour order.
     pub tour: usize,
     /// How the devices are shared into the UAVs' lanes.
     pub lanes: LaneRule,
@@ -420,17 +420,19 @@ impl<'a> Env<'a> {
     /// collection disks. (The masks offer a committed UAV its first
     /// candidate alone, while that move is allowed.)
     pub fn candidates(&self, u: usize) -> [Option<(u32, [f64; 2])>; MAX_TOUR] {
+        self.candidate_ids(u).map(|c| c.map(|i| (i, self.tour_aim(u, i as usize))))
+    }
+
+    /// The devices of [`Env::candidates`] without their aim points (the
+    /// masks and the steps need one aim at most).
+    fn candidate_ids(&self, u: usize) -> [Option<u32>; MAX_TOUR] {
         let mut out = [None; MAX_TOUR];
         let k = self.cfg.tour.min(MAX_TOUR);
         if k == 0 || !self.sim.active(u) {
             return out;
         }
-        let first = match self.committed(u) {
-            Some(t) => (t, self.tour_aim(u, t as usize)),
-            None => match self.nearest_device(u, true) {
-                Some((i, _)) => (i, self.tour_aim(u, i as usize)),
-                None => return out,
-            },
+        let Some(first) = self.committed(u).or_else(|| self.nearest_device(u, true).map(|x| x.0)) else {
+            return out;
         };
         out[0] = Some(first);
         // The k - 1 nearest others, by insertion into a sorted prefix.
@@ -439,7 +441,7 @@ impl<'a> Env<'a> {
         let mut filled = 1;
         for (i, d) in self.inst.devices.iter().enumerate().filter(|_| k > 1) {
             let taken = self.targets.iter().enumerate().any(|(v, t)| v != u && *t == Some(i as u32));
-            if self.sim.collected[i] || taken || i as u32 == first.0 {
+            if self.sim.collected[i] || taken || i as u32 == first {
                 continue;
             }
             let gap = libm::hypot(d.position_m[0] - p[0], d.position_m[1] - p[1]) - AIM * self.radius[i];
@@ -458,10 +460,7 @@ impl<'a> Env<'a> {
                 j -= 1;
             }
             gaps[j] = gap;
-            out[j] = Some((i as u32, [0.0; 2]));
-        }
-        for (i, aim) in out.iter_mut().take(filled).skip(1).flatten() {
-            *aim = self.tour_aim(u, *i as usize);
+            out[j] = Some(i as u32);
         }
         out
     }
@@ -649,7 +648,7 @@ impl<'a> Env<'a> {
             // flyer makes the move safe (`resolve`), so the masks offer
             // targets, not moves; a compass move only if no target is
             // left (never, since the goal is then offered).
-            let cands = self.candidates(u);
+            let cands = self.candidate_ids(u);
             let h = inst.headings.max(1);
             let k = self.tour();
             let on = self.committed(u).is_some();
@@ -710,15 +709,21 @@ impl<'a> Env<'a> {
     /// The moves of the UAVs before `before.len()` this slot resolved
     /// ([`Env::resolve`]), in turn, and the others where they are.
     fn ends_of(&self, before: &[AgentAction]) -> [Option<[f64; 3]>; crate::limits::MAX_UAVS] {
-        let mut ends = [None; crate::limits::MAX_UAVS];
-        for v in 0..self.inst.uavs.min(ends.len()) {
-            ends[v] = self.sim.active(v).then_some(self.sim.pos[v]);
-        }
+        let mut ends = self.flying_positions();
         for (v, a) in before.iter().enumerate().take(ends.len()) {
             if self.sim.active(v) {
                 let act = self.resolve(v, a, &ends);
                 ends[v] = Some(self.sim.next_position(v, &act));
             }
+        }
+        ends
+    }
+
+    /// Where every flying UAV is (`None` for one that is not).
+    fn flying_positions(&self) -> [Option<[f64; 3]>; crate::limits::MAX_UAVS] {
+        let mut ends = [None; crate::limits::MAX_UAVS];
+        for v in 0..self.inst.uavs.min(ends.len()) {
+            ends[v] = self.sim.active(v).then_some(self.sim.pos[v]);
         }
         ends
     }
@@ -830,8 +835,8 @@ impl<'a> Env<'a> {
         let mv = if k < h && !near_goal {
             Action { device: None, heading_rad: std::f64::consts::TAU * k as f64 / h as f64, speed_m_s: inst.speed_m_s }
         } else if tour > 0 && k < h + tour && !near_goal {
-            match self.candidates(u)[k - h] {
-                Some((_, aim)) => self.sim.towards(u, aim),
+            match self.candidate_ids(u)[k - h] {
+                Some(i) => self.sim.towards(u, self.tour_aim(u, i as usize)),
                 None => self.sim.towards(u, inst.goal_m),
             }
         } else if tour == 0 && (k == h || k == h + 1) && !near_goal {
@@ -856,10 +861,7 @@ impl<'a> Env<'a> {
         let h = inst.headings.max(1);
         let tour = self.tour();
         let mut targets = [None; crate::limits::MAX_UAVS];
-        let mut ends = [None; crate::limits::MAX_UAVS];
-        for v in 0..m.min(ends.len()) {
-            ends[v] = self.sim.active(v).then_some(self.sim.pos[v]);
-        }
+        let mut ends = self.flying_positions();
         for (u, a) in joint.iter().enumerate().take(m.min(targets.len())) {
             self.actions[u] = self.resolve(u, a, &ends);
             if self.sim.active(u) {
@@ -871,7 +873,7 @@ impl<'a> Env<'a> {
                 // hover keeps the commitment; the goal drops it.
                 // Two UAVs picking one device in a slot: the first keeps it.
                 let t = match (a.speed, k.checked_sub(h)) {
-                    (1, Some(j)) if j < tour => self.candidates(u)[j].map(|(i, _)| i),
+                    (1, Some(j)) if j < tour => self.candidate_ids(u)[j],
                     (1, Some(_)) => None,
                     _ => self.committed(u),
                 };
@@ -976,7 +978,7 @@ pub const MAX_TOUR: usize = 16;
 
 /// The entries of the heading head after the compass: none, the three
 /// target-relative ones, or the tour's candidates and the goal.
-fn target_headings(cfg: &EnvConfig) -> usize {
+pub fn target_headings(cfg: &EnvConfig) -> usize {
     match (cfg.target_relative, cfg.tour.min(MAX_TOUR)) {
         (false, _) => 0,
         (true, 0) => 3,

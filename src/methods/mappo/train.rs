@@ -198,7 +198,7 @@ impl Policy {
             // Heads: devices, headings (the lane heading first of the
             // target-relative ones, or of the tour's candidates, after the
             // compass), speeds (fly last).
-            let after_compass = if cfg.env.tour > 0 { cfg.env.tour.min(crate::env::MAX_TOUR) + 1 } else { 3 };
+            let after_compass = crate::env::target_headings(&cfg.env);
             if cfg.env.target_relative && heads[1] >= after_compass {
                 out.b[heads[0] + heads[1] - after_compass] += prior;
             }
