@@ -15,6 +15,7 @@ pub mod catalogue;
 pub mod diag;
 pub mod env;
 pub mod export;
+pub mod fs;
 pub mod ir;
 pub mod isac;
 pub mod limits;

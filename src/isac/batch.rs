@@ -4,7 +4,7 @@
 #[cfg(feature = "sdp")]
 use super::full::{Form, FullSdr};
 use super::reduced::Reduced;
-use super::{LinkProblem, LowerLayer, Status, check_beam, steering_matrix};
+use super::{Beam, LinkProblem, LowerLayer, Status, check_beam, steering_matrix};
 use num_complex::Complex64 as C;
 use serde::Serialize;
 use serde_json::Value;
@@ -125,55 +125,107 @@ fn parse_one(v: &Value, idx: usize) -> Result<LinkInstance, String> {
             format!("instance {idx}: `L` must be an integer from 1 to {}", crate::limits::MAX_ANTENNAS)
         })? as usize;
     let angles = real_array(field(o, idx, "angles_deg")?, idx, "angles_deg")?;
-    if angles.len() > crate::limits::MAX_SENSE_DIRECTIONS {
-        return Err(format!("instance {idx}: at most {} sensing directions", crate::limits::MAX_SENSE_DIRECTIONS));
+    let mut scalars = [0.0; 4];
+    for (x, name) in scalars.iter_mut().zip(["p_max_w", "sigma2_w", "gamma_th_lin", "Gamma_w"]) {
+        *x = num(field(o, idx, name)?, idx, name)?;
     }
-    let pos = |name: &str| -> Result<f64, String> {
-        let x = num(field(o, idx, name)?, idx, name)?;
-        if x <= 0.0 {
-            return Err(format!("instance {idx}: `{name}` must be positive"));
-        }
-        // The same magnitudes the compiler accepts for physical quantities.
-        if !(1e-30..=1e30).contains(&x) {
-            return Err(format!("instance {idx}: `{name}` is {x:e}, outside 1e-30 to 1e30, where the solvers compute"));
-        }
-        Ok(x)
-    };
-    let (p_max, sigma2, gamma, big_gamma) = (pos("p_max_w")?, pos("sigma2_w")?, pos("gamma_th_lin")?, pos("Gamma_w")?);
     let h = complex_matrix(field(o, idx, "H")?, idx, "H", l)?;
     let f = complex_vector(field(o, idx, "f")?, idx, "f", l)?;
-    for (name, xs) in [("H", &h), ("f", &f)] {
-        if let Some(x) = xs.iter().find(|x| x.re.abs() > MAX_ENTRY || x.im.abs() > MAX_ENTRY) {
-            return Err(format!("instance {idx}: an entry of `{name}` is {x}, beyond {MAX_ENTRY:e} in size"));
-        }
-    }
-    // g_j = sum_i conj(H_ij) f_i
-    let g: Vec<C> = (0..l).map(|j| (0..l).map(|i| h[i * l + j].conj() * f[i]).sum()).collect();
-    // What the SINR row sees is |g|^2 against the noise: beyond 15 orders
-    // either way the Clarabel forms report `optimal` at a wrong minimum
-    // (+9.9 % at |f| = 1e20) or `feasible` at zero power (|f| = 1e300).
-    let gain: f64 = g.iter().map(|x| x.norm_sqr()).sum();
-    let ratio = gain / sigma2;
-    if !(ratio.is_finite() && (MIN_GAIN_TO_NOISE..=MAX_GAIN_TO_NOISE).contains(&ratio)) {
-        return Err(format!(
-            "instance {idx}: the channel's gain to noise |g|^2 / sigma2 = {ratio:e} (g = H^H f) is outside {MIN_GAIN_TO_NOISE:e} to {MAX_GAIN_TO_NOISE:e}, where the solvers compute; scale H, f or sigma2_w"
-        ));
-    }
-    let angles_rad: Vec<f64> = angles.iter().map(|a| a.to_radians()).collect();
-    Ok(LinkInstance {
-        id,
-        antennas: l,
-        steering: steering_matrix(l, &angles_rad),
-        angles_rad,
-        p_max_w: p_max,
-        sigma2_w: sigma2,
-        gamma_th_lin: gamma,
-        gamma_w: big_gamma,
-        g,
-    })
+    let [p_max_w, sigma2_w, gamma_th_lin, gamma_w] = scalars;
+    LinkInstance::new(id, idx, Fields { angles_deg: &angles, p_max_w, sigma2_w, gamma_th_lin, gamma_w, h: &h, f: &f })
+}
+
+/// The numbers of one link instance, as `dlrc isac` reads them (and the
+/// Python binding's `isac.solve` takes them).
+#[derive(Clone, Copy, Debug)]
+pub struct Fields<'a> {
+    pub angles_deg: &'a [f64],
+    pub p_max_w: f64,
+    pub sigma2_w: f64,
+    pub gamma_th_lin: f64,
+    pub gamma_w: f64,
+    /// `H`, `L x L`, row-major (receive x transmit).
+    pub h: &'a [C],
+    /// The receive beamformer, `L` entries.
+    pub f: &'a [C],
 }
 
 impl LinkInstance {
+    /// A validated instance from its numbers: every check `dlrc isac`
+    /// makes, the errors naming instance `idx` and the field at fault.
+    pub fn new(id: Value, idx: usize, x: Fields<'_>) -> Result<LinkInstance, String> {
+        let l = x.f.len();
+        if !(1..=crate::limits::MAX_ANTENNAS).contains(&l) {
+            return Err(format!("instance {idx}: `L` must be an integer from 1 to {}", crate::limits::MAX_ANTENNAS));
+        }
+        if x.h.len() != l * l {
+            return Err(format!(
+                "instance {idx}: `H` must be L x L = {l} x {l} (L from `f`), found {} entries",
+                x.h.len()
+            ));
+        }
+        if x.angles_deg.len() > crate::limits::MAX_SENSE_DIRECTIONS {
+            return Err(format!("instance {idx}: at most {} sensing directions", crate::limits::MAX_SENSE_DIRECTIONS));
+        }
+        if let Some(a) = x.angles_deg.iter().find(|a| !a.is_finite()) {
+            return Err(format!("instance {idx}: `angles_deg` holds {a}, not a finite number"));
+        }
+        let pos = |name: &str, x: f64| -> Result<f64, String> {
+            if !x.is_finite() {
+                return Err(format!("instance {idx}: `{name}` is not finite"));
+            }
+            if x <= 0.0 {
+                return Err(format!("instance {idx}: `{name}` must be positive"));
+            }
+            // The same magnitudes the compiler accepts for physical quantities.
+            if !(1e-30..=1e30).contains(&x) {
+                return Err(format!(
+                    "instance {idx}: `{name}` is {x:e}, outside 1e-30 to 1e30, where the solvers compute"
+                ));
+            }
+            Ok(x)
+        };
+        let (p_max, sigma2, gamma, big_gamma) = (
+            pos("p_max_w", x.p_max_w)?,
+            pos("sigma2_w", x.sigma2_w)?,
+            pos("gamma_th_lin", x.gamma_th_lin)?,
+            pos("Gamma_w", x.gamma_w)?,
+        );
+        for (name, xs) in [("H", x.h), ("f", x.f)] {
+            if let Some(v) = xs.iter().find(|v| !v.re.is_finite() || !v.im.is_finite()) {
+                return Err(format!("instance {idx}: an entry of `{name}` is {v}, not finite"));
+            }
+            if let Some(v) = xs.iter().find(|v| v.re.abs() > MAX_ENTRY || v.im.abs() > MAX_ENTRY) {
+                return Err(format!("instance {idx}: an entry of `{name}` is {v}, beyond {MAX_ENTRY:e} in size"));
+            }
+        }
+        let (h, f) = (x.h, x.f);
+        // g_j = sum_i conj(H_ij) f_i
+        let g: Vec<C> = (0..l).map(|j| (0..l).map(|i| h[i * l + j].conj() * f[i]).sum()).collect();
+        // What the SINR row sees is |g|^2 against the noise: beyond 15 orders
+        // either way the Clarabel forms report `optimal` at a wrong minimum
+        // (+9.9 % at |f| = 1e20) or `feasible` at zero power (|f| = 1e300).
+        let gain: f64 = g.iter().map(|x| x.norm_sqr()).sum();
+        let ratio = gain / sigma2;
+        if !(ratio.is_finite() && (MIN_GAIN_TO_NOISE..=MAX_GAIN_TO_NOISE).contains(&ratio)) {
+            return Err(format!(
+                "instance {idx}: the channel's gain to noise |g|^2 / sigma2 = {ratio:e} (g = H^H f) is outside {MIN_GAIN_TO_NOISE:e} to {MAX_GAIN_TO_NOISE:e}, where the solvers compute; scale H, f or sigma2_w"
+            ));
+        }
+        let angles_rad: Vec<f64> = x.angles_deg.iter().map(|a| a.to_radians()).collect();
+        Ok(LinkInstance {
+            id,
+            antennas: l,
+            steering: steering_matrix(l, &angles_rad),
+            angles_rad,
+            p_max_w: p_max,
+            sigma2_w: sigma2,
+            gamma_th_lin: gamma,
+            gamma_w: big_gamma,
+            g,
+        })
+    }
+
     pub fn problem(&self) -> LinkProblem<'_> {
         LinkProblem {
             antennas: self.antennas,
@@ -227,20 +279,26 @@ pub fn solver(method: &str) -> Result<Box<dyn LowerLayer>, String> {
 
 /// Solves one instance (the caller times it) and re-checks the recovered beam.
 pub fn solve(inst: &LinkInstance, lower: &mut dyn LowerLayer) -> LinkResult {
+    solve_with_beam(inst, lower).0
+}
+
+/// [`solve`], with the recovered design of the unrelaxed P2 (`None` when
+/// the solve did not end optimal or inaccurate).
+pub fn solve_with_beam(inst: &LinkInstance, lower: &mut dyn LowerLayer) -> (LinkResult, Option<Beam>) {
     let p = inst.problem();
     let o = lower.solve(&p);
     let solved = matches!(o.status, Status::Optimal | Status::Inaccurate);
-    let (beam_ok, rank1) = if solved {
+    let (beam_ok, rank1, beam) = if solved {
         let beam = lower.beam(&p);
         // Every constraint of the unrelaxed P2, the power cap included; a
         // beam within the check's tolerance of an infeasible link's cap is
         // still no beam for it.
-        (o.feasible && check_beam(&p, &beam, 1e-6).ok, Some(lower.rank_one_ratio(&p)))
+        (o.feasible && check_beam(&p, &beam, 1e-6).ok, Some(lower.rank_one_ratio(&p)), Some(beam))
     } else {
-        (false, None)
+        (false, None, None)
     };
     let fin = |x: f64| x.is_finite().then_some(x);
-    LinkResult {
+    let result = LinkResult {
         id: inst.id.clone(),
         status: o.status,
         feasible: o.feasible,
@@ -251,7 +309,8 @@ pub fn solve(inst: &LinkInstance, lower: &mut dyn LowerLayer) -> LinkResult {
         beam_ok,
         iterations: o.iterations,
         solve_us: 0.0,
-    }
+    };
+    (result, beam)
 }
 
 #[cfg(test)]

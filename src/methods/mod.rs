@@ -36,6 +36,8 @@ pub enum SolveError {
     UnknownMethod(String),
     /// A checkpoint that does not fit the method or the instance, and why.
     Checkpoint(String),
+    /// The method runs no MDP ([`mdp`]): its name.
+    NoMdp(String),
 }
 
 impl std::fmt::Display for SolveError {
@@ -44,6 +46,9 @@ impl std::fmt::Display for SolveError {
             SolveError::Unavailable(m, why) => write!(f, "`{m}` cannot run in this build: {why}"),
             SolveError::UnknownMethod(m) => write!(f, "unknown method `{m}`"),
             SolveError::Checkpoint(why) => write!(f, "cannot use the checkpoint: {why}"),
+            SolveError::NoMdp(m) => {
+                write!(f, "`{m}` runs no MDP; the environment is that of `mappo`, `drl-sc` or `lane-greedy`")
+            }
         }
     }
 }
@@ -116,6 +121,46 @@ pub fn solve_with(
     let mut sim = Sim::new(&inst);
     let method = m.run(&mut sim, lower.as_mut());
     Ok(finish(&sim, spec, sensing, method))
+}
+
+/// The MDP of a method that runs one, as that method builds it: the
+/// instance on the method's hardware ([`MethodSpec::flown`]) and the
+/// environment's options from the scenario's options for it (`mappo`,
+/// `drl-sc`: what `dlrc train` trains in; `lane-greedy`: what it scripts).
+/// What a policy from outside dlrc (the Python binding) runs in.
+#[derive(Clone, Debug)]
+pub struct Mdp {
+    pub spec: &'static MethodSpec,
+    /// The instance on the method's hardware.
+    pub ir: ScenarioIr,
+    pub env: crate::env::EnvConfig,
+}
+
+/// [`Mdp`] of `method` on `ir`.
+pub fn mdp(ir: &ScenarioIr, method: &str) -> Result<Mdp, SolveError> {
+    let spec = catalogue::method(method).ok_or_else(|| SolveError::UnknownMethod(method.to_string()))?;
+    let flown = spec.flown(ir).into_owned();
+    let o = Options { spec, values: flown.solver.options.get(spec.name) };
+    let env = match spec.name {
+        "mappo" | "drl-sc" => mappo::train::TrainConfig::from_options(&o, flown.seed).env,
+        "lane-greedy" => method::masks_config(&o, crate::env::EnvConfig::default()),
+        _ => return Err(SolveError::NoMdp(spec.name.to_string())),
+    };
+    Ok(Mdp { spec, ir: flown, env })
+}
+
+/// The verified schedule of an episode flown elsewhere (an environment of
+/// [`mdp`] driven by a policy outside dlrc): its simulator actions, one
+/// per UAV per slot, replayed on a fresh simulator of `mdp`'s instance,
+/// recorded under `mdp`'s method (so that it is verified against what
+/// that method must meet), with `report` as its method report.
+pub fn fly_plan(mdp: &Mdp, plan: &[Vec<crate::sim::Action>], report: MethodReport) -> Outcome {
+    let inst = Instance::from_ir(&mdp.ir);
+    let mut lower = lower_layer(&mdp.ir);
+    let sensing = lower.solve(&Sim::new(&inst).sensing_problem());
+    let mut sim = Sim::new(&inst);
+    method::replay(&mut sim, lower.as_mut(), plan);
+    finish(&sim, mdp.spec, sensing, report)
 }
 
 /// Turns a finished simulation into a verified schedule.
