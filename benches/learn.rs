@@ -73,36 +73,46 @@ fn env_steps(c: &mut Criterion) {
     let out = dlrc::compile_source("bench.dlr", text, &dlrc::source::MemoryLoader::default(), &[]);
     let ir = &out.instances[0];
     let inst = dlrc::model::Instance::from_ir(ir);
-    let mut env = Env::new(&inst, dlrc::methods::lower_layer(ir), EnvConfig::default());
-    let [nd, nh, ns] = env.heads();
-    let (mut d, mut h, mut s) = (vec![false; nd], vec![false; nh], vec![false; ns]);
-    let (zd, zh, zs) = (vec![0.0f32; nd], vec![0.0f32; nh], vec![0.0f32; ns]);
-    let mut lp = vec![0.0f32; nd.max(nh)];
-    let mut obs = vec![0.0; env.obs_dim()];
-    let mut state = vec![0.0; env.state_dim()];
-    let mut rng = ChaCha8Rng::seed_from_u64(5);
     let mut group = c.benchmark_group("mappo env");
     group.throughput(criterion::Throughput::Elements(300));
-    group.bench_function("100 joint steps, 3 UAVs, 30 MDs, masks + observations + 2 ISAC links", |b| {
-        b.iter(|| {
-            env.reset();
-            for _ in 0..100 {
-                env.state(&mut state);
-                let mut joint: Vec<AgentAction> = Vec::with_capacity(3);
-                for u in 0..3 {
-                    env.observe(u, &mut obs);
-                    env.masks(u, &joint, &mut d, &mut h, &mut s);
-                    let (dev, _) = sample_head(&zd, &d, Some(&mut rng), &mut lp[..nd]);
-                    let (hd, _) = sample_head(&zh, &h, Some(&mut rng), &mut lp[..nh]);
-                    let (sp, _) = sample_head(&zs, &s, Some(&mut rng), &mut lp[..ns]);
-                    joint.push(AgentAction { device: dev, heading: hd, speed: sp });
+    // The slot-level target headings, and the learners' default, the tour
+    // head (`headings tour`, 4 candidates: what `dlrc.VecEnv` steps).
+    for (name, cfg) in [
+        ("100 joint steps, 3 UAVs, 30 MDs, masks + observations + 2 ISAC links", EnvConfig::default()),
+        (
+            "100 joint steps, 3 UAVs, 30 MDs, masks + observations + 2 ISAC links, the tour head",
+            EnvConfig { tour: 4, ..EnvConfig::default() },
+        ),
+    ] {
+        let mut env = Env::new(&inst, dlrc::methods::lower_layer(ir), cfg);
+        let [nd, nh, ns] = env.heads();
+        let (mut d, mut h, mut s) = (vec![false; nd], vec![false; nh], vec![false; ns]);
+        let (zd, zh, zs) = (vec![0.0f32; nd], vec![0.0f32; nh], vec![0.0f32; ns]);
+        let mut lp = vec![0.0f32; nd.max(nh)];
+        let mut obs = vec![0.0; env.obs_dim()];
+        let mut state = vec![0.0; env.state_dim()];
+        let mut rng = ChaCha8Rng::seed_from_u64(5);
+        group.bench_function(name, |b| {
+            b.iter(|| {
+                env.reset();
+                for _ in 0..100 {
+                    env.state(&mut state);
+                    let mut joint: Vec<AgentAction> = Vec::with_capacity(3);
+                    for u in 0..3 {
+                        env.observe(u, &mut obs);
+                        env.masks(u, &joint, &mut d, &mut h, &mut s);
+                        let (dev, _) = sample_head(&zd, &d, Some(&mut rng), &mut lp[..nd]);
+                        let (hd, _) = sample_head(&zh, &h, Some(&mut rng), &mut lp[..nh]);
+                        let (sp, _) = sample_head(&zs, &s, Some(&mut rng), &mut lp[..ns]);
+                        joint.push(AgentAction { device: dev, heading: hd, speed: sp });
+                    }
+                    if env.step(&joint).done {
+                        env.reset();
+                    }
                 }
-                if env.step(&joint).done {
-                    env.reset();
-                }
-            }
-        })
-    });
+            })
+        });
+    }
     group.finish();
 }
 
