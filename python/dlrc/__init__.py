@@ -1,0 +1,129 @@
+"""dlrc from Python: the scenario compiler, the paper's multi-agent
+environment (PettingZoo), the ISAC lower layer and the verifier.
+
+    import dlrc
+    inst = dlrc.compile("scenarios/quickstart.dlr")[0]
+    env = dlrc.parallel_env(inst, method="mappo")
+    obs, infos = env.reset(seed=0)
+
+Everything runs in dlrc's Rust core (the same code as the `dlrc` CLI);
+schedules and reports are plain dicts, arrays are numpy arrays.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import warnings
+from typing import Any, Mapping, Union
+
+from . import _dlrc
+from ._dlrc import CompileError
+
+__all__ = [
+    "CompileError",
+    "CompileWarning",
+    "Instance",
+    "compile",
+    "solve",
+    "verify",
+    "parallel_env",
+    "VecEnv",
+    "isac",
+]
+
+
+class CompileWarning(UserWarning):
+    """The compiler's warnings (rendered diagnostics), when it succeeded."""
+
+
+class Instance:
+    """One compiled instance of a scenario: its IR (a dict) and the sweep
+    values that made it (a list of dicts; empty without a sweep)."""
+
+    def __init__(self, raw: "_dlrc.Instance"):
+        self._raw = raw
+        self._ir = None
+
+    @property
+    def ir(self) -> dict:
+        if self._ir is None:
+            self._ir = json.loads(self._raw.ir_json())
+        return self._ir
+
+    @property
+    def sweep(self) -> list:
+        return json.loads(self._raw.sweep_json())
+
+    @property
+    def name(self) -> str:
+        return self._raw.name
+
+    @property
+    def scenario(self) -> str:
+        return self._raw.scenario
+
+    def __repr__(self) -> str:
+        return f"dlrc.Instance({self.scenario!r}, {self.name!r})"
+
+
+def _overrides(set: Mapping[str, Any] | None) -> list[str]:
+    out = []
+    for k, v in (set or {}).items():
+        if isinstance(v, bool):
+            raise ValueError(f"set[{k!r}]: write the value as the language does (a number, a word, `sweep [...]`)")
+        out.append(f"{k}={v}")
+    return out
+
+
+def compile(path: Union[str, os.PathLike], set: Mapping[str, Any] | None = None) -> list[Instance]:
+    """Compiles a `.dlr` scenario, with `set` overrides as `dlrc --set`
+    takes them (`{"fleet.uavs": 3, "isac.sinr": ">= 10 dB"}`): one
+    `Instance` per point of its sweeps. Errors raise `CompileError`, whose
+    message is the rendered diagnostics (file, line, column and label);
+    warnings are issued as `CompileWarning`."""
+    raws, rendered = _dlrc.compile(os.fspath(path), _overrides(set))
+    if rendered.strip():
+        warnings.warn(rendered, CompileWarning, stacklevel=2)
+    return [Instance(r) for r in raws]
+
+
+def _instance(source, set=None) -> Instance:
+    if isinstance(source, Instance):
+        if set:
+            raise ValueError("`set` applies to a path; compile the scenario with it instead")
+        return source
+    found = compile(source, set)
+    if len(found) != 1:
+        raise ValueError(
+            f"{os.fspath(source)} compiles to {len(found)} instances (a sweep): "
+            "pick one from dlrc.compile(...) and pass it"
+        )
+    return found[0]
+
+
+def _report(text: str) -> dict:
+    r = json.loads(text)
+    r["ok"] = not r["violations"]
+    return r
+
+
+def solve(source, method: str = "greedy-offline", set: Mapping[str, Any] | None = None) -> dict:
+    """Solves one instance (an `Instance`, or a path that compiles to one)
+    with `method`, as `dlrc solve` does: `{"schedule": dict, "report":
+    dict}`, the report being the verifier's (`report["ok"]`)."""
+    inst = _instance(source, set)
+    schedule, report = _dlrc.solve(inst._raw, method)
+    return {"schedule": json.loads(schedule), "report": _report(report)}
+
+
+def verify(schedule: Union[dict, str], instance: Instance | None = None) -> dict:
+    """Re-checks a schedule (a dict, or its JSON text) constraint by
+    constraint, as `dlrc verify` does, against `instance` when given: the
+    verifier's report (`report["ok"]`, `report["violations"]`)."""
+    text = schedule if isinstance(schedule, str) else json.dumps(schedule)
+    return _report(_dlrc.verify(text, None if instance is None else instance._raw))
+
+
+from . import isac  # noqa: E402
+from .env import ParallelEnv, VecEnv, parallel_env  # noqa: E402

@@ -1,0 +1,213 @@
+"""The paper's multi-agent MDP (section IV) as a PettingZoo `ParallelEnv`
+and as a vector of environments stepped in Rust.
+
+The MDP is the one `dlrc train` trains in: the environment of `mappo`,
+`drl-sc` (its separate radar) or `lane-greedy`, with the scenario's
+options for that method (`solver mappo { ... }`). Each UAV's action has
+three heads (device to collect, heading, speed), `MultiDiscrete`; the
+observation is a dict with the `observation` vector and an `action_mask`
+per head (a tuple of int8 arrays, what `MultiDiscrete.sample(mask=...)`
+takes). The masks see the other UAVs where they are; the environment
+then makes the moves safe in turn, as for every method.
+
+The MDP is deterministic given the scenario (its channel draws are keyed
+by the scenario's `seed`, which `dlrc.compile(..., set={"seed": ...})`
+changes); `reset(seed=...)` seeds the action spaces' sampling.
+"""
+
+from __future__ import annotations
+
+import functools
+import json
+
+import numpy as np
+from gymnasium import spaces
+from pettingzoo import ParallelEnv as _ParallelEnv
+
+from . import _dlrc
+
+__all__ = ["ParallelEnv", "VecEnv", "parallel_env"]
+
+#: The reward's terms, in the order `infos[agent]["reward_terms"]` lists them.
+REWARD_TERMS = ("collect", "qos", "energy", "distance", "terminal")
+
+
+def _raw_instance(instance):
+    from . import Instance, _instance
+
+    return (instance if isinstance(instance, Instance) else _instance(instance))._raw
+
+
+class ParallelEnv(_ParallelEnv):
+    """The MDP of `method` on one compiled instance, one agent per UAV
+    (`uav_1` ... `uav_M`). The reward is the team's, given to every UAV
+    still flying; a UAV that lands is terminated; the budget running out
+    truncates every UAV left. `state()` is the centralised critic's input,
+    `render()` the trajectory map so far (RGB), and once the episode is
+    over `schedule()` is its schedule, which `dlrc.verify` and
+    `dlrc export` accept."""
+
+    metadata = {"name": "dlrc_v0", "render_modes": ["rgb_array"], "is_parallelizable": True}
+
+    def __init__(self, instance, method: str = "mappo", seed: int | None = None, render_mode: str | None = "rgb_array"):
+        if render_mode not in (None, "rgb_array"):
+            raise ValueError(f"render_mode must be 'rgb_array' or None, got {render_mode!r}")
+        self._raw = _dlrc.RawEnv(_raw_instance(instance), method)
+        agents, heads, obs_dim, state_dim = self._raw.dims
+        self.render_mode = render_mode
+        self.method = method
+        self.possible_agents = [f"uav_{u + 1}" for u in range(agents)]
+        self.agents: list[str] = []
+        self._index = {a: u for u, a in enumerate(self.possible_agents)}
+        self.heads = tuple(heads)
+        nd, nh, ns = self.heads
+        self._obs_spaces = {
+            a: spaces.Dict(
+                {
+                    "observation": spaces.Box(-np.inf, np.inf, (obs_dim,), np.float32),
+                    "action_mask": spaces.Tuple((spaces.MultiBinary(nd), spaces.MultiBinary(nh), spaces.MultiBinary(ns))),
+                }
+            )
+            for a in self.possible_agents
+        }
+        self._act_spaces = {a: spaces.MultiDiscrete(list(self.heads)) for a in self.possible_agents}
+        self.state_space = spaces.Box(-np.inf, np.inf, (state_dim,), np.float32)
+        self._hover = np.array([nd - 1, 0, 0], dtype=np.int64)
+        self._seed = seed
+        self._started = False
+
+    def observation_space(self, agent):
+        return self._obs_spaces[agent]
+
+    def action_space(self, agent):
+        return self._act_spaces[agent]
+
+    def _observations(self):
+        obs, masks = self._raw.observe()
+        nd, nh, _ = self.heads
+        out = {}
+        for a in self.agents:
+            u = self._index[a]
+            m = masks[u].astype(np.int8)
+            out[a] = {"observation": obs[u], "action_mask": (m[:nd], m[nd : nd + nh], m[nd + nh :])}
+        return out
+
+    def reset(self, seed: int | None = None, options: dict | None = None):
+        seed = self._seed if seed is None and not self._started else seed
+        if seed is not None:
+            for u, a in enumerate(self.possible_agents):
+                self._act_spaces[a].seed(seed + u)
+                self._obs_spaces[a].seed(seed + u)
+        self._started = True
+        self._raw.reset()
+        self.agents = self.possible_agents[:]
+        return self._observations(), {a: {} for a in self.agents}
+
+    def step(self, actions: dict):
+        if not self.agents:
+            raise RuntimeError("the episode is over: call reset() before step()")
+        unknown = set(actions) - set(self.agents)
+        if unknown:
+            raise ValueError(f"actions for agents not in the episode: {sorted(unknown)}")
+        joint = np.tile(self._hover, (len(self.possible_agents), 1))
+        for a in self.agents:
+            if a not in actions:
+                raise ValueError(f"{a}: no action (every live agent acts each step)")
+            x = np.asarray(actions[a])
+            if x.shape != (3,) or not np.issubdtype(x.dtype, np.integer):
+                raise ValueError(f"{a}: an action is 3 integers (device, heading, speed), got {actions[a]!r}")
+            joint[self._index[a]] = x
+        reward, terms, done, truncated = self._raw.step(joint)
+        landed = self._raw.landed()
+        live = self.agents
+        obs = self._observations()
+        rewards = {a: reward for a in live}
+        terminations = {a: bool(done or landed[self._index[a]]) for a in live}
+        truncations = {a: bool(truncated) for a in live}
+        infos = {a: {"reward_terms": dict(zip(REWARD_TERMS, terms))} for a in live}
+        self.agents = [a for a in live if not (terminations[a] or truncations[a])]
+        return obs, rewards, terminations, truncations, infos
+
+    def state(self) -> np.ndarray:
+        return self._raw.state()
+
+    def render(self):
+        if self.render_mode is None:
+            return None
+        return _dlrc.png_to_rgb(self._raw.render_png())
+
+    def close(self):
+        pass
+
+    @property
+    def over(self) -> bool:
+        """The episode has ended (every UAV landed, or the budget ran out)."""
+        return self._raw.over
+
+    def tally(self) -> dict:
+        """Devices collected, UAVs landed, energy (J) and return so far."""
+        d, l, e, r = self._raw.tally()
+        return {"devices": d, "landed": l, "energy_j": e, "return": r}
+
+    def positions(self) -> np.ndarray:
+        """Every UAV's position (m), `M x 3`."""
+        return self._raw.positions()
+
+    def schedule(self) -> dict:
+        """The finished episode's schedule (`dlrc-schedule/2`): its moves
+        replayed on a fresh simulator under the method's name, verified
+        and stamped as a built-in learner's schedule is. Raises while the
+        episode is still running."""
+        text, _report = self._raw.schedule()
+        return json.loads(text)
+
+
+def parallel_env(instance, method: str = "mappo", seed: int | None = None, render_mode: str | None = "rgb_array"):
+    """The MDP of `method` on `instance` (an `Instance`, or a path that
+    compiles to one) as a PettingZoo `ParallelEnv`."""
+    return ParallelEnv(instance, method=method, seed=seed, render_mode=render_mode)
+
+
+class VecEnv:
+    """`n` environments of one MDP stepped together in Rust (rayon), with
+    no Python object per agent-step. Arrays are environment-major:
+    observations `n x M x obs_dim` (float32), masks `n x M x sum(heads)`
+    (uint8: device, heading and speed masks side by side; `split_masks`
+    cuts them), actions `n x M x 3` (int64). An environment whose episode
+    ends is reset within the step; its row of `info` then holds the
+    finished episode's return, energy, devices and landings."""
+
+    def __init__(self, instance, n: int, seed: int | None = None, method: str = "mappo"):
+        self._raw = _dlrc.RawVecEnv(_raw_instance(instance), method, int(n))
+        self.num_envs = self._raw.num_envs
+        self.num_agents, heads, self.obs_dim, self.state_dim = self._raw.dims
+        self.heads = tuple(heads)
+        #: For the caller's own sampling (the MDP itself is deterministic).
+        self.seed = seed
+        self._cuts = np.cumsum(self.heads)[:-1]
+
+    def reset(self):
+        """`(obs, masks)` of every environment's first slot."""
+        return self._raw.reset()
+
+    def step(self, actions):
+        """`(obs, masks, rewards, terminated, truncated, info)`; `info` is a
+        dict of `n`-arrays `episode_return`, `episode_energy_j`,
+        `episode_devices`, `episode_landed` (NaN where no episode ended)."""
+        a = np.ascontiguousarray(np.asarray(actions, dtype=np.int64))
+        obs, masks, rewards, term, trunc, fin = self._raw.step(a)
+        info = {
+            "episode_return": fin[:, 0],
+            "episode_energy_j": fin[:, 1],
+            "episode_devices": fin[:, 2],
+            "episode_landed": fin[:, 3],
+        }
+        return obs, masks, rewards, term, trunc, info
+
+    def state(self) -> np.ndarray:
+        """Every environment's centralised state, `n x state_dim`."""
+        return self._raw.state()
+
+    def split_masks(self, masks):
+        """The masks cut into the three heads' (device, heading, speed)."""
+        return tuple(np.split(masks, self._cuts, axis=-1))

@@ -1,0 +1,75 @@
+"""The ISAC lower layer on one link: the SDR of problem P2 for a fixed
+receive beamformer, solved by dlrc's exact reduced form (or the Clarabel
+span and full SDR forms), with the rank-one beam recovered and re-checked.
+It is the code of `dlrc isac` (docs/isac.md)."""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass
+from typing import Optional
+
+import numpy as np
+
+from . import _dlrc
+
+__all__ = ["LinkSolution", "solve"]
+
+
+@dataclass(frozen=True)
+class LinkSolution:
+    """One link's solution. `p_min` is the minimum total transmit power
+    (W) achieved by the recovered design, `p_lower` a certified lower bound
+    on it; `beam_ok` says the recovered design (`w`, `Rs`) meets every
+    constraint of the unrelaxed P2, the power cap included."""
+
+    status: str
+    feasible: bool
+    p_min: Optional[float]
+    p_lower: Optional[float]
+    margin: Optional[float]
+    rank1_ratio: Optional[float]
+    beam_ok: bool
+    iterations: int
+    #: The communication beam, `L` (complex).
+    w: Optional[np.ndarray]
+    #: The sensing covariance, `L x L` (complex, Hermitian PSD).
+    Rs: Optional[np.ndarray]
+
+    @property
+    def Rc(self) -> Optional[np.ndarray]:
+        """The communication covariance `w w^H`."""
+        return None if self.w is None else np.outer(self.w, self.w.conj())
+
+    @property
+    def R(self) -> Optional[np.ndarray]:
+        """The whole transmit covariance `w w^H + Rs`."""
+        return None if self.w is None else self.Rc + self.Rs
+
+
+def solve(H, f, angles_deg, sigma2, gamma_th, Gamma, p_max, method: str = "reduced") -> LinkSolution:
+    """Minimises the transmit power of one link subject to its SINR
+    (`gamma_th`, linear) and the beampattern towards every sensing
+    direction (`Gamma`, W), within `p_max` (W). `H` is the `L x L` channel
+    (receive x transmit), `f` the receive beamformer (`L`), `sigma2` the
+    noise power (W). `method` is `reduced` (exact, microseconds), `span` or
+    `full` (Clarabel). Bad input raises `ValueError`."""
+    H = np.ascontiguousarray(np.asarray(H, dtype=np.complex128))
+    f = np.ascontiguousarray(np.asarray(f, dtype=np.complex128).reshape(-1))
+    angles = np.ascontiguousarray(np.asarray(angles_deg, dtype=np.float64).reshape(-1))
+    if H.ndim != 2:
+        raise ValueError(f"H must be a 2-d L x L array, got shape {H.shape}")
+    text, w, rs = _dlrc.isac_solve(H, f, angles, float(sigma2), float(gamma_th), float(Gamma), float(p_max), method)
+    r = json.loads(text)
+    return LinkSolution(
+        status=r["status"],
+        feasible=r["feasible"],
+        p_min=r["p_min_w"],
+        p_lower=r["p_lower_w"],
+        margin=r["margin"],
+        rank1_ratio=r["rank1_ratio"],
+        beam_ok=r["beam_ok"],
+        iterations=r["iterations"],
+        w=w,
+        Rs=rs,
+    )
