@@ -98,13 +98,15 @@ fn env_steps(c: &mut Criterion) {
                 for _ in 0..100 {
                     env.state(&mut state);
                     let mut joint: Vec<AgentAction> = Vec::with_capacity(3);
+                    let mut ends = env.slot_ends();
                     for u in 0..3 {
                         env.observe(u, &mut obs);
-                        env.masks(u, &joint, &mut d, &mut h, &mut s);
+                        env.masks_given(u, &joint, &ends, &mut d, &mut h, &mut s);
                         let (dev, _) = sample_head(&zd, &d, Some(&mut rng), &mut lp[..nd]);
                         let (hd, _) = sample_head(&zh, &h, Some(&mut rng), &mut lp[..nh]);
                         let (sp, _) = sample_head(&zs, &s, Some(&mut rng), &mut lp[..ns]);
                         joint.push(AgentAction { device: dev, heading: hd, speed: sp });
+                        env.fix_move(u, &joint[u], &mut ends);
                     }
                     if env.step(&joint).done {
                         env.reset();

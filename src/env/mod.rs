@@ -600,6 +600,38 @@ impl<'a> Env<'a> {
         heading: &mut [bool],
         speed: &mut [bool],
     ) {
+        let ends = self.ends_of(before);
+        self.masks_given(u, before, &ends, device, heading, speed);
+    }
+
+    /// Where every flying UAV is at the start of the slot: the moves
+    /// fixed this slot are added to it in turn ([`Env::fix_move`]), for
+    /// [`Env::masks_given`].
+    pub fn slot_ends(&self) -> Ends {
+        self.flying_positions()
+    }
+
+    /// Adds UAV `v`'s move this slot (its agent action, resolved as
+    /// [`Env::step`] resolves it) to `ends`.
+    pub fn fix_move(&self, v: usize, a: &AgentAction, ends: &mut Ends) {
+        if v < ends.len() && self.sim.active(v) {
+            let act = self.resolve(v, a, ends);
+            ends[v] = Some(self.sim.next_position(v, &act));
+        }
+    }
+
+    /// [`Env::masks`] with the moves of `before` already resolved into
+    /// `ends` (`slot_ends`, then `fix_move` for each UAV before `u`): a
+    /// slot's masks in O(M) flyer calls instead of O(M^2).
+    pub fn masks_given(
+        &self,
+        u: usize,
+        before: &[AgentAction],
+        ends: &Ends,
+        device: &mut [bool],
+        heading: &mut [bool],
+        speed: &mut [bool],
+    ) {
         let inst = self.inst;
         let n = self.devices();
         device.fill(false);
@@ -620,7 +652,6 @@ impl<'a> Env<'a> {
         if self.cfg.always_collect && device[..n].iter().any(|x| *x) {
             device[n] = false;
         }
-        let ends = self.ends_of(before);
         let m = inst.uavs.min(ends.len());
         let slack = self.slack(u);
         let (late, keep) = self.budget_phase(u);
@@ -708,19 +739,16 @@ impl<'a> Env<'a> {
 
     /// The moves of the UAVs before `before.len()` this slot resolved
     /// ([`Env::resolve`]), in turn, and the others where they are.
-    fn ends_of(&self, before: &[AgentAction]) -> [Option<[f64; 3]>; crate::limits::MAX_UAVS] {
+    fn ends_of(&self, before: &[AgentAction]) -> Ends {
         let mut ends = self.flying_positions();
-        for (v, a) in before.iter().enumerate().take(ends.len()) {
-            if self.sim.active(v) {
-                let act = self.resolve(v, a, &ends);
-                ends[v] = Some(self.sim.next_position(v, &act));
-            }
+        for (v, a) in before.iter().enumerate() {
+            self.fix_move(v, a, &mut ends);
         }
         ends
     }
 
     /// Where every flying UAV is (`None` for one that is not).
-    fn flying_positions(&self) -> [Option<[f64; 3]>; crate::limits::MAX_UAVS] {
+    fn flying_positions(&self) -> Ends {
         let mut ends = [None; crate::limits::MAX_UAVS];
         for v in 0..self.inst.uavs.min(ends.len()) {
             ends[v] = self.sim.active(v).then_some(self.sim.pos[v]);
@@ -972,6 +1000,10 @@ fn completion_bonus(inst: &Instance, cfg: &EnvConfig) -> f64 {
         p.slot_energy(true, inst.speed_m_s, inst.slot_s).max(p.slot_energy(false, inst.speed_m_s, inst.slot_s));
     cfg.energy_penalty_per_kj * 1e-3 * slot_j * (inst.uavs * inst.budget_slots()) as f64 + 1.0
 }
+
+/// Where each UAV ends its move this slot (`None`: not flying), as the
+/// masks and the flyer see the moves fixed before a UAV's.
+pub type Ends = [Option<[f64; 3]>; crate::limits::MAX_UAVS];
 
 /// The most candidates of the "next MD to visit" head.
 pub const MAX_TOUR: usize = 16;

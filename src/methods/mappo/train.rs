@@ -269,7 +269,6 @@ fn episode_with(
     let critic = &policy.ppo.critic;
     let mut atape = Tape::new(actor, m);
     let mut ctape = Tape::new(critic, 1);
-    let mut obs = vec![0.0f64; od];
     let mut state = vec![0.0f64; sd];
     let mut masks = vec![false; total];
     let mut logp = vec![0.0f32; total];
@@ -278,12 +277,14 @@ fn episode_with(
     let mut rewards = Vec::new();
     let mut stats = EpisodeStats::default();
     loop {
+        // The state begins with every UAV's observation (`Env::state`):
+        // the actor reads them there (observing costs, with the tour
+        // head's lookahead aims, more than the rest of a slot).
         env.state(&mut state);
         let sf: Vec<f32> = state.iter().map(|x| *x as f32).collect();
         for u in 0..m {
-            env.observe(u, &mut obs);
-            for (k, x) in obs.iter().enumerate() {
-                atape.input()[(k, u)] = *x as f32;
+            for (k, x) in sf[u * od..(u + 1) * od].iter().enumerate() {
+                atape.input()[(k, u)] = *x;
             }
         }
         actor.forward(&mut atape);
@@ -296,10 +297,13 @@ fn episode_with(
         } else {
             0.0
         };
+        // The moves fixed this slot, added in turn (the masks of UAV u
+        // see those of the UAVs before it).
+        let mut ends = env.slot_ends();
         for u in 0..m {
             let (dm, rest) = masks.split_at_mut(heads[0]);
             let (hm, sm) = rest.split_at_mut(heads[1]);
-            env.masks(u, &joint[..u], dm, hm, sm);
+            env.masks_given(u, &joint[..u], &ends, dm, hm, sm);
             let col: Vec<f32> = (0..total).map(|k| atape.output()[(k, u)]).collect();
             let mut lp = [0.0f32; 3];
             let mut off = 0;
@@ -312,6 +316,7 @@ fn episode_with(
                 off += n;
             }
             joint[u] = AgentAction { device: a[0], heading: a[1], speed: a[2] };
+            env.fix_move(u, &joint[u], &mut ends);
             if collect {
                 // Hovering, the heading has no effect: the head is stored
                 // as one allowed entry (no log-probability, no entropy,
@@ -328,9 +333,8 @@ fn episode_with(
                     free |= masks[off..off + n].iter().filter(|x| **x).count() > 1;
                     off += n;
                 }
-                env.observe(u, &mut obs);
                 per_agent[u].push(Sample {
-                    obs: obs.iter().map(|x| *x as f32).collect(),
+                    obs: sf[u * od..(u + 1) * od].to_vec(),
                     state: sf.clone(),
                     action: a,
                     mask: masks.clone(),
