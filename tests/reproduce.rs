@@ -244,3 +244,26 @@ fn docs_results_come_from_the_current_full_grid() {
         assert!(!page.contains("Defect"), "a schedule below its bound on the {} page", t.name());
     }
 }
+
+/// Without `--learners`, a learning method's finished runs are shown, in
+/// the grid's order, once every one of its runs of the grid has finished;
+/// a method with a run missing stays skipped, and nothing is trained.
+#[test]
+fn finished_learner_runs_are_shown_without_retraining() {
+    let exp = reproduce::experiments(Target::Table3, true, false).remove(0);
+    let with = reproduce::experiments(Target::Table3, true, true).remove(0);
+    let (jobs, skipped) = reproduce::jobs(&exp).unwrap();
+    let (full, _) = reproduce::jobs(&with).unwrap();
+    assert!(skipped.iter().any(|(m, _)| m == "mappo") && skipped.iter().any(|(m, _)| m == "drl-sc"));
+    let missing = full.iter().rposition(|j| j.method == "drl-sc").unwrap();
+    let have: std::collections::HashSet<String> =
+        full.iter().enumerate().filter(|(i, _)| *i != missing).map(|(_, j)| j.key.clone()).collect();
+    let (got, still) = reproduce::reuse_learners(jobs.clone(), skipped.clone(), full.clone(), &have);
+    let keys: Vec<&str> = got.iter().map(|j| j.key.as_str()).collect();
+    let want: Vec<&str> = full.iter().filter(|j| j.method != "drl-sc").map(|j| j.key.as_str()).collect();
+    assert_eq!(keys, want);
+    assert!(still.iter().any(|(m, _)| m == "drl-sc") && !still.iter().any(|(m, _)| m == "mappo"));
+    let (got, still) = reproduce::reuse_learners(jobs.clone(), skipped.clone(), full, &Default::default());
+    assert_eq!(got.len(), jobs.len());
+    assert_eq!(still, skipped);
+}

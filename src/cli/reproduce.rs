@@ -217,10 +217,26 @@ fn rebase_images(text: &str, prefix: &str) -> String {
 fn run_target(t: Target, args: &ReproduceArgs, pool: &rayon::ThreadPool) -> Result<(i32, String), i32> {
     let dir = args.out.join(t.name());
     let results = dir.join("runs.jsonl");
+    let mut done = match load(&results) {
+        Ok(d) => d,
+        Err(e) => {
+            errln!("error: {e}");
+            return Err(EXIT_CANNOT_RUN);
+        }
+    };
+    let have: HashSet<String> = done.iter().map(|r| r.key.clone()).collect();
     let mut grids = Vec::new();
     for exp in reproduce::experiments(t, args.quick, args.learners) {
         match reproduce::jobs(&exp) {
-            Ok((jobs, skipped)) => grids.push(Grid { exp, jobs, skipped }),
+            Ok((jobs, skipped)) => {
+                // Without --learners, the learners' finished runs are shown.
+                let (jobs, skipped) =
+                    match (args.learners, reproduce::jobs(&Experiment { learners: true, ..exp.clone() })) {
+                        (false, Ok((full, _))) => reproduce::reuse_learners(jobs, skipped, full, &have),
+                        _ => (jobs, skipped),
+                    };
+                grids.push(Grid { exp, jobs, skipped })
+            }
             Err(GridError::Compile(out)) => {
                 super::report(&out);
                 errln!("error: the experiment `{}` does not compile", t.name());
@@ -237,14 +253,6 @@ fn run_target(t: Target, args: &ReproduceArgs, pool: &rayon::ThreadPool) -> Resu
             errln!("note: {}: skipping {m}: {why}", t.name());
         }
     }
-    let mut done = match load(&results) {
-        Ok(d) => d,
-        Err(e) => {
-            errln!("error: {e}");
-            return Err(EXIT_CANNOT_RUN);
-        }
-    };
-    let have: HashSet<String> = done.iter().map(|r| r.key.clone()).collect();
     let todo: Vec<&Job> = grids.iter().flat_map(|g| &g.jobs).filter(|j| !have.contains(&j.key)).collect();
     let total: usize = grids.iter().map(|g| g.jobs.len()).sum();
     errln!(

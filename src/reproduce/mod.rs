@@ -302,6 +302,32 @@ pub fn methods(exp: &Experiment, ir: &ScenarioIr) -> (Vec<&'static str>, Vec<Ski
     (ok, skipped)
 }
 
+/// Without `--learners`: the learning methods' runs of `full` (the same
+/// grid with the learners) that have finished before (their keys in
+/// `have`) join `jobs`, in the grid's order; a method joins only when
+/// every one of its runs has, the others stay skipped. So regenerating the
+/// pages shows what `--learners` trained and trains nothing.
+pub fn reuse_learners(
+    jobs: Vec<Job>,
+    skipped: Vec<Skipped>,
+    full: Vec<Job>,
+    have: &std::collections::HashSet<String>,
+) -> (Vec<Job>, Vec<Skipped>) {
+    let reused: Vec<&'static str> = skipped
+        .iter()
+        .filter_map(|(m, _)| {
+            let mine: Vec<&Job> = full.iter().filter(|j| j.method == m.as_str()).collect();
+            (!mine.is_empty() && mine.iter().all(|j| have.contains(&j.key))).then(|| mine[0].method)
+        })
+        .collect();
+    if reused.is_empty() {
+        return (jobs, skipped);
+    }
+    let keep: std::collections::HashSet<&str> = jobs.iter().map(|j| j.key.as_str()).collect();
+    let jobs = full.into_iter().filter(|j| keep.contains(j.key.as_str()) || reused.contains(&j.method)).collect();
+    (jobs, skipped.into_iter().filter(|(m, _)| !reused.contains(&m.as_str())).collect())
+}
+
 /// The grid of an experiment: every instance (sweep point x layout seed)
 /// and every method, in a fixed order.
 pub fn jobs(exp: &Experiment) -> Result<(Vec<Job>, Vec<Skipped>), GridError> {
