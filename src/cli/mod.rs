@@ -268,7 +268,7 @@ enum Command {
         /// Worker threads, 1 to 256 (results do not depend on it).
         #[arg(long, value_parser = clap::value_parser!(u16).range(1..=dlrc::limits::MAX_THREADS as i64))]
         threads: Option<u16>,
-        /// Also run the learning methods (mappo, drl-sc): each trains on every instance (hours on 2 cores); and Fig. 2, 5 learner seeds at M = 3, each kept in OUT/fig2/seed-k.
+        /// Also run the learning methods (mappo, drl-sc): each trains on every instance (Table III's 30 runs: about an hour on 2 cores); and Fig. 2, 5 learner seeds at M = 3, each kept in OUT/fig2/seed-k. Without it, learner runs already in OUT are shown and none is trained.
         #[arg(long)]
         learners: bool,
         /// Train Fig. 2's seeds afresh instead of going on from their checkpoints (which a regenerated page otherwise reuses).

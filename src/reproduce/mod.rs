@@ -286,10 +286,8 @@ pub fn methods(exp: &Experiment, ir: &ScenarioIr) -> (Vec<&'static str>, Vec<Ski
     let (mut ok, mut skipped) = (Vec::new(), Vec::new());
     for n in names {
         match registry::method(&n) {
-            Some(s) if s.learns() && !exp.learners => skipped.push((
-                s.name.to_string(),
-                "it trains on every instance: `dlrc reproduce --learners` runs it (hours on 2 cores)".into(),
-            )),
+            Some(s) if s.learns() && !exp.learners => skipped
+                .push((s.name.to_string(), "it trains on every instance: `dlrc reproduce --learners` runs it".into())),
             Some(s) if s.available() => {
                 if !ok.contains(&s.name) {
                     ok.push(s.name)

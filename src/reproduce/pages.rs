@@ -377,7 +377,7 @@ fn differences(cs: &[Cell], xv: &[f64], skipped: &[(String, String)]) -> Vec<Str
     let missing: Vec<&str> = ["mappo", "drl-sc"].into_iter().filter(|m| skipped.iter().any(|(s, _)| s == m)).collect();
     if !missing.is_empty() {
         out.push(format!(
-            "The DRL rows ({}) are not run here: they train on every instance, and `dlrc reproduce --learners` runs them (hours on 2 cores); [drl-sdr.md]({DOCS_LINK}drl-sdr.md) has their Table III runs so far.",
+            "The DRL rows ({}) are not run here: they train on every instance, and `dlrc reproduce --learners` runs them (then kept in the results file, and shown when the page is regenerated); [drl-sdr.md]({DOCS_LINK}drl-sdr.md) has their Table III runs.",
             missing.iter().map(|m| format!("`{m}`")).collect::<Vec<_>>().join(", ")
         ));
     }
@@ -388,7 +388,7 @@ fn differences(cs: &[Cell], xv: &[f64], skipped: &[(String, String)]) -> Vec<Str
             .collect();
         if !vs.is_empty() {
             out.push(format!(
-                "`{m}` against `chain-offline`: {}. The schedule flown is the best greedy evaluation of the policy during training, and on these instances PPO does not yet improve much on the lane-following policy it starts from, so this row measures that policy more than the learning ([drl-sdr.md]({DOCS_LINK}drl-sdr.md)).",
+                "`{m}` against `chain-offline`: {}. The schedule flown is the best of the policy's greedy runs and its sampled training episodes (`flown best`), mostly found in the first few hundred episodes; `lane-greedy`, the policy the learner starts near, shows what the learning adds ([drl-sdr.md]({DOCS_LINK}drl-sdr.md)).",
                 vs.join(", ")
             ));
         }
@@ -641,10 +641,11 @@ pub const CANNOT_REPRODUCE: &str = "\
   rise of energy with the threshold, as in the paper's Fig. 4, needs another reading
   (the sensitivity page runs three).
 - **DRL-SDR and DRL-S&C** are in every build, but they train on every instance, so
-  `dlrc reproduce` runs them only with `--learners` (hours on 2 cores); without it the
-  paper's own method is not in the tables, and every other method is. Fig. 2 trains 5
+  `dlrc reproduce` trains them only with `--learners`. The runs it trained stay in the
+  results files, and a page regenerated without `--learners` shows a learner once every
+  one of its runs of that grid is there. A grid without them says so. Fig. 2 trains 5
   learner seeds once (`--learners`, about 9 minutes on 2 cores) and is regenerated from
-  their checkpoints after that. Their Table III runs so far are in docs/drl-sdr.md.
+  their checkpoints after that. docs/drl-sdr.md discusses the learners' Table III runs.
 ";
 
 #[cfg(test)]
