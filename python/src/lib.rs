@@ -109,6 +109,8 @@ struct Episode {
     /// once per slot, for the observation and for the step's check.
     masks: Vec<bool>,
     fresh: bool,
+    /// One UAV's observation, before it is cast to f32.
+    obs: Vec<f64>,
 }
 
 /// The sizes of an environment: agents, heads, observation, state.
@@ -133,19 +135,26 @@ impl Episode {
     fn new(mdp: &Mdp, layout: Option<&Layout>, record: bool) -> (Episode, Layout) {
         let inst = Instance::from_ir(&mdp.ir);
         let lower = methods::lower_layer(&mdp.ir);
-        let mut layout_out = None;
         let cell = EnvCell::new(inst, |inst| {
             let mut env = match layout {
                 Some(l) => Env::with_layout(inst, lower, mdp.env, l.clone()),
                 None => Env::new(inst, lower, mdp.env),
             };
             env.set_recording(record);
-            layout_out = Some(env.layout());
             env
         });
-        let layout = layout_out.unwrap_or_else(|| cell.with_dependent(|_, e| e.layout()));
-        let n = cell.with_dependent(|_, e| e.agents() * e.heads().iter().sum::<usize>());
-        (Episode { cell, plan: Vec::new(), over: false, ret: 0.0, masks: vec![false; n], fresh: false }, layout)
+        let (layout, n, od) =
+            cell.with_dependent(|_, e| (e.layout(), e.agents() * e.heads().iter().sum::<usize>(), e.obs_dim()));
+        let ep = Episode {
+            cell,
+            plan: Vec::new(),
+            over: false,
+            ret: 0.0,
+            masks: vec![false; n],
+            fresh: false,
+            obs: vec![0.0; od],
+        };
+        (ep, layout)
     }
 
     fn dims(&self) -> Dims {
@@ -186,12 +195,13 @@ impl Episode {
 
     /// Every UAV's observation (`agents x obs`) and masks (`agents x
     /// (devices + 1 + headings + 2)`).
-    fn observe(&mut self, d: &Dims, obs: &mut [f32], masks: &mut [u8], scratch: &mut Scratch) {
+    fn observe(&mut self, d: &Dims, obs: &mut [f32], masks: &mut [u8]) {
         self.refresh(d);
+        let buf = &mut self.obs;
         self.cell.with_dependent(|_, e| {
             for u in 0..d.agents {
-                e.observe(u, &mut scratch.obs);
-                for (o, x) in obs[u * d.obs..(u + 1) * d.obs].iter_mut().zip(&scratch.obs) {
+                e.observe(u, buf);
+                for (o, x) in obs[u * d.obs..(u + 1) * d.obs].iter_mut().zip(buf.iter()) {
                     *o = *x as f32;
                 }
             }
@@ -261,17 +271,6 @@ impl Episode {
     }
 }
 
-/// Per-environment buffers, sized once.
-struct Scratch {
-    obs: Vec<f64>,
-}
-
-impl Scratch {
-    fn new(d: &Dims) -> Self {
-        Scratch { obs: vec![0.0; d.obs] }
-    }
-}
-
 fn mdp_of(inst: &Compiled, method: &str) -> PyResult<Mdp> {
     methods::mdp(&inst.ir, method).map_err(value_error)
 }
@@ -293,7 +292,6 @@ struct RawEnv {
     mdp: Mdp,
     ep: Episode,
     dims: Dims,
-    scratch: Scratch,
     joint: Vec<AgentAction>,
     sensing: LinkOutcome,
 }
@@ -309,7 +307,7 @@ impl RawEnv {
             let mut lower = methods::lower_layer(&mdp.ir);
             lower.solve(&Sim::new(inst).sensing_problem())
         });
-        Ok(RawEnv { mdp, ep, scratch: Scratch::new(&dims), dims, joint: Vec::new(), sensing })
+        Ok(RawEnv { mdp, ep, dims, joint: Vec::new(), sensing })
     }
 
     /// `(agents, heads, obs_dim, state_dim)`.
@@ -339,7 +337,7 @@ impl RawEnv {
         let d = self.dims;
         let mut obs = vec![0f32; d.agents * d.obs];
         let mut masks = vec![0u8; d.agents * d.masks()];
-        self.ep.observe(&d, &mut obs, &mut masks, &mut self.scratch);
+        self.ep.observe(&d, &mut obs, &mut masks);
         (to_2d(py, obs, d.agents, d.obs), to_2d(py, masks, d.agents, d.masks()))
     }
 
@@ -453,7 +451,6 @@ fn png_to_rgb<'py>(py: Python<'py>, bytes: Vec<u8>) -> PyResult<Bound<'py, PyArr
 #[pyclass(module = "dlrc._dlrc", unsendable)]
 struct RawVecEnv {
     eps: Vec<Episode>,
-    scratch: Vec<Scratch>,
     joints: Vec<Vec<AgentAction>>,
     dims: Dims,
 }
@@ -477,10 +474,9 @@ impl RawVecEnv {
         let (no, nm) = (d.agents * d.obs, d.agents * d.masks());
         self.eps
             .par_iter_mut()
-            .zip(self.scratch.par_iter_mut())
             .zip(obs.par_chunks_mut(no.max(1)))
             .zip(masks.par_chunks_mut(nm.max(1)))
-            .for_each(|(((e, s), o), m)| e.observe(&d, o, m, s));
+            .for_each(|((e, o), m)| e.observe(&d, o, m));
     }
 }
 
@@ -498,8 +494,7 @@ impl RawVecEnv {
         for _ in 1..n {
             eps.push(Episode::new(&mdp, Some(&layout), false).0);
         }
-        let scratch = (0..n).map(|_| Scratch::new(&dims)).collect();
-        Ok(RawVecEnv { eps, scratch, joints: vec![Vec::new(); n], dims })
+        Ok(RawVecEnv { eps, joints: vec![Vec::new(); n], dims })
     }
 
     #[getter]
