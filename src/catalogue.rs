@@ -238,6 +238,12 @@ macro_rules! learner_options {
                 "discount factor eta (paper Table I; 1, with complete_first and home_shaping on, makes the return rank schedules as P1 does, docs/drl-sdr.md)",
             ),
             sym(
+                "advantage",
+                "gae",
+                &["gae", "rank"],
+                "the actor's advantages: GAE on the critic (MAPPO), or each episode's rank among the iteration's episodes by P1's order (violations, then energy)",
+            ),
+            sym(
                 "flown",
                 "best",
                 &["best", "greedy"],

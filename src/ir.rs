@@ -49,6 +49,13 @@ pub const BOUND_READS: &[&str] = &["time_limit", "nodes", "gap", "threads", "ord
 /// limit never reruns a plan.
 pub const BOUND_ONLY: &[&str] = &["order_solves"];
 
+/// Options added after runs were recorded, each with the default that
+/// flies as before it existed: at that default an option is no part of a
+/// run's fingerprint ([`ScenarioIr::run_fingerprint`]), so that adding it
+/// does not make the finished runs (and trained checkpoints) stale; set
+/// to anything else, it is.
+pub const NEUTRAL_DEFAULTS: &[(&str, &str)] = &[("advantage", "gae")];
+
 impl ScenarioIr {
     /// A stable fingerprint of the compiled instance and the dlrc version
     /// (FNV-1a, 64 bit, of the version and the IR's JSON; not a security
@@ -70,6 +77,9 @@ impl ScenarioIr {
         ir.solver.options.retain(|k, _| k == method || reads.contains(&k.as_str()));
         if let Some(o) = ir.solver.options.get_mut("milp") {
             o.retain(|k, _| !BOUND_ONLY.contains(&k.as_str()));
+        }
+        for o in ir.solver.options.values_mut() {
+            o.retain(|k, v| !NEUTRAL_DEFAULTS.iter().any(|(n, d)| n == k && v.as_str() == *d));
         }
         ir.solver.method.clear();
         ir.solver.compare.clear();

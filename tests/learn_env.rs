@@ -390,3 +390,21 @@ fn random_joint(env: &Env, rng: &mut ChaCha8Rng) -> Vec<AgentAction> {
     }
     joint
 }
+
+/// An option added with a default that flies as before (`advantage gae`)
+/// leaves a run's key as it was without it, so finished runs and trained
+/// checkpoints stay valid; set otherwise, it keys a new run.
+#[test]
+fn a_neutral_default_leaves_the_run_key() {
+    let ir = quickstart(&[]);
+    let mut before = ir.clone();
+    for o in before.solver.options.values_mut() {
+        o.remove("advantage");
+    }
+    assert_ne!(before, ir, "the registry fills `advantage` in");
+    for m in ["mappo", "drl-sc"] {
+        assert_eq!(ir.run_fingerprint(m), before.run_fingerprint(m), "{m}");
+        let rank = quickstart(&[&format!("solver.{m}.advantage=rank")]);
+        assert_ne!(rank.run_fingerprint(m), ir.run_fingerprint(m), "{m}");
+    }
+}

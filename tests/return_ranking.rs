@@ -9,10 +9,11 @@
 //! default return (the paper's discount 0.99, the paper-style weights)
 //! ranks them otherwise; it stays the default because PPO learns it and
 //! does not yet learn the P1 return reliably (docs/drl-sdr.md, "The
-//! return").
+//! return"). `advantage rank` orders them as P1 does whatever the return.
 #![allow(clippy::disallowed_methods)]
 
 use dlrc::env::{Env, EnvConfig};
+use dlrc::methods::mappo::train::{EpisodeStats, rank_advantages};
 use dlrc::model::Instance;
 use dlrc::sim::{Action, Sim};
 
@@ -59,6 +60,8 @@ struct Scored {
     energy_j: f64,
     complete: bool,
     feasible: bool,
+    /// The episode's record, as the trainer keeps it.
+    stats: EpisodeStats,
 }
 
 /// Replays `actions` (hovering after them) through `env` and returns the
@@ -79,7 +82,14 @@ fn replay(env: &mut Env<'_>, name: &str, actions: &[Vec<Action>], gamma: f64) ->
     }
     let sim = env.sim();
     let complete = sim.collected.iter().all(|c| *c) && sim.arrival.iter().all(|a| a.is_some());
-    Scored { name: name.into(), ret, energy_j: sim.energy_j.iter().sum(), complete, feasible: broken == 0 }
+    let stats = EpisodeStats {
+        energy_j: sim.energy_j.iter().sum(),
+        devices: sim.collected.iter().filter(|c| **c).count(),
+        landed: sim.arrival.iter().filter(|a| a.is_some()).count(),
+        infeasible_link_slots: broken,
+        ..EpisodeStats::default()
+    };
+    Scored { name: name.into(), ret, energy_j: stats.energy_j, complete, feasible: broken == 0, stats }
 }
 
 /// `actions` without the collection of the first device collected.
@@ -186,4 +196,27 @@ fn the_default_return_misranks_them() {
     assert_eq!(cfg.gamma, 0.99, "the default discount moved: revisit this test and docs/drl-sdr.md");
     let s = scored(2, cfg, cfg.gamma);
     assert!(!misranked(&s).is_empty(), "the default return ranked every schedule right: {s:#?}");
+}
+
+/// `advantage rank` scores the same schedules, as one iteration's
+/// episodes, in P1's order whatever the return: every complete, feasible
+/// one above every incomplete one, the complete ones by energy.
+#[test]
+fn the_rank_advantage_orders_them_as_p1_does() {
+    for uavs in [2, 3] {
+        let s = scored(uavs, EnvConfig::default(), 0.99);
+        let stats: Vec<EpisodeStats> = s.iter().map(|x| x.stats).collect();
+        let devices = Instance::from_ir(&paper(uavs)).devices.len();
+        let adv = rank_advantages(&stats, devices, uavs);
+        let ranked: Vec<Scored> = s.iter().zip(&adv).map(|(x, a)| Scored { ret: *a, ..x.clone() }).collect();
+        let bad = misranked(&ranked);
+        assert!(bad.is_empty(), "M = {uavs}: {}", bad.join("\n"));
+        let n = adv.len() as f64;
+        let mean = adv.iter().sum::<f64>() / n;
+        let var = adv.iter().map(|a| (a - mean).powi(2)).sum::<f64>() / n;
+        assert!(mean.abs() < 1e-12 && (var - 1.0).abs() < 1e-9, "centred and scaled: {mean} {var}");
+    }
+    // Ties share their rank; one policy flying one schedule gets nothing.
+    let e = EpisodeStats { energy_j: 1.0, devices: 30, landed: 2, ..EpisodeStats::default() };
+    assert_eq!(rank_advantages(&[e; 4], 30, 2), vec![0.0; 4]);
 }

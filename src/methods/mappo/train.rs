@@ -41,6 +41,66 @@ pub struct TrainConfig {
     /// Keep the sampled episodes' simulator actions, so that the best one
     /// can be flown (`flown best`).
     pub keep_sampled: bool,
+    /// Where the actor's advantages come from.
+    pub advantage: AdvantageKind,
+}
+
+/// Where the actor's advantages come from.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum AdvantageKind {
+    /// GAE on the critic's values (MAPPO).
+    #[default]
+    Gae,
+    /// Each episode's rank among the iteration's episodes by P1's order:
+    /// fewer violations (devices missed, UAVs not landed, infeasible link
+    /// slots) first, then less energy; every sample of an episode gets its
+    /// episode's centred, standardised rank (fitness shaping, as in
+    /// evolution strategies, with the iteration's episodes as the baseline,
+    /// as in REINFORCE with a leave-one-out or a shared baseline). The
+    /// environment is deterministic and every episode starts from the same
+    /// state, so the episodes of an iteration are draws of one policy on
+    /// one problem and their ranking is P1's own, whatever the reward's
+    /// weights and discount.
+    Rank,
+}
+
+impl AdvantageKind {
+    pub fn from_name(s: &str) -> Self {
+        if s == "rank" { AdvantageKind::Rank } else { AdvantageKind::Gae }
+    }
+}
+
+/// Centred ranks of the episodes by (violations, energy), standardised to
+/// mean 0 and standard deviation 1 (ties share their mean rank; all tied:
+/// all 0).
+pub fn rank_advantages(episodes: &[EpisodeStats], devices: usize, agents: usize) -> Vec<f64> {
+    let key = |e: &EpisodeStats| {
+        let violations = devices.saturating_sub(e.devices) + agents.saturating_sub(e.landed) + e.infeasible_link_slots;
+        (violations, e.energy_j)
+    };
+    let n = episodes.len();
+    let mut order: Vec<usize> = (0..n).collect();
+    order.sort_by(|&a, &b| {
+        let (ka, kb) = (key(&episodes[a]), key(&episodes[b]));
+        ka.0.cmp(&kb.0).then(ka.1.total_cmp(&kb.1))
+    });
+    // Best first: the best episode gets the highest score.
+    let mut score = vec![0.0f64; n];
+    let mut i = 0;
+    while i < n {
+        let mut j = i + 1;
+        while j < n && key(&episodes[order[j]]) == key(&episodes[order[i]]) {
+            j += 1;
+        }
+        let mean_rank = (i + j - 1) as f64 / 2.0;
+        for &k in &order[i..j] {
+            score[k] = -mean_rank;
+        }
+        i = j;
+    }
+    let mean = score.iter().sum::<f64>() / n.max(1) as f64;
+    let sd = (score.iter().map(|s| (s - mean).powi(2)).sum::<f64>() / n.max(1) as f64).sqrt();
+    score.iter().map(|s| if sd > 1e-12 { (s - mean) / sd } else { 0.0 }).collect()
 }
 
 /// Where the PPO updates run.
@@ -102,6 +162,7 @@ impl Default for TrainConfig {
             prior: 2.0,
             backend: Backend::Faer,
             keep_sampled: true,
+            advantage: AdvantageKind::Gae,
         }
     }
 }
@@ -146,6 +207,7 @@ impl TrainConfig {
             prior: o.num("prior"),
             backend: Backend::from_names(o.sym("backend"), o.sym("device")),
             keep_sampled: o.sym("flown") != "greedy",
+            advantage: AdvantageKind::from_name(o.sym("advantage")),
         }
     }
 }
@@ -466,6 +528,17 @@ impl Trainer {
             }
         }
         let episodes: Vec<EpisodeStats> = runs.iter().map(|r| r.2).collect();
+        if self.cfg.advantage == AdvantageKind::Rank
+            && let Some(env) = envs.first()
+        {
+            let ranks = rank_advantages(&episodes, env.devices(), env.agents());
+            advs.clear();
+            for ((agents, _, _, _), r) in runs.iter().zip(&ranks) {
+                for s in agents {
+                    advs.extend(std::iter::repeat_n(*r, s.len()));
+                }
+            }
+        }
         let mut actions = Vec::with_capacity(runs.len());
         for (agents, _, _, a) in runs {
             for s in agents {
@@ -480,10 +553,15 @@ impl Trainer {
         let (advs, rets) = (pick(advs), pick(rets));
         samples.retain(|s| s.active);
         self.policy.vnorm.update(&rets);
-        let n = advs.len().max(1) as f64;
-        let mean = advs.iter().sum::<f64>() / n;
-        let sd = (advs.iter().map(|a| (a - mean).powi(2)).sum::<f64>() / n).sqrt().max(1e-8);
-        let adv_n: Vec<f32> = advs.iter().map(|a| ((a - mean) / sd) as f32).collect();
+        let adv_n: Vec<f32> = if self.cfg.advantage == AdvantageKind::Rank {
+            // Already centred and scaled over the episodes.
+            advs.iter().map(|a| *a as f32).collect()
+        } else {
+            let n = advs.len().max(1) as f64;
+            let mean = advs.iter().sum::<f64>() / n;
+            let sd = (advs.iter().map(|a| (a - mean).powi(2)).sum::<f64>() / n).sqrt().max(1e-8);
+            advs.iter().map(|a| ((a - mean) / sd) as f32).collect()
+        };
         let ret_n: Vec<f32> = rets.iter().map(|r| self.policy.vnorm.normalize(*r) as f32).collect();
         let update = self.update(&samples, &adv_n, &ret_n);
         Iteration { episodes, actions, update }
