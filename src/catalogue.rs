@@ -244,6 +244,12 @@ macro_rules! learner_options {
                 "the actor's advantages: GAE on the critic (MAPPO), or each episode's rank among the iteration's episodes by P1's order (violations, then energy)",
             ),
             sym(
+                "refly",
+                "off",
+                &["off", "tour"],
+                "re-fly the flown run's tour (each UAV's devices in the order it collected them) with the planners' SOCP pass points and leash, and fly it when it scores better (docs/drl-sdr.md)",
+            ),
+            sym(
                 "flown",
                 "best",
                 &["best", "greedy"],

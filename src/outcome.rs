@@ -104,13 +104,40 @@ pub struct Learning {
     /// its greedy run.
     #[serde(default)]
     pub sampled: bool,
+    /// With `refly tour`: the flown run's tour re-flown as the planners
+    /// fly a plan (absent without it, so records from before it read and
+    /// seal as they did).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub refly: Option<Refly>,
+}
+
+/// What re-flying the learned tour gave (`refly tour`,
+/// `plan::refly`): the flown run's own flight in the MDP, its tour
+/// re-flown with the planners' pass points and leash, whether the re-flown
+/// flight is the one flown (it scores better: devices and landings, link
+/// slots, then energy), and the initial policy's greedy run flown by the
+/// same rule, the better of its two flights (the baseline the learning is
+/// measured against).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, serde::Deserialize)]
+pub struct Refly {
+    pub mdp_energy_j: f64,
+    pub reflown_energy_j: f64,
+    pub flown: bool,
+    pub initial_energy_j: Option<f64>,
 }
 
 impl Learning {
+    /// The initial policy's energy on the flown run's footing: re-flown
+    /// by the same rule when the flown run was (`refly`), else its greedy
+    /// run in the MDP.
+    pub fn initial_flown_j(&self) -> f64 {
+        self.refly.and_then(|r| r.initial_energy_j).unwrap_or(self.initial_energy_j)
+    }
+
     /// One line for reports: `flown: the policy after episode 320 of 2000;
     /// the initial policy (episode 0) flew 88012 J, 30 devices, 3 landed`.
     pub fn line(&self) -> String {
-        format!(
+        let mut line = format!(
             "flown: {} of the policy after episode {} of {}; the initial policy (episode {}) flew {:.0} J with {} devices and {} UAVs landed",
             if self.sampled { "a sampled episode" } else { "the greedy run" },
             self.found_at_episode,
@@ -119,7 +146,17 @@ impl Learning {
             self.initial_energy_j,
             self.initial_devices,
             self.initial_landed
-        )
+        );
+        if let Some(r) = &self.refly {
+            line.push_str(&format!(
+                "; its tour re-flown with the planners' pass points and leash: {:.0} J against {:.0} J in the MDP ({}){}",
+                r.reflown_energy_j,
+                r.mdp_energy_j,
+                if r.flown { "the re-flown flight is flown" } else { "the MDP's flight is flown" },
+                r.initial_energy_j.map_or(String::new(), |e| format!("; the initial policy flown by the same rule {e:.0} J"))
+            ));
+        }
+        line
     }
 }
 

@@ -71,24 +71,9 @@ pub fn choose_passing(
     let mut best: Option<Choice> = None;
     for &split in splits {
         let plan = split::plan(inst, split, radius);
-        let mut passings: Vec<(Option<Vec<[f64; 2]>>, String)> = Vec::new();
-        if mode != PassMode::Socp {
-            passings.push((None, "its own aim".into()));
-        }
-        if mode != PassMode::Own {
-            for share in SHARES {
-                passings.push((Some(optimal(inst, &plan, radius, share).points), format!("the SOCP's at {share} r")));
-            }
-        }
-        for (pass, passing) in passings {
-            for hold in [Hold::PullingAway, Hold::FromLeader] {
-                let mut s = scratch(inst, true);
-                fly_chain(&mut s, lower, &plan, radius, pass.as_deref(), Some(leash), hold);
-                let score = Score::of(&s);
-                if best.as_ref().is_none_or(|b| score.beats(&b.score)) {
-                    best = Some(Choice { split, hold, pass: pass.clone(), passing: passing.clone(), score });
-                }
-            }
+        let c = best_flight(inst, lower, radius, Some(leash), &plan, mode, split);
+        if best.as_ref().is_none_or(|b| c.score.beats(&b.score)) {
+            best = Some(c);
         }
     }
     best.unwrap_or(Choice {
@@ -97,6 +82,52 @@ pub fn choose_passing(
         pass: None,
         passing: "its own aim".into(),
         score: Score { missed: 0, broken: 0, energy_j: 0.0 },
+    })
+}
+
+/// The best way to fly `plan` (each UAV's devices in order) with `leash`
+/// (none: no link kept): its own aim (unless `mode` is `Socp`) and, unless
+/// it is `Own`, the SOCP's pass points for its order at each of
+/// [`SHARES`], each with both hold rules, flown once in a scratch
+/// simulation with the links evaluated; the best by [`Score`] wins (ties:
+/// the earlier). `split` only labels the result.
+pub fn best_flight(
+    inst: &crate::model::Instance,
+    lower: &mut dyn LowerLayer,
+    radius: &[f64],
+    leash: Option<f64>,
+    plan: &[Vec<usize>],
+    mode: PassMode,
+    split: Split,
+) -> Choice {
+    let mut passings: Vec<(Option<Vec<[f64; 2]>>, String)> = Vec::new();
+    if mode != PassMode::Socp {
+        passings.push((None, "its own aim".into()));
+    }
+    if mode != PassMode::Own {
+        for share in SHARES {
+            passings.push((Some(optimal(inst, plan, radius, share).points), format!("the SOCP's at {share} r")));
+        }
+    }
+    // Without a leash the hold rule does nothing: one flight per passing.
+    let holds: &[Hold] = if leash.is_some() { &[Hold::PullingAway, Hold::FromLeader] } else { &[Hold::PullingAway] };
+    let mut best: Option<Choice> = None;
+    for (pass, passing) in passings {
+        for &hold in holds {
+            let mut s = scratch(inst, true);
+            fly_chain(&mut s, lower, plan, radius, pass.as_deref(), leash, hold);
+            let score = Score::of(&s);
+            if best.as_ref().is_none_or(|b| score.beats(&b.score)) {
+                best = Some(Choice { split, hold, pass: pass.clone(), passing: passing.clone(), score });
+            }
+        }
+    }
+    best.unwrap_or(Choice {
+        split,
+        hold: Hold::PullingAway,
+        pass: None,
+        passing: "its own aim".into(),
+        score: Score { missed: usize::MAX, broken: usize::MAX, energy_j: f64::INFINITY },
     })
 }
 

@@ -1,13 +1,15 @@
 //! The planner kit every method shares: the flyer of an ordered plan
 //! (`fly`), the connected planners' link tools (`links`), the device split
 //! with its 2-opt and the lanes (`split`), and the leash that keeps a chain
-//! of links within reach (`leash`). Below it: the model and the
+//! of links within reach (`leash`), and the re-flight of a learned tour
+//! (`refly`). Below it: the model and the
 //! simulator; above it: the MDP (`env`) and the methods.
 
 pub mod fly;
 pub mod leash;
 pub mod links;
 pub mod pass;
+pub mod refly;
 pub mod split;
 
 use crate::model::Instance;

@@ -208,7 +208,7 @@ pub fn comparison_markdown(scenario: &str, rows: &[Row], not_run: &[NotRun]) -> 
         let _ = writeln!(o, "\nWhat the learning methods fly, beside their initial policy (the same simulator):\n");
         for r in learned {
             if let Some(l) = &r.learning {
-                let change = 100.0 * (r.energy_j / l.initial_energy_j - 1.0);
+                let change = 100.0 * (r.energy_j / l.initial_flown_j() - 1.0);
                 let _ = writeln!(
                     o,
                     "- {} `{}`: {change:+.1} % against the initial policy; {}",

@@ -33,6 +33,49 @@ pub fn build(o: &Options, lower: &ir::LowerLayer) -> Box<dyn Method> {
     })
 }
 
+/// `refly tour`: re-flies the tour of the best run (and of the initial
+/// policy's greedy run) as the planners fly a plan ([`crate::plan::refly`]),
+/// with the MDP's link reach as the leash, and flies on `sim` whichever of
+/// the MDP's flight and the re-flight scores better (devices and landings
+/// missed, infeasible link slots, then energy; ties: the MDP's).
+fn fly_reflown(
+    sim: &mut Sim,
+    lower: &mut dyn LowerLayer,
+    session: &Session<'_>,
+    best: &super::session::Best,
+) -> crate::outcome::Refly {
+    use crate::plan::pass::Score;
+    let inst = sim.inst;
+    let radius = crate::plan::Radii::of(inst);
+    let keep = session.keep_m();
+    let leash = (keep.is_finite() && keep > 0.0).then_some(keep);
+    let score = |s: &super::train::EpisodeStats| Score {
+        missed: inst.devices.len().saturating_sub(s.devices) + inst.uavs.saturating_sub(s.landed),
+        broken: s.infeasible_link_slots,
+        energy_j: s.energy_j,
+    };
+    let mdp = score(&best.stats);
+    let (routes, c) = crate::plan::refly::refly(inst, lower, &radius, leash, &best.actions);
+    let flown = c.score.beats(&mdp);
+    if flown {
+        crate::plan::leash::fly_chain(sim, lower, &routes, &radius, c.pass.as_deref(), leash, c.hold);
+    } else {
+        crate::methods::method::replay(sim, lower, &best.actions);
+    }
+    let initial_energy_j =
+        session.evaluations.first().filter(|_| !session.initial_actions.is_empty()).map(|(_, s0)| {
+            let own = score(s0);
+            let (_, c0) = crate::plan::refly::refly(inst, lower, &radius, leash, &session.initial_actions);
+            if c0.score.beats(&own) { c0.score.energy_j } else { own.energy_j }
+        });
+    crate::outcome::Refly {
+        mdp_energy_j: best.stats.energy_j,
+        reflown_energy_j: c.score.energy_j,
+        flown,
+        initial_energy_j,
+    }
+}
+
 fn hover_to_end(sim: &mut Sim, lower: &mut dyn LowerLayer) {
     crate::methods::method::replay(sim, lower, &[]);
 }
@@ -82,7 +125,12 @@ impl Method for Mappo {
             ControlFlow::Continue(())
         });
         let best = session.best().clone();
-        crate::methods::method::replay(sim, lower_layer, &best.actions);
+        let refly = if o.sym("refly") == "tour" {
+            Some(fly_reflown(sim, lower_layer, &session, &best))
+        } else {
+            crate::methods::method::replay(sim, lower_layer, &best.actions);
+            None
+        };
         let mut report = MethodReport::finished();
         let curve = |f: fn(&super::session::Logged) -> f64| -> Vec<[f64; 2]> {
             session.log.iter().map(|l| [l.episodes as f64, f(l)]).collect()
@@ -107,6 +155,7 @@ impl Method for Mappo {
                 found_at_episode: best.episode,
                 episodes: trainer.episodes,
                 sampled: best.sampled,
+                refly,
             });
         }
         let stats = best.stats;

@@ -70,6 +70,9 @@ pub struct Session<'a> {
     pub log: Vec<Logged>,
     /// Every greedy evaluation: (episodes trained, energy, stats).
     pub evaluations: Vec<(u64, EpisodeStats)>,
+    /// The first evaluation's simulator actions (the initial policy's
+    /// greedy run), slot by slot.
+    pub initial_actions: Vec<Vec<Action>>,
     best: Option<Best>,
     since_eval: usize,
 }
@@ -103,9 +106,16 @@ impl<'a> Session<'a> {
             started_at: 0,
             log: Vec::new(),
             evaluations: Vec::new(),
+            initial_actions: Vec::new(),
             best: None,
             since_eval: 0,
         })
+    }
+
+    /// The reach the MDP keeps each chain link within (infinite: no link
+    /// mask).
+    pub fn keep_m(&self) -> f64 {
+        self.eval.layout().keep_m
     }
 
     /// Whether a checkpoint fits `inst` and the options `o` under `key`,
@@ -149,6 +159,9 @@ impl<'a> Session<'a> {
     /// Runs the greedy policy once and keeps the run when it is the best.
     pub fn evaluate(&mut self) -> EpisodeStats {
         let (actions, stats) = greedy_actions(&mut self.eval, &self.trainer.policy);
+        if self.evaluations.is_empty() {
+            self.initial_actions = actions.clone();
+        }
         self.evaluations.push((self.trainer.episodes, stats));
         if self.best.as_ref().is_none_or(|b| better(&stats, &b.stats, self.inst.uavs)) {
             self.best = Some(Best { actions, stats, episode: self.trainer.episodes, sampled: false });

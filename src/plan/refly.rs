@@ -1,0 +1,48 @@
+//! Re-flying a schedule's tour: each UAV's devices in the order the
+//! schedule collected them, flown as the offline planners fly a plan (the
+//! SOCP's pass points for that order, or the flyer's own aim, and the
+//! leash on the chain links; [`best_flight`]). The learners decide the
+//! tour in the MDP, whose flyer aims one device ahead and detours around
+//! the link mask by a fixed rule; re-flying keeps the learned tour (who
+//! collects which device, in which order) and replaces only the geometry.
+
+use super::leash::{Choice, best_flight};
+use super::pass::PassMode;
+use super::split::Split;
+use crate::isac::LowerLayer;
+use crate::model::Instance;
+use crate::sim::Action;
+
+/// Each UAV's devices in the order `plan` (simulator actions, slot by
+/// slot, one per UAV) first serves them; a device is listed once, with the
+/// UAV that served it first.
+pub fn routes_of(plan: &[Vec<Action>], uavs: usize, devices: usize) -> Vec<Vec<usize>> {
+    let mut routes = vec![Vec::new(); uavs];
+    let mut seen = vec![false; devices];
+    for slot in plan {
+        for (u, a) in slot.iter().enumerate().take(uavs) {
+            if let Some(d) = a.device.map(|d| d as usize)
+                && d < devices
+                && !seen[d]
+            {
+                seen[d] = true;
+                routes[u].push(d);
+            }
+        }
+    }
+    routes
+}
+
+/// The best flight of `plan`'s tour ([`routes_of`]) with `leash` (none:
+/// no link kept), with the routes it flies.
+pub fn refly(
+    inst: &Instance,
+    lower: &mut dyn LowerLayer,
+    radius: &[f64],
+    leash: Option<f64>,
+    plan: &[Vec<Action>],
+) -> (Vec<Vec<usize>>, Choice) {
+    let routes = routes_of(plan, inst.uavs, inst.devices.len());
+    let c = best_flight(inst, lower, radius, leash, &routes, PassMode::Best, Split::Lanes);
+    (routes, c)
+}

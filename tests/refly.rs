@@ -1,0 +1,91 @@
+//! Re-flying a tour (`plan::refly`, `solver mappo { refly tour }`): the
+//! learned tour (each UAV's devices in the order it collected them) flown
+//! as the planners fly a plan.
+#![allow(clippy::disallowed_methods)]
+
+use dlrc::model::Instance;
+use dlrc::sim::{Action, Sim};
+
+fn paper(uavs: usize) -> dlrc::ir::ScenarioIr {
+    let src = format!(
+        "import \"std/paper/xie2026\"\nscenario paper extends xie2026.baseline {{ fleet {{ uavs {uavs} }} }}\n"
+    );
+    let out = dlrc::compile_source("paper.dlr", &src, &dlrc::source::MemoryLoader::default(), &[]);
+    assert!(!out.has_errors(), "{:?}", out.diagnostics);
+    out.instances[0].clone()
+}
+
+/// `method`'s simulator actions slot by slot, and its energy.
+fn flown(ir: &dlrc::ir::ScenarioIr, inst: &Instance, method: &str) -> (Vec<Vec<Action>>, f64) {
+    let mut m = dlrc::methods::method(ir, method).unwrap();
+    let mut sim = Sim::new(inst);
+    sim.record = true;
+    let mut lower = dlrc::methods::lower_layer(ir);
+    m.run(&mut sim, lower.as_mut());
+    let slots = sim.history.iter().map(Vec::len).max().unwrap_or(0);
+    let actions = (0..slots)
+        .map(|t| {
+            sim.history
+                .iter()
+                .map(|h| {
+                    h.get(t).map_or(Action::HOVER, |s| Action {
+                        device: s.device,
+                        heading_rad: s.heading_rad,
+                        speed_m_s: s.speed_m_s,
+                    })
+                })
+                .collect()
+        })
+        .collect();
+    (actions, sim.energy_j.iter().sum())
+}
+
+/// Chain-offline's own schedule re-flown: its tour is its plan's order, and
+/// the re-flight tries the same passings and hold rules under the same
+/// leash, so it flies no more than chain-offline did, with every device
+/// and every landing.
+#[test]
+fn chain_offlines_tour_reflies_to_its_own_energy() {
+    for uavs in [1, 2, 3] {
+        let ir = paper(uavs);
+        let inst = Instance::from_ir(&ir);
+        let (actions, energy) = flown(&ir, &inst, "chain-offline");
+        let routes = dlrc::plan::refly::routes_of(&actions, inst.uavs, inst.devices.len());
+        assert_eq!(routes.iter().map(Vec::len).sum::<usize>(), inst.devices.len(), "M = {uavs}: every device once");
+        let mut lower = dlrc::methods::lower_layer(&ir);
+        let reach = dlrc::plan::links::los_reach(&Sim::new(&inst), lower.as_mut()).unwrap();
+        let leash = (uavs > 1).then_some(0.9 * reach);
+        let radius = dlrc::plan::Radii::of(&inst);
+        let (_, c) = dlrc::plan::refly::refly(&inst, lower.as_mut(), &radius, leash, &actions);
+        assert_eq!((c.score.missed, c.score.broken), (0, 0), "M = {uavs}");
+        assert!(
+            c.score.energy_j <= energy + 1e-6,
+            "M = {uavs}: re-flown {} J, chain-offline {energy} J",
+            c.score.energy_j
+        );
+    }
+}
+
+/// With `refly tour` the learner records both flights and flies the
+/// better; the schedule verifies, and the comparison's baseline is the
+/// initial policy flown by the same rule.
+#[test]
+fn a_learned_tour_reflown_verifies() {
+    let src = "import \"std/paper/xie2026\"\nscenario paper extends xie2026.baseline { fleet { uavs 2 } }\n";
+    let sets: Vec<dlrc::Override> = ["solver.mappo.refly=tour", "solver.mappo.episodes=64", "solver.mappo.hidden=64"]
+        .iter()
+        .map(|s| dlrc::Override::parse(s).unwrap())
+        .collect();
+    let out = dlrc::compile_source("paper.dlr", src, &dlrc::source::MemoryLoader::default(), &sets);
+    assert!(!out.has_errors(), "{:?}", out.diagnostics);
+    let o = dlrc::methods::solve(&out.instances[0], "mappo").unwrap();
+    assert!(o.report.ok(), "{:#?}", o.report.violations);
+    let l = o.method.learning.expect("a learning record");
+    let r = l.refly.expect("the re-flight's record");
+    let flown = o.schedule.summary.total_energy_j;
+    let expect = if r.flown { r.reflown_energy_j } else { r.mdp_energy_j };
+    assert!((flown - expect).abs() < 1e-6, "flew {flown} J, recorded {expect} J");
+    assert!(flown <= r.mdp_energy_j + 1e-6);
+    let base = r.initial_energy_j.expect("the initial policy re-flown");
+    assert!(base <= l.initial_energy_j + 1e-6 && l.initial_flown_j() == base);
+}
