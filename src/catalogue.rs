@@ -250,6 +250,12 @@ macro_rules! learner_options {
                 "re-fly the flown run's tour (each UAV's devices in the order it collected them) with the planners' SOCP pass points and leash, and fly it when it scores better (docs/drl-sdr.md)",
             ),
             sym(
+                "score",
+                "mdp",
+                &["mdp", "reflown"],
+                "what scores an episode for `advantage rank` and for the run flown: its flight in the MDP, or its tour re-flown as the planners fly a plan (one SOCP flight each; implies `refly tour`)",
+            ),
+            sym(
                 "flown",
                 "best",
                 &["best", "greedy"],

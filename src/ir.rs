@@ -54,7 +54,7 @@ pub const BOUND_ONLY: &[&str] = &["order_solves"];
 /// run's fingerprint ([`ScenarioIr::run_fingerprint`]), so that adding it
 /// does not make the finished runs (and trained checkpoints) stale; set
 /// to anything else, it is.
-pub const NEUTRAL_DEFAULTS: &[(&str, &str)] = &[("advantage", "gae"), ("refly", "off")];
+pub const NEUTRAL_DEFAULTS: &[(&str, &str)] = &[("advantage", "gae"), ("refly", "off"), ("score", "mdp")];
 
 impl ScenarioIr {
     /// A stable fingerprint of the compiled instance and the dlrc version

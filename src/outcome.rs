@@ -124,6 +124,10 @@ pub struct Refly {
     pub reflown_energy_j: f64,
     pub flown: bool,
     pub initial_energy_j: Option<f64>,
+    /// The flight flown is the initial policy's tour re-flown: it beat the
+    /// flown run's both flights (the learning added nothing there).
+    #[serde(default)]
+    pub from_initial: bool,
 }
 
 impl Learning {
@@ -152,7 +156,13 @@ impl Learning {
                 "; its tour re-flown with the planners' pass points and leash: {:.0} J against {:.0} J in the MDP ({}){}",
                 r.reflown_energy_j,
                 r.mdp_energy_j,
-                if r.flown { "the re-flown flight is flown" } else { "the MDP's flight is flown" },
+                if r.from_initial {
+                    "the initial policy's tour re-flown beats both and is flown"
+                } else if r.flown {
+                    "the re-flown flight is flown"
+                } else {
+                    "the MDP's flight is flown"
+                },
                 r.initial_energy_j.map_or(String::new(), |e| format!("; the initial policy flown by the same rule {e:.0} J"))
             ));
         }

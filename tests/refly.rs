@@ -50,7 +50,7 @@ fn chain_offlines_tour_reflies_to_its_own_energy() {
         let ir = paper(uavs);
         let inst = Instance::from_ir(&ir);
         let (actions, energy) = flown(&ir, &inst, "chain-offline");
-        let routes = dlrc::plan::refly::routes_of(&actions, inst.uavs, inst.devices.len());
+        let routes = dlrc::plan::refly::routes_of(actions.iter().map(Vec::as_slice), inst.uavs, inst.devices.len());
         assert_eq!(routes.iter().map(Vec::len).sum::<usize>(), inst.devices.len(), "M = {uavs}: every device once");
         let mut lower = dlrc::methods::lower_layer(&ir);
         let reach = dlrc::plan::links::los_reach(&Sim::new(&inst), lower.as_mut()).unwrap();
@@ -71,11 +71,21 @@ fn chain_offlines_tour_reflies_to_its_own_energy() {
 /// initial policy flown by the same rule.
 #[test]
 fn a_learned_tour_reflown_verifies() {
+    learned_and_reflown(&["solver.mappo.refly=tour"]);
+}
+
+/// Trained on the re-flown tours (`score reflown`, with `advantage rank`)
+/// the same holds: the flight flown is the best of the recorded ones.
+#[test]
+fn a_tour_trained_on_its_reflight_verifies() {
+    learned_and_reflown(&["solver.mappo.score=reflown", "solver.mappo.advantage=rank"]);
+}
+
+fn learned_and_reflown(options: &[&str]) {
     let src = "import \"std/paper/xie2026\"\nscenario paper extends xie2026.baseline { fleet { uavs 2 } }\n";
-    let sets: Vec<dlrc::Override> = ["solver.mappo.refly=tour", "solver.mappo.episodes=64", "solver.mappo.hidden=64"]
-        .iter()
-        .map(|s| dlrc::Override::parse(s).unwrap())
-        .collect();
+    let mut all = vec!["solver.mappo.episodes=64", "solver.mappo.hidden=64"];
+    all.extend_from_slice(options);
+    let sets: Vec<dlrc::Override> = all.iter().map(|s| dlrc::Override::parse(s).unwrap()).collect();
     let out = dlrc::compile_source("paper.dlr", src, &dlrc::source::MemoryLoader::default(), &sets);
     assert!(!out.has_errors(), "{:?}", out.diagnostics);
     let o = dlrc::methods::solve(&out.instances[0], "mappo").unwrap();
@@ -83,9 +93,13 @@ fn a_learned_tour_reflown_verifies() {
     let l = o.method.learning.expect("a learning record");
     let r = l.refly.expect("the re-flight's record");
     let flown = o.schedule.summary.total_energy_j;
-    let expect = if r.flown { r.reflown_energy_j } else { r.mdp_energy_j };
+    let expect = match (r.from_initial, r.flown) {
+        (true, _) => r.initial_energy_j.unwrap(),
+        (false, true) => r.reflown_energy_j,
+        (false, false) => r.mdp_energy_j,
+    };
     assert!((flown - expect).abs() < 1e-6, "flew {flown} J, recorded {expect} J");
-    assert!(flown <= r.mdp_energy_j + 1e-6);
+    assert!(flown <= r.mdp_energy_j + 1e-6 && flown <= r.reflown_energy_j + 1e-6);
     let base = r.initial_energy_j.expect("the initial policy re-flown");
     assert!(base <= l.initial_energy_j + 1e-6 && l.initial_flown_j() == base);
 }

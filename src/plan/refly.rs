@@ -6,8 +6,8 @@
 //! the link mask by a fixed rule; re-flying keeps the learned tour (who
 //! collects which device, in which order) and replaces only the geometry.
 
-use super::leash::{Choice, best_flight};
-use super::pass::PassMode;
+use super::leash::{Choice, Hold, best_flight, fly_chain};
+use super::pass::{PassMode, SHARES, Score, optimal, scratch};
 use super::split::Split;
 use crate::isac::LowerLayer;
 use crate::model::Instance;
@@ -16,7 +16,7 @@ use crate::sim::Action;
 /// Each UAV's devices in the order `plan` (simulator actions, slot by
 /// slot, one per UAV) first serves them; a device is listed once, with the
 /// UAV that served it first.
-pub fn routes_of(plan: &[Vec<Action>], uavs: usize, devices: usize) -> Vec<Vec<usize>> {
+pub fn routes_of<'p>(plan: impl IntoIterator<Item = &'p [Action]>, uavs: usize, devices: usize) -> Vec<Vec<usize>> {
     let mut routes = vec![Vec::new(); uavs];
     let mut seen = vec![false; devices];
     for slot in plan {
@@ -42,7 +42,24 @@ pub fn refly(
     leash: Option<f64>,
     plan: &[Vec<Action>],
 ) -> (Vec<Vec<usize>>, Choice) {
-    let routes = routes_of(plan, inst.uavs, inst.devices.len());
+    let routes = routes_of(plan.iter().map(Vec::as_slice), inst.uavs, inst.devices.len());
     let c = best_flight(inst, lower, radius, leash, &routes, PassMode::Best, Split::Lanes);
     (routes, c)
+}
+
+/// One flight of `routes` as a score for training (`score reflown`): the
+/// SOCP's pass points at the first of [`SHARES`], the end pulling away
+/// held, links evaluated. [`refly`] tries every passing for the flight
+/// that is flown.
+pub fn quick_score(
+    inst: &Instance,
+    lower: &mut dyn LowerLayer,
+    radius: &[f64],
+    leash: Option<f64>,
+    routes: &[Vec<usize>],
+) -> Score {
+    let pass = optimal(inst, routes, radius, SHARES[0]).points;
+    let mut s = scratch(inst, true);
+    fly_chain(&mut s, lower, routes, radius, Some(&pass), leash, Hold::PullingAway);
+    Score::of(&s)
 }

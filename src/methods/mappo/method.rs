@@ -37,7 +37,8 @@ pub fn build(o: &Options, lower: &ir::LowerLayer) -> Box<dyn Method> {
 /// policy's greedy run) as the planners fly a plan ([`crate::plan::refly`]),
 /// with the MDP's link reach as the leash, and flies on `sim` whichever of
 /// the MDP's flight and the re-flight scores better (devices and landings
-/// missed, infeasible link slots, then energy; ties: the MDP's).
+/// missed, infeasible link slots, then energy; ties: the MDP's), or the
+/// initial policy's tour re-flown when it beats both.
 fn fly_reflown(
     sim: &mut Sim,
     lower: &mut dyn LowerLayer,
@@ -56,23 +57,34 @@ fn fly_reflown(
     };
     let mdp = score(&best.stats);
     let (routes, c) = crate::plan::refly::refly(inst, lower, &radius, leash, &best.actions);
-    let flown = c.score.beats(&mdp);
-    if flown {
-        crate::plan::leash::fly_chain(sim, lower, &routes, &radius, c.pass.as_deref(), leash, c.hold);
-    } else {
-        crate::methods::method::replay(sim, lower, &best.actions);
+    // The initial policy's greedy run, flown by the same rule: the
+    // baseline, and a candidate (the training scores tours by one flight,
+    // the flight flown tries every passing).
+    let initial = session.evaluations.first().filter(|_| !session.initial_actions.is_empty()).map(|(_, s0)| {
+        let own = score(s0);
+        let (routes0, c0) = crate::plan::refly::refly(inst, lower, &radius, leash, &session.initial_actions);
+        (own, routes0, c0)
+    });
+    let initial_reflown = initial.as_ref().filter(|(own, _, c0)| c0.score.beats(own) && c0.score.beats(&c.score));
+    let from_initial = initial_reflown.is_some_and(|(_, _, c0)| c0.score.beats(&mdp));
+    let flown = from_initial || c.score.beats(&mdp);
+    match initial_reflown {
+        Some((_, r0, c0)) if from_initial => {
+            crate::plan::leash::fly_chain(sim, lower, r0, &radius, c0.pass.as_deref(), leash, c0.hold);
+        }
+        _ if flown => {
+            crate::plan::leash::fly_chain(sim, lower, &routes, &radius, c.pass.as_deref(), leash, c.hold);
+        }
+        _ => crate::methods::method::replay(sim, lower, &best.actions),
     }
     let initial_energy_j =
-        session.evaluations.first().filter(|_| !session.initial_actions.is_empty()).map(|(_, s0)| {
-            let own = score(s0);
-            let (_, c0) = crate::plan::refly::refly(inst, lower, &radius, leash, &session.initial_actions);
-            if c0.score.beats(&own) { c0.score.energy_j } else { own.energy_j }
-        });
+        initial.map(|(own, _, c0)| if c0.score.beats(&own) { c0.score.energy_j } else { own.energy_j });
     crate::outcome::Refly {
         mdp_energy_j: best.stats.energy_j,
         reflown_energy_j: c.score.energy_j,
         flown,
         initial_energy_j,
+        from_initial,
     }
 }
 
@@ -125,7 +137,7 @@ impl Method for Mappo {
             ControlFlow::Continue(())
         });
         let best = session.best().clone();
-        let refly = if o.sym("refly") == "tour" {
+        let refly = if o.sym("refly") == "tour" || o.sym("score") == "reflown" {
             Some(fly_reflown(sim, lower_layer, &session, &best))
         } else {
             crate::methods::method::replay(sim, lower_layer, &best.actions);

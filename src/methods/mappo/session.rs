@@ -26,6 +26,9 @@ pub const EVAL_EVERY_ITERATIONS: usize = 10;
 /// Whether greedy run `a` beats `b`: every UAV landed, then more devices,
 /// then fewer infeasible link-slots, then less energy.
 pub fn better(a: &EpisodeStats, b: &EpisodeStats, uavs: usize) -> bool {
+    if let (Some(x), Some(y)) = (a.reflown, b.reflown) {
+        return x.beats(&y);
+    }
     let key = |s: &EpisodeStats| (s.landed == uavs, s.devices, std::cmp::Reverse(s.infeasible_link_slots));
     match key(a).cmp(&key(b)) {
         std::cmp::Ordering::Equal => a.energy_j < b.energy_j,
@@ -158,7 +161,11 @@ impl<'a> Session<'a> {
 
     /// Runs the greedy policy once and keeps the run when it is the best.
     pub fn evaluate(&mut self) -> EpisodeStats {
-        let (actions, stats) = greedy_actions(&mut self.eval, &self.trainer.policy);
+        let (actions, mut stats) = greedy_actions(&mut self.eval, &self.trainer.policy);
+        if self.cfg.score_reflown {
+            let flat: Vec<Action> = actions.iter().flatten().copied().collect();
+            stats.reflown = Some(self.eval.reflown_score(&flat));
+        }
         if self.evaluations.is_empty() {
             self.initial_actions = actions.clone();
         }

@@ -43,6 +43,10 @@ pub struct TrainConfig {
     pub keep_sampled: bool,
     /// Where the actor's advantages come from.
     pub advantage: AdvantageKind,
+    /// Score every episode by its tour re-flown (`score reflown`):
+    /// [`EpisodeStats::reflown`] ranks it (`advantage rank`) and picks the
+    /// run flown.
+    pub score_reflown: bool,
 }
 
 /// Where the actor's advantages come from.
@@ -163,6 +167,7 @@ impl Default for TrainConfig {
             backend: Backend::Faer,
             keep_sampled: true,
             advantage: AdvantageKind::Gae,
+            score_reflown: false,
         }
     }
 }
@@ -208,6 +213,7 @@ impl TrainConfig {
             backend: Backend::from_names(o.sym("backend"), o.sym("device")),
             keep_sampled: o.sym("flown") != "greedy",
             advantage: AdvantageKind::from_name(o.sym("advantage")),
+            score_reflown: o.sym("score") == "reflown",
         }
     }
 }
@@ -222,6 +228,9 @@ pub struct EpisodeStats {
     pub landed: usize,
     pub infeasible_link_slots: usize,
     pub slots: usize,
+    /// With `score reflown`: the episode's tour re-flown
+    /// ([`Env::reflown_score`]).
+    pub reflown: Option<crate::plan::pass::Score>,
 }
 
 /// One agent-step of a rollout.
@@ -493,15 +502,21 @@ impl Trainer {
         let base = self.episodes;
         let seed = self.cfg.seed;
         let policy = &self.policy;
-        let keep = self.cfg.keep_sampled;
+        let (keep, reflown) = (self.cfg.keep_sampled, self.cfg.score_reflown);
         let runs: Vec<Run> = envs
             .par_iter_mut()
             .enumerate()
             .map(|(k, env)| {
                 let mut rng = ChaCha8Rng::seed_from_u64(seed);
                 rng.set_stream(base + k as u64 + 1);
-                let (s, r, mut st, a) = episode(env, policy, Some(&mut rng), true, keep);
+                let (s, r, mut st, mut a) = episode(env, policy, Some(&mut rng), true, keep || reflown);
                 st.episode = base + k as u64 + 1;
+                if reflown {
+                    st.reflown = Some(env.reflown_score(&a));
+                }
+                if !keep {
+                    a.clear();
+                }
                 (s, r, st, a)
             })
             .collect();
