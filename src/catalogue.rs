@@ -253,7 +253,7 @@ macro_rules! learner_options {
                 "score",
                 "mdp",
                 &["mdp", "reflown"],
-                "what scores an episode for `advantage rank` and for the run flown: its flight in the MDP, or its tour re-flown as the planners fly a plan (one SOCP flight each; implies `refly tour`)",
+                "what scores an episode for the run flown: its flight in the MDP, or its tour re-flown as the planners fly a plan (one SOCP flight each; implies `refly tour`); `advantage rank` ranks by the MDP's flight either way",
             ),
             sym(
                 "flown",

@@ -3,42 +3,11 @@
 //! as the planners fly a plan.
 #![allow(clippy::disallowed_methods)]
 
+mod common;
+
+use common::{flown, paper};
 use dlrc::model::Instance;
-use dlrc::sim::{Action, Sim};
-
-fn paper(uavs: usize) -> dlrc::ir::ScenarioIr {
-    let src = format!(
-        "import \"std/paper/xie2026\"\nscenario paper extends xie2026.baseline {{ fleet {{ uavs {uavs} }} }}\n"
-    );
-    let out = dlrc::compile_source("paper.dlr", &src, &dlrc::source::MemoryLoader::default(), &[]);
-    assert!(!out.has_errors(), "{:?}", out.diagnostics);
-    out.instances[0].clone()
-}
-
-/// `method`'s simulator actions slot by slot, and its energy.
-fn flown(ir: &dlrc::ir::ScenarioIr, inst: &Instance, method: &str) -> (Vec<Vec<Action>>, f64) {
-    let mut m = dlrc::methods::method(ir, method).unwrap();
-    let mut sim = Sim::new(inst);
-    sim.record = true;
-    let mut lower = dlrc::methods::lower_layer(ir);
-    m.run(&mut sim, lower.as_mut());
-    let slots = sim.history.iter().map(Vec::len).max().unwrap_or(0);
-    let actions = (0..slots)
-        .map(|t| {
-            sim.history
-                .iter()
-                .map(|h| {
-                    h.get(t).map_or(Action::HOVER, |s| Action {
-                        device: s.device,
-                        heading_rad: s.heading_rad,
-                        speed_m_s: s.speed_m_s,
-                    })
-                })
-                .collect()
-        })
-        .collect();
-    (actions, sim.energy_j.iter().sum())
-}
+use dlrc::sim::Sim;
 
 /// Chain-offline's own schedule re-flown: its tour is its plan's order, and
 /// the re-flight tries the same passings and hold rules under the same
@@ -49,7 +18,7 @@ fn chain_offlines_tour_reflies_to_its_own_energy() {
     for uavs in [1, 2, 3] {
         let ir = paper(uavs);
         let inst = Instance::from_ir(&ir);
-        let (actions, energy) = flown(&ir, &inst, "chain-offline");
+        let (actions, energy, _) = flown(&ir, &inst, "chain-offline");
         let routes = dlrc::plan::refly::routes_of(actions.iter().map(Vec::as_slice), inst.uavs, inst.devices.len());
         assert_eq!(routes.iter().map(Vec::len).sum::<usize>(), inst.devices.len(), "M = {uavs}: every device once");
         let mut lower = dlrc::methods::lower_layer(&ir);

@@ -14,43 +14,11 @@
 
 use dlrc::env::{Env, EnvConfig};
 use dlrc::methods::mappo::train::{EpisodeStats, rank_advantages};
+mod common;
+
+use common::{flown, paper};
 use dlrc::model::Instance;
-use dlrc::sim::{Action, Sim};
-
-fn paper(uavs: usize) -> dlrc::ir::ScenarioIr {
-    let src = format!(
-        "import \"std/paper/xie2026\"\nscenario paper extends xie2026.baseline {{ fleet {{ uavs {uavs} }} }}\n"
-    );
-    let out = dlrc::compile_source("paper.dlr", &src, &dlrc::source::MemoryLoader::default(), &[]);
-    assert!(!out.has_errors(), "{:?}", out.diagnostics);
-    out.instances[0].clone()
-}
-
-/// The simulator actions of every slot of `method`'s schedule, its energy
-/// and the slot UAV 0 landed at.
-fn flown(ir: &dlrc::ir::ScenarioIr, inst: &Instance, method: &str) -> (Vec<Vec<Action>>, f64, usize) {
-    let mut m = dlrc::methods::method(ir, method).unwrap();
-    let mut sim = Sim::new(inst);
-    sim.record = true;
-    let mut lower = dlrc::methods::lower_layer(ir);
-    m.run(&mut sim, lower.as_mut());
-    let slots = sim.history.iter().map(Vec::len).max().unwrap_or(0);
-    let actions = (0..slots)
-        .map(|t| {
-            sim.history
-                .iter()
-                .map(|h| {
-                    h.get(t).map_or(Action::HOVER, |s| Action {
-                        device: s.device,
-                        heading_rad: s.heading_rad,
-                        speed_m_s: s.speed_m_s,
-                    })
-                })
-                .collect()
-        })
-        .collect();
-    (actions, sim.energy_j.iter().sum(), sim.arrival[0].unwrap_or(inst.budget_slots()))
-}
+use dlrc::sim::Action;
 
 /// One schedule's account after the replay.
 #[derive(Clone, Debug)]

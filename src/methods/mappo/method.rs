@@ -45,16 +45,11 @@ fn fly_reflown(
     session: &Session<'_>,
     best: &super::session::Best,
 ) -> crate::outcome::Refly {
-    use crate::plan::pass::Score;
     let inst = sim.inst;
     let radius = crate::plan::Radii::of(inst);
     let keep = session.keep_m();
     let leash = (keep.is_finite() && keep > 0.0).then_some(keep);
-    let score = |s: &super::train::EpisodeStats| Score {
-        missed: inst.devices.len().saturating_sub(s.devices) + inst.uavs.saturating_sub(s.landed),
-        broken: s.infeasible_link_slots,
-        energy_j: s.energy_j,
-    };
+    let score = |s: &super::train::EpisodeStats| s.mdp_score(inst.devices.len(), inst.uavs);
     let mdp = score(&best.stats);
     let (routes, c) = crate::plan::refly::refly(inst, lower, &radius, leash, &best.actions);
     // The initial policy's greedy run, flown by the same rule: the

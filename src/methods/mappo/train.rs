@@ -44,8 +44,8 @@ pub struct TrainConfig {
     /// Where the actor's advantages come from.
     pub advantage: AdvantageKind,
     /// Score every episode by its tour re-flown (`score reflown`):
-    /// [`EpisodeStats::reflown`] ranks it (`advantage rank`) and picks the
-    /// run flown.
+    /// [`EpisodeStats::reflown`] picks the run flown (the ranks of
+    /// `advantage rank` stay on the MDP's flight).
     pub score_reflown: bool,
 }
 
@@ -79,8 +79,8 @@ impl AdvantageKind {
 /// all 0).
 pub fn rank_advantages(episodes: &[EpisodeStats], devices: usize, agents: usize) -> Vec<f64> {
     let key = |e: &EpisodeStats| {
-        let violations = devices.saturating_sub(e.devices) + agents.saturating_sub(e.landed) + e.infeasible_link_slots;
-        (violations, e.energy_j)
+        let r = e.mdp_score(devices, agents);
+        (r.missed + r.broken, r.energy_j)
     };
     let n = episodes.len();
     let mut order: Vec<usize> = (0..n).collect();
@@ -231,6 +231,19 @@ pub struct EpisodeStats {
     /// With `score reflown`: the episode's tour re-flown
     /// ([`Env::reflown_score`]).
     pub reflown: Option<crate::plan::pass::Score>,
+}
+
+impl EpisodeStats {
+    /// The episode's flight in the MDP as the planners score a flight:
+    /// devices and UAVs missed of `devices` and `uavs`, infeasible link
+    /// slots, energy.
+    pub fn mdp_score(&self, devices: usize, uavs: usize) -> crate::plan::pass::Score {
+        crate::plan::pass::Score {
+            missed: devices.saturating_sub(self.devices) + uavs.saturating_sub(self.landed),
+            broken: self.infeasible_link_slots,
+            energy_j: self.energy_j,
+        }
+    }
 }
 
 /// One agent-step of a rollout.
