@@ -239,21 +239,27 @@ macro_rules! learner_options {
             ),
             sym(
                 "advantage",
-                "gae",
+                "rank",
                 &["gae", "rank"],
                 "the actor's advantages: GAE on the critic (MAPPO), or each episode's rank among the iteration's episodes by P1's order (violations, then energy)",
             ),
             sym(
                 "refly",
-                "off",
+                "tour",
                 &["off", "tour"],
                 "re-fly the flown run's tour (each UAV's devices in the order it collected them) with the planners' SOCP pass points and leash, and fly it when it scores better (docs/drl-sdr.md)",
             ),
             sym(
                 "score",
-                "mdp",
+                "reflown",
                 &["mdp", "reflown"],
-                "what scores an episode for the run flown: its flight in the MDP, or its tour re-flown as the planners fly a plan (one SOCP flight each; implies `refly tour`); `advantage rank` ranks by the MDP's flight either way",
+                "what scores an episode for the run flown: its flight in the MDP, or its tour re-flown as the planners fly a plan (one SOCP flight each; implies `refly tour`); `advantage rank` ranks by the same score",
+            ),
+            sym(
+                "elite",
+                "on",
+                &["off", "on"],
+                "with `advantage rank`: replay the best episode seen under the current policy each iteration, and rank and train on it with the iteration's episodes (self-imitation)",
             ),
             sym(
                 "flown",

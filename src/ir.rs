@@ -49,12 +49,14 @@ pub const BOUND_READS: &[&str] = &["time_limit", "nodes", "gap", "threads", "ord
 /// limit never reruns a plan.
 pub const BOUND_ONLY: &[&str] = &["order_solves"];
 
-/// Options added after runs were recorded, each with the default that
-/// flies as before it existed: at that default an option is no part of a
-/// run's fingerprint ([`ScenarioIr::run_fingerprint`]), so that adding it
-/// does not make the finished runs (and trained checkpoints) stale; set
-/// to anything else, it is.
-pub const NEUTRAL_DEFAULTS: &[(&str, &str)] = &[("advantage", "gae"), ("refly", "off"), ("score", "mdp")];
+/// Options added after runs were recorded, each with the value that flies
+/// as dlrc flew before the option existed (today's default may differ): at
+/// that value an option is no part of a run's fingerprint
+/// ([`ScenarioIr::run_fingerprint`]), so that adding it did not make the
+/// finished runs (and trained checkpoints) of that behaviour stale; at any
+/// other value, it is.
+pub const NEUTRAL_DEFAULTS: &[(&str, &str)] =
+    &[("advantage", "gae"), ("refly", "off"), ("score", "mdp"), ("elite", "off")];
 
 impl ScenarioIr {
     /// A stable fingerprint of the compiled instance and the dlrc version

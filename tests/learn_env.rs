@@ -257,7 +257,20 @@ fn one_uav_learns_to_collect_three_devices_and_land() {
     let inst = dlrc::model::Instance::from_ir(&ir);
     assert_eq!(inst.devices.len(), 3);
     // From the plain initialisation (no lane prior): learning from scratch.
-    let cfg = TrainConfig { hidden: 64, envs: 8, minibatch: 64, seed: 7, prior: 0.0, ..TrainConfig::default() };
+    // PPO on the MDP's own return (GAE, episodes scored by their MDP
+    // flight): the default learner scores the tour re-flown instead, which
+    // on this corridor is the straight flight whatever the tour.
+    let cfg = TrainConfig {
+        hidden: 64,
+        envs: 8,
+        minibatch: 64,
+        seed: 7,
+        prior: 0.0,
+        advantage: dlrc::methods::mappo::train::AdvantageKind::Gae,
+        score_reflown: false,
+        elite: false,
+        ..TrainConfig::default()
+    };
     let mut envs = VecEnv::new(&inst, cfg.envs, || dlrc::methods::lower_layer(&ir), cfg.env);
     let mut t = Trainer::new(&envs[0], cfg).expect("the faer backend");
     let first = t.iterate(&mut envs);
@@ -277,6 +290,48 @@ fn one_uav_learns_to_collect_three_devices_and_land() {
     // mean energy (12.8 kJ here) and its return is at least 4 higher.
     assert!(learned > random + 4.0, "learned return {learned:.1} does not beat the initial policy's {random:.1} by 4");
     assert!(s.energy_j < 0.6 * random_j, "learned {:.0} J against the initial policy's {random_j:.0} J", s.energy_j);
+}
+
+/// With `elite on` the trainer keeps the best episode seen in P1's order
+/// (its re-flown tour's violations, then energy): its key is that of the
+/// best episode of every iteration so far, so it never gets worse, and
+/// each later iteration replays it under the current policy, flying the
+/// same actions, and trains on it.
+#[test]
+fn the_elite_is_the_best_episode_seen_and_is_replayed() {
+    use dlrc::methods::mappo::train::{AdvantageKind, TrainConfig, Trainer, rank_key};
+    // The paper corridor with one UAV: its tours differ in energy (on the
+    // quickstart corridor the straight flight collects every device).
+    let ir = common::paper(1);
+    let inst = dlrc::model::Instance::from_ir(&ir);
+    let cfg = TrainConfig {
+        hidden: 32,
+        envs: 4,
+        minibatch: 64,
+        seed: 3,
+        advantage: AdvantageKind::Rank,
+        score_reflown: true,
+        elite: true,
+        ..TrainConfig::default()
+    };
+    let mut envs = VecEnv::new(&inst, cfg.envs, || dlrc::methods::lower_layer(&ir), cfg.env);
+    let (d, m) = (envs[0].devices(), envs[0].agents());
+    let mut t = Trainer::new(&envs[0], cfg).expect("the faer backend");
+    let mut best: Option<(usize, f64)> = None;
+    let mut improved = 0;
+    for k in 0..8 {
+        let it = t.iterate(&mut envs);
+        assert_eq!(it.elite_replayed, k > 0, "iteration {k}: the elite is replayed from the second iteration on");
+        for e in &it.episodes {
+            let key = rank_key(e, d, m);
+            if best.is_none_or(|b| key.0 < b.0 || (key.0 == b.0 && key.1 < b.1)) {
+                best = Some(key);
+                improved += 1;
+            }
+        }
+        assert_eq!(t.elite.as_ref().map(|e| e.key), best, "iteration {k}: the elite is the best episode seen");
+    }
+    assert!(improved > 1, "the best episode improved only {improved} time(s) in 8 iterations");
 }
 
 /// The MDP's weights and switches are options of `solver mappo { ... }`
@@ -396,15 +451,16 @@ fn random_joint(env: &Env, rng: &mut ChaCha8Rng) -> Vec<AgentAction> {
 /// checkpoints stay valid; set otherwise, it keys a new run.
 #[test]
 fn a_neutral_default_leaves_the_run_key() {
-    let ir = quickstart(&[]);
-    let mut before = ir.clone();
-    for o in before.solver.options.values_mut() {
-        o.remove("advantage");
-    }
-    assert_ne!(before, ir, "the registry fills `advantage` in");
     for m in ["mappo", "drl-sc"] {
-        assert_eq!(ir.run_fingerprint(m), before.run_fingerprint(m), "{m}");
-        let rank = quickstart(&[&format!("solver.{m}.advantage=rank")]);
-        assert_ne!(rank.run_fingerprint(m), ir.run_fingerprint(m), "{m}");
+        let gae = quickstart(&[&format!("solver.{m}.advantage=gae")]);
+        let mut before = gae.clone();
+        for o in before.solver.options.values_mut() {
+            o.remove("advantage");
+        }
+        assert_ne!(before, gae, "the registry fills `advantage` in");
+        // `advantage gae` flies as dlrc did before the option existed.
+        assert_eq!(gae.run_fingerprint(m), before.run_fingerprint(m), "{m}");
+        // The default (`rank`) is another run.
+        assert_ne!(quickstart(&[]).run_fingerprint(m), gae.run_fingerprint(m), "{m}");
     }
 }

@@ -42,13 +42,33 @@ fn episodes_in(csv: &Path) -> Vec<String> {
 
 #[test]
 fn a_killed_run_resumes_to_the_same_weights() {
-    let (clean, killed) = (scratch("clean"), scratch("killed"));
-    let (code, _, err) = train(&clean, "24", &[]);
+    killed_and_resumed("plain", &[]);
+}
+
+/// With `elite on` the checkpoint carries the best episode seen, which the
+/// next iterations replay and train on.
+#[test]
+fn a_killed_run_with_an_elite_resumes_to_the_same_weights() {
+    let opts = [
+        "--set",
+        "solver.mappo.advantage=rank",
+        "--set",
+        "solver.mappo.score=reflown",
+        "--set",
+        "solver.mappo.elite=on",
+    ];
+    killed_and_resumed("elite", &opts);
+}
+
+fn killed_and_resumed(name: &str, extra: &[&str]) {
+    let (clean, killed) = (scratch(&format!("{name}-clean")), scratch(&format!("{name}-killed")));
+    let (code, _, err) = train(&clean, "24", extra);
     assert_eq!(code, 0, "{err}");
     // A real SIGKILL once the first checkpoint is on disk.
     let o = killed.to_string_lossy().to_string();
     let mut args = vec!["train", "scenarios/quickstart.dlr", "--episodes", "24", "--every", "4", "--out", &o];
     args.extend(OPTS);
+    args.extend(extra);
     let mut child = std::process::Command::new(env!("CARGO_BIN_EXE_dlrc"))
         .args(&args)
         .current_dir(manifest_dir())
@@ -63,8 +83,12 @@ fn a_killed_run_resumes_to_the_same_weights() {
     let _ = child.kill();
     let _ = child.wait();
     assert!(state.is_file(), "no checkpoint before the kill");
-    let (code, _, err) = train(&killed, "24", &["--resume"]);
+    let (code, _, err) = train(&killed, "24", &[extra, &["--resume"]].concat());
     assert_eq!(code, 0, "{err}");
+    if !extra.is_empty() {
+        let state = std::fs::read_to_string(clean.join("quickstart/state.json")).unwrap();
+        assert!(state.contains("\"elite\""), "no elite in the checkpoint: {state}");
+    }
     for f in ["policy.safetensors", "state.json"] {
         let a = std::fs::read(clean.join("quickstart").join(f)).unwrap();
         let b = std::fs::read(killed.join("quickstart").join(f)).unwrap();

@@ -35,7 +35,7 @@ pub struct TrainArgs {
     pub set: Vec<String>,
 }
 
-const HEADER: &str = "episode,reward,collect,qos,energy_term,distance,terminal,value_loss,policy_loss,entropy,energy_j,devices,landed,infeasible_link_slots,wall_s,approx_kl,clip_fraction,entropy_device,entropy_heading,entropy_speed,minibatches,sampled_mean_energy_j,sampled_min_energy_j,greedy_episode,greedy_energy_j,greedy_devices,greedy_landed";
+const HEADER: &str = "episode,reward,collect,qos,energy_term,distance,terminal,value_loss,policy_loss,entropy,energy_j,devices,landed,infeasible_link_slots,wall_s,approx_kl,clip_fraction,entropy_device,entropy_heading,entropy_speed,minibatches,sampled_mean_energy_j,sampled_min_energy_j,greedy_episode,greedy_energy_j,greedy_devices,greedy_landed,reflown_energy_j,greedy_reflown_energy_j";
 
 /// One episode's row: its own terms, then its iteration's (the update's
 /// statistics, the sampled episodes' mean and least energy, and the last
@@ -46,8 +46,12 @@ fn row(e: &EpisodeStats, it: &Iteration, greedy: Option<&(u64, EpisodeStats)>, w
     let n = it.episodes.len().max(1) as f64;
     let mean_e = it.episodes.iter().map(|x| x.energy_j).sum::<f64>() / n;
     let min_e = it.episodes.iter().map(|x| x.energy_j).fold(f64::INFINITY, f64::min);
+    // The re-flown tour's energy (`score reflown`), empty otherwise.
+    let reflown = |s: &EpisodeStats| s.reflown.map_or_else(String::new, |r| r.energy_j.to_string());
     let g =
         greedy.map_or_else(|| ",,,".to_string(), |(ep, s)| format!("{ep},{},{},{}", s.energy_j, s.devices, s.landed));
+    let gr = greedy.map_or_else(String::new, |(_, s)| reflown(s));
+    let g = format!("{g},{},{gr}", reflown(e));
     format!(
         "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{:.3},{},{},{},{},{},{},{},{},{g}",
         e.episode,

@@ -38,6 +38,20 @@ pub struct State {
     pub rng_seed: String,
     pub rng_stream: u64,
     pub rng_word_pos: String,
+    /// The best episode seen (`elite on`); absent otherwise, so the
+    /// checkpoints of other options read as before.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub elite: Option<EliteState>,
+}
+
+/// [`super::train::Elite`] in a checkpoint.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct EliteState {
+    /// Joint actions, slot-major: device, heading and speed indices.
+    pub actions: Vec<[u32; 3]>,
+    /// Violations (devices and UAVs missed, infeasible link slots).
+    pub violations: usize,
+    pub energy_j: f64,
 }
 
 fn dims(net: &Mlp<f32>) -> Vec<usize> {
@@ -96,6 +110,11 @@ pub fn save(t: &Trainer, instance: &str) -> Result<(Vec<u8>, String), String> {
         rng_seed: t.rng.get_seed().iter().map(|b| format!("{b:02x}")).collect(),
         rng_stream: t.rng.get_stream(),
         rng_word_pos: t.rng.get_word_pos().to_string(),
+        elite: t.elite.as_ref().map(|e| EliteState {
+            actions: e.actions.clone(),
+            violations: e.key.0,
+            energy_j: e.key.1,
+        }),
     };
     let json = serde_json::to_string_pretty(&state).map_err(|e| e.to_string())? + "\n";
     Ok((st, json))
@@ -211,6 +230,16 @@ pub fn load(t: &mut Trainer, safetensors_bytes: &[u8], json: &str, instance: &st
     let mut rng = ChaCha8Rng::from_seed(seed);
     rng.set_stream(state.rng_stream);
     rng.set_word_pos(state.rng_word_pos.parse::<u128>().map_err(|_| "a malformed stream position".to_string())?);
+    if let Some(e) = &state.elite {
+        // Each index within its head (a replay of any other action is not
+        // trained on, but the file would not be one training left).
+        let heads = &t.policy.ppo.heads;
+        let fits = e.actions.iter().all(|a| a.iter().zip(heads).all(|(k, n)| (*k as usize) < *n));
+        if !fits || !e.energy_j.is_finite() || e.energy_j < 0.0 {
+            return Err("the checkpoint's elite episode has an action beyond its head or a non-finite energy".into());
+        }
+    }
+    t.elite = state.elite.map(|e| super::train::Elite { actions: e.actions, key: (e.violations, e.energy_j) });
     t.rng = rng;
     t.episodes = state.episodes;
     t.reload_backend();

@@ -44,9 +44,38 @@ pub struct TrainConfig {
     /// Where the actor's advantages come from.
     pub advantage: AdvantageKind,
     /// Score every episode by its tour re-flown (`score reflown`):
-    /// [`EpisodeStats::reflown`] picks the run flown (the ranks of
-    /// `advantage rank` stay on the MDP's flight).
+    /// [`EpisodeStats::reflown`] picks the run flown and, with `advantage
+    /// rank`, ranks the iteration's episodes.
     pub score_reflown: bool,
+    /// With `advantage rank`: the best episode seen so far (the elite) is
+    /// replayed under the current policy every iteration and ranked, and
+    /// trained on, beside the iteration's own episodes (`elite on`), so the
+    /// policy climbs from the best schedule found instead of drifting from
+    /// it (self-imitation; the (1 + lambda) selection of evolution
+    /// strategies).
+    pub elite: bool,
+}
+
+/// The best episode seen (`elite on`): its joint actions, slot-major
+/// (`agents` per slot, device, heading and speed indices), and its key in
+/// P1's order ([`rank_key`]).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Elite {
+    pub actions: Vec<[u32; 3]>,
+    pub key: (usize, f64),
+}
+
+/// An episode's place in P1's order: violations (devices and UAVs missed,
+/// infeasible link slots), then energy; its re-flown tour's when it was
+/// scored so (`score reflown`), else its MDP flight's.
+pub fn rank_key(e: &EpisodeStats, devices: usize, agents: usize) -> (usize, f64) {
+    let r = e.reflown.unwrap_or_else(|| e.mdp_score(devices, agents));
+    (r.missed + r.broken, r.energy_j)
+}
+
+/// Whether key `a` comes strictly before `b` in P1's order.
+fn key_beats(a: (usize, f64), b: (usize, f64)) -> bool {
+    a.0.cmp(&b.0).then(a.1.total_cmp(&b.1)).is_lt()
 }
 
 /// Where the actor's advantages come from.
@@ -76,12 +105,10 @@ impl AdvantageKind {
 
 /// Centred ranks of the episodes by (violations, energy), standardised to
 /// mean 0 and standard deviation 1 (ties share their mean rank; all tied:
-/// all 0).
+/// all 0). An episode scored by its re-flown tour ([`EpisodeStats::reflown`],
+/// `score reflown`) is ranked by that flight, the one that would be flown.
 pub fn rank_advantages(episodes: &[EpisodeStats], devices: usize, agents: usize) -> Vec<f64> {
-    let key = |e: &EpisodeStats| {
-        let r = e.mdp_score(devices, agents);
-        (r.missed + r.broken, r.energy_j)
-    };
+    let key = |e: &EpisodeStats| rank_key(e, devices, agents);
     let n = episodes.len();
     let mut order: Vec<usize> = (0..n).collect();
     order.sort_by(|&a, &b| {
@@ -166,8 +193,9 @@ impl Default for TrainConfig {
             prior: 2.0,
             backend: Backend::Faer,
             keep_sampled: true,
-            advantage: AdvantageKind::Gae,
-            score_reflown: false,
+            advantage: AdvantageKind::Rank,
+            score_reflown: true,
+            elite: true,
         }
     }
 }
@@ -214,6 +242,7 @@ impl TrainConfig {
             keep_sampled: o.sym("flown") != "greedy",
             advantage: AdvantageKind::from_name(o.sym("advantage")),
             score_reflown: o.sym("score") == "reflown",
+            elite: o.sym("elite") == "on",
         }
     }
 }
@@ -323,7 +352,7 @@ pub fn sample_head(logits: &[f32], mask: &[bool], rng: Option<&mut ChaCha8Rng>, 
 /// greedily), and returns its samples and stats.
 fn episode(env: &mut Env<'_>, policy: &Policy, rng: Option<&mut ChaCha8Rng>, collect: bool, keep: bool) -> Run {
     let mut plan = Vec::new();
-    let mut run = episode_with(env, policy, rng, collect, &mut |e| {
+    let mut run = episode_with(env, policy, rng, None, collect, &mut |e| {
         if keep {
             plan.extend_from_slice(e.last_actions());
         }
@@ -340,6 +369,7 @@ fn episode_with(
     env: &mut Env<'_>,
     policy: &Policy,
     rng: Option<&mut ChaCha8Rng>,
+    force: Option<&[[u32; 3]]>,
     collect: bool,
     after_step: &mut dyn FnMut(&Env<'_>),
 ) -> Run {
@@ -392,9 +422,22 @@ fn episode_with(
             let mut lp = [0.0f32; 3];
             let mut off = 0;
             let mut a = [0u32; 3];
+            // A replayed episode's action (`force`), while the masks
+            // allow it; else a draw (or the argmax).
+            let forced = force.and_then(|f| f.get(stats.slots * m + u));
             for (h, &n) in heads.iter().enumerate() {
-                let (k, l) =
-                    sample_head(&col[off..off + n], &masks[off..off + n], rng.as_deref_mut(), &mut logp[off..off + n]);
+                let (k, l) = match forced.map(|f| f[h] as usize) {
+                    Some(k) if k < n && masks[off + k] => {
+                        masked_log_softmax(&col[off..off + n], &masks[off..off + n], &mut logp[off..off + n]);
+                        (k as u32, logp[off + k])
+                    }
+                    _ => sample_head(
+                        &col[off..off + n],
+                        &masks[off..off + n],
+                        rng.as_deref_mut(),
+                        &mut logp[off..off + n],
+                    ),
+                };
                 a[h] = k;
                 lp[h] = l;
                 off += n;
@@ -450,12 +493,18 @@ fn episode_with(
     (per_agent, rewards, stats, Vec::new())
 }
 
+/// An episode's joint actions, slot-major, from its samples per agent.
+fn joint_actions(agents: &[Vec<Sample>]) -> Vec<[u32; 3]> {
+    let slots = agents.first().map_or(0, Vec::len);
+    (0..slots).flat_map(|t| agents.iter().map(move |s| s[t].action)).collect()
+}
+
 /// Runs the policy greedily under the masks (for `dlrc solve`) and
 /// returns the simulator actions of every slot, to be replayed on the
 /// simulator the schedule comes from, and the episode's stats.
 pub fn greedy_actions(env: &mut Env<'_>, policy: &Policy) -> (Vec<Vec<crate::sim::Action>>, EpisodeStats) {
     let mut plan = Vec::new();
-    let (_, _, s, _) = episode_with(env, policy, None, false, &mut |e| plan.push(e.last_actions().to_vec()));
+    let (_, _, s, _) = episode_with(env, policy, None, None, false, &mut |e| plan.push(e.last_actions().to_vec()));
     (plan, s)
 }
 
@@ -468,6 +517,8 @@ pub struct Trainer {
     pub policy: Policy,
     pub episodes: u64,
     pub rng: ChaCha8Rng,
+    /// The best episode seen (`elite on`).
+    pub elite: Option<Elite>,
     learner: Option<Box<dyn PpoBackend + Send>>,
 }
 
@@ -479,6 +530,8 @@ pub struct Iteration {
     /// [`TrainConfig::keep_sampled`]).
     pub actions: Vec<Vec<Action>>,
     pub update: UpdateStats,
+    /// The elite (`elite on`) was replayed and trained on this iteration.
+    pub elite_replayed: bool,
 }
 
 impl Trainer {
@@ -491,6 +544,7 @@ impl Trainer {
             policy,
             episodes: 0,
             rng: ChaCha8Rng::seed_from_u64(cfg.seed ^ 0x5eed_1ea2),
+            elite: None,
             cfg,
         })
     }
@@ -534,6 +588,27 @@ impl Trainer {
             })
             .collect();
         self.episodes += envs.len() as u64;
+        let mut runs = runs;
+        let own = runs.len();
+        // The elite, replayed under the current policy (its samples carry
+        // today's log-probabilities and values, so the PPO ratio starts at
+        // 1), ranked with the iteration's episodes and trained on.
+        let rank = self.cfg.advantage == AdvantageKind::Rank;
+        let mut elite_replayed = false;
+        if rank
+            && self.cfg.elite
+            && let (Some(e), Some(env)) = (&self.elite, envs.first_mut())
+        {
+            let (s, r, mut st, _) = episode_with(env, &self.policy, None, Some(&e.actions), true, &mut |_| {});
+            // The simulator is deterministic, so the replay flies the
+            // elite's actions again; it is trained on only if it did.
+            if joint_actions(&s) == e.actions {
+                // Ranked by its own key (its re-flown score, when scored so).
+                st.reflown = Some(crate::plan::pass::Score { missed: e.key.0, broken: 0, energy_j: e.key.1 });
+                runs.push((s, r, st, Vec::new()));
+                elite_replayed = true;
+            }
+        }
         // GAE per agent over each episode (the team reward, the critic's
         // value in return units), then the normalisers.
         let (g, l) = (self.cfg.gamma, self.cfg.lambda);
@@ -555,11 +630,25 @@ impl Trainer {
                 rets.extend(r);
             }
         }
-        let episodes: Vec<EpisodeStats> = runs.iter().map(|r| r.2).collect();
-        if self.cfg.advantage == AdvantageKind::Rank
-            && let Some(env) = envs.first()
-        {
-            let ranks = rank_advantages(&episodes, env.devices(), env.agents());
+        let ranked: Vec<EpisodeStats> = runs.iter().map(|r| r.2).collect();
+        let episodes: Vec<EpisodeStats> = ranked[..own].to_vec();
+        if rank && let Some(env) = envs.first() {
+            let (d, m) = (env.devices(), env.agents());
+            let ranks = rank_advantages(&ranked, d, m);
+            if self.cfg.elite {
+                // The iteration's best replaces the elite when it comes
+                // strictly before it.
+                let best = (0..own).min_by(|&a, &b| {
+                    let (ka, kb) = (rank_key(&ranked[a], d, m), rank_key(&ranked[b], d, m));
+                    ka.0.cmp(&kb.0).then(ka.1.total_cmp(&kb.1))
+                });
+                if let Some(b) = best {
+                    let key = rank_key(&ranked[b], d, m);
+                    if self.elite.as_ref().is_none_or(|e| key_beats(key, e.key)) {
+                        self.elite = Some(Elite { actions: joint_actions(&runs[b].0), key });
+                    }
+                }
+            }
             advs.clear();
             for ((agents, _, _, _), r) in runs.iter().zip(&ranks) {
                 for s in agents {
@@ -568,11 +657,13 @@ impl Trainer {
             }
         }
         let mut actions = Vec::with_capacity(runs.len());
-        for (agents, _, _, a) in runs {
+        for (k, (agents, _, _, a)) in runs.into_iter().enumerate() {
             for s in agents {
                 samples.extend(s);
             }
-            actions.push(a);
+            if k < own {
+                actions.push(a);
+            }
         }
         // The active samples alone enter the normalisers and the losses.
         let keep: Vec<bool> = samples.iter().map(|s| s.active).collect();
@@ -592,7 +683,7 @@ impl Trainer {
         };
         let ret_n: Vec<f32> = rets.iter().map(|r| self.policy.vnorm.normalize(*r) as f32).collect();
         let update = self.update(&samples, &adv_n, &ret_n);
-        Iteration { episodes, actions, update }
+        Iteration { episodes, actions, update, elite_replayed }
     }
 
     fn update(&mut self, samples: &[Sample], adv: &[f32], ret: &[f32]) -> UpdateStats {
