@@ -10,7 +10,7 @@
 //! beside chain-offline's and lane-greedy's schedules of the instance.
 
 use super::io::write_atomic;
-use super::train::{Curve, SeedError, SeedJob, SeedRun, band, field, train_seed};
+use super::train::{Curve, SeedError, SeedJob, SeedRun, band, episode_energy, field, greedy_energy, train_seed};
 use super::{EXIT_CANNOT_RUN, EXIT_INTERRUPTED, EXIT_OK};
 use dlrc::catalogue;
 use dlrc::reproduce::{self, GridError, Target};
@@ -31,7 +31,7 @@ fn greedy_runs(rows: &[String]) -> Vec<(u64, f64, usize, usize)> {
     let mut out: Vec<(u64, f64, usize, usize)> = Vec::new();
     for r in rows {
         let get = |k: usize| field(r, k);
-        if let (Some(ep), Some(e), Some(d), Some(l)) = (get(23), get(24), get(25), get(26)) {
+        if let (Some(ep), Some(e), Some(d), Some(l)) = (get(23), greedy_energy(r), get(25), get(26)) {
             let run = (ep as u64, e, d as usize, l as usize);
             if out.last().is_none_or(|x| x.0 != run.0) {
                 out.push(run);
@@ -59,7 +59,7 @@ fn sampled_best(rows: &[String], devices: usize, uavs: usize) -> Option<(u64, f6
     rows.iter()
         .filter_map(|r| {
             let get = |k: usize| field(r, k);
-            let (ep, e, d, l) = (get(0)?, get(10)?, get(11)?, get(12)?);
+            let (ep, e, d, l) = (get(0)?, episode_energy(r)?, get(11)?, get(12)?);
             (d as usize == devices && l as usize == uavs).then_some((ep as u64, e))
         })
         .min_by(|a, b| a.1.total_cmp(&b.1))
@@ -182,10 +182,13 @@ pub fn run_fig2(
         refs.push((m, e));
     }
     let curves: Vec<_> = done.iter().map(SeedRun::curves).collect();
+    // Trained with `score reflown`: every energy is the tour re-flown.
+    let reflown = done.iter().any(|r| r.rows.iter().any(|x| field(x, 28).is_some()));
+    let energy_label = if reflown { "greedy run energy, tour re-flown (J)" } else { "greedy run energy (J)" };
     let mut files: Vec<(String, Vec<u8>)> = Vec::new();
     for (name, curve, y) in [
         ("fig2-reward", Curve::Reward, "episode reward (20-episode mean)"),
-        ("fig2-energy", Curve::GreedyEnergy, "greedy run energy (J)"),
+        ("fig2-energy", Curve::GreedyEnergy, energy_label),
     ] {
         let t = format!("DRL-SDR at M = {} over {FIG2_SEEDS} learner seeds", inst.uavs);
         if let Some(f) = band(&curves, curve, &t, y) {
@@ -199,10 +202,11 @@ pub fn run_fig2(
         page,
         "`scenarios/paper/table3.dlr` at M = {} (layout seed 7), `mappo`{}, {episodes} episodes, learner \
          seeds 1 to {FIG2_SEEDS}, each trained apart (`fig2/seed-k/`: checkpoint, `train.csv`, convergence plot). The \
-         reward is the mean of each 20 episodes; the energy is the last greedy run's at or before each episode, what \
+         reward is the mean of each 20 episodes; the energy is the last greedy run's at or before each episode{}, what \
          the policy would fly. Lines: the mean over the seeds; bars: their range.\n",
         inst.uavs,
-        if quick { " (the quick grid's network and episodes)" } else { " with its defaults" }
+        if quick { " (the quick grid's network and episodes)" } else { " with its defaults" },
+        if reflown { ", its tour re-flown (`score reflown`; every energy on this page is so)" } else { "" }
     );
     let _ = writeln!(page, "![episode reward](fig2-reward.svg)\n\n![greedy run energy](fig2-energy.svg)\n");
     let _ = writeln!(

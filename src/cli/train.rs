@@ -101,10 +101,29 @@ pub(super) enum Curve {
     GreedyEnergy,
 }
 
+/// A train.csv row's episode energy (J): its tour re-flown where it was
+/// scored so (`score reflown`, what would be flown), else its MDP flight.
+pub(super) fn episode_energy(row: &str) -> Option<f64> {
+    field(row, 27).or_else(|| field(row, 10))
+}
+
+/// A train.csv row's last greedy run's energy (J), re-flown where it was
+/// scored so, where there has been a greedy run.
+pub(super) fn greedy_energy(row: &str) -> Option<f64> {
+    field(row, 23)?;
+    field(row, 28).or_else(|| field(row, 24))
+}
+
 /// Per episode row of train.csv, the last greedy run's energy (J), where
-/// there has been one.
+/// there has been one ([`greedy_energy`]).
 pub(super) fn greedy_curve(rows: &[String]) -> Vec<[f64; 2]> {
-    rows.iter().filter_map(|r| Some([field(r, 0)?, field(r, 24)?])).collect()
+    rows.iter().filter_map(|r| Some([field(r, 0)?, greedy_energy(r)?])).collect()
+}
+
+/// A run's energy as it would be flown: its tour re-flown where it was
+/// scored so, else its MDP flight.
+fn flown_energy(s: &EpisodeStats) -> f64 {
+    s.reflown.map_or(s.energy_j, |r| r.energy_j)
 }
 
 /// Moving mean over `w` points.
@@ -199,7 +218,7 @@ pub fn run(args: TrainArgs) -> i32 {
                 run.secs,
                 run.backend,
                 run.reward.len().clamp(1, 20),
-                run.best.stats.energy_j,
+                flown_energy(&run.best.stats),
                 run.best.stats.devices,
                 inst.devices.len(),
                 run.best.episode,
@@ -328,7 +347,7 @@ pub(super) fn train_seed(job: &SeedJob, progress: &mut dyn FnMut(u64, &str)) -> 
             vloss.push([e.episode as f64, it.update.value_loss]);
         }
         let l = s.log.last().copied();
-        let best = s.evaluations.iter().map(|(_, st)| st.energy_j).fold(f64::INFINITY, f64::min);
+        let best = s.evaluations.iter().map(|(_, st)| flown_energy(st)).fold(f64::INFINITY, f64::min);
         let msg = l.map_or(String::new(), |l| {
             format!(
                 "reward {:.1}, energy {:.0} J, devices {:.1}; best greedy run {best:.0} J",
@@ -396,8 +415,9 @@ fn write_checkpoint(
     m.history.push(Series::new("value loss (20-episode mean)", "episode", "value loss", smooth(vloss, 20)));
     // The energy panel, from the rows (so that a resumed run's curve is
     // whole): the sampled episodes' energy and the greedy runs'.
-    let sampled: Vec<[f64; 2]> = rows.iter().filter_map(|r| Some([field(r, 0)?, field(r, 10)?])).collect();
-    let mut greedy: Vec<[f64; 2]> = rows.iter().filter_map(|r| Some([field(r, 23)?, field(r, 24)?])).collect();
+    // Each the tour re-flown where it was scored so: what would be flown.
+    let sampled: Vec<[f64; 2]> = rows.iter().filter_map(|r| Some([field(r, 0)?, episode_energy(r)?])).collect();
+    let mut greedy: Vec<[f64; 2]> = rows.iter().filter_map(|r| Some([field(r, 23)?, greedy_energy(r)?])).collect();
     greedy.dedup_by(|a, b| a[0] == b[0]);
     m.history.push(Series::new(
         "sampled episode energy (20-episode mean)",
@@ -405,7 +425,9 @@ fn write_checkpoint(
         "energy (J)",
         smooth(&sampled, 20),
     ));
-    m.history.push(Series::new("greedy run energy", "episode", "energy (J)", greedy));
+    let reflown = rows.iter().any(|r| field(r, 28).is_some());
+    let name = if reflown { "greedy run energy, tour re-flown" } else { "greedy run energy" };
+    m.history.push(Series::new(name, "episode", "energy (J)", greedy));
     let mut files: Vec<(&str, Vec<u8>)> =
         vec![("policy.safetensors", st), ("state.json", json.into_bytes()), ("train.csv", csv.into_bytes())];
     if let Some(f) = dlrc::report::convergence(title, &m) {

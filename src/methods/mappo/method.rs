@@ -142,9 +142,17 @@ impl Method for Mappo {
         let curve = |f: fn(&super::session::Logged) -> f64| -> Vec<[f64; 2]> {
             session.log.iter().map(|l| [l.episodes as f64, f(l)]).collect()
         };
-        let greedy = session.evaluations.iter().map(|(e, s)| [*e as f64, s.energy_j]).collect();
+        // Each greedy run as it would be flown: its tour re-flown where it
+        // was scored so (`score reflown`).
+        let greedy = session
+            .evaluations
+            .iter()
+            .map(|(e, s)| [*e as f64, s.reflown.map_or(s.energy_j, |r| r.energy_j)])
+            .collect();
+        let greedy_name =
+            if session.cfg.score_reflown { "greedy run energy, tour re-flown" } else { "greedy run energy" };
         report.history.push(Series::new("episode reward", "episode", "reward", curve(|l| l.mean_reward)));
-        report.history.push(Series::new("greedy run energy", "episode", "energy (J)", greedy));
+        report.history.push(Series::new(greedy_name, "episode", "energy (J)", greedy));
         report.history.push(Series::new("value loss", "episode", "value loss", curve(|l| l.value_loss)));
         let trainer = &session.trainer;
         if let Some(e) = from {
