@@ -388,7 +388,7 @@ fn differences(cs: &[Cell], xv: &[f64], skipped: &[(String, String)]) -> Vec<Str
             .collect();
         if !vs.is_empty() {
             out.push(format!(
-                "`{m}` against `chain-offline`: {}. The schedule flown is the best of the policy's greedy runs and its sampled training episodes (`flown best`), mostly found in the first few hundred episodes; `lane-greedy`, the policy the learner starts near, shows what the learning adds ([drl-sdr.md]({DOCS_LINK}drl-sdr.md)).",
+                "`{m}` against `chain-offline`: {}. The schedule flown is the best of the policy's greedy runs and its sampled training episodes (`flown best`), each scored by its tour re-flown, with the initial policy's tour re-flown beside it; `lane-greedy`, the policy the learner starts near, shows what the learning adds ([drl-sdr.md]({DOCS_LINK}drl-sdr.md)).",
                 vs.join(", ")
             ));
         }
