@@ -73,9 +73,9 @@ pub fn rank_key(e: &EpisodeStats, devices: usize, agents: usize) -> (usize, f64)
     (r.missed + r.broken, r.energy_j)
 }
 
-/// Whether key `a` comes strictly before `b` in P1's order.
-fn key_beats(a: (usize, f64), b: (usize, f64)) -> bool {
-    a.0.cmp(&b.0).then(a.1.total_cmp(&b.1)).is_lt()
+/// P1's order of two [`rank_key`]s: fewer violations, then less energy.
+fn key_order(a: (usize, f64), b: (usize, f64)) -> std::cmp::Ordering {
+    a.0.cmp(&b.0).then(a.1.total_cmp(&b.1))
 }
 
 /// Where the actor's advantages come from.
@@ -111,10 +111,7 @@ pub fn rank_advantages(episodes: &[EpisodeStats], devices: usize, agents: usize)
     let key = |e: &EpisodeStats| rank_key(e, devices, agents);
     let n = episodes.len();
     let mut order: Vec<usize> = (0..n).collect();
-    order.sort_by(|&a, &b| {
-        let (ka, kb) = (key(&episodes[a]), key(&episodes[b]));
-        ka.0.cmp(&kb.0).then(ka.1.total_cmp(&kb.1))
-    });
+    order.sort_by(|&a, &b| key_order(key(&episodes[a]), key(&episodes[b])));
     // Best first: the best episode gets the highest score.
     let mut score = vec![0.0f64; n];
     let mut i = 0;
@@ -570,7 +567,7 @@ impl Trainer {
         let seed = self.cfg.seed;
         let policy = &self.policy;
         let (keep, reflown) = (self.cfg.keep_sampled, self.cfg.score_reflown);
-        let runs: Vec<Run> = envs
+        let mut runs: Vec<Run> = envs
             .par_iter_mut()
             .enumerate()
             .map(|(k, env)| {
@@ -588,7 +585,6 @@ impl Trainer {
             })
             .collect();
         self.episodes += envs.len() as u64;
-        let mut runs = runs;
         let own = runs.len();
         // The elite, replayed under the current policy (its samples carry
         // today's log-probabilities and values, so the PPO ratio starts at
@@ -638,13 +634,10 @@ impl Trainer {
             if self.cfg.elite {
                 // The iteration's best replaces the elite when it comes
                 // strictly before it.
-                let best = (0..own).min_by(|&a, &b| {
-                    let (ka, kb) = (rank_key(&ranked[a], d, m), rank_key(&ranked[b], d, m));
-                    ka.0.cmp(&kb.0).then(ka.1.total_cmp(&kb.1))
-                });
+                let best = (0..own).min_by(|&a, &b| key_order(rank_key(&ranked[a], d, m), rank_key(&ranked[b], d, m)));
                 if let Some(b) = best {
                     let key = rank_key(&ranked[b], d, m);
-                    if self.elite.as_ref().is_none_or(|e| key_beats(key, e.key)) {
+                    if self.elite.as_ref().is_none_or(|e| key_order(key, e.key).is_lt()) {
                         self.elite = Some(Elite { actions: joint_actions(&runs[b].0), key });
                     }
                 }
