@@ -3,6 +3,7 @@
 
 use super::rng::Rng;
 use num_complex::Complex64 as C;
+use std::sync::OnceLock;
 
 /// Parameters of the MD-UAV channel.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -79,12 +80,15 @@ impl LinkChannel {
     /// `H = sqrt(beta)/d (sqrt(K/(K+1)) 1 1^T + sqrt(1/(K+1)) G)`, so
     /// `g_j = sqrt(beta)/(d sqrt(L)) (sqrt(K/(K+1)) L + sqrt(1/(K+1)) sum_i conj(G_ij))`.
     pub fn effective_channel(&self, link: usize, slot: usize, d: f64, out: &mut [C]) {
+        self.nlos_sums(link, slot, out);
+        self.scale_sums(d, out);
+    }
+
+    /// The drawn part of [`Self::effective_channel`]: `sum_i conj(G_ij)`
+    /// per transmit antenna `j`, which does not depend on the distance.
+    pub fn nlos_sums(&self, link: usize, slot: usize, out: &mut [C]) {
         let l = self.antennas;
         let mut rng = Rng::keyed(self.seed, link as u64, slot as u64);
-        let k = self.rician_k;
-        let los = (k / (k + 1.0)).sqrt();
-        let nlos = (1.0 / (k + 1.0)).sqrt();
-        let scale = self.beta.sqrt() / (d.max(1e-9) * (l as f64).sqrt());
         for o in out.iter_mut().take(l) {
             *o = C::new(0.0, 0.0);
         }
@@ -94,9 +98,88 @@ impl LinkChannel {
                 *o += rng.complex_normal().conj();
             }
         }
+    }
+
+    /// Turns [`Self::nlos_sums`] in `out` into the effective channel at
+    /// distance `d`, in place.
+    pub fn scale_sums(&self, d: f64, out: &mut [C]) {
+        let l = self.antennas;
+        let k = self.rician_k;
+        let los = (k / (k + 1.0)).sqrt();
+        let nlos = (1.0 / (k + 1.0)).sqrt();
+        let scale = self.beta.sqrt() / (d.max(1e-9) * (l as f64).sqrt());
         for o in out.iter_mut().take(l) {
             *o = (C::new(los * l as f64, 0.0) + *o * nlos) * scale;
         }
+    }
+}
+
+/// The NLoS draws of an instance's links, every (link, slot) drawn at the
+/// first use and kept, in one buffer, so that no slot allocates. The
+/// simulator asks for the same draws in every episode of a training run
+/// and in every schedule a planner tries, and drawing them (`L^2` complex
+/// normals per link and slot) was a fifth of a training run's time. The
+/// numbers are those [`LinkChannel::effective_channel`] draws, bit for
+/// bit; the cache is shared by an instance's clones and checks the
+/// parameters it was drawn with, so an instance edited after its first
+/// draw draws afresh.
+#[derive(Default)]
+pub struct LinkDraws {
+    table: OnceLock<Option<DrawTable>>,
+}
+
+struct DrawTable {
+    params: LinkChannel,
+    links: usize,
+    slots: usize,
+    /// `sums[(link * slots + slot) * L + j]`: [`LinkChannel::nlos_sums`].
+    sums: Vec<C>,
+}
+
+impl LinkDraws {
+    /// Instances whose table would take more complex normals than this
+    /// (about a quarter of a second) draw afresh every time instead.
+    const MAX_DRAWS: usize = 1 << 23;
+
+    /// The effective channel of `at = [link, slot]` at distance `d` on
+    /// `params`, from the kept draws where they are kept.
+    pub fn effective_channel(
+        &self,
+        params: &LinkChannel,
+        links: usize,
+        slots: usize,
+        at: [usize; 2],
+        d: f64,
+        out: &mut [C],
+    ) {
+        let [link, slot] = at;
+        let l = params.antennas;
+        let table = self.table.get_or_init(|| {
+            let cells = links.checked_mul(slots)?;
+            let numbers = cells.checked_mul(l)?;
+            (numbers.checked_mul(l)? <= Self::MAX_DRAWS).then(|| {
+                let mut sums = vec![C::new(0.0, 0.0); numbers];
+                for (k, cell) in sums.chunks_mut(l.max(1)).enumerate().take(cells) {
+                    params.nlos_sums(k / slots, k % slots, cell);
+                }
+                DrawTable { params: *params, links, slots, sums }
+            })
+        });
+        match table {
+            Some(t) if t.params == *params && link < t.links && slot < t.slots && out.len() >= l => {
+                let k = (link * t.slots + slot) * l;
+                out[..l].copy_from_slice(&t.sums[k..k + l]);
+                params.scale_sums(d, out);
+            }
+            _ => params.effective_channel(link, slot, d, out),
+        }
+    }
+}
+
+impl std::fmt::Debug for LinkDraws {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let kept = self.table.get().and_then(|t| t.as_ref()).map_or(0, |t| t.links * t.slots);
+        write!(f, "LinkDraws({kept} kept)")
     }
 }
 
@@ -177,6 +260,27 @@ mod tests {
         los.effective_channel(0, 0, 100.0, &mut a);
         let want = 1e-3 / 100.0 * 12f64.sqrt();
         assert!(a.iter().all(|x| (x.re - want).abs() < 1e-9 * want && x.im.abs() < 1e-9 * want));
+    }
+
+    #[test]
+    fn kept_draws_are_the_drawn_numbers_bit_for_bit() {
+        let ch = LinkChannel { antennas: 12, rician_k: 10.0, beta: 1e-6, seed: 9 };
+        let draws = LinkDraws::default();
+        let (mut a, mut b) = (vec![C::new(0.0, 0.0); 12], vec![C::new(0.0, 0.0); 12]);
+        let bits = |v: &[C]| v.iter().map(|z| (z.re.to_bits(), z.im.to_bits())).collect::<Vec<_>>();
+        for (link, slot, d) in [(0, 0, 100.0), (1, 7, 250.5), (2, 41, 1e-12), (1, 49, 3e3)] {
+            draws.effective_channel(&ch, 3, 50, [link, slot], d, &mut a);
+            ch.effective_channel(link, slot, d, &mut b);
+            assert_eq!(bits(&a), bits(&b), "link {link} slot {slot}");
+        }
+        // Beyond the table, and with other parameters: drawn afresh.
+        draws.effective_channel(&ch, 3, 50, [1, 60], 100.0, &mut a);
+        ch.effective_channel(1, 60, 100.0, &mut b);
+        assert_eq!(bits(&a), bits(&b));
+        let other = LinkChannel { seed: 10, ..ch };
+        draws.effective_channel(&other, 3, 50, [1, 7], 100.0, &mut a);
+        other.effective_channel(1, 7, 100.0, &mut b);
+        assert_eq!(bits(&a), bits(&b));
     }
 
     #[test]

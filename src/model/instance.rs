@@ -2,11 +2,13 @@
 //! towers, lines and devices (seeded, identical on every machine), the UAV
 //! and channel parameters, and the time grid.
 
-use super::channel::{LinkChannel, UplinkChannel};
+use super::channel::{LinkChannel, LinkDraws, UplinkChannel};
 use super::energy::Propulsion;
 use super::rng::Rng;
 use crate::ir::{Lines, Placement, ScenarioIr, Towers};
+use num_complex::Complex64 as C;
 use serde::{Deserialize, Serialize};
+use std::sync::Arc;
 
 /// A monitoring device.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
@@ -55,6 +57,9 @@ pub struct Instance {
     pub target_s: Option<f64>,
     /// The geodetic origin of the local frame, for exports.
     pub origin: Option<crate::ir::GeoOrigin>,
+    /// The links' NLoS draws, kept once drawn (shared by clones;
+    /// [`Instance::effective_channel`]).
+    pub draws: Arc<LinkDraws>,
 }
 
 impl Instance {
@@ -133,7 +138,15 @@ impl Instance {
             mission_budget_s: ir.objective.mission_budget_s,
             target_s: ir.objective.target_s,
             origin: ir.corridor.origin,
+            draws: Arc::default(),
         }
+    }
+
+    /// The effective channel of chain link `link` in slot `slot` at
+    /// distance `d` ([`LinkChannel::effective_channel`], the same numbers),
+    /// from the draws kept in [`Instance::draws`].
+    pub fn effective_channel(&self, link: usize, slot: usize, d: f64, out: &mut [C]) {
+        self.draws.effective_channel(&self.link, self.edges.len(), self.slots + 2, [link, slot], d, out);
     }
 
     /// The length of one full step, `V tau`.

@@ -75,7 +75,7 @@ pub fn broken_link(
             continue;
         }
         let d = dist2(na, nb).sqrt() * (1.0 + reserve);
-        inst.link.effective_channel(e, sim.t + 1, d, g);
+        inst.effective_channel(e, sim.t + 1, d, g);
         let p = LinkProblem { channel: Some(g), ..sim.sensing_problem() };
         if !lower.solve(&p).feasible {
             return Some(e);

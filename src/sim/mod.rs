@@ -178,7 +178,7 @@ impl<'a> Sim<'a> {
     pub fn link_problem(&mut self, e: usize) -> (f64, LinkProblem<'_>) {
         let [a, b] = self.inst.edges[e];
         let d = dist2(self.pos[a], self.pos[b]).sqrt();
-        self.inst.link.effective_channel(e, self.t, d, &mut self.gbuf);
+        self.inst.effective_channel(e, self.t, d, &mut self.gbuf);
         let inst = self.inst;
         (
             d,
