@@ -256,6 +256,12 @@ macro_rules! learner_options {
                 "what scores an episode for the run flown: its flight in the MDP, or its tour re-flown as the planners fly a plan (one SOCP flight each; implies `refly tour`); `advantage rank` ranks by the same score",
             ),
             sym(
+                "polish",
+                "flown",
+                &["off", "flown", "scored"],
+                "improve each UAV's order of the re-flown tour by 2-opt, its devices kept: in the flight flown only (the better of the learned order and 2-opt's), or also in every episode's score, so the policy learns who serves which devices (docs/drl-sdr.md)",
+            ),
+            sym(
                 "elite",
                 "on",
                 &["off", "on"],

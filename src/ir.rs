@@ -56,7 +56,7 @@ pub const BOUND_ONLY: &[&str] = &["order_solves"];
 /// finished runs (and trained checkpoints) of that behaviour stale; at any
 /// other value, it is.
 pub const NEUTRAL_DEFAULTS: &[(&str, &str)] =
-    &[("advantage", "gae"), ("refly", "off"), ("score", "mdp"), ("elite", "off")];
+    &[("advantage", "gae"), ("refly", "off"), ("score", "mdp"), ("elite", "off"), ("polish", "off")];
 
 impl ScenarioIr {
     /// A stable fingerprint of the compiled instance and the dlrc version

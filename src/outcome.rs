@@ -128,6 +128,11 @@ pub struct Refly {
     /// flown run's both flights (the learning added nothing there).
     #[serde(default)]
     pub from_initial: bool,
+    /// With `polish`: the tour flown has each UAV's order improved by
+    /// 2-opt (its devices as learned), which flew better than the learned
+    /// order (absent when false, so older records seal as they did).
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub polished: bool,
 }
 
 impl Learning {
@@ -153,7 +158,8 @@ impl Learning {
         );
         if let Some(r) = &self.refly {
             line.push_str(&format!(
-                "; its tour re-flown with the planners' pass points and leash: {:.0} J against {:.0} J in the MDP ({}){}",
+                "; its tour re-flown with the planners' pass points and leash{}: {:.0} J against {:.0} J in the MDP ({}){}",
+                if r.polished { ", each UAV's order improved by 2-opt" } else { "" },
                 r.reflown_energy_j,
                 r.mdp_energy_j,
                 if r.from_initial {

@@ -25,7 +25,7 @@ fn chain_offlines_tour_reflies_to_its_own_energy() {
         let reach = dlrc::plan::links::los_reach(&Sim::new(&inst), lower.as_mut()).unwrap();
         let leash = (uavs > 1).then_some(0.9 * reach);
         let radius = dlrc::plan::Radii::of(&inst);
-        let (_, c) = dlrc::plan::refly::refly(&inst, lower.as_mut(), &radius, leash, &actions);
+        let (_, c, _) = dlrc::plan::refly::refly(&inst, lower.as_mut(), &radius, leash, &actions, false);
         assert_eq!((c.score.missed, c.score.broken), (0, 0), "M = {uavs}");
         assert!(
             c.score.energy_j <= energy + 1e-6,
@@ -33,6 +33,71 @@ fn chain_offlines_tour_reflies_to_its_own_energy() {
             c.score.energy_j
         );
     }
+}
+
+/// `polish`: a tour flown in a poor order (chain-offline's routes with
+/// each route's halves swapped) re-flies, with each UAV's order improved
+/// by 2-opt, to less energy than the poor order and to no worse a score,
+/// every UAV keeping its devices.
+#[test]
+fn a_polished_tour_keeps_its_devices_and_flies_better() {
+    for uavs in [1, 2] {
+        let ir = paper(uavs);
+        let inst = Instance::from_ir(&ir);
+        let (actions, _, _) = flown(&ir, &inst, "chain-offline");
+        let routes = dlrc::plan::refly::routes_of(actions.iter().map(Vec::as_slice), inst.uavs, inst.devices.len());
+        // The same devices per UAV, each route's second half flown first.
+        let poor: Vec<Vec<usize>> = routes
+            .iter()
+            .map(|r| {
+                let mut r = r.clone();
+                let half = r.len() / 2;
+                r.rotate_left(half);
+                r
+            })
+            .collect();
+        let plan: Vec<Vec<dlrc::sim::Action>> = poor
+            .iter()
+            .enumerate()
+            .flat_map(|(u, r)| {
+                r.iter().map(move |&d| {
+                    let mut slot = vec![dlrc::sim::Action::HOVER; uavs];
+                    slot[u].device = Some(d as u32);
+                    slot
+                })
+            })
+            .collect();
+        let mut lower = dlrc::methods::lower_layer(&ir);
+        let reach = dlrc::plan::links::los_reach(&Sim::new(&inst), lower.as_mut()).unwrap();
+        let leash = (uavs > 1).then_some(0.9 * reach);
+        let radius = dlrc::plan::Radii::of(&inst);
+        let (r0, c0, p0) = dlrc::plan::refly::refly(&inst, lower.as_mut(), &radius, leash, &plan, false);
+        assert_eq!((r0, p0), (poor.clone(), false), "M = {uavs}: without polish the learned order is flown");
+        let (r1, c1, p1) = dlrc::plan::refly::refly(&inst, lower.as_mut(), &radius, leash, &plan, true);
+        assert!(p1, "M = {uavs}: 2-opt's order flies better than the poor one");
+        for (a, b) in r1.iter().zip(&poor) {
+            let (mut a, mut b) = (a.clone(), b.clone());
+            a.sort_unstable();
+            b.sort_unstable();
+            assert_eq!(a, b, "M = {uavs}: a UAV kept its devices");
+        }
+        assert!(!c0.score.beats(&c1.score), "M = {uavs}");
+        assert!(
+            c1.score.energy_j < 0.97 * c0.score.energy_j,
+            "M = {uavs}: polished {} J, poor order {} J",
+            c1.score.energy_j,
+            c0.score.energy_j
+        );
+    }
+}
+
+/// `polish scored` (every episode scored by its polished tour) and
+/// `polish off` (the learned order flown as learned) verify as the
+/// default (`polish flown`) does.
+#[test]
+fn every_polish_verifies() {
+    learned_and_reflown(&["solver.mappo.polish=scored"]);
+    learned_and_reflown(&["solver.mappo.polish=off"]);
 }
 
 /// With `refly tour` the learner records both flights and flies the

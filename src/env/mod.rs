@@ -470,12 +470,12 @@ impl<'a> Env<'a> {
     /// planners fly a plan, with the kept link reach as the leash
     /// ([`crate::plan::refly::quick_score`]), on this environment's lower
     /// layer.
-    pub fn reflown_score(&mut self, plan: &[Action]) -> crate::plan::pass::Score {
+    pub fn reflown_score(&mut self, plan: &[Action], polish: bool) -> crate::plan::pass::Score {
         let inst = self.inst;
         let m = self.agents().max(1);
         let routes = crate::plan::refly::routes_of(plan.chunks(m), inst.uavs, inst.devices.len());
         let leash = (self.keep_m.is_finite() && self.keep_m > 0.0).then_some(self.keep_m);
-        crate::plan::refly::quick_score(inst, self.lower.as_mut(), &self.radius, leash, &routes)
+        crate::plan::refly::quick_score(inst, self.lower.as_mut(), &self.radius, leash, &routes, polish)
     }
 
     /// The simulator actions the last step applied (after the schedule was

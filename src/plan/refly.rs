@@ -34,30 +34,52 @@ pub fn routes_of<'p>(plan: impl IntoIterator<Item = &'p [Action]>, uavs: usize, 
 }
 
 /// The best flight of `plan`'s tour ([`routes_of`]) with `leash` (none:
-/// no link kept), with the routes it flies.
+/// no link kept), with the routes it flies. With `polish`, the tour with
+/// each UAV's order improved by 2-opt ([`super::split::polish`]) is flown
+/// too, and flown instead where it scores better (the third value: the
+/// routes are 2-opt's).
 pub fn refly(
     inst: &Instance,
     lower: &mut dyn LowerLayer,
     radius: &[f64],
     leash: Option<f64>,
     plan: &[Vec<Action>],
-) -> (Vec<Vec<usize>>, Choice) {
+    polish: bool,
+) -> (Vec<Vec<usize>>, Choice, bool) {
     let routes = routes_of(plan.iter().map(Vec::as_slice), inst.uavs, inst.devices.len());
     let c = best_flight(inst, lower, radius, leash, &routes, PassMode::Best, Split::Lanes);
-    (routes, c)
+    if polish {
+        let p = super::split::polish(inst, &routes, radius);
+        if p != routes {
+            let cp = best_flight(inst, lower, radius, leash, &p, PassMode::Best, Split::Lanes);
+            if cp.score.beats(&c.score) {
+                return (p, cp, true);
+            }
+        }
+    }
+    (routes, c, false)
 }
 
 /// One flight of `routes` as a score for training (`score reflown`): the
 /// SOCP's pass points at the first of [`SHARES`], the end pulling away
 /// held, links evaluated. [`refly`] tries every passing for the flight
-/// that is flown.
+/// that is flown. With `polish`, the routes are first improved by 2-opt
+/// ([`super::split::polish`]), as [`refly`] flies them.
 pub fn quick_score(
     inst: &Instance,
     lower: &mut dyn LowerLayer,
     radius: &[f64],
     leash: Option<f64>,
     routes: &[Vec<usize>],
+    polish: bool,
 ) -> Score {
+    let polished;
+    let routes = if polish {
+        polished = super::split::polish(inst, routes, radius);
+        &polished
+    } else {
+        routes
+    };
     let pass = optimal(inst, routes, radius, SHARES[0]).points;
     let mut s = scratch(inst, true);
     fly_chain(&mut s, lower, routes, radius, Some(&pass), leash, Hold::PullingAway);

@@ -176,6 +176,17 @@ impl Legs {
     }
 }
 
+/// Each route improved by 2-opt on its path length (as the planners'
+/// orders are), its devices kept: the same UAV serves them, in a better
+/// order where one is found.
+pub fn polish(inst: &Instance, routes: &[Vec<usize>], radius: &[f64]) -> Vec<Vec<usize>> {
+    let mut out = routes.to_vec();
+    for r in &mut out {
+        two_opt(inst, r, radius);
+    }
+    out
+}
+
 fn two_opt(inst: &Instance, order: &mut [usize], radius: &[f64]) {
     let n = order.len();
     if n < 3 {

@@ -51,13 +51,14 @@ fn fly_reflown(
     let leash = (keep.is_finite() && keep > 0.0).then_some(keep);
     let score = |s: &super::train::EpisodeStats| s.mdp_score(inst.devices.len(), inst.uavs);
     let mdp = score(&best.stats);
-    let (routes, c) = crate::plan::refly::refly(inst, lower, &radius, leash, &best.actions);
+    let polish = session.cfg.polish != super::train::Polish::Off;
+    let (routes, c, polished) = crate::plan::refly::refly(inst, lower, &radius, leash, &best.actions, polish);
     // The initial policy's greedy run, flown by the same rule: the
     // baseline, and a candidate (the training scores tours by one flight,
     // the flight flown tries every passing).
     let initial = session.evaluations.first().filter(|_| !session.initial_actions.is_empty()).map(|(_, s0)| {
         let own = score(s0);
-        let (routes0, c0) = crate::plan::refly::refly(inst, lower, &radius, leash, &session.initial_actions);
+        let (routes0, c0, _) = crate::plan::refly::refly(inst, lower, &radius, leash, &session.initial_actions, polish);
         (own, routes0, c0)
     });
     let initial_reflown = initial.as_ref().filter(|(own, _, c0)| c0.score.beats(own) && c0.score.beats(&c.score));
@@ -80,6 +81,7 @@ fn fly_reflown(
         flown,
         initial_energy_j,
         from_initial,
+        polished: polished && flown && !from_initial,
     }
 }
 

@@ -164,7 +164,7 @@ impl<'a> Session<'a> {
         let (actions, mut stats) = greedy_actions(&mut self.eval, &self.trainer.policy);
         if self.cfg.score_reflown {
             let flat: Vec<Action> = actions.iter().flatten().copied().collect();
-            stats.reflown = Some(self.eval.reflown_score(&flat));
+            stats.reflown = Some(self.eval.reflown_score(&flat, self.cfg.polish.scored()));
         }
         if self.evaluations.is_empty() {
             self.initial_actions = actions.clone();

@@ -54,6 +54,38 @@ pub struct TrainConfig {
     /// it (self-imitation; the (1 + lambda) selection of evolution
     /// strategies).
     pub elite: bool,
+    /// Improve each UAV's order of a re-flown tour by 2-opt
+    /// (`polish`; [`crate::plan::split::polish`]).
+    pub polish: Polish,
+}
+
+/// Where a re-flown tour's orders are improved by 2-opt, each UAV keeping
+/// its devices (`polish`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Polish {
+    /// Never: the tour is flown as learned.
+    Off,
+    /// In the flight flown only (the learned tour and its 2-opt, the
+    /// better); training is unchanged.
+    Flown,
+    /// Also in every episode's score (`score reflown`), so the episodes
+    /// are ranked by the polished tour: the policy learns who serves which
+    /// devices, and the order is 2-opt's.
+    Scored,
+}
+
+impl Polish {
+    pub fn from_name(s: &str) -> Polish {
+        match s {
+            "flown" => Polish::Flown,
+            "scored" => Polish::Scored,
+            _ => Polish::Off,
+        }
+    }
+    /// Whether the episodes' scores are polished.
+    pub fn scored(self) -> bool {
+        self == Polish::Scored
+    }
 }
 
 /// The best episode seen (`elite on`): its joint actions, slot-major
@@ -193,6 +225,7 @@ impl Default for TrainConfig {
             advantage: AdvantageKind::Rank,
             score_reflown: true,
             elite: true,
+            polish: Polish::Flown,
         }
     }
 }
@@ -240,6 +273,7 @@ impl TrainConfig {
             advantage: AdvantageKind::from_name(o.sym("advantage")),
             score_reflown: o.sym("score") == "reflown",
             elite: o.sym("elite") == "on",
+            polish: Polish::from_name(o.sym("polish")),
         }
     }
 }
@@ -566,7 +600,7 @@ impl Trainer {
         let base = self.episodes;
         let seed = self.cfg.seed;
         let policy = &self.policy;
-        let (keep, reflown) = (self.cfg.keep_sampled, self.cfg.score_reflown);
+        let (keep, reflown, polish) = (self.cfg.keep_sampled, self.cfg.score_reflown, self.cfg.polish.scored());
         let mut runs: Vec<Run> = envs
             .par_iter_mut()
             .enumerate()
@@ -576,7 +610,7 @@ impl Trainer {
                 let (s, r, mut st, mut a) = episode(env, policy, Some(&mut rng), true, keep || reflown);
                 st.episode = base + k as u64 + 1;
                 if reflown {
-                    st.reflown = Some(env.reflown_score(&a));
+                    st.reflown = Some(env.reflown_score(&a, polish));
                 }
                 if !keep {
                     a.clear();
