@@ -96,9 +96,24 @@ pub fn shortest_through(
 /// one a scan of every candidate with `dist` finds, bit for bit (the test
 /// `through_disk_is_the_full_scan_bit_for_bit`).
 pub fn through_disk(p: [f64; 2], c: [f64; 2], r: f64, q: [f64; 2]) -> [f64; 2] {
+    if let Some(x) = direct_pass(p, c, r, q) {
+        return x;
+    }
+    let table = circle();
+    let at = |cs: [f64; 2]| [c[0] + r * cs[0], c[1] + r * cs[1]];
+    let coarse = scan_circle(p, q, &table.coarse, at, (f64::INFINITY, 0));
+    let fine = &table.fine[coarse.1 * 17..coarse.1 * 17 + 17];
+    let refined = scan_circle(p, q, fine, at, (coarse.0, 8));
+    at(fine[refined.1])
+}
+
+/// [`through_disk`]'s point where no search is needed: the centre from
+/// inside the disk, else the first point of the segment `p`-`q` inside it
+/// when the segment meets it (`None`: it does not).
+fn direct_pass(p: [f64; 2], c: [f64; 2], r: f64, q: [f64; 2]) -> Option<[f64; 2]> {
     let (fx, fy) = (p[0] - c[0], p[1] - c[1]);
     if fx * fx + fy * fy <= r * r {
-        return c;
+        return Some(c);
     }
     let (sx, sy) = (q[0] - p[0], q[1] - p[1]);
     let l2 = sx * sx + sy * sy;
@@ -107,14 +122,9 @@ pub fn through_disk(p: [f64; 2], c: [f64; 2], r: f64, q: [f64; 2]) -> [f64; 2] {
         // |p + t s - c|^2 = r^2, the smaller root (p is outside).
         let (b, cc) = (fx * sx + fy * sy, fx * fx + fy * fy - r * r);
         let t0 = ((-b - (b * b - l2 * cc).max(0.0).sqrt()) / l2).clamp(0.0, 1.0);
-        return [p[0] + t0 * sx, p[1] + t0 * sy];
+        return Some([p[0] + t0 * sx, p[1] + t0 * sy]);
     }
-    let table = circle();
-    let at = |cs: [f64; 2]| [c[0] + r * cs[0], c[1] + r * cs[1]];
-    let coarse = scan_circle(p, q, &table.coarse, at, (f64::INFINITY, 0));
-    let fine = &table.fine[coarse.1 * 17..coarse.1 * 17 + 17];
-    let refined = scan_circle(p, q, fine, at, (coarse.0, 8));
-    at(fine[refined.1])
+    None
 }
 
 /// The angles [`through_disk`] tries, as `(cos, sin)`: 64 around the
@@ -589,20 +599,11 @@ mod tests {
     use super::through_disk;
 
     /// The scan [`through_disk`] replaced: every angle's `sin` and `cos`,
-    /// every length with `hypot`.
+    /// every length with `hypot` (the direct cases are unchanged, shared).
     fn full_scan(p: [f64; 2], c: [f64; 2], r: f64, q: [f64; 2]) -> [f64; 2] {
         use super::dist;
-        let (fx, fy) = (p[0] - c[0], p[1] - c[1]);
-        if fx * fx + fy * fy <= r * r {
-            return c;
-        }
-        let (sx, sy) = (q[0] - p[0], q[1] - p[1]);
-        let l2 = sx * sx + sy * sy;
-        let t = if l2 > 1e-12 { (-(fx * sx + fy * sy) / l2).clamp(0.0, 1.0) } else { 0.0 };
-        if dist([p[0] + t * sx, p[1] + t * sy], c) <= r {
-            let (b, cc) = (fx * sx + fy * sy, fx * fx + fy * fy - r * r);
-            let t0 = ((-b - (b * b - l2 * cc).max(0.0).sqrt()) / l2).clamp(0.0, 1.0);
-            return [p[0] + t0 * sx, p[1] + t0 * sy];
+        if let Some(x) = super::direct_pass(p, c, r, q) {
+            return x;
         }
         let at = |th: f64| [c[0] + r * th.cos(), c[1] + r * th.sin()];
         let cost = |x: [f64; 2]| dist(p, x) + dist(x, q);
