@@ -29,9 +29,9 @@ fn problem<'a>(l: usize, steer: &'a [C], g: &'a [C]) -> LinkProblem<'a> {
         steering: steer,
         directions: 3,
         channel: Some(g),
-        sinr_threshold: 10f64.powf(0.8),
-        noise_w: 10f64.powf(-12.4),
-        beampattern_threshold_w: 10f64.powf(-0.4),
+        sinr_threshold: libm::pow(10.0, 0.8),
+        noise_w: libm::pow(10.0, -12.4),
+        beampattern_threshold_w: libm::pow(10.0, -0.4),
         max_power_w: 0.1,
     }
 }

@@ -48,7 +48,7 @@ fn main() {
         let k = [1usize, 3, 5][(rng.uniform() * 3.0) as usize % 3];
         let spread = if fixed_l.is_some() { 80.0 } else { 60.0 };
         let angles: Vec<f64> = (0..k).map(|_| rng.range(-spread, spread).to_radians()).collect();
-        let amp = 10f64.powf(rng.range(-30.0, 10.0) / 20.0) * 1e-6;
+        let amp = libm::pow(10.0, rng.range(-30.0, 10.0) / 20.0) * 1e-6;
         let mut g: Vec<C> = (0..l).map(|_| (C::new(2.0, 0.0) + rng.complex_normal()) * amp).collect();
         if fixed_l.is_some() {
             // Large arrays: the paper's Rician link (eq. 8) at 0.5..4 km.
@@ -66,9 +66,9 @@ fn main() {
             steering: &steer,
             directions: k,
             channel: Some(&g),
-            sinr_threshold: 10f64.powf(rng.range(0.0, 14.0) / 10.0),
-            noise_w: 10f64.powf(-12.4),
-            beampattern_threshold_w: 10f64.powf(rng.range(-8.0, -2.0) / 10.0),
+            sinr_threshold: libm::pow(10.0, rng.range(0.0, 14.0) / 10.0),
+            noise_w: libm::pow(10.0, -12.4),
+            beampattern_threshold_w: libm::pow(10.0, rng.range(-8.0, -2.0) / 10.0),
             max_power_w: 1.0,
         };
         let mut red = Reduced::default();

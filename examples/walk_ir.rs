@@ -33,7 +33,7 @@ fn main() {
         println!("  links       {:?}", ir.isac.edges);
         println!(
             "  isac        SINR >= {:.2} dB, p_max = {} W, Gamma = {:.4} W",
-            10.0 * ir.isac.sinr_threshold.log10(),
+            10.0 * libm::log10(ir.isac.sinr_threshold),
             ir.isac.max_power_w,
             ir.isac.beampattern_threshold_w
         );

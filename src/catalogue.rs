@@ -92,7 +92,7 @@ impl MethodSpec {
     /// Whether the method trains on the instance (its runs take minutes to
     /// hours; `dlrc reproduce` runs it with `--learners` only).
     pub fn learns(&self) -> bool {
-        matches!(self.name, "mappo" | "drl-sc")
+        crate::ir::LEARNERS.contains(&self.name)
     }
     /// Why the method cannot run here, if it cannot.
     pub fn unavailable_reason(&self) -> Option<String> {
@@ -263,9 +263,9 @@ macro_rules! learner_options {
             ),
             sym(
                 "elite",
-                "on",
-                &["off", "on"],
-                "with `advantage rank`: replay the best episode seen under the current policy each iteration, and rank and train on it with the iteration's episodes (self-imitation)",
+                "auto",
+                &["off", "on", "auto"],
+                "with `advantage rank`: replay the best episode seen under the current policy each iteration, and rank and train on it with the iteration's episodes (self-imitation); `auto`: on with a prior (`prior` not 0), off from scratch, where it would hold the policy to its first, random tours",
             ),
             sym(
                 "flown",

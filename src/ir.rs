@@ -58,6 +58,40 @@ pub const BOUND_ONLY: &[&str] = &["order_solves"];
 pub const NEUTRAL_DEFAULTS: &[(&str, &str)] =
     &[("advantage", "gae"), ("refly", "off"), ("score", "mdp"), ("elite", "off"), ("polish", "off")];
 
+/// The methods that train (`mappo`, `drl-sc`).
+pub const LEARNERS: &[&str] = &["mappo", "drl-sc"];
+
+/// The learners' revision, part of their run keys: raised when a change of
+/// dlrc's code (not of an option) makes the learners train to other bits,
+/// so that no kept run or checkpoint of the old code is taken for today's.
+/// 2: transcendental functions from `libm` in the learner and the MDP's
+/// tour aim, Box-Muller weights at initialisation (1: before).
+pub const LEARNER_REVISION: u32 = 2;
+
+/// Whether a learner keeps the elite (`elite`): `on`, `off`, or with
+/// `auto` exactly when the policy starts from a prior (`prior` not 0);
+/// from scratch the elite would hold the policy to its first, random
+/// tours (docs/drl-sdr.md, "The elite from scratch").
+pub fn elite_on(elite: &str, prior: f64) -> bool {
+    match elite {
+        "on" => true,
+        "off" => false,
+        _ => prior != 0.0,
+    }
+}
+
+/// A learner's `elite auto` as the value it flies as ([`elite_on`]), so
+/// that a run key names what is flown: `auto` keeps the keys, and the
+/// trained checkpoints, of the runs recorded with `on` or `off` before it.
+fn resolve_auto(o: &mut BTreeMap<String, OptionValue>) {
+    if let (Some(e), Some(p)) = (o.get("elite"), o.get("prior"))
+        && e.as_str() == "auto"
+    {
+        let on = elite_on("auto", p.as_f64());
+        o.insert("elite".into(), OptionValue::Text(if on { "on" } else { "off" }.into()));
+    }
+}
+
 impl ScenarioIr {
     /// A stable fingerprint of the compiled instance and the dlrc version
     /// (FNV-1a, 64 bit, of the version and the IR's JSON; not a security
@@ -81,10 +115,14 @@ impl ScenarioIr {
             o.retain(|k, _| !BOUND_ONLY.contains(&k.as_str()));
         }
         for o in ir.solver.options.values_mut() {
+            resolve_auto(o);
             o.retain(|k, v| !NEUTRAL_DEFAULTS.iter().any(|(n, d)| n == k && v.as_str() == *d));
         }
         ir.solver.method.clear();
         ir.solver.compare.clear();
+        if LEARNERS.contains(&method) {
+            return fnv1a(&format!("{:016x} learner revision {LEARNER_REVISION}", ir.fingerprint()));
+        }
         ir.fingerprint()
     }
 

@@ -292,7 +292,7 @@ fn link(inst: &Instance, out: &mut Vec<Finding>) {
 }
 
 fn db(x: f64) -> f64 {
-    10.0 * x.log10()
+    10.0 * libm::log10(x)
 }
 
 #[cfg(test)]

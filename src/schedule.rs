@@ -332,7 +332,7 @@ impl Schedule {
                     speed_m_s: r.speed_m_s,
                     device: r.device,
                     sinr: r.sinr,
-                    sinr_db: r.sinr.map(|s| 10.0 * s.log10()),
+                    sinr_db: r.sinr.map(|s| 10.0 * libm::log10(s)),
                     energy_j: r.energy_j,
                 };
                 // Writing plain numbers to memory cannot fail.

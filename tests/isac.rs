@@ -29,16 +29,16 @@ struct Case {
 fn case(seed: u64, l: usize, k: usize, link_db: f64) -> Case {
     let mut r = Rng::new(seed);
     let angles: Vec<f64> = (0..k).map(|_| r.range(-60.0, 60.0).to_radians()).collect();
-    let amp = 10f64.powf(link_db / 20.0) * 1e-6;
+    let amp = libm::pow(10.0, link_db / 20.0) * 1e-6;
     let g: Vec<C> = (0..l).map(|_| (C::new(1.0, 0.0) * 2.0 + r.complex_normal()) * amp).collect();
     Case {
         l,
         steer: steering_matrix(l, &angles),
         k,
         g,
-        gamma: 10f64.powf(r.range(0.0, 14.0) / 10.0),
-        sigma2: 10f64.powf(-12.4),
-        big_gamma: 10f64.powf(r.range(-8.0, -2.0) / 10.0),
+        gamma: libm::pow(10.0, r.range(0.0, 14.0) / 10.0),
+        sigma2: libm::pow(10.0, -12.4),
+        big_gamma: libm::pow(10.0, r.range(-8.0, -2.0) / 10.0),
     }
 }
 
@@ -124,9 +124,9 @@ fn base<'a>(a: &'a [C], k: usize, g: Option<&'a [C]>, l: usize) -> LinkProblem<'
         steering: a,
         directions: k,
         channel: g,
-        sinr_threshold: 10f64.powf(0.8),
-        noise_w: 10f64.powf(-12.4),
-        beampattern_threshold_w: 10f64.powf(-0.4),
+        sinr_threshold: libm::pow(10.0, 0.8),
+        noise_w: libm::pow(10.0, -12.4),
+        beampattern_threshold_w: libm::pow(10.0, -0.4),
         max_power_w: 0.1,
     }
 }
@@ -136,7 +136,7 @@ fn sensing_only_one_direction_is_gamma_over_l_in_both_solvers() {
     for l in [4, 12] {
         let a = steering_matrix(l, &[0.3]);
         let p = base(&a, 1, None, l);
-        let want = 10f64.powf(-0.4) / l as f64;
+        let want = libm::pow(10.0, -0.4) / l as f64;
         let r = Reduced::default().solve(&p);
         let f = FullSdr::default().solve(&p);
         assert!((r.p_min_w - want).abs() < 1e-9 * want);

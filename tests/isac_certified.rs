@@ -30,9 +30,9 @@ fn problem<'a>(l: usize, steer: &'a [C], k: usize, g: Option<&'a [C]>, p_max: f6
         steering: steer,
         directions: k,
         channel: g,
-        sinr_threshold: 10f64.powf(0.8),
-        noise_w: 10f64.powf(-12.4),
-        beampattern_threshold_w: 10f64.powf(-0.4),
+        sinr_threshold: libm::pow(10.0, 0.8),
+        noise_w: libm::pow(10.0, -12.4),
+        beampattern_threshold_w: libm::pow(10.0, -0.4),
         max_power_w: p_max,
     }
 }
@@ -159,7 +159,7 @@ proptest! {
         let mut angles: Vec<f64> = (0..k).map(|_| r.range(-60.0, 60.0).to_radians()).collect();
         if dup { angles.push(angles[0]); }
         let steer = steering_matrix(l, &angles);
-        let amp = 10f64.powf(link_db / 20.0) * 1e-6;
+        let amp = libm::pow(10.0, link_db / 20.0) * 1e-6;
         let g: Vec<C> = (0..l).map(|_| (C::new(2.0, 0.0) + r.complex_normal()) * amp).collect();
         let base = problem(l, &steer, angles.len(), Some(&g), 1.0);
         let mut red = Reduced::default();

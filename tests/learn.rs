@@ -130,9 +130,9 @@ fn masked_entries_get_no_probability() {
     let mut lp = [0.0; 4];
     let h = masked_log_softmax(&logits, &mask, &mut lp);
     assert_eq!(lp[1], f64::NEG_INFINITY);
-    let sum: f64 = lp.iter().map(|x| x.exp()).sum();
+    let sum: f64 = lp.iter().map(|x| libm::exp(*x)).sum();
     assert!((sum - 1.0).abs() < 1e-12);
-    let want_h: f64 = -lp.iter().filter(|x| x.is_finite()).map(|x| x.exp() * x).sum::<f64>();
+    let want_h: f64 = -lp.iter().filter(|x| x.is_finite()).map(|x| libm::exp(*x) * x).sum::<f64>();
     assert!((h - want_h).abs() < 1e-12 && h > 0.0);
     // One allowed entry: certain, no entropy.
     let h1 = masked_log_softmax(&logits, &[false, false, true, false], &mut lp);
@@ -207,14 +207,14 @@ fn ppo_updates_learn_a_bandit() {
             .map(|j| {
                 let col: Vec<f64> = (0..4).map(|k| tape.output()[(k, j)]).collect();
                 masked_log_softmax(&col, &[true; 4], &mut lp);
-                lp[good(j)].exp()
+                libm::exp(lp[good(j)])
             })
             .sum::<f64>()
             / b as f64
     };
     let before = prob_good(&mut p);
     let mut draw = ChaCha8Rng::seed_from_u64(9);
-    for _ in 0..60 {
+    for _ in 0..120 {
         // Uniformly explored actions, rewarded 1 when head 0 is the good one.
         let actions: Vec<u32> = (0..b).flat_map(|_| [(draw.next_u32() % 4), 0, 0]).collect();
         let adv: Vec<f64> = (0..b).map(|j| if actions[j * 3] as usize == good(j) { 1.0 } else { -1.0 / 3.0 }).collect();

@@ -180,7 +180,7 @@ fn the_tour_head_commits_to_the_next_device_until_it_is_collected() {
                 let p = env.sim().pos[u];
                 let gap = |i: u32| {
                     let d = inst.devices[i as usize].position_m;
-                    (d[0] - p[0]).hypot(d[1] - p[1]) - dlrc::plan::AIM * radius[i as usize]
+                    libm::hypot(d[0] - p[0], d[1] - p[1]) - dlrc::plan::AIM * radius[i as usize]
                 };
                 let ids: Vec<u32> = c.iter().flatten().map(|x| x.0).collect();
                 for (k, &i) in ids.iter().enumerate() {
@@ -462,5 +462,30 @@ fn a_neutral_default_leaves_the_run_key() {
         assert_eq!(gae.run_fingerprint(m), before.run_fingerprint(m), "{m}");
         // The default (`rank`) is another run.
         assert_ne!(quickstart(&[]).run_fingerprint(m), gae.run_fingerprint(m), "{m}");
+    }
+}
+
+#[test]
+fn elite_auto_is_on_with_a_prior_and_off_from_scratch_key_and_all() {
+    for m in ["mappo", "drl-sc"] {
+        let set = |v: &[&str]| {
+            let o: Vec<String> = v.iter().map(|x| format!("solver.{m}.{x}")).collect();
+            quickstart(&o.iter().map(String::as_str).collect::<Vec<_>>())
+        };
+        // The default is `auto`, and a run key names what it flies as.
+        let auto = set(&["prior=2"]);
+        assert_eq!(auto.solver.options[m]["elite"].as_str(), "auto", "{m}");
+        assert_eq!(auto.run_fingerprint(m), set(&["elite=on"]).run_fingerprint(m), "{m}");
+        assert_ne!(auto.run_fingerprint(m), set(&["elite=off"]).run_fingerprint(m), "{m}");
+        let scratch = set(&["prior=0"]);
+        assert_eq!(scratch.run_fingerprint(m), set(&["prior=0", "elite=off"]).run_fingerprint(m), "{m}");
+        assert_ne!(scratch.run_fingerprint(m), set(&["prior=0", "elite=on"]).run_fingerprint(m), "{m}");
+        // And the trainer keeps the elite exactly then.
+        let cfg = |ir: &dlrc::ir::ScenarioIr| {
+            let spec = dlrc::catalogue::method(m).unwrap();
+            let o = dlrc::catalogue::Options { spec, values: ir.solver.options.get(m) };
+            dlrc::methods::mappo::train::TrainConfig::from_options(&o, 0).elite
+        };
+        assert!(cfg(&auto) && !cfg(&scratch) && cfg(&set(&["prior=0", "elite=on"])), "{m}");
     }
 }

@@ -154,7 +154,7 @@ fn the_catalogue_builds_what_it_lists_and_explains_the_rest() {
 fn chain_offline_keeps_the_links_that_the_disconnected_plan_breaks() {
     let ir = compile("scenarios/paper/fig4-sinr.dlr")
         .into_iter()
-        .find(|i| (10.0 * i.isac.sinr_threshold.log10() - 14.0).abs() < 1e-9)
+        .find(|i| (10.0 * libm::log10(i.isac.sinr_threshold) - 14.0).abs() < 1e-9)
         .unwrap();
     let free = dlrc::methods::solve(&ir, "greedy-offline").unwrap();
     let chain = dlrc::methods::solve(&ir, "chain-offline").unwrap();

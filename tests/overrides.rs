@@ -48,7 +48,7 @@ fn modifiers_can_be_overridden_alone_or_by_path() {
 fn compound_statements_can_be_overridden() {
     let ir = compile(&["isac.sense=[0 deg] gain >= -3 dBW"]).unwrap();
     assert_eq!(ir.isac.sense_angles_rad, vec![0.0]);
-    assert!((ir.isac.beampattern_threshold_w - 10f64.powf(-0.3)).abs() < 1e-12);
+    assert!((ir.isac.beampattern_threshold_w - libm::pow(10.0, -0.3)).abs() < 1e-12);
     let ir = compile(&["objective.within=400 s"]).unwrap();
     assert_eq!(ir.objective.mission_budget_s, 400.0);
     let ir = compile(&["corridor.towers=12 along [(250 m, 2250 m), (2250 m, 250 m)] jitter 5 m"]).unwrap();

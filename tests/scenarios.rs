@@ -37,7 +37,7 @@ fn paper_sweeps_expand_as_the_paper_varies_them() {
     let t3 = dlrc::compile("scenarios/paper/table3.dlr", &loader, &[]);
     let uavs: Vec<u32> = t3.instances.iter().map(|i| i.fleet.uavs).collect();
     assert_eq!(uavs, [1, 2, 3, 4, 5]);
-    assert!(t3.instances.iter().all(|i| i.isac.sinr_threshold == 10f64.powf(0.8)));
+    assert!(t3.instances.iter().all(|i| i.isac.sinr_threshold == libm::pow(10.0, 0.8)));
     let f3 = dlrc::compile("scenarios/paper/fig3-devices.dlr", &loader, &[]);
     let counts: Vec<u32> = f3
         .instances
@@ -50,7 +50,7 @@ fn paper_sweeps_expand_as_the_paper_varies_them() {
     assert_eq!(counts, [10, 20, 30, 40, 50]);
     let f4 = dlrc::compile("scenarios/paper/fig4-sinr.dlr", &loader, &[]);
     let db: Vec<f64> =
-        f4.instances.iter().map(|i| (10.0 * i.isac.sinr_threshold.log10() * 1e6).round() / 1e6).collect();
+        f4.instances.iter().map(|i| (10.0 * libm::log10(i.isac.sinr_threshold) * 1e6).round() / 1e6).collect();
     assert_eq!(db, [0.0, 2.0, 4.0, 6.0, 8.0, 10.0, 12.0, 14.0]);
     assert_eq!(f4.instances[4].instance, "isac.sinr=8dB");
 }

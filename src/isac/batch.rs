@@ -330,9 +330,9 @@ mod tests {
             antennas: l,
             angles_rad: angles,
             p_max_w: 1.0,
-            sigma2_w: 10f64.powf(-12.4),
-            gamma_th_lin: 10f64.powf(0.8),
-            gamma_w: 10f64.powf(-0.4),
+            sigma2_w: libm::pow(10.0, -12.4),
+            gamma_th_lin: libm::pow(10.0, 0.8),
+            gamma_w: libm::pow(10.0, -0.4),
             g: vec![C::new(1e-4, 0.0); l],
             steering,
         };

@@ -406,15 +406,15 @@ mod tests {
     #[test]
     fn full_and_reduced_agree_on_a_link() {
         let a = steering_matrix(8, &[-10f64.to_radians(), 0.0, 10f64.to_radians()]);
-        let g: Vec<C> = (0..8).map(|i| C::new(2e-5 + 1e-6 * i as f64, 3e-6 * (i as f64).cos())).collect();
+        let g: Vec<C> = (0..8).map(|i| C::new(2e-5 + 1e-6 * i as f64, 3e-6 * libm::cos(i as f64))).collect();
         let p = LinkProblem {
             antennas: 8,
             steering: &a,
             directions: 3,
             channel: Some(&g),
-            sinr_threshold: 10f64.powf(0.8),
-            noise_w: 10f64.powf(-12.4),
-            beampattern_threshold_w: 10f64.powf(-0.4),
+            sinr_threshold: libm::pow(10.0, 0.8),
+            noise_w: libm::pow(10.0, -12.4),
+            beampattern_threshold_w: libm::pow(10.0, -0.4),
             max_power_w: 0.3,
         };
         let mut full = FullSdr::default();

@@ -614,9 +614,9 @@ mod tests {
             steering: a,
             directions: k,
             channel: g,
-            sinr_threshold: 10f64.powf(0.8),
-            noise_w: 10f64.powf(-12.4),
-            beampattern_threshold_w: 10f64.powf(-0.4),
+            sinr_threshold: libm::pow(10.0, 0.8),
+            noise_w: libm::pow(10.0, -12.4),
+            beampattern_threshold_w: libm::pow(10.0, -0.4),
             max_power_w: 0.1,
         }
     }
@@ -628,7 +628,7 @@ mod tests {
         let mut s = Reduced::default();
         let o = s.solve(&p);
         assert_eq!(o.status, Status::Optimal);
-        let want = 10f64.powf(-0.4) / 12.0;
+        let want = libm::pow(10.0, -0.4) / 12.0;
         assert!((o.p_min_w - want).abs() < 1e-8 * want, "{} vs {want}", o.p_min_w);
     }
 
@@ -657,7 +657,7 @@ mod tests {
     #[test]
     fn recovered_beam_meets_the_unrelaxed_constraints() {
         let a = steering_matrix(12, &[-10f64.to_radians(), 0.0, 10f64.to_radians()]);
-        let g: Vec<C> = (0..12).map(|i| C::new(3e-5 + 1e-6 * i as f64, -1e-6 * (i as f64).sin())).collect();
+        let g: Vec<C> = (0..12).map(|i| C::new(3e-5 + 1e-6 * i as f64, -1e-6 * libm::sin(i as f64))).collect();
         let mut p = problem(&a, 3, Some(&g));
         p.max_power_w = 1.0;
         let mut s = Reduced::default();

@@ -215,7 +215,7 @@ mod tests {
         assert!((UplinkChannel::elevation_deg([80.0, 0.0, 80.0], [0.0, 0.0, 0.0]) - 45.0).abs() < 1e-12);
         // Straight above, urban: 1/(1 + 9.61 exp(-0.16 * 80.39)) = 0.99998...
         let p = urban().p_los(90.0);
-        assert!((p - 1.0 / (1.0 + 9.61 * (-0.16f64 * (90.0 - 9.61)).exp())).abs() < 1e-15);
+        assert!((p - 1.0 / (1.0 + 9.61 * libm::exp(-0.16f64 * (90.0 - 9.61)))).abs() < 1e-15);
         assert!(p > 0.9999);
         // The radians bug would give 0.028 here.
         assert!(urban().p_los(std::f64::consts::FRAC_PI_2) < 0.03);
@@ -225,7 +225,7 @@ mod tests {
     fn gain_is_the_square_of_the_eq4_amplitude() {
         let c = urban();
         let (u, d) = ([100.0, 0.0, 80.0], [0.0, 0.0, 0.0]);
-        let theta = (80.0f64).atan2(100.0).to_degrees();
+        let theta = libm::atan2(80.0, 100.0).to_degrees();
         let p = c.p_los(theta);
         let dist = (100.0f64 * 100.0 + 80.0 * 80.0).sqrt();
         let h = p * 1e-3 / dist + (1.0 - p) * 0.2 * 1e-3 / dist;
@@ -236,8 +236,8 @@ mod tests {
     fn collection_radius_matches_the_notes() {
         // 5 mW, -101 dBm, 3 dB, UAV at 80 m, device on the ground: ~126 m (urban).
         let c = urban();
-        let noise = 10f64.powf(-13.1);
-        let th = 10f64.powf(0.3);
+        let noise = libm::pow(10.0, -13.1);
+        let th = libm::pow(10.0, 0.3);
         let ok = |r: f64| sinr(5e-3 * c.gain([r, 0.0, 80.0], [0.0, 0.0, 0.0]), 0.0, noise) >= th;
         assert!(ok(120.0) && !ok(132.0));
         let sub = UplinkChannel { los_a: 4.88, los_b: 0.43, ..c };

@@ -140,7 +140,8 @@ mod tests {
         assert!((d - 10.0).abs() < 1e-9, "{d}");
         // Both leaving together at 30 degrees apart come within 5.2 m.
         let th = 30f64.to_radians();
-        let d = closest_unexempt(s, [20.0, 0.0, 80.0], s, [20.0 * th.cos(), 20.0 * th.sin(), 80.0], &Z).unwrap();
+        let d =
+            closest_unexempt(s, [20.0, 0.0, 80.0], s, [20.0 * libm::cos(th), 20.0 * libm::sin(th), 80.0], &Z).unwrap();
         assert!(d < 10.0 && d > 5.0, "{d}");
     }
 }

@@ -19,7 +19,7 @@ impl Rng {
     }
     /// Uniform in [0, 1).
     pub fn uniform(&mut self) -> f64 {
-        (self.0.next_u64() >> 11) as f64 * (1.0 / (1u64 << 53) as f64)
+        uniform(&mut self.0)
     }
     /// Uniform in [lo, hi).
     pub fn range(&mut self, lo: f64, hi: f64) -> f64 {
@@ -27,11 +27,7 @@ impl Rng {
     }
     /// A pair of independent standard normals (Box-Muller).
     pub fn normal_pair(&mut self) -> (f64, f64) {
-        let u1 = 1.0 - self.uniform(); // (0, 1]
-        let u2 = self.uniform();
-        let r = libm::sqrt(-2.0 * libm::log(u1));
-        let (s, c) = libm::sincos(2.0 * std::f64::consts::PI * u2);
-        (r * c, r * s)
+        normal_pair(&mut self.0)
     }
     /// A circularly-symmetric complex normal CN(0, 1).
     pub fn complex_normal(&mut self) -> num_complex::Complex64 {
@@ -39,6 +35,21 @@ impl Rng {
         let s = std::f64::consts::FRAC_1_SQRT_2;
         num_complex::Complex64::new(a * s, b * s)
     }
+}
+
+/// Uniform in [0, 1) from any stream: the top 53 bits of a draw.
+pub fn uniform(r: &mut impl RngCore) -> f64 {
+    (r.next_u64() >> 11) as f64 * (1.0 / (1u64 << 53) as f64)
+}
+
+/// A pair of independent standard normals from any stream (Box-Muller on
+/// two [`uniform`] draws, with `libm`: the same numbers on every machine).
+pub fn normal_pair(r: &mut impl RngCore) -> (f64, f64) {
+    let u1 = 1.0 - uniform(r); // (0, 1]
+    let u2 = uniform(r);
+    let rad = libm::sqrt(-2.0 * libm::log(u1));
+    let (s, c) = libm::sincos(2.0 * std::f64::consts::PI * u2);
+    (rad * c, rad * s)
 }
 
 /// SplitMix64 finaliser of `a` combined with `b`.

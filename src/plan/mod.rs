@@ -174,7 +174,7 @@ mod tests {
                 inst.uplink.los_a = a;
                 inst.uplink.los_fixed = fixed.then_some(0.3);
                 inst.devices[0].position_m[2] = height;
-                inst.devices[0].tx_power_w = 10f64.powf(log_power);
+                inst.devices[0].tx_power_w = libm::pow(10.0, log_power);
                 let outer = outer_radius(&inst, 0);
                 let ok = |r: f64| collectable(&inst, 0, r, 1.0);
                 // Out to 50 km, finer near the device.

@@ -140,7 +140,7 @@ fn circle() -> &'static Circle {
     static CIRCLE: std::sync::OnceLock<Circle> = std::sync::OnceLock::new();
     CIRCLE.get_or_init(|| {
         let step = std::f64::consts::TAU / 64.0;
-        let cs = |th: f64| [th.cos(), th.sin()];
+        let cs = |th: f64| [libm::cos(th), libm::sin(th)];
         let mut coarse = [[0.0; 2]; 64];
         let mut fine = Vec::with_capacity(64 * 17);
         for (k0, slot) in coarse.iter_mut().enumerate() {
@@ -605,7 +605,7 @@ mod tests {
         if let Some(x) = super::direct_pass(p, c, r, q) {
             return x;
         }
-        let at = |th: f64| [c[0] + r * th.cos(), c[1] + r * th.sin()];
+        let at = |th: f64| [c[0] + r * libm::cos(th), c[1] + r * libm::sin(th)];
         let cost = |x: [f64; 2]| dist(p, x) + dist(x, q);
         let step = std::f64::consts::TAU / 64.0;
         let mut best = (f64::INFINITY, 0.0);
@@ -664,7 +664,7 @@ mod tests {
     /// (a fine polar grid), to within the refinement's angle.
     #[test]
     fn through_disk_is_the_shortest_pass_point() {
-        let d = |a: [f64; 2], b: [f64; 2]| (a[0] - b[0]).hypot(a[1] - b[1]);
+        let d = |a: [f64; 2], b: [f64; 2]| libm::hypot(a[0] - b[0], a[1] - b[1]);
         let cases = [
             ([0.0, 0.0], [100.0, 50.0], 30.0, [200.0, 0.0]),
             ([0.0, 0.0], [100.0, 100.0], 30.0, [0.0, 10.0]),
@@ -680,7 +680,7 @@ mod tests {
             for i in 0..=200 {
                 for k in 0..720 {
                     let (rr, th) = (r * i as f64 / 200.0, std::f64::consts::TAU * k as f64 / 720.0);
-                    let y = [c[0] + rr * th.cos(), c[1] + rr * th.sin()];
+                    let y = [c[0] + rr * libm::cos(th), c[1] + rr * libm::sin(th)];
                     best = best.min(d(p, y) + d(y, q));
                 }
             }

@@ -90,8 +90,8 @@ pub fn markdown(s: &Schedule, r: &Report, m: &MethodReport) -> String {
         inst.start_m[0], inst.start_m[1], inst.goal_m[0], inst.goal_m[1]
     );
     let _ = writeln!(o, "| flight, hover power | {:.2} W, {:.2} W |", inst.flight_power_w, inst.hover_power_w);
-    let _ = writeln!(o, "| MD SINR threshold | {:.2} dB |", 10.0 * inst.md_sinr_threshold.log10());
-    let _ = writeln!(o, "| inter-UAV SINR threshold | {:.2} dB |", 10.0 * inst.isac.sinr_threshold.log10());
+    let _ = writeln!(o, "| MD SINR threshold | {:.2} dB |", 10.0 * libm::log10(inst.md_sinr_threshold));
+    let _ = writeln!(o, "| inter-UAV SINR threshold | {:.2} dB |", 10.0 * libm::log10(inst.isac.sinr_threshold));
     let _ = writeln!(o, "| p_max, Gamma | {} W, {:.4} W |", inst.isac.max_power_w, inst.isac.beampattern_threshold_w);
     let _ =
         writeln!(o, "| slot, horizon, budget | {} s, {} slots, {} s |", s.slot_s, inst.slots, inst.mission_budget_s);

@@ -245,7 +245,7 @@ mod tests {
         let (v, d) = si(72.0, "km/h");
         assert!((v - 20.0).abs() < 1e-12 && d == Dim::SPEED);
         let (v, d) = si(-94.0, "dBm");
-        assert!((v - 10f64.powf(-12.4)).abs() < 1e-20 && d == Dim::POWER);
+        assert!((v - libm::pow(10.0, -12.4)).abs() < 1e-20 && d == Dim::POWER);
         let (v, _) = si(-4.0, "dBW");
         assert!((v - 0.398_107_170_553_497_3).abs() < 1e-12);
         let (v, d) = si(3.0, "dB");

@@ -141,7 +141,7 @@ const POS_TOL: f64 = 1e-6;
 const LINK_REL: f64 = 1e-5;
 
 fn db(x: f64) -> f64 {
-    10.0 * x.log10()
+    10.0 * libm::log10(x)
 }
 
 /// Verifies `s`, its verdict stamp included. With `expected` (the instance

@@ -10,7 +10,6 @@
 use faer::linalg::matmul::matmul;
 use faer::{Accum, Mat, MatMut, MatRef, Par};
 use rand_chacha::ChaCha8Rng;
-use rand_distr::{Distribution, StandardNormal};
 
 /// The scalars the networks run in.
 pub trait Real:
@@ -18,6 +17,10 @@ pub trait Real:
 {
     fn of(x: f64) -> Self;
     fn as_f64(self) -> f64;
+    /// `e^x` from `libm` (pure Rust), the same bits on every platform.
+    fn exp_(self) -> Self;
+    /// The natural logarithm from `libm`.
+    fn ln_(self) -> Self;
 }
 
 impl Real for f32 {
@@ -27,6 +30,12 @@ impl Real for f32 {
     fn as_f64(self) -> f64 {
         f64::from(self)
     }
+    fn exp_(self) -> f32 {
+        libm::expf(self)
+    }
+    fn ln_(self) -> f32 {
+        libm::logf(self)
+    }
 }
 
 impl Real for f64 {
@@ -35,6 +44,12 @@ impl Real for f64 {
     }
     fn as_f64(self) -> f64 {
         self
+    }
+    fn exp_(self) -> f64 {
+        libm::exp(self)
+    }
+    fn ln_(self) -> f64 {
+        libm::log(self)
     }
 }
 
@@ -66,7 +81,13 @@ pub struct Mlp<T: Real> {
 /// orthogonal initialisation).
 pub fn orthogonal<T: Real>(rows: usize, cols: usize, gain: f64, rng: &mut ChaCha8Rng) -> Mat<T> {
     let (m, n) = (rows.max(cols), rows.min(cols));
-    let g: Mat<f64> = Mat::from_fn(m, n, |_, _| StandardNormal.sample(rng));
+    // Column-major pairs of Box-Muller normals (portable, `model::rng`).
+    let mut z = Vec::with_capacity(m * n + 1);
+    while z.len() < m * n {
+        let (a, b) = crate::model::rng::normal_pair(rng);
+        z.extend([a, b]);
+    }
+    let g: Mat<f64> = Mat::from_fn(m, n, |i, j| z[j * m + i]);
     let qr = g.qr();
     let q = qr.compute_thin_Q();
     let r = qr.thin_R();

@@ -16,6 +16,10 @@ pub struct PpoConfig {
     pub max_grad_norm: f64,
     pub actor_lr: f64,
     pub critic_lr: f64,
+    /// The critic is trained (and, in the rollouts, evaluated). Off where
+    /// nothing reads its values (`advantage rank`): the actor's updates
+    /// are then the same, bit for bit, for less work.
+    pub critic: bool,
 }
 
 impl Default for PpoConfig {
@@ -29,6 +33,7 @@ impl Default for PpoConfig {
             max_grad_norm: 10.0,
             actor_lr: 1e-4,
             critic_lr: 3e-4,
+            critic: true,
         }
     }
 }
@@ -90,15 +95,15 @@ pub fn masked_log_softmax<T: Real>(logits: &[T], mask: &[bool], logp: &mut [T]) 
     let mut sum = T::zero();
     for (z, &ok) in logits.iter().zip(mask) {
         if ok {
-            sum = sum + (*z - max).exp();
+            sum = sum + (*z - max).exp_();
         }
     }
-    let lse = max + sum.ln();
+    let lse = max + sum.ln_();
     let mut h = T::zero();
     for ((z, &ok), lp) in logits.iter().zip(mask).zip(logp.iter_mut()) {
         if ok {
             *lp = *z - lse;
-            h = h - lp.exp() * *lp;
+            h = h - lp.exp_() * *lp;
         } else {
             *lp = T::neg_infinity();
         }
@@ -187,7 +192,7 @@ impl<T: Real> Ppo<T> {
             for (acc, h) in head_ent.iter_mut().zip(entropies.iter()) {
                 *acc += h.as_f64() / b as f64;
             }
-            let ratio = (lp - mb.old_logp[j]).exp();
+            let ratio = (lp - mb.old_logp[j]).exp_();
             let adv = mb.advantages[j];
             let s1 = ratio * adv;
             let s2 = ratio.max(lo).min(hi) * adv;
@@ -195,7 +200,7 @@ impl<T: Real> Ppo<T> {
             loss -= s1.min(s2).as_f64() / b as f64;
             ent += h_sum.as_f64() / b as f64;
             let log_ratio = (lp - mb.old_logp[j]).as_f64();
-            kl += (log_ratio.exp() - 1.0 - log_ratio) / b as f64;
+            kl += (libm::exp(log_ratio) - 1.0 - log_ratio) / b as f64;
             if !unclipped {
                 clipped += 1;
             }
@@ -208,7 +213,7 @@ impl<T: Real> Ppo<T> {
                     for k in 0..n {
                         let v = if mask[off + k] {
                             let lpk = self.logp[off + k];
-                            let p = lpk.exp();
+                            let p = lpk.exp_();
                             let onehot = if k == a { T::one() } else { T::zero() };
                             // Surrogate, then the entropy bonus (-c H / B).
                             g * (onehot - p) + c_ent * inv_b * p * (lpk + entropies[h])
@@ -277,11 +282,13 @@ impl<T: Real> Ppo<T> {
     pub fn update(&mut self, mb: &Minibatch<'_, T>) -> UpdateStats {
         let mut stats = UpdateStats::default();
         self.actor_loss(mb, true, &mut stats);
-        self.critic_loss(mb, true, &mut stats);
         stats.actor_grad_norm = clip_norm(&mut self.actor_grads, self.cfg.max_grad_norm);
-        stats.critic_grad_norm = clip_norm(&mut self.critic_grads, self.cfg.max_grad_norm);
         self.actor_opt.step(&mut self.actor, &self.actor_grads);
-        self.critic_opt.step(&mut self.critic, &self.critic_grads);
+        if self.cfg.critic {
+            self.critic_loss(mb, true, &mut stats);
+            stats.critic_grad_norm = clip_norm(&mut self.critic_grads, self.cfg.max_grad_norm);
+            self.critic_opt.step(&mut self.critic, &self.critic_grads);
+        }
         stats
     }
 
@@ -393,7 +400,7 @@ impl ValueNorm {
         let n = xs.len() as f64;
         let m = xs.iter().sum::<f64>() / n;
         let sq = xs.iter().map(|x| x * x).sum::<f64>() / n;
-        let w = self.beta.powf(n);
+        let w = libm::pow(self.beta, n);
         self.mean = w * self.mean + (1.0 - w) * m;
         self.mean_sq = w * self.mean_sq + (1.0 - w) * sq;
         self.debias = w * self.debias + (1.0 - w);

@@ -333,9 +333,13 @@ impl PpoBackend for TchPpo {
     fn update(&mut self, mb: &Minibatch<'_, f32>) -> UpdateStats {
         let (_, _, mut stats) = self.losses(mb, true);
         stats.actor_grad_norm = clip_grads(&self.actor, self.cfg.max_grad_norm);
-        stats.critic_grad_norm = clip_grads(&self.critic, self.cfg.max_grad_norm);
         self.actor_opt.step(&self.actor);
-        self.critic_opt.step(&self.critic);
+        if self.cfg.critic {
+            stats.critic_grad_norm = clip_grads(&self.critic, self.cfg.max_grad_norm);
+            self.critic_opt.step(&self.critic);
+        } else {
+            stats.value_loss = 0.0;
+        }
         stats
     }
 

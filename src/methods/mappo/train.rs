@@ -272,7 +272,7 @@ impl TrainConfig {
             keep_sampled: o.sym("flown") != "greedy",
             advantage: AdvantageKind::from_name(o.sym("advantage")),
             score_reflown: o.sym("score") == "reflown",
-            elite: o.sym("elite") == "on",
+            elite: crate::ir::elite_on(o.sym("elite"), o.num("prior")),
             polish: Polish::from_name(o.sym("polish")),
         }
     }
@@ -349,7 +349,10 @@ impl Policy {
             out.b[heads[0] + heads[1] + 1] += prior;
         }
         let critic = Mlp::new(&[state_dim, h, h, 1], 1.0, &mut rng);
-        Policy { ppo: Ppo::new(actor, critic, heads.to_vec(), cfg.ppo, cfg.minibatch), vnorm: ValueNorm::default() }
+        // Rank advantages read no value: the critic is kept (a checkpoint
+        // has one either way) but neither evaluated nor trained.
+        let ppo = PpoConfig { critic: cfg.advantage == AdvantageKind::Gae, ..cfg.ppo };
+        Policy { ppo: Ppo::new(actor, critic, heads.to_vec(), ppo, cfg.minibatch), vnorm: ValueNorm::default() }
     }
 }
 
@@ -366,7 +369,7 @@ pub fn sample_head(logits: &[f32], mask: &[bool], rng: Option<&mut ChaCha8Rng>, 
             let mut last = None;
             let mut chosen = None;
             for (k, lp) in allowed() {
-                acc += lp.exp();
+                acc += libm::expf(*lp);
                 last = Some(k);
                 if chosen.is_none() && u < acc {
                     chosen = Some(k);
@@ -433,7 +436,7 @@ fn episode_with(
             }
         }
         actor.forward(&mut atape);
-        let value = if collect {
+        let value = if collect && policy.ppo.cfg.critic {
             for (k, x) in sf.iter().enumerate() {
                 ctape.input()[(k, 0)] = *x;
             }
@@ -698,7 +701,9 @@ impl Trainer {
             |xs: Vec<f64>| -> Vec<f64> { xs.into_iter().zip(&keep).filter(|(_, k)| **k).map(|(x, _)| x).collect() };
         let (advs, rets) = (pick(advs), pick(rets));
         samples.retain(|s| s.active);
-        self.policy.vnorm.update(&rets);
+        if self.policy.ppo.cfg.critic {
+            self.policy.vnorm.update(&rets);
+        }
         let adv_n: Vec<f32> = if self.cfg.advantage == AdvantageKind::Rank {
             // Already centred and scaled over the episodes.
             advs.iter().map(|a| *a as f32).collect()

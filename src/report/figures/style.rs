@@ -247,7 +247,7 @@ where
                 .map(|i| {
                     let a = std::f64::consts::PI * (i as f64 / 5.0 - 0.5);
                     let rr = if i % 2 == 0 { f64::from(r + 3) } else { f64::from(r) * 0.55 };
-                    ((rr * a.cos()).round() as i32, (rr * a.sin()).round() as i32)
+                    ((rr * libm::cos(a)).round() as i32, (rr * libm::sin(a)).round() as i32)
                 })
                 .collect();
             area.draw(&(at() + Polygon::new(pts, f)))?
