@@ -127,12 +127,15 @@ fn several_seeds_train_apart_and_share_a_band_plot() {
         "convergence.svg",
         "convergence.png",
         "convergence-energy.svg",
-        "convergence-value-loss.svg",
         "seed-1/state.json",
         "seed-2/train.csv",
     ] {
         assert!(q.join(f).is_file(), "{f} missing");
     }
+    // Rank advantages (the default) train no critic: no value loss to plot.
+    assert!(!q.join("convergence-value-loss.svg").exists());
+    let csv = std::fs::read_to_string(q.join("seed-1/train.csv")).unwrap();
+    assert!(csv.lines().skip(1).all(|l| l.split(',').nth(7) == Some("NaN")), "{csv}");
     let a = std::fs::read(q.join("seed-1/policy.safetensors")).unwrap();
     let b = std::fs::read(q.join("seed-2/policy.safetensors")).unwrap();
     assert!(a != b, "two seeds trained the same weights");

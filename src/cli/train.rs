@@ -464,6 +464,10 @@ pub(super) fn band(curves: &[Curves], curve: Curve, title: &str, y: &str) -> Opt
         points.push([pick(&curves[0])[i][0], mean, lo, hi]);
     }
     points.dedup_by(|a, b| a[0] == b[0]);
+    // A curve never recorded (the value loss where no critic is trained).
+    if points.iter().all(|p| !p[1].is_finite()) {
+        return None;
+    }
     let s = dlrc::report::PlotSeries { name: "mean over seeds".into(), points, invalid: Vec::new() };
     dlrc::report::line_plot(title, "episode", y, "range over seeds", &[s])
 }

@@ -288,6 +288,10 @@ impl<T: Real> Ppo<T> {
             self.critic_loss(mb, true, &mut stats);
             stats.critic_grad_norm = clip_norm(&mut self.critic_grads, self.cfg.max_grad_norm);
             self.critic_opt.step(&mut self.critic, &self.critic_grads);
+        } else {
+            // No value was fitted: no loss to report (train.csv's
+            // `value_loss` reads NaN, and the plots leave it out).
+            stats.value_loss = f64::NAN;
         }
         stats
     }

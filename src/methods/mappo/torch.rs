@@ -338,7 +338,7 @@ impl PpoBackend for TchPpo {
             stats.critic_grad_norm = clip_grads(&self.critic, self.cfg.max_grad_norm);
             self.critic_opt.step(&self.critic);
         } else {
-            stats.value_loss = 0.0;
+            stats.value_loss = f64::NAN;
         }
         stats
     }
