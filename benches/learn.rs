@@ -120,7 +120,8 @@ fn env_steps(c: &mut Criterion) {
 
 /// The whole training loop, one core: one `Trainer::iterate` (a rollout of
 /// 8 episodes of 3 UAVs on the paper's 30-MD corridor through the reduced
-/// lower layer, GAE, then the PPO epochs on the active samples) with the
+/// lower layer, rank advantages (no critic), then the PPO epochs on the
+/// active samples) with the
 /// registry's defaults (hidden 256, minibatch 256, 5 epochs, KL stop 0.02,
 /// the lane prior). The policy moves between iterations, as in training,
 /// so an iteration's sample count varies a little; the samples per second

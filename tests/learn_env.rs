@@ -489,3 +489,38 @@ fn elite_auto_is_on_with_a_prior_and_off_from_scratch_key_and_all() {
         assert!(cfg(&auto) && !cfg(&scratch) && cfg(&set(&["prior=0", "elite=on"])), "{m}");
     }
 }
+
+/// Rank advantages read no value, so the trainer neither evaluates nor
+/// trains the critic under them; the actor trains to the same bits as with
+/// the critic trained beside it, and so flies the same.
+#[test]
+fn rank_advantages_train_the_same_actor_without_the_critic() {
+    use dlrc::methods::mappo::train::{AdvantageKind, TrainConfig, Trainer};
+    let ir = common::paper(2);
+    let inst = dlrc::model::Instance::from_ir(&ir);
+    let cfg = TrainConfig { hidden: 32, envs: 4, minibatch: 64, seed: 5, ..TrainConfig::default() };
+    assert_eq!(cfg.advantage, AdvantageKind::Rank);
+    let run = |critic: bool| {
+        let mut envs = VecEnv::new(&inst, cfg.envs, || dlrc::methods::lower_layer(&ir), cfg.env);
+        let mut t = Trainer::new(&envs[0], cfg).expect("the faer backend");
+        assert!(!t.policy.ppo.cfg.critic, "no critic under rank advantages");
+        t.policy.ppo.cfg.critic = critic;
+        let mut stats = Vec::new();
+        for _ in 0..3 {
+            let it = t.iterate(&mut envs);
+            assert_eq!(it.update.value_loss.is_nan(), !critic);
+            stats.push((it.episodes, it.update.policy_loss, it.update.approx_kl));
+        }
+        let weights: Vec<Vec<f32>> = t
+            .policy
+            .ppo
+            .actor
+            .layers
+            .iter()
+            .map(|l| l.w.col_iter().flat_map(|c| c.iter().copied()).collect())
+            .collect();
+        (stats, weights)
+    };
+    let (with, without) = (run(true), run(false));
+    assert!(with == without, "the actor trained otherwise without the critic");
+}

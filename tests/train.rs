@@ -123,13 +123,7 @@ fn several_seeds_train_apart_and_share_a_band_plot() {
     assert_eq!(code, 0, "{err}");
     assert!(stdout.contains("band over 2 seeds"), "{stdout}");
     let q = out.join("quickstart");
-    for f in [
-        "convergence.svg",
-        "convergence.png",
-        "convergence-energy.svg",
-        "seed-1/state.json",
-        "seed-2/train.csv",
-    ] {
+    for f in ["convergence.svg", "convergence.png", "convergence-energy.svg", "seed-1/state.json", "seed-2/train.csv"] {
         assert!(q.join(f).is_file(), "{f} missing");
     }
     // Rank advantages (the default) train no critic: no value loss to plot.

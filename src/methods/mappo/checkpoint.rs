@@ -172,7 +172,7 @@ pub fn load(t: &mut Trainer, safetensors_bytes: &[u8], json: &str, instance: &st
         return Err(format!("checkpoint format `{}`, expected `{CHECKPOINT_FORMAT}`", state.format));
     }
     if state.instance != instance {
-        return Err("the checkpoint was trained on another scenario instance or other options".into());
+        return Err("the checkpoint was trained on another scenario instance, with other options, or by an older learner (`ir::LEARNER_REVISION`)".into());
     }
     let p = &mut t.policy.ppo;
     if state.actor_dims != dims(&p.actor) || state.critic_dims != dims(&p.critic) || state.heads != p.heads {
