@@ -115,8 +115,8 @@ pub fn run_fig2(
             // learner revision) is not today's Fig. 2.
             let key = std::fs::read_to_string(d.join("state.json"))
                 .ok()
-                .and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok())
-                .and_then(|v| v.get("instance")?.as_str().map(str::to_owned));
+                .and_then(|t| serde_json::from_str::<dlrc::methods::mappo::checkpoint::State>(&t).ok())
+                .map(|s| s.instance);
             if key.as_deref() != Some(dlrc::methods::mappo::checkpoint::learn_key(ir, spec.name).as_str()) {
                 return Ok(Err(format!(
                     "seed {}'s checkpoint in {} was trained with other options or an older learner: `dlrc reproduce fig2 --learners` retrains it",

@@ -664,7 +664,7 @@ mod tests {
     /// (a fine polar grid), to within the refinement's angle.
     #[test]
     fn through_disk_is_the_shortest_pass_point() {
-        let d = |a: [f64; 2], b: [f64; 2]| libm::hypot(a[0] - b[0], a[1] - b[1]);
+        let d = super::super::dist;
         let cases = [
             ([0.0, 0.0], [100.0, 50.0], 30.0, [200.0, 0.0]),
             ([0.0, 0.0], [100.0, 100.0], 30.0, [0.0, 10.0]),

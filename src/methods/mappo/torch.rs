@@ -325,7 +325,10 @@ impl PpoBackend for TchPpo {
             self.actor.zero_grad();
             self.critic.zero_grad();
             a.backward();
-            c.backward();
+            // No critic trained (`advantage rank`): no gradient for it.
+            if self.cfg.critic {
+                c.backward();
+            }
         }
         (a.double_value(&[]), c.double_value(&[]), stats)
     }
