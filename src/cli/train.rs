@@ -428,12 +428,16 @@ fn write_checkpoint(
     let reflown = rows.iter().any(|r| field(r, 28).is_some());
     let name = if reflown { "greedy run energy, tour re-flown" } else { "greedy run energy" };
     m.history.push(Series::new(name, "episode", "energy (J)", greedy));
-    let mut files: Vec<(&str, Vec<u8>)> =
-        vec![("policy.safetensors", st), ("state.json", json.into_bytes()), ("train.csv", csv.into_bytes())];
+    // state.json last: a kill before it leaves no checkpoint to resume
+    // from (the first time) rather than one without its train.csv (resume
+    // reads only the rows up to the state's episode, so a newer train.csv
+    // is harmless).
+    let mut files: Vec<(&str, Vec<u8>)> = vec![("policy.safetensors", st), ("train.csv", csv.into_bytes())];
     if let Some(f) = dlrc::report::convergence(title, &m) {
         files.push(("convergence.svg", f.svg.into_bytes()));
         files.push(("convergence.png", f.png));
     }
+    files.push(("state.json", json.into_bytes()));
     for (name, bytes) in files {
         write_atomic(&dir.join(name), &bytes).map_err(|e| format!("{}: {e}", dir.join(name).display()))?;
     }
