@@ -82,6 +82,10 @@ pub struct MethodReport {
     /// the MILP's own plan flew no better than its incumbent), so every
     /// output can say so; `None` when the method flew its own.
     pub flew: Option<String>,
+    /// Why the run is incomplete, one line per cause (which MDs or UAVs,
+    /// and why: `precheck::shortfall`); empty when every MD was collected
+    /// and every UAV landed.
+    pub causes: Vec<String>,
 }
 
 /// A learning method's account of what it flies: the initial policy's
@@ -186,6 +190,7 @@ impl MethodReport {
             artefacts: Vec::new(),
             learning: None,
             flew: None,
+            causes: Vec::new(),
         }
     }
 }

@@ -45,6 +45,9 @@ impl Run {
         if let Some(f) = &method.flew {
             v["flew"] = serde_json::Value::String(f.clone());
         }
+        if !method.causes.is_empty() {
+            v["incomplete"] = serde_json::to_value(&method.causes).unwrap_or_default();
+        }
         serde_json::to_string_pretty(&v).unwrap_or_default() + "\n"
     }
 
@@ -205,11 +208,30 @@ pub fn bound(ir: &ScenarioIr) -> Result<LowerBound, String> {
         let solves = o.int("order_solves") as u64;
         let b = crate::methods::milp::bound(&inst, &crate::methods::milp::settings(&o), solves);
         let models = b.tries.iter().map(|(n, j, st)| format!("{n}: {j:.1} J ({st})")).collect::<Vec<_>>().join("; ");
+        use crate::methods::milp::MipStatus;
+        let n = inst.devices.len();
+        // `exact` only where `check` expects every MD collectable: beside
+        // a W0006 finding the relaxation's optimum is still a valid bound,
+        // but no schedule is expected to meet it.
+        let warned: Vec<String> = crate::precheck::check(&inst)
+            .into_iter()
+            .filter(|f| f.code == crate::diag::Code::Uncollectable)
+            .map(|f| f.cause)
+            .collect();
         let status = match b.status {
-            crate::methods::milp::MipStatus::Optimal if b.model == "order bound" => "exact".into(),
-            crate::methods::milp::MipStatus::Infeasible => "infeasible".into(),
-            crate::methods::milp::MipStatus::NodeLimit if b.model == "order bound" => "order bound solve limit".into(),
-            ref st => format!("{} {}", b.model, st.name()),
+            MipStatus::Optimal if b.model == "order bound" && !warned.is_empty() => {
+                format!("the relaxation's optimum, though `check` warns: {}", warned.join("; "))
+            }
+            MipStatus::Optimal if b.model == "order bound" => "exact".into(),
+            MipStatus::Infeasible => match &b.cause {
+                Some(c) => format!("infeasible: {c}"),
+                None => "infeasible".into(),
+            },
+            MipStatus::NodeLimit if b.model == "order bound" => "order bound solve limit".into(),
+            // A MIP bound, solved or not, is a relaxation over some of the
+            // MDs: say over how many, never as if tight.
+            MipStatus::Optimal => format!("MIP relaxation over {} of {n} MDs solved", b.devices),
+            ref st => format!("MIP relaxation over {} of {n} MDs, {}", b.devices, st.name()),
         };
         Ok(LowerBound { value_j: b.lower_bound_j, status, gap: b.gap, models })
     }

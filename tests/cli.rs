@@ -78,7 +78,9 @@ fn a_failed_run_names_its_cause() {
     assert_eq!(code, 3, "{err}");
     assert!(err.contains("W0007"), "{err}");
     assert!(
-        out.contains("0/8 devices") && out.contains("cause: the link reaches 3.7 m, below the 10 m separation"),
+        // No connected schedule exists: chain-offline still collects every
+        // MD and lands, and its links break.
+        out.contains("8/8 devices") && out.contains("cause: the link reaches 3.7 m, below the 10 m separation"),
         "{out}"
     );
     let (code, out, _) = dlrc(&args);

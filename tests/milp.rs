@@ -170,7 +170,13 @@ fn the_bound_is_below_every_verified_energy_and_a_wrong_one_is_caught() {
         let (route, ..) = milp::route_model(&inst, &radius, 3, 1000, None);
         let r = milp::solve(&route, &EXACT);
         let k = milp::joules_per_metre(&inst);
-        assert!(b.lower_bound_j <= k * r.objective_m.unwrap() * (1.0 + 1e-9), "bound model above the route model");
+        // The bound counts whole steps per UAV (each flies whole slots),
+        // the route model plain metres: at most a step per UAV apart.
+        let rounding = inst.uavs as f64 * inst.step_m();
+        assert!(
+            b.lower_bound_j <= k * (r.objective_m.unwrap() + rounding) * (1.0 + 1e-9),
+            "bound model above the route model"
+        );
         // Centre distances: a tour through the centres (not a bound).
         let mut centres = milp::bound_model(&inst, &vec![0.0; inst.devices.len()]);
         centres.budget_s = 1e9;

@@ -45,16 +45,23 @@ pub fn bound(file: &Path, method: Option<&str>, set: &[String]) -> i32 {
 fn bound_line(label: &str, b: &dlrc::outcome::LowerBound, straight_j: f64, secs: f64) -> String {
     if !b.value_j.is_finite() {
         return format!(
-            "{label}: no lower bound: the bound's model is {} (no schedule meets its relaxation of P1); straight line {straight_j:.1} J ({secs:.2} s)\n  models: {}",
+            "{label}: no lower bound: the bound's model is {} (no schedule meets its relaxation of P1, so none collects every MD in time); straight line {straight_j:.1} J ({secs:.2} s)\n  models: {}",
             b.status, b.models
         );
     }
+    // `exact` is exact for the relaxation (the disks, no links, no
+    // slots): a lower bound on every schedule, not a schedule.
+    let status = if b.status == "exact" {
+        "exact for its relaxation: a lower bound on every schedule, not a schedule".to_string()
+    } else if b.gap.is_finite() && b.gap > 0.0 && !b.status.ends_with("solved") {
+        format!("{}, gap {:.2e} to the model's own best cover", b.status, b.gap)
+    } else {
+        format!("{}: a lower bound, not tight", b.status)
+    };
     format!(
-        "{label}: lower bound {:.1} J ({:.4}e5 J; {}, gap {:.2e}); straight line {straight_j:.1} J ({secs:.2} s)\n  models: {}",
+        "{label}: lower bound {:.1} J ({:.4}e5 J; {status}); straight line {straight_j:.1} J ({secs:.2} s)\n  models: {}",
         b.value_j,
         b.value_j / 1e5,
-        b.status,
-        b.gap,
         b.models
     )
 }

@@ -441,7 +441,12 @@ fn result_line(label: &str, method: &str, o: &Outcome, secs: f64, run: &Run) -> 
     };
     // A run that could not finish says why, when the pre-checks know.
     let failed = !o.report.ok() || sm.mission_time_s.is_none() || sm.devices_collected < sm.devices_total;
-    let causes = if failed { dlrc::precheck::causes(&Instance::from_ir(&run.flown)) } else { Vec::new() };
+    // The run's own causes (which MDs or UAVs, and why), then the
+    // pre-checks' findings that they do not already say.
+    let mut causes = if failed { o.method.causes.clone() } else { Vec::new() };
+    if failed && causes.is_empty() {
+        causes = dlrc::precheck::causes(&Instance::from_ir(&run.flown));
+    }
     let cause = if causes.is_empty() { String::new() } else { format!("; cause: {}", causes.join("; ")) };
     let flew = o.method.flew.as_ref().map(|f| format!(", flew {f}")).unwrap_or_default();
     format!(

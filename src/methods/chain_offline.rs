@@ -49,8 +49,22 @@ impl Method for ChainOffline {
         let radius = Radii::of(inst);
         let mut report = MethodReport::finished();
         let reach = los_reach(sim, lower);
-        let leash = reach.map(|r| self.leash * r);
+        let mut leash = reach.map(|r| self.leash * r);
+        if let Some(r) = reach.filter(|&r| crate::precheck::reach::link_unkeepable(inst, r)) {
+            // No connected schedule exists: fly the plan without the
+            // leash, so that every MD is collected and every UAV lands,
+            // and say why the links break (a leash would hold the UAVs at
+            // the start for the whole horizon).
+            leash = None;
+            report.status = RunStatus::GaveUp(format!(
+                "the link reaches {r:.1} m, less than one step ({} m): no connected schedule leaves the start with it kept; flew the plan without the leash",
+                inst.step_m()
+            ));
+        }
         match reach {
+            Some(r) if leash.is_none() => {
+                report.notes.push(format!("line-of-sight link reach {r:.1} m at the SINR threshold; no leash"))
+            }
             Some(r) => report.notes.push(format!(
                 "line-of-sight link reach {r:.1} m at the SINR threshold; links kept within {:.1} m ({} of it)",
                 self.leash * r,

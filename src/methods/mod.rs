@@ -164,7 +164,8 @@ pub fn fly_plan(mdp: &Mdp, plan: &[Vec<crate::sim::Action>], report: MethodRepor
 }
 
 /// Turns a finished simulation into a verified schedule.
-pub fn finish(sim: &Sim, spec: &MethodSpec, sensing: LinkOutcome, method: MethodReport) -> Outcome {
+pub fn finish(sim: &Sim, spec: &MethodSpec, sensing: LinkOutcome, mut method: MethodReport) -> Outcome {
+    method.causes = crate::precheck::shortfall::causes(sim.inst, &sim.collected, &sim.arrival, spec.connected);
     let mut schedule = Schedule::from_sim(sim, spec.name, spec.connected, sensing);
     let expected = InstanceData::from_instance(sim.inst);
     let report = verify::verify_unstamped(&schedule, Some(&expected));

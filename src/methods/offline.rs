@@ -332,5 +332,6 @@ pub fn search_report(name: &str, x_label: &str, history: &[f64]) -> MethodReport
         artefacts: Vec::new(),
         learning: None,
         flew: None,
+        causes: Vec::new(),
     }
 }

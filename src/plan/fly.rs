@@ -5,6 +5,7 @@
 //! finishing at the goal. Greedy-offline, PSO and GA (and the MILP's route
 //! model, when it exists) fly their plans through [`fly`].
 
+use super::disk::in_time;
 use super::{AIM, dist, ground};
 use crate::isac::LowerLayer;
 use crate::sim::{Action, Sim};
@@ -108,15 +109,17 @@ impl<'p> Flyer<'p> {
                 continue;
             }
             let here = [sim.pos[u][0], sim.pos[u][1]];
-            // Drop collected targets; abandon the rest when time runs out.
+            // Drop collected targets, and each target that no flight from
+            // here can still collect and land in time (the others stay,
+            // however little time is left: see [`in_time`]).
             while queue[u].front().is_some_and(|&i| sim.collected[i]) {
                 queue[u].pop_front();
                 stuck[u] = 0;
             }
-            let to_goal = (dist(here, inst.goal_m) / inst.step_m()).ceil() as usize;
-            if t + to_goal + 1 >= self.budget_slots {
-                queue[u].clear();
-            }
+            let left = self.budget_slots.saturating_sub(t);
+            // (A device with no disk of its own, heard only from a ring
+            // around it, is kept: the ring may lie on the way.)
+            queue[u].retain(|&i| radius[i] <= 0.0 || in_time(inst, here, ground(inst, i), radius[i], left));
             // Schedule the best collectable device of this UAV's own list.
             sched[u] = queue[u]
                 .iter()
@@ -152,19 +155,26 @@ impl<'p> Flyer<'p> {
                     let anchor = after.map(|j| ground(inst, j)).unwrap_or(inst.goal_m);
                     let r = AIM * radius[i];
                     let aim = self.pass.map(|p| p[i]);
-                    if let Some(p) = aim.filter(|p| dist(here, *p) > inst.step_m()) {
+                    let step = inst.step_m();
+                    if let Some(p) = aim.filter(|p| dist(here, *p) > step) {
                         sim.towards(u, p)
                     } else if dist(here, c) <= r || aim.is_some() {
                         // In range but not collected (interference): close in.
                         stuck[u] += 1;
-                        if stuck[u] > STUCK_SLOTS || dist(here, c) < inst.step_m() {
-                            if stuck[u] > STUCK_SLOTS {
-                                queue[u].pop_front();
-                            }
+                        if stuck[u] > STUCK_SLOTS {
+                            // Given up: the next device starts afresh.
+                            queue[u].pop_front();
+                            stuck[u] = 0;
+                            Action::HOVER
+                        } else if dist(here, c) < step && dist(here, c) <= radius[i] {
+                            // Inside the disk: wait for the interferers.
                             Action::HOVER
                         } else {
-                            sim.towards(u, c)
+                            land_on(sim, u, c)
                         }
+                    } else if radius[i] > 0.0 && radius[i] < step {
+                        // A disk narrower than a step: end a move on it.
+                        land_on(sim, u, aim_point(here, c, r, anchor))
                     } else {
                         sim.towards(u, aim_point(here, c, r, anchor))
                     }
@@ -172,7 +182,41 @@ impl<'p> Flyer<'p> {
             };
         }
         for u in 0..m {
+            if sim.active(u) {
+                actions[u] = homeward(sim, u, actions[u], self.budget_slots.saturating_sub(t));
+            }
             actions[u].device = sched[u];
         }
     }
+}
+
+/// The move of UAV `u` towards `x` that ends a later move exactly on it:
+/// straight at it from two steps or more, and from nearer the full step
+/// that ends one step from `x` (the next move then lands on it; speeds stay
+/// in {0, V}).
+fn land_on(sim: &Sim, u: usize, x: [f64; 2]) -> Action {
+    let step = sim.inst.step_m();
+    let p = sim.pos[u];
+    let d = dist([p[0], p[1]], x);
+    if d >= 2.0 * step || (d - step).abs() <= 1e-9 * step || d <= 1e-9 {
+        return sim.towards(u, x);
+    }
+    // The triangle here, end, x with sides step, step and d.
+    let turn = libm::acos((0.5 * d / step).min(1.0));
+    let a = sim.towards(u, x);
+    Action { heading_rad: a.heading_rad + turn, ..a }
+}
+
+/// `a`, unless after it the goal is more steps away than the slots left
+/// after this one: then the move straight at the goal, so that a UAV that
+/// can still land in time always does (whatever its plan asked; `left`
+/// counts this slot).
+fn homeward(sim: &Sim, u: usize, a: Action, left: usize) -> Action {
+    let inst = sim.inst;
+    let end = sim.next_position(u, &a);
+    let after = left.saturating_sub(1) as f64 * inst.step_m();
+    if dist([end[0], end[1]], inst.goal_m) <= after * (1.0 + 1e-12) + 1e-9 {
+        return a;
+    }
+    sim.towards(u, inst.goal_m)
 }

@@ -5,6 +5,7 @@
 //! (`refly`). Below it: the model and the
 //! simulator; above it: the MDP (`env`) and the methods.
 
+pub mod disk;
 pub mod fly;
 pub mod leash;
 pub mod links;

@@ -172,6 +172,13 @@ pub fn markdown(s: &Schedule, r: &Report, m: &MethodReport) -> String {
         RunStatus::GaveUp(why) => format!("gave up: {why}"),
     };
     let _ = writeln!(o, "The method {status}.");
+    if !m.causes.is_empty() {
+        let _ = writeln!(o, "\n**Incomplete.** Why:\n");
+        for c in &m.causes {
+            let _ = writeln!(o, "- {c}");
+        }
+        let _ = writeln!(o);
+    }
     if let Some(l) = &m.learning {
         let _ = writeln!(o, "- {}", l.line());
     }

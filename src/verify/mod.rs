@@ -134,8 +134,28 @@ impl Report {
 }
 
 const REL: f64 = 1e-9;
-/// Metres of slack for positions (area, goal, start, steps).
-const POS_TOL: f64 = 1e-6;
+/// Metres of slack for the start and the area's edges.
+pub const POS_TOL: f64 = 1e-6;
+/// Metres between where a move ends and where the next row starts: the
+/// verifier recomputes each move with the simulator's arithmetic, so
+/// recorded tracks agree to the bit; this is what float arithmetic needs.
+pub const STEP_TOL_M: f64 = 1e-9;
+/// Metres within which a move ends at the goal (the simulator snaps a
+/// final move that ends this close onto it).
+pub const GOAL_TOL_M: f64 = 1e-6;
+/// Relative tolerance on the full speed `V`.
+pub const SPEED_REL: f64 = 1e-9;
+
+/// The most a schedule's tracks can gain over exact flight through the
+/// verifier's tolerances (m, all UAVs together): every row may start
+/// [`STEP_TOL_M`] from the previous move's end and move
+/// [`SPEED_REL`]` V tau` too far, the start may be [`POS_TOL`] off and the
+/// end [`GOAL_TOL_M`] short of the goal. A proven bound on path length
+/// gives up this much (`methods::milp::bound`), so that no schedule the
+/// verifier accepts lies below it.
+pub fn drift_slack_m(uavs: usize, slots: usize, step_m: f64) -> f64 {
+    uavs as f64 * ((slots as f64 + 1.0) * (STEP_TOL_M + SPEED_REL * step_m) + POS_TOL + GOAL_TOL_M)
+}
 /// Relative tolerance between a recorded lower-layer number and its
 /// recomputation (the methods may use another exact form of the same SDR).
 const LINK_REL: f64 = 1e-5;

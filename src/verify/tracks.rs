@@ -54,7 +54,7 @@ pub(super) fn check(s: &Schedule, r: &mut Report) -> Tracks {
                 );
                 break;
             }
-            if dist2(row.position_m, here) > 1e-9 {
+            if dist2(row.position_m, here) > STEP_TOL_M * STEP_TOL_M {
                 r.add(
                     Kind::Step,
                     Some(m),
@@ -91,8 +91,9 @@ pub(super) fn check(s: &Schedule, r: &mut Report) -> Tracks {
             if row.speed_m_s != 0.0 {
                 next[0] += row.speed_m_s * tau * libm::cos(row.heading_rad);
                 next[1] += row.speed_m_s * tau * libm::sin(row.heading_rad);
-                let full = (row.speed_m_s - v).abs() <= 1e-9 * v;
-                let onto_goal = last && dist2(next, goal) <= 1e-9 && row.speed_m_s > 0.0 && row.speed_m_s < v;
+                let full = (row.speed_m_s - v).abs() <= SPEED_REL * v;
+                let onto_goal =
+                    last && dist2(next, goal) <= GOAL_TOL_M * GOAL_TOL_M && row.speed_m_s > 0.0 && row.speed_m_s < v;
                 if !full && !onto_goal {
                     r.add(
                         Kind::Speed,
@@ -104,7 +105,7 @@ pub(super) fn check(s: &Schedule, r: &mut Report) -> Tracks {
                         ),
                     );
                 }
-                if dist2(next, goal) <= 1e-9 {
+                if dist2(next, goal) <= GOAL_TOL_M * GOAL_TOL_M {
                     next = goal;
                 }
             }
@@ -153,7 +154,7 @@ pub(super) fn check(s: &Schedule, r: &mut Report) -> Tracks {
                 format!("final position recorded as {:?}, the rows give {:?}", u.final_position_m, here),
             );
         }
-        if dist2(here, goal) <= 1e-9 {
+        if dist2(here, goal) <= GOAL_TOL_M * GOAL_TOL_M {
             tr.arrival[m] = Some(rows.len());
             if u.arrival_slot != Some(rows.len()) {
                 r.add(

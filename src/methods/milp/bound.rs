@@ -7,7 +7,8 @@ use super::highs::solve_default as solve;
 use super::orders::{OrderStatus, order_bound};
 use super::routing::{MipSettings, MipStatus, Routing, clearance};
 use crate::model::Instance;
-use crate::plan::{dist, ground, outer_radius};
+use crate::plan::{dist, ground};
+use crate::precheck::reach::{self, outer_disk};
 
 /// Each MD's disk: a radius that contains every point where it is
 /// collectable ([`outer_radius`]), with a relative safety of 1e-9. It is the
@@ -15,7 +16,7 @@ use crate::plan::{dist, ground, outer_radius};
 /// gain's envelope elsewhere (a device above the flight altitude, or one
 /// heard beyond the planners' 10 km search).
 pub fn radii(inst: &Instance) -> Vec<f64> {
-    (0..inst.devices.len()).map(|i| outer_radius(inst, i) * (1.0 + 1e-9)).collect()
+    (0..inst.devices.len()).map(|i| outer_disk(inst, i)).collect()
 }
 
 /// The bound model of an instance (one node per MD, clearance costs).
@@ -108,6 +109,9 @@ pub struct Bound {
     pub devices: usize,
     /// Every model tried: what it is, its bound in J, its status.
     pub tries: Vec<(String, f64, String)>,
+    /// Why no schedule exists, when the status is infeasible: the device
+    /// or the flight that proves it (the numbers `dlrc check` gives).
+    pub cause: Option<String>,
 }
 
 /// The bound's relative slack for floating-point rounding: the simulator
@@ -116,6 +120,12 @@ pub struct Bound {
 /// flies the bound's path exactly (the straight line, when every disk lies
 /// on it) read 9e-11 J below its bound.
 pub const ROUNDING_SLACK: f64 = 1e-9;
+
+/// The metres a verified schedule may gain through the verifier's
+/// tolerances ([`crate::verify::drift_slack_m`]); the bound gives them up.
+fn drift_m(inst: &Instance) -> f64 {
+    crate::verify::drift_slack_m(inst.uavs, inst.slots, inst.step_m())
+}
 
 /// Energy per metre at the fleet speed: `P(V) / V`.
 pub fn joules_per_metre(inst: &Instance) -> f64 {
@@ -134,6 +144,20 @@ pub const ORDER_SOLVES_DEFAULT: u64 = 20_000;
 pub fn bound(inst: &Instance, s: &MipSettings, order_solves: u64) -> Bound {
     let radius = radii(inst);
     let k = joules_per_metre(inst) * (1.0 - ROUNDING_SLACK);
+    if let Some(cause) = infeasible_alone(inst) {
+        return Bound {
+            lower_bound_j: f64::INFINITY,
+            model: "device reach",
+            status: MipStatus::Infeasible,
+            incumbent_j: None,
+            gap: f64::INFINITY,
+            columns: 0,
+            rows: 0,
+            devices: inst.devices.len(),
+            tries: vec![(format!("device reach: {cause}"), f64::INFINITY, "infeasible".into())],
+            cause: Some(cause),
+        };
+    }
     let o = order_bound(inst, &radius, order_solves);
     let status = match o.status {
         OrderStatus::Exact => MipStatus::Optimal,
@@ -141,7 +165,7 @@ pub fn bound(inst: &Instance, s: &MipSettings, order_solves: u64) -> Bound {
         OrderStatus::Infeasible => MipStatus::Infeasible,
     };
     let mut b = Bound {
-        lower_bound_j: k * o.lower_m,
+        lower_bound_j: k * o.lower_m - k * drift_m(inst),
         model: "order bound",
         status,
         incumbent_j: o.incumbent_m.map(|m| k * m),
@@ -150,6 +174,14 @@ pub fn bound(inst: &Instance, s: &MipSettings, order_solves: u64) -> Bound {
         rows: 0,
         devices: (0..inst.devices.len()).filter(|&i| radius[i].is_finite()).count(),
         tries: Vec::new(),
+        cause: (o.status == OrderStatus::Infeasible).then(|| {
+            format!(
+                "no split of the {} MDs among {} UAV(s) fits the {} s allowed (the order bound's relaxation)",
+                inst.devices.len(),
+                inst.uavs,
+                inst.budget_slots() as f64 * inst.slot_s
+            )
+        }),
     };
     let said = format!(
         "order bound ({} SOCPs, {} nodes, {} MDs deepest{})",
@@ -206,15 +238,18 @@ fn mip_bound_on(inst: &Instance, s: &MipSettings, radius: &[f64]) -> Bound {
             _ => out.bound_m.max(floor),
         };
         let b = Bound {
-            lower_bound_j: k * lower,
+            lower_bound_j: k * lower - k * drift_m(inst),
             model: "MIP",
-            status: out.status,
+            status: out.status.clone(),
             incumbent_j: out.objective_m.map(|o| k * o),
             gap: out.gap,
             columns: out.columns,
             rows: out.rows,
             devices: sub.len(),
             tries: Vec::new(),
+            cause: (out.status == MipStatus::Infeasible).then(|| {
+                format!("no cover of {} MDs fits the {} s allowed (the MIP bound model)", sub.len(), r.budget_s)
+            }),
         };
         tries.push((format!("MIP over {} MDs", sub.len()), b.lower_bound_j, b.status.name()));
         if best.as_ref().is_none_or(|x| b.lower_bound_j > x.lower_bound_j) {
@@ -225,7 +260,7 @@ fn mip_bound_on(inst: &Instance, s: &MipSettings, radius: &[f64]) -> Bound {
         }
     }
     let mut b = best.unwrap_or(Bound {
-        lower_bound_j: k * floor,
+        lower_bound_j: k * floor - k * drift_m(inst),
         model: "MIP",
         status: MipStatus::Optimal,
         incumbent_j: None,
@@ -234,7 +269,36 @@ fn mip_bound_on(inst: &Instance, s: &MipSettings, radius: &[f64]) -> Bound {
         rows: 0,
         devices: 0,
         tries: Vec::new(),
+        cause: None,
     });
     b.tries = tries;
     b
+}
+
+/// The cause when one device alone proves that no schedule exists (the
+/// same numbers as `dlrc check`'s W0006 and E0407, from
+/// [`crate::precheck::reach`]): collectable from nowhere, or a least
+/// flight through its disk longer than the whole slots allowed.
+pub fn infeasible_alone(inst: &Instance) -> Option<String> {
+    let all = reach::devices(inst);
+    if let Some(i) = all.iter().position(|r| r.nowhere) {
+        return Some(format!("MD {} is collectable from nowhere at flight altitude", i + 1));
+    }
+    let least = reach::least_horizon(inst, &all);
+    if least.slots <= inst.budget_slots() {
+        return None;
+    }
+    let allowed = inst.budget_slots() as f64 * inst.slot_s;
+    Some(match least.binding {
+        None => format!(
+            "the straight flight from start to goal ({:.0} m) needs {} s in whole slots, more than the {allowed} s allowed",
+            least.length_m, least.seconds
+        ),
+        Some(i) => format!(
+            "MD {}: start -> in range -> goal is at least {:.0} m, {} s in whole slots, more than the {allowed} s allowed",
+            i + 1,
+            least.length_m,
+            least.seconds
+        ),
+    })
 }

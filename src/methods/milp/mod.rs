@@ -45,7 +45,7 @@ use crate::outcome::{MethodReport, NamedBound, RunStatus};
 use crate::plan::fly::fly;
 use crate::plan::leash::{Hold, fly_chain};
 use crate::plan::links::los_reach;
-use crate::plan::pass::{Candidate, PassMode, Score, candidates, pick_free, scratch};
+use crate::plan::pass::{Candidate, PassMode, Score, candidates, free_score, pick_free, scratch};
 use crate::plan::split::{self, Split};
 use crate::plan::{AIM, dist, ground};
 use crate::sim::Sim;
@@ -215,6 +215,20 @@ impl Method for Milp {
             route_model(inst, &radius, self.candidates, self.neighbours, seed.pass.as_deref());
         let (warm, warm_length) = warm_routes(&mut routing, &points, inst.start_m, &seed.routes, true);
         routing.warm_start = warm;
+        // The model's budget keeps a slot per MD for the discrete steps; a
+        // seed that flies complete in the simulator fits whatever that
+        // slack says, so the budget is never below its longest UAV's time
+        // (on a tight horizon the model then still has its incumbent).
+        let floor_s = match warm_length {
+            Some((_, s))
+                if s > routing.budget_s
+                    && free_score(inst, &seed.routes, &radius, seed.pass.as_deref()).missed == 0 =>
+            {
+                s
+            }
+            _ => 0.0,
+        };
+        routing.budget_s = routing.budget_s.max(floor_s);
         let out = solve(&routing, &self.settings);
         let mut report = MethodReport::finished();
         report.notes.push(match warm_length {
@@ -285,6 +299,7 @@ impl Method for Milp {
             let (b, _) = pick_free(inst, &radius, &socp);
             let (mut r2, p2, o2) =
                 route_model(inst, &radius, self.candidates, self.neighbours, socp[b].pass.as_deref());
+            r2.budget_s = r2.budget_s.max(floor_s);
             let (w2, _) = warm_routes(&mut r2, &p2, inst.start_m, &centre, true);
             r2.warm_start = w2;
             let out2 = solve(&r2, &self.settings);

@@ -14,6 +14,13 @@
 //! (best first, so it rises); it is exact when the least node's paths pass
 //! every disk. A fixed number of SOCP solves ends it: the same bound under
 //! any load.
+//!
+//! Each UAV flies whole slots (a slot's move covers at most one step
+//! `V tau`, and a shorter final move costs the full `P(V) tau`), so a path
+//! bound of `l` metres is worth `ceil(l / step)` steps: every value is
+//! rounded up per UAV to whole steps ([`Tour::steps`]), less the metres the
+//! verifier's tolerances could give each UAV. Rounding is monotone, so
+//! children stay at or above their parent and the bound stays valid.
 
 use crate::model::Instance;
 use crate::plan::dist;
@@ -44,9 +51,10 @@ impl OrderStatus {
     }
 }
 
-/// The order bound of an instance: a lower bound (m) on the total path
-/// length of every schedule that collects every MD inside its disk, each
-/// UAV within the budget.
+/// The order bound of an instance: a lower bound (m) on the total flight of
+/// every schedule that collects every MD inside its disk, each UAV within
+/// the budget, each UAV's path rounded up to whole steps (when the tour
+/// has a step: [`Tour::step_m`]); `P(V)/V` times it bounds the energy.
 #[derive(Clone, Debug, PartialEq)]
 pub struct OrderBound {
     pub lower_m: f64,
@@ -152,8 +160,20 @@ fn farthest_outside(
 /// everywhere constrains no path), ending after `solve_limit` SOCPs.
 pub fn order_bound(inst: &Instance, radius: &[f64], solve_limit: u64) -> OrderBound {
     let centres: Vec<[f64; 2]> = (0..inst.devices.len()).map(|i| crate::plan::ground(inst, i)).collect();
-    let reach_m = inst.speed_m_s * inst.mission_budget_s.min(inst.slots as f64 * inst.slot_s);
-    let tour = Tour { start: inst.start_m, goal: inst.goal_m, centres: &centres, radius, uavs: inst.uavs, reach_m };
+    let reach_m = crate::precheck::reach::budget_m(inst);
+    let step_m = inst.step_m();
+    // The most path the verifier's tolerances give one UAV.
+    let slack_m = crate::verify::drift_slack_m(1, inst.slots, step_m);
+    let tour = Tour {
+        start: inst.start_m,
+        goal: inst.goal_m,
+        centres: &centres,
+        radius,
+        uavs: inst.uavs,
+        reach_m,
+        step_m,
+        slack_m,
+    };
     order_bound_on(&tour, solve_limit)
 }
 
@@ -166,6 +186,25 @@ pub struct Tour<'a> {
     pub radius: &'a [f64],
     pub uavs: usize,
     pub reach_m: f64,
+    /// One slot's step (m): each UAV's path is worth whole steps; 0 for
+    /// none (path lengths as they are).
+    pub step_m: f64,
+    /// Metres one UAV may gain through the verifier's tolerances: given up
+    /// before rounding.
+    pub slack_m: f64,
+}
+
+impl Tour<'_> {
+    /// A path bound of `l` metres in whole steps (m): `step * ceil((l -
+    /// slack) / step)`, the relative 2e-9 keeping a path of exactly `k`
+    /// steps at `k`; `l` itself without a step, never below 0.
+    pub fn steps(&self, l: f64) -> f64 {
+        if self.step_m <= 0.0 || !l.is_finite() {
+            return l;
+        }
+        let n = ((l - self.slack_m).max(0.0) / self.step_m * (1.0 - 2e-9)).ceil();
+        (n * self.step_m).max(0.0)
+    }
 }
 
 /// [`order_bound`] of a close-enough routing instance.
@@ -175,7 +214,7 @@ pub fn order_bound_on(t: &Tour, solve_limit: u64) -> OrderBound {
     let m = t.uavs.max(1);
     let direct = dist(start, goal);
     let mut out = OrderBound {
-        lower_m: m as f64 * direct,
+        lower_m: m as f64 * t.steps(direct),
         status: OrderStatus::Exact,
         solves: 0,
         expanded: 0,
@@ -198,7 +237,7 @@ pub fn order_bound_on(t: &Tour, solve_limit: u64) -> OrderBound {
     let mut cache: HashMap<Vec<u16>, Rc<Leg>> = HashMap::new();
     let mut heap = BinaryHeap::new();
     let mut next_id = 0u64;
-    heap.push(Node { lower: m as f64 * direct, id: next_id, legs: vec![empty; m] });
+    heap.push(Node { lower: m as f64 * t.steps(direct), id: next_id, legs: vec![empty; m] });
     next_id += 1;
     while let Some(node) = heap.pop() {
         let worst = farthest_outside(&node.legs, &active, centres, radius, start, goal);
@@ -252,9 +291,9 @@ pub fn order_bound_on(t: &Tour, solve_limit: u64) -> OrderBound {
                 }
                 let mut legs = node.legs.clone();
                 legs[u] = leg;
-                let lower: f64 = legs.iter().map(|l| l.lower).sum();
+                let lower: f64 = legs.iter().map(|l| t.steps(l.lower)).sum();
                 if farthest_outside(&legs, &active, centres, radius, start, goal).is_none() {
-                    let length: f64 = legs.iter().map(|l| path_length(start, goal, &l.points)).sum();
+                    let length: f64 = legs.iter().map(|l| t.steps(path_length(start, goal, &l.points))).sum();
                     out.incumbent_m = Some(out.incumbent_m.map_or(length, |i| i.min(length)));
                 }
                 out.deepest = out.deepest.max(legs.iter().map(|l| l.seq.len()).sum());
@@ -288,7 +327,7 @@ mod tests {
                     if l > t.reach_m {
                         return;
                     }
-                    total += l;
+                    total += t.steps(l);
                 }
                 *best = best.min(total);
                 return;
@@ -325,7 +364,16 @@ mod tests {
                 // A budget from generous down to about the brute force's
                 // longest path, so that it prunes.
                 let (start, goal) = ([o, o], [o + 1000.0, o + 1000.0]);
-                let mut t = Tour { start, goal, centres: &centres, radius: &radius, uavs, reach_m: 1e9 };
+                let mut t = Tour {
+                    start,
+                    goal,
+                    centres: &centres,
+                    radius: &radius,
+                    uavs,
+                    reach_m: 1e9,
+                    step_m: 0.0,
+                    slack_m: 0.0,
+                };
                 let free = brute(&t);
                 t.reach_m = 1500.0 + tight * 2500.0;
                 let want = brute(&t);
@@ -341,6 +389,20 @@ mod tests {
                     }
                 }
                 prop_assert!(free <= want);
+                // In whole steps of 50 m: never above the stepped brute
+                // force, and at or above the unstepped bound.
+                let stepped = Tour { step_m: 50.0, slack_m: 1e-6, ..t };
+                let want_steps = brute(&stepped);
+                for limit in [0, 3, 1_000_000] {
+                    let b = order_bound_on(&stepped, limit);
+                    prop_assert!(
+                        b.lower_m <= want_steps * (1.0 + 1e-9) + 1e-9,
+                        "stepped, limit {limit}: {b:?} above {want_steps}"
+                    );
+                    if limit == 1_000_000 && b.lower_m.is_finite() {
+                        prop_assert!(b.lower_m >= order_bound_on(&t, limit).lower_m - 1e-4, "{b:?}");
+                    }
+                }
                 Ok(())
             })
             .unwrap();

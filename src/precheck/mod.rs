@@ -15,6 +15,9 @@
 //! The same findings give a failed run its cause on the solve line
 //! ([`causes`]).
 
+pub mod reach;
+pub mod shortfall;
+
 use crate::diag::{Code, Diagnostic, Diagnostics};
 use crate::ir::ScenarioIr;
 use crate::isac::reduced::Reduced;
@@ -23,9 +26,7 @@ use crate::model::Instance;
 use crate::plan::links::los_reach;
 use crate::sema::CompileOutput;
 use crate::sim::Sim;
-
-/// Samples of the horizontal distance in the collectability scan.
-const RADIAL_SAMPLES: usize = 4096;
+use reach::{DeviceReach, LeastHorizon, db_pair};
 
 /// One thing the scenario asks that no schedule can give.
 #[derive(Clone, Debug, PartialEq)]
@@ -44,10 +45,31 @@ pub struct Finding {
 /// Every finding for one instance, in a fixed order.
 pub fn check(inst: &Instance) -> Vec<Finding> {
     let mut out = Vec::new();
-    time(inst, &mut out);
-    devices(inst, &mut out);
+    let reach = reach::devices(inst);
+    let least = reach::least_horizon(inst, &reach);
+    time(inst, &least, &mut out);
+    devices(inst, &reach, &least, &mut out);
     link(inst, &mut out);
     out
+}
+
+/// The time allowed (s, the shorter of the horizon and the mission
+/// budget), and the fields that set it.
+fn limit(inst: &Instance) -> (f64, &'static str, &'static [&'static str]) {
+    let horizon = inst.slots as f64 * inst.slot_s;
+    if inst.mission_budget_s < horizon {
+        (inst.mission_budget_s, "mission budget", &["objective.within", "horizon"])
+    } else {
+        (horizon, "horizon", &["horizon"])
+    }
+}
+
+/// What the least horizon is set by, for a help line.
+fn least_text(least: &LeastHorizon) -> String {
+    match least.binding {
+        None => format!("allow at least {} s (the straight flight's whole slots)", least.seconds),
+        Some(i) => format!("allow at least {} s (what the flight to device {} needs)", least.seconds, i + 1),
+    }
 }
 
 /// The causes of [`check`], for a run that could not finish.
@@ -137,119 +159,147 @@ pub fn training_bytes(inst: &Instance, hidden: usize, envs: usize) -> f64 {
     networks + rollouts
 }
 
-fn time(inst: &Instance, out: &mut Vec<Finding>) {
-    let straight = inst.straight_line_bound().time_s;
-    let horizon = inst.slots as f64 * inst.slot_s;
-    let (limit, what, fields): (f64, &str, &'static [&'static str]) = if inst.mission_budget_s < horizon {
-        (inst.mission_budget_s, "mission budget", &["objective.within", "horizon"])
-    } else {
-        (horizon, "horizon", &["horizon"])
-    };
-    if straight > limit * (1.0 + 1e-9) {
+fn time(inst: &Instance, least: &LeastHorizon, out: &mut Vec<Finding>) {
+    let straight = inst.straight_line_bound();
+    let (limit, what, fields) = limit(inst);
+    if reach::slots_for(inst, straight.distance_m) > inst.budget_slots() {
         out.push(Finding {
             code: Code::Infeasible,
             fields,
             message: format!(
                 "no schedule fits: the straight flight from start to goal is {:.0} m, {:.1} s at {} m/s, longer than the {what} of {} s",
-                inst.straight_line_bound().distance_m,
-                straight,
-                inst.speed_m_s,
-                limit
+                straight.distance_m, straight.time_s, inst.speed_m_s, limit
             ),
             label: "too short for the flight",
-            help: format!(
-                "allow at least {:.0} s (more for the detours to the devices), fly faster, or move the start and goal closer",
-                straight.ceil()
-            ),
-            cause: format!("the {what} ({limit} s) is shorter than the straight flight ({straight:.1} s)"),
+            help: format!("{}, fly faster, or move the start and goal closer", least_text(least)),
+            cause: format!("the {what} ({limit} s) is shorter than the straight flight ({:.1} s)", straight.time_s),
         });
     }
 }
 
-fn devices(inst: &Instance, out: &mut Vec<Finding>) {
-    let horizon = inst.slots as f64 * inst.slot_s;
-    let limit = inst.mission_budget_s.min(horizon);
-    let limit_fields: &'static [&'static str] =
-        if inst.mission_budget_s < horizon { &["objective.within", "horizon"] } else { &["horizon"] };
-    let [w, h] = inst.area_m;
-    let mut nowhere: Vec<(usize, f64)> = Vec::new();
-    let mut far: Vec<(usize, f64)> = Vec::new();
-    for (i, d) in inst.devices.iter().enumerate() {
-        let p = d.position_m;
-        // The farthest corner bounds every horizontal distance in the area.
-        let reach = [[0.0, 0.0], [w, 0.0], [0.0, h], [w, h]]
-            .iter()
-            .map(|c| ((c[0] - p[0]).powi(2) + (c[1] - p[1]).powi(2)).sqrt())
-            .fold(0.0, f64::max);
-        let snr = |r: f64| {
-            let q = [p[0] + r, p[1], inst.altitude_m];
-            d.tx_power_w * inst.uplink.gain(q, p) / inst.md_noise_w
-        };
-        let mut best = (f64::NEG_INFINITY, 0.0);
-        let mut radius: Option<f64> = None;
-        for k in 0..=RADIAL_SAMPLES {
-            let r = reach * k as f64 / RADIAL_SAMPLES as f64;
-            let s = snr(r);
-            if s > best.0 {
-                best = (s, r);
-            }
-            if s >= inst.md_sinr_threshold {
-                radius = Some(r);
-            }
-        }
-        match radius {
-            None => nowhere.push((i, best.0)),
-            Some(r) => {
-                // Some UAV flies start -> (within r of the device) -> goal.
-                let to = |q: [f64; 2]| ((q[0] - p[0]).powi(2) + (q[1] - p[1]).powi(2)).sqrt();
-                let detour = ((to(inst.start_m) - r).max(0.0) + (to(inst.goal_m) - r).max(0.0)) / inst.speed_m_s;
-                if detour > limit * (1.0 + 1e-9) {
-                    far.push((i, detour));
-                }
-            }
-        }
-    }
-    let list = |v: &[(usize, f64)]| {
-        let shown: Vec<String> = v.iter().take(8).map(|(i, _)| (i + 1).to_string()).collect();
-        let more = if v.len() > 8 { format!(" and {} more", v.len() - 8) } else { String::new() };
-        format!("{}{more}", shown.join(", "))
+fn devices(inst: &Instance, reach: &[DeviceReach], least: &LeastHorizon, out: &mut Vec<Finding>) {
+    let (limit, _, limit_fields) = limit(inst);
+    let budget = reach::budget_m(inst);
+    let step = inst.step_m();
+    let scans: Vec<Option<(f64, bool)>> =
+        (0..reach.len()).map(|i| (reach[i].radius_m <= 0.0).then(|| scan(inst, i))).collect();
+    let best_snr = |i: usize| match scans[i] {
+        Some((best, _)) => best,
+        None => snr_at(inst, i, 0.0),
     };
-    if let Some(&(_, best)) = nowhere.iter().max_by(|a, b| a.1.total_cmp(&b.1)) {
-        let n = nowhere.len();
+    // Not collectable right above the device: collectable from nowhere,
+    // unless the scan finds a ring away from it (a device above the flight
+    // altitude), which the planners do not aim for.
+    let nowhere: Vec<usize> = (0..reach.len()).filter(|&i| scans[i].is_some_and(|(_, any)| !any)).collect();
+    let ring: Vec<usize> = (0..reach.len()).filter(|&i| scans[i].is_some_and(|(_, any)| any)).collect();
+    let far: Vec<usize> =
+        (0..reach.len()).filter(|&i| reach[i].radius_m > 0.0 && reach[i].detour_m > budget * (1.0 + 1e-9)).collect();
+    let narrow: Vec<usize> = (0..reach.len())
+        .filter(|&i| reach[i].radius_m > 0.0 && reach[i].radius_m < step && !far.contains(&i))
+        .collect();
+    let list = |v: &[usize]| {
+        let shown: Vec<String> = v.iter().take(8).map(|i| (i + 1).to_string()).collect();
+        let more = if v.len() > 8 { format!(" and {} more", v.len() - 8) } else { String::new() };
+        let names = format!("{}{more}", shown.join(", "));
+        if v.len() == 1 { format!("device {names} is") } else { format!("devices {names} are") }
+    };
+    if let Some(&best) = nowhere.iter().max_by(|&&a, &&b| best_snr(a).total_cmp(&best_snr(b)).then(b.cmp(&a))) {
+        let (snr, thr) = db_pair(best_snr(best), inst.md_sinr_threshold);
         out.push(Finding {
             code: Code::Uncollectable,
-            fields: &["devices.sinr", "devices.power", "devices.noise", "fleet.altitude"],
+            fields: SNR_FIELDS,
             message: format!(
-                "{} collectable from nowhere at flight altitude ({} m): the best SNR in the area is {:.1} dB, below the threshold of {:.1} dB",
-                if n == 1 { format!("device {} is", list(&nowhere)) } else { format!("devices {} are", list(&nowhere)) },
+                "{} collectable from nowhere at flight altitude ({} m): the best SNR, right above the device, is {snr} dB, below the threshold of {thr} dB",
+                list(&nowhere),
                 inst.altitude_m,
-                db(best),
-                db(inst.md_sinr_threshold)
             ),
             label: "no UAV position meets this",
             help: "raise the device power, lower the SNR threshold or the noise, or fly lower".into(),
-            cause: format!(
-                "{n} device(s) collectable from nowhere (best SNR {:.1} dB < {:.1} dB)",
-                db(best),
-                db(inst.md_sinr_threshold)
-            ),
+            cause: format!("{} collectable from nowhere (best SNR {snr} dB < {thr} dB)", list(&nowhere)),
         });
     }
-    if let Some(&(_, worst)) = far.iter().max_by(|a, b| a.1.total_cmp(&b.1)) {
+    if let Some(&worst) = far.iter().max_by(|&&a, &&b| reach[a].detour_m.total_cmp(&reach[b].detour_m).then(b.cmp(&a)))
+    {
+        let need = reach::slots_for(inst, reach[worst].detour_m) as f64 * inst.slot_s;
         out.push(Finding {
             code: Code::Uncollectable,
             fields: limit_fields,
             message: format!(
-                "{} too far to collect in time: start -> in range -> goal takes at least {:.1} s at {} m/s, longer than the {limit} s allowed",
-                if far.len() == 1 { format!("device {} is", list(&far)) } else { format!("devices {} are", list(&far)) },
-                worst,
+                "{} too far to collect in time: start -> in range -> goal is at least {:.0} m, {need} s in whole slots at {} m/s, longer than the {limit} s allowed",
+                list(&far),
+                reach[worst].detour_m,
                 inst.speed_m_s
             ),
             label: "too short for the detour",
-            help: format!("allow at least {:.0} s, or place the devices nearer the route", worst.ceil()),
-            cause: format!("{} device(s) out of reach within {limit} s (at least {worst:.1} s)", far.len()),
+            help: format!("{}, or place the devices nearer the route", least_text(least)),
+            cause: format!("{} out of reach within {limit} s (at least {need} s)", list(&far)),
         });
     }
+    if !ring.is_empty() {
+        out.push(Finding {
+            code: Code::Uncollectable,
+            fields: &["devices.height", "fleet.altitude"],
+            message: format!(
+                "{} not collectable right above, only farther out (a device above the flight altitude of {} m): the planners aim at the disk around a device and will not collect it",
+                list(&ring),
+                inst.altitude_m
+            ),
+            label: "collectable only away from the device",
+            help: "fly above the devices, or lower them".into(),
+            cause: format!("{} collectable only away from the device, which the planners do not aim for", list(&ring)),
+        });
+    }
+    if let Some(&tight) =
+        narrow.iter().min_by(|&&a, &&b| reach[a].radius_m.total_cmp(&reach[b].radius_m).then(a.cmp(&b)))
+    {
+        let (snr, thr) = db_pair(best_snr(tight), inst.md_sinr_threshold);
+        out.push(Finding {
+            code: Code::Uncollectable,
+            fields: SNR_FIELDS,
+            message: format!(
+                "{} collectable only within {:.1} m (best SNR {snr} dB against the threshold of {thr} dB), less than one slot's step of {step} m: a UAV must end a move inside that disk, not just pass it",
+                list(&narrow),
+                reach[tight].radius_m,
+            ),
+            label: "a disk narrower than one step",
+            help: "lower the SNR threshold a little, raise the device power, or use shorter slots".into(),
+            cause: format!("{} collectable only within {:.1} m, less than one step ({step} m)", list(&narrow), reach[tight].radius_m),
+        });
+    }
+}
+
+/// The statements that set a device's SNR at flight altitude.
+const SNR_FIELDS: &[&str] = &["devices.sinr", "devices.power", "devices.noise", "fleet.altitude"];
+
+/// Samples of the horizontal distance in the collectability scan of a
+/// device not collectable right above it.
+const RADIAL_SAMPLES: usize = 4096;
+
+/// The SNR of device `i` from flight altitude at horizontal distance `r`.
+fn snr_at(inst: &Instance, i: usize, r: f64) -> f64 {
+    let d = &inst.devices[i];
+    let p = d.position_m;
+    d.tx_power_w * inst.uplink.gain([p[0] + r, p[1], inst.altitude_m], p) / inst.md_noise_w
+}
+
+/// The best SNR of device `i` over the area at flight altitude (a radial
+/// scan out to the farthest corner), and whether any sample meets the
+/// threshold.
+fn scan(inst: &Instance, i: usize) -> (f64, bool) {
+    let [w, h] = inst.area_m;
+    let p = inst.devices[i].position_m;
+    let reach = [[0.0, 0.0], [w, 0.0], [0.0, h], [w, h]]
+        .iter()
+        .map(|c| crate::plan::dist(*c, [p[0], p[1]]))
+        .fold(0.0, f64::max);
+    let mut best = f64::NEG_INFINITY;
+    let mut any = false;
+    for k in 0..=RADIAL_SAMPLES {
+        let s = snr_at(inst, i, reach * k as f64 / RADIAL_SAMPLES as f64);
+        best = best.max(s);
+        any |= s >= inst.md_sinr_threshold;
+    }
+    (best, any)
 }
 
 fn link(inst: &Instance, out: &mut Vec<Finding>) {
@@ -286,6 +336,40 @@ fn link(inst: &Instance, out: &mut Vec<Finding>) {
             label: "the link's reach is too short",
             help: "lower the SINR threshold, or the separation".into(),
             cause: format!("the link reaches {reach:.1} m, below the {} m separation", inst.safe_distance_m),
+        }),
+        Some(reach) if reach::link_unkeepable(inst, reach) => out.push(Finding {
+            code: Code::Unlinkable,
+            fields,
+            message: format!(
+                "the inter-UAV link reaches {reach:.1} m at SINR {:.1} dB (line of sight, beampattern met), less than one slot's step ({} m): leaving the common start, two linked UAVs either end the first move a step apart or leave the take-off zone closer than the {} m separation, so no connected schedule keeps this link",
+                db(inst.isac_sinr_threshold),
+                inst.step_m(),
+                inst.safe_distance_m
+            ),
+            label: "the link's reach is below one step",
+            help: "lower the SINR threshold, or the slot (a shorter step)".into(),
+            cause: format!(
+                "the link reaches {reach:.1} m, less than one step ({} m): no connected schedule leaves the start with it kept",
+                inst.step_m()
+            ),
+        }),
+        Some(reach) if reach < inst.safe_distance_m + inst.step_m() => out.push(Finding {
+            code: Code::Unlinkable,
+            fields,
+            message: format!(
+                "the inter-UAV link reaches {reach:.1} m at SINR {:.1} dB (line of sight, beampattern met), within one slot's step ({} m) of the {} m separation: linked UAVs must stay between {} m and {reach:.1} m apart in every slot, so they can only fly in formation",
+                db(inst.isac_sinr_threshold),
+                inst.step_m(),
+                inst.safe_distance_m,
+                inst.safe_distance_m
+            ),
+            label: "the link's reach is barely above the separation",
+            help: "lower the SINR threshold, the separation, or the slot (a shorter step)".into(),
+            cause: format!(
+                "the link reaches {reach:.1} m, within one step ({} m) of the {} m separation",
+                inst.step_m(),
+                inst.safe_distance_m
+            ),
         }),
         Some(_) => {}
     }
