@@ -65,8 +65,11 @@ pub const LEARNERS: &[&str] = &["mappo", "drl-sc"];
 /// dlrc's code (not of an option) makes the learners train to other bits,
 /// so that no kept run or checkpoint of the old code is taken for today's.
 /// 2: transcendental functions from `libm` in the learner and the MDP's
-/// tour aim, Box-Muller weights at initialisation (1: before).
-pub const LEARNER_REVISION: u32 = 2;
+/// tour aim, Box-Muller weights at initialisation (1: before). 3: the
+/// planners' flyer (which re-flies and scores the learners' tours) keeps a
+/// device while it can still be collected in time and always heads home in
+/// time (table3 M = 2, seed 7: 73.8 kJ, where revision 2 flew 75.2 kJ).
+pub const LEARNER_REVISION: u32 = 3;
 
 /// Whether a learner keeps the elite (`elite`): `on`, `off`, or with
 /// `auto` exactly when the policy starts from a prior (`prior` not 0);
