@@ -251,7 +251,7 @@ fn a_libtorch_run_resumes_from_its_checkpoint() {
     let mut envs = mk();
     let mut first = Trainer::new(&envs[0], cfg).unwrap();
     first.iterate(&mut envs);
-    let (st, json) = checkpoint::save(&first, "key").unwrap();
+    let (st, json) = checkpoint::save(&first, "key", "header\n").unwrap();
     drop(first);
     let mut envs = mk();
     let mut resumed = Trainer::new(&envs[0], cfg).unwrap();

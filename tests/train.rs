@@ -40,6 +40,16 @@ fn episodes_in(csv: &Path) -> Vec<String> {
         .collect()
 }
 
+/// A checkpoint's state without the digest of its train.csv rows (their
+/// wall times differ from run to run).
+fn state_but_rows(dir: &Path) -> serde_json::Value {
+    let mut v: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("state.json")).unwrap()).unwrap();
+    assert!(v["train"]["sha256"].is_string(), "no train.csv digest: {v}");
+    v["train"]["sha256"] = serde_json::Value::Null;
+    v
+}
+
 #[test]
 fn a_killed_run_resumes_to_the_same_weights() {
     killed_and_resumed("plain", &[]);
@@ -89,11 +99,10 @@ fn killed_and_resumed(name: &str, extra: &[&str]) {
         let state = std::fs::read_to_string(clean.join("quickstart/state.json")).unwrap();
         assert!(state.contains("\"elite\""), "no elite in the checkpoint: {state}");
     }
-    for f in ["policy.safetensors", "state.json"] {
-        let a = std::fs::read(clean.join("quickstart").join(f)).unwrap();
-        let b = std::fs::read(killed.join("quickstart").join(f)).unwrap();
-        assert!(a == b, "{f} differs between the resumed and the uninterrupted run");
-    }
+    let a = std::fs::read(clean.join("quickstart/policy.safetensors")).unwrap();
+    let b = std::fs::read(killed.join("quickstart/policy.safetensors")).unwrap();
+    assert!(a == b, "the policy differs between the resumed and the uninterrupted run");
+    assert_eq!(state_but_rows(&clean.join("quickstart")), state_but_rows(&killed.join("quickstart")));
     // train.csv: the same episodes (wall time aside).
     assert_eq!(episodes_in(&clean.join("quickstart/train.csv")), episodes_in(&killed.join("quickstart/train.csv")));
     assert!(clean.join("quickstart/convergence.svg").is_file());
@@ -220,9 +229,102 @@ fn a_corrupt_checkpoint_is_refused_with_its_reason() {
             (n.clone(), safetensors::tensor::TensorView::new(safetensors::Dtype::F32, s.clone(), d).unwrap())
         })
         .collect();
-    std::fs::write(&st_path, safetensors::serialize(views, None).unwrap()).unwrap();
+    let edited = safetensors::serialize(views, None).unwrap();
+    std::fs::write(&st_path, &edited).unwrap();
+    // The state names the edited file (else it is refused as another
+    // checkpoint's policy before its weights are read).
+    let mut v = good.clone();
+    v["policy_sha256"] = dlrc::methods::mappo::checkpoint::sha256(&edited).into();
+    std::fs::write(&state_path, serde_json::to_string(&v).unwrap()).unwrap();
     let (code, stdout, err) = train(&dir, "12", &["--resume"]);
     assert_eq!(code, 2, "{stdout}{err}");
     assert!(err.contains("not a finite number"), "{err}");
     let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// The pieces of a checkpoint that do not belong together, each refused
+/// with its reason (exit 2), never trained on or replaced: no state, a
+/// policy of another episode beside the state (for `train --resume` and for
+/// `solve`), a train.csv truncated, of another seed or junk; and training
+/// afresh into a directory that holds a training needs `--force`.
+#[test]
+fn mixed_checkpoint_pieces_are_refused() {
+    let (a, b) = (scratch("mix-a"), scratch("mix-b"));
+    let (qa, qb) = (a.join("quickstart"), b.join("quickstart"));
+    let (code, _, err) = train(&a, "8", &[]);
+    assert_eq!(code, 0, "{err}");
+    let state8 = std::fs::read(qa.join("state.json")).unwrap();
+    let policy8 = std::fs::read(qa.join("policy.safetensors")).unwrap();
+    let (code, _, err) = train(&a, "16", &["--resume"]);
+    assert_eq!(code, 0, "{err}");
+    let (state16, policy16) =
+        (std::fs::read(qa.join("state.json")).unwrap(), std::fs::read(qa.join("policy.safetensors")).unwrap());
+    let csv16 = std::fs::read(qa.join("train.csv")).unwrap();
+    let (code, _, err) = train(&b, "16", &["--seed", "2"]);
+    assert_eq!(code, 0, "{err}");
+    let refused = |why: &str, args: &[&str]| {
+        let (code, stdout, err) = train(&a, "20", args);
+        assert_eq!(code, 2, "{why}: {stdout}{err}");
+        assert!(err.contains(why), "{why}: {err}");
+        assert_eq!(
+            std::fs::read(qa.join("policy.safetensors")).ok().as_deref(),
+            Some(&policy16[..]),
+            "{why}: the policy was replaced"
+        );
+    };
+    let restore = || {
+        std::fs::write(qa.join("state.json"), &state16).unwrap();
+        std::fs::write(qa.join("policy.safetensors"), &policy16).unwrap();
+        std::fs::write(qa.join("train.csv"), &csv16).unwrap();
+    };
+    // 1. No state.json: not a fresh start.
+    std::fs::remove_file(qa.join("state.json")).unwrap();
+    refused("but no state.json", &["--resume"]);
+    restore();
+    // 2. The 16-episode policy beside the 8-episode state.
+    std::fs::write(qa.join("state.json"), &state8).unwrap();
+    refused(
+        "policy.safetensors (of episode 16) is not the policy state.json (of episode 8) was written with",
+        &["--resume"],
+    );
+    let ck = format!("solver.mappo.checkpoint=\"{}\"", a.display());
+    let o = scratch("mix-solve").to_string_lossy().to_string();
+    let mut args = vec!["solve", "scenarios/quickstart.dlr", "--method", "mappo", "--out", &o, "--set", &ck];
+    args.extend(OPTS);
+    let (code, stdout, err) = run_dlrc(&args);
+    assert_eq!(code, 2, "{stdout}{err}");
+    assert!(format!("{stdout}{err}").contains("the pieces of two checkpoints are mixed"), "{stdout}{err}");
+    restore();
+    // 3. train.csv truncated, another seed's, junk.
+    let text = String::from_utf8(csv16.clone()).unwrap();
+    let short: String = text.lines().take(10).map(|l| format!("{l}\n")).collect();
+    std::fs::write(qa.join("train.csv"), short).unwrap();
+    refused("train.csv has 9 rows, fewer than the 16", &["--resume"]);
+    std::fs::copy(qb.join("train.csv"), qa.join("train.csv")).unwrap();
+    refused("train.csv's first 16 rows are not those state.json was written with", &["--resume"]);
+    std::fs::write(qa.join("train.csv"), "junk\n".repeat(40)).unwrap();
+    refused("train.csv's first 16 rows are not those state.json was written with", &["--resume"]);
+    restore();
+    // 4. Afresh into the directory: refused, then replaced with --force.
+    refused(
+        "already holds a training (a checkpoint of 16 episodes): `--resume` goes on from it, `--force` replaces it",
+        &[],
+    );
+    let (code, _, err) = train(&a, "8", &["--force"]);
+    assert_eq!(code, 0, "{err}");
+    assert_eq!(std::fs::read(qa.join("policy.safetensors")).unwrap(), policy8, "--force trains afresh, bit for bit");
+    // A training cut off between its policy and its state: the state's own
+    // policy, kept beside the new one, is the one resumed from.
+    std::fs::write(qa.join("policy.kept.safetensors"), &policy8).unwrap();
+    std::fs::write(qa.join("policy.safetensors"), &policy16).unwrap();
+    let (code, _, err) = train(&a, "16", &["--resume"]);
+    assert_eq!(code, 0, "{err}");
+    assert!(err.contains("resuming") && err.contains("at episode 8"), "{err}");
+    assert_eq!(
+        std::fs::read(qa.join("policy.safetensors")).unwrap(),
+        policy16,
+        "resumed from the kept policy, bit for bit"
+    );
+    assert!(!qa.join("policy.kept.safetensors").exists());
+    let _ = (std::fs::remove_dir_all(&a), std::fs::remove_dir_all(&b), std::fs::remove_dir_all(&o));
 }

@@ -9,6 +9,7 @@
 //! range, and tabulates each seed's initial, best and last greedy energy
 //! beside chain-offline's and lane-greedy's schedules of the instance.
 
+use super::ckpt::Start;
 use super::io::write_atomic;
 use super::train::{Curve, SeedError, SeedJob, SeedRun, band, episode_energy, field, greedy_energy, train_seed};
 use super::{EXIT_CANNOT_RUN, EXIT_INTERRUPTED, EXIT_OK};
@@ -158,14 +159,14 @@ pub fn run_fig2(
                     dir: &d,
                     title: &title,
                     episodes,
-                    resume: true,
+                    start: Start::Resume,
                     every: EVERY,
                 };
                 match train_seed(&sj, &mut progress) {
                     // A checkpoint of other options (or a torn one): afresh.
                     Err(SeedError::Failed(e)) if e.starts_with("cannot resume") && mode != Fig2Mode::Reuse => {
                         errln!("note: fig2 seed {}: {e}; training afresh", k + 1);
-                        sj.resume = false;
+                        sj.start = Start::Force;
                         train_seed(&sj, &mut progress)
                     }
                     r => r,

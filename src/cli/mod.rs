@@ -5,6 +5,7 @@
 #[macro_use]
 mod term;
 mod bound;
+mod ckpt;
 mod export;
 mod fig2;
 mod io;
@@ -178,7 +179,8 @@ enum Command {
     /// Train MAPPO (the paper's DRL-SDR) on each instance of a scenario:
     /// checkpoints (safetensors and JSON), train.csv and convergence.svg in
     /// OUT/<scenario>/[instance], every --every episodes and at the end;
-    /// --resume goes on from the checkpoint, bit for bit.
+    /// --resume goes on from the checkpoint, bit for bit; a directory that
+    /// holds a training needs --resume or --force.
     #[command(after_help = EXIT_CODES)]
     Train {
         /// The scenario (`.dlr`).
@@ -192,9 +194,13 @@ enum Command {
         /// Master seed (overrides the scenario's `seed`; keys the learner).
         #[arg(long)]
         seed: Option<u64>,
-        /// Go on from OUT's checkpoint.
-        #[arg(long)]
+        /// Go on from OUT's checkpoint (refused, with the reason, where its
+        /// policy, state and train.csv do not belong together).
+        #[arg(long, conflicts_with = "force")]
         resume: bool,
+        /// Train afresh where OUT already holds a training, replacing it.
+        #[arg(long)]
+        force: bool,
         /// Write the checkpoint every N episodes (and at the end).
         #[arg(long, default_value_t = 100)]
         every: u64,
@@ -430,13 +436,17 @@ fn run() -> i32 {
             no_bound,
             ..grid.solve_args(file, out)
         }),
-        Command::Train { file, out, episodes, seed, resume, every, seeds, method, backend, device, set } => {
+        Command::Train { file, out, episodes, seed, resume, force, every, seeds, method, backend, device, set } => {
             train::run(train::TrainArgs {
                 file,
                 out,
                 episodes,
                 seed,
-                resume,
+                start: match (resume, force) {
+                    (true, _) => ckpt::Start::Resume,
+                    (false, true) => ckpt::Start::Force,
+                    (false, false) => ckpt::Start::Fresh,
+                },
                 every,
                 seeds,
                 method,

@@ -79,14 +79,10 @@ impl SolveArgs {
 /// reader; `None` without the option.
 fn checkpoint_of(r: &Run) -> Result<Option<Checkpoint>, SolveError> {
     let Some(d) = r.checkpoint_dir() else { return Ok(None) };
-    let read = |f: &str| {
-        read_bounded(&d.join(f), super::io::MAX_CHECKPOINT_BYTES)
-            .map_err(|e| SolveError::Checkpoint(format!("{}: {e}", d.join(f).display())))
-    };
-    let policy = read("policy.safetensors")?;
-    let state = String::from_utf8(read("state.json")?)
-        .map_err(|_| SolveError::Checkpoint(format!("{}: not UTF-8", d.join("state.json").display())))?;
-    Ok(Some(Checkpoint { policy, state }))
+    // The policy its state was written with (a policy file of another
+    // checkpoint is refused); the directory is only read.
+    let c = super::ckpt::read_committed(&d, false).map_err(SolveError::Checkpoint)?;
+    Ok(Some(Checkpoint { policy: c.policy, state: c.state_json }))
 }
 
 /// The largest `run.json` read.

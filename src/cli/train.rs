@@ -2,9 +2,13 @@
 //! progress bar, and every `--every` episodes and at the end writes the
 //! checkpoint (`policy.safetensors` and `state.json`), `train.csv` and the
 //! convergence plot, atomically. `--resume` goes on from the checkpoint:
-//! the weights are those of an uninterrupted run, bit for bit.
+//! the weights are those of an uninterrupted run, bit for bit. A directory
+//! that holds a training is never trained into afresh without `--force`,
+//! and a checkpoint whose pieces do not belong together is refused
+//! ([`super::ckpt`]).
 
-use super::io::{read_bounded, read_text, write_atomic};
+use super::ckpt::{self, Start};
+use super::io::write_atomic;
 use super::{EXIT_CANNOT_RUN, EXIT_INTERRUPTED, EXIT_OK, STOP, compile_checked};
 use dlrc::catalogue;
 use dlrc::methods::mappo::checkpoint;
@@ -23,7 +27,8 @@ pub struct TrainArgs {
     pub out: PathBuf,
     pub episodes: Option<u64>,
     pub seed: Option<u64>,
-    pub resume: bool,
+    /// `--resume` or `--force` (neither: [`Start::Fresh`]).
+    pub start: Start,
     pub every: u64,
     /// Independent learner seeds (`DIR/seed-k` each, and the band plot).
     pub seeds: u64,
@@ -186,7 +191,7 @@ pub fn run(args: TrainArgs) -> i32 {
                 dir: &dir,
                 title: &format!("{}: {} training", ir.scenario, spec.name),
                 episodes,
-                resume: args.resume,
+                start: args.start,
                 every: args.every,
             };
             let run = train_seed(&job, &mut |done, msg| {
@@ -261,8 +266,8 @@ pub(super) struct SeedJob<'a> {
     pub dir: &'a std::path::Path,
     pub title: &'a str,
     pub episodes: u64,
-    /// Go on from the checkpoint in `dir`, if there is one.
-    pub resume: bool,
+    /// Afresh, or on from the checkpoint in `dir` ([`ckpt::prepare`]).
+    pub start: Start,
     /// Write the checkpoint every this many episodes (0: at the end only).
     pub every: u64,
 }
@@ -309,26 +314,27 @@ pub(super) fn train_seed(job: &SeedJob, progress: &mut dyn FnMut(u64, &str)) -> 
     let mut rows: Vec<String> = Vec::new();
     let mut reward: Vec<[f64; 2]> = Vec::new();
     let mut vloss: Vec<[f64; 2]> = Vec::new();
-    if job.resume && dir.join("state.json").is_file() {
-        let loaded = (|| -> Result<(), String> {
-            let json = read_text(&dir.join("state.json"))?;
-            let st = read_bounded(&dir.join("policy.safetensors"), super::io::MAX_CHECKPOINT_BYTES)
-                .map_err(|e| format!("{}: {e}", dir.join("policy.safetensors").display()))?;
-            s.restore(&st, &json)?;
-            let csv = read_text(&dir.join("train.csv"))?;
-            for line in csv.lines().skip(1) {
+    if ckpt::prepare(dir, job.start).map_err(SeedError::Failed)? {
+        let loaded = (|| -> Result<bool, String> {
+            let c = ckpt::read_committed(dir, true)?;
+            s.restore(&c.policy, &c.state_json)?;
+            for line in ckpt::read_rows(dir, &c.state)? {
                 let f: Vec<&str> = line.split(',').collect();
-                let ep: u64 = f.first().and_then(|x| x.parse().ok()).unwrap_or(u64::MAX);
-                if ep <= s.episodes() {
-                    reward.push([ep as f64, f.get(1).and_then(|x| x.parse().ok()).unwrap_or(f64::NAN)]);
-                    vloss.push([ep as f64, f.get(7).and_then(|x| x.parse().ok()).unwrap_or(f64::NAN)]);
-                    rows.push(line.to_string());
-                }
+                let ep: f64 = f.first().and_then(|x| x.parse().ok()).unwrap_or(f64::NAN);
+                reward.push([ep, f.get(1).and_then(|x| x.parse().ok()).unwrap_or(f64::NAN)]);
+                vloss.push([ep, f.get(7).and_then(|x| x.parse().ok()).unwrap_or(f64::NAN)]);
+                rows.push(line);
             }
-            Ok(())
+            Ok(c.legacy)
         })();
-        if let Err(e) = loaded {
-            return Err(SeedError::Failed(format!("cannot resume from {}: {e}", dir.display())));
+        match loaded {
+            Err(e) => return Err(SeedError::Failed(format!("cannot resume from {}: {e}", dir.display()))),
+            Ok(true) => errln!(
+                "note: {} is an older checkpoint (`{}`) that names no digests: its policy and train.csv were not checked against its state; the next checkpoint names them",
+                dir.display(),
+                dlrc::methods::mappo::checkpoint::LEGACY_FORMAT
+            ),
+            Ok(false) => {}
         }
         errln!("resuming {} at episode {} (updates on {})", dir.display(), s.episodes(), s.trainer.backend());
     }
@@ -403,13 +409,13 @@ fn write_checkpoint(
     reward: &[[f64; 2]],
     vloss: &[[f64; 2]],
 ) -> Result<(), String> {
-    let (st, json) = s.save()?;
     let mut csv = String::from(HEADER);
     csv.push('\n');
     for r in rows {
         csv.push_str(r);
         csv.push('\n');
     }
+    let (st, json) = s.save(&csv)?;
     let mut m = MethodReport::finished();
     m.history.push(Series::new("episode reward (20-episode mean)", "episode", "reward", smooth(reward, 20)));
     m.history.push(Series::new("value loss (20-episode mean)", "episode", "value loss", smooth(vloss, 20)));
@@ -428,20 +434,16 @@ fn write_checkpoint(
     let reflown = rows.iter().any(|r| field(r, 28).is_some());
     let name = if reflown { "greedy run energy, tour re-flown" } else { "greedy run energy" };
     m.history.push(Series::new(name, "episode", "energy (J)", greedy));
-    // state.json last: a kill before it leaves no checkpoint to resume
-    // from (the first time) rather than one without its train.csv (resume
-    // reads only the rows up to the state's episode, so a newer train.csv
-    // is harmless).
-    let mut files: Vec<(&str, Vec<u8>)> = vec![("policy.safetensors", st), ("train.csv", csv.into_bytes())];
-    if let Some(f) = dlrc::report::convergence(title, &m) {
-        files.push(("convergence.svg", f.svg.into_bytes()));
-        files.push(("convergence.png", f.png));
+    // The state last (the commit point, naming the policy and the rows by
+    // their digests): a kill before it leaves the last committed
+    // checkpoint, whose rows are train.csv's first ones.
+    let fig = dlrc::report::convergence(title, &m);
+    let mut before: Vec<(&str, &[u8])> = vec![(ckpt::TRAIN_CSV, csv.as_bytes())];
+    if let Some(f) = &fig {
+        before.push(("convergence.svg", f.svg.as_bytes()));
+        before.push(("convergence.png", &f.png));
     }
-    files.push(("state.json", json.into_bytes()));
-    for (name, bytes) in files {
-        write_atomic(&dir.join(name), &bytes).map_err(|e| format!("{}: {e}", dir.join(name).display()))?;
-    }
-    Ok(())
+    ckpt::write(dir, &before, &st, &json)
 }
 
 /// The mean over seeds of a curve, with the range over seeds, every 20

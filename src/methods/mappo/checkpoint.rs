@@ -3,6 +3,12 @@
 //! a small JSON with the rest of the state: episodes, Adam's step counts,
 //! the value normaliser and the learner's stream. Loading one and going on
 //! gives the weights an uninterrupted run gives, bit for bit.
+//!
+//! The JSON state is the checkpoint's commit point: it names the policy
+//! file and the train.csv rows it was written with by their SHA-256, so
+//! that pieces of two checkpoints (a policy of episode 200 beside the state
+//! of episode 104, another seed's train.csv, a truncated one) are refused
+//! with the reason ([`policy_belongs`], [`train_rows`]), never trained on.
 
 use super::nn::{Adam, Grads, Mlp};
 use super::ppo::ValueNorm;
@@ -11,8 +17,12 @@ use rand_chacha::ChaCha8Rng;
 use rand_chacha::rand_core::SeedableRng;
 use safetensors::tensor::{Dtype, SafeTensors, TensorView};
 use serde::{Deserialize, Serialize};
+use sha2::{Digest, Sha256};
 
-pub const CHECKPOINT_FORMAT: &str = "dlrc-mappo/1";
+pub const CHECKPOINT_FORMAT: &str = "dlrc-mappo/2";
+/// The format before the digests: read (its pieces cannot be checked
+/// against each other, and the CLI says so), never written.
+pub const LEGACY_FORMAT: &str = "dlrc-mappo/1";
 
 /// The most episodes a checkpoint may claim: the catalogue's bound on the
 /// `episodes` option.
@@ -42,6 +52,93 @@ pub struct State {
     /// checkpoints of other options read as before.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub elite: Option<EliteState>,
+    /// The SHA-256 of the `policy.safetensors` bytes this state was
+    /// written with (absent only in [`LEGACY_FORMAT`]).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub policy_sha256: Option<String>,
+    /// The train.csv this state was written with (absent only in
+    /// [`LEGACY_FORMAT`]).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub train: Option<TrainDigest>,
+}
+
+/// A train.csv as a state names it: its header and first `rows` rows, and
+/// the SHA-256 of those lines as written (each ending in `\n`). Rows after
+/// them are a later checkpoint's that was cut off before its state.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct TrainDigest {
+    pub rows: u64,
+    pub sha256: String,
+}
+
+/// SHA-256 as 64 lower-case hexadecimal digits.
+pub fn sha256(bytes: &[u8]) -> String {
+    Sha256::digest(bytes).iter().map(|b| format!("{b:02x}")).collect()
+}
+
+/// The first `lines` lines of `text` (each with its `\n`), where it has
+/// that many.
+fn first_lines(text: &str, lines: usize) -> Option<&str> {
+    if lines == 0 {
+        return Some("");
+    }
+    let end = text.match_indices('\n').nth(lines - 1)?.0;
+    Some(&text[..=end])
+}
+
+/// The episode count a policy file records in its metadata (written since
+/// [`CHECKPOINT_FORMAT`] 2), for the messages.
+fn policy_episodes(bytes: &[u8]) -> Option<u64> {
+    let (_, meta) = SafeTensors::read_metadata(bytes).ok()?;
+    meta.metadata().as_ref()?.get("episodes")?.parse().ok()
+}
+
+/// Parses a checkpoint's JSON state, of this format or [`LEGACY_FORMAT`].
+pub fn parse_state(json: &str) -> Result<State, String> {
+    let state: State = serde_json::from_str(json).map_err(|e| format!("not a dlrc checkpoint state: {e}"))?;
+    if state.format != CHECKPOINT_FORMAT && state.format != LEGACY_FORMAT {
+        return Err(format!("checkpoint format `{}`, expected `{CHECKPOINT_FORMAT}`", state.format));
+    }
+    if state.format == CHECKPOINT_FORMAT && (state.policy_sha256.is_none() || state.train.is_none()) {
+        return Err("state.json names no policy or train.csv digest (the checkpoint's pieces cannot be checked)".into());
+    }
+    Ok(state)
+}
+
+/// `Ok` when `policy` is the policy file `state` was written with (always
+/// for [`LEGACY_FORMAT`], which names none); else why not.
+pub fn policy_belongs(state: &State, policy: &[u8]) -> Result<(), String> {
+    let Some(want) = &state.policy_sha256 else { return Ok(()) };
+    if sha256(policy) == *want {
+        return Ok(());
+    }
+    let of = policy_episodes(policy).map_or_else(String::new, |e| format!(" (of episode {e})"));
+    Err(format!(
+        "policy.safetensors{of} is not the policy state.json (of episode {}) was written with: the pieces of two checkpoints are mixed",
+        state.episodes
+    ))
+}
+
+/// The rows of train.csv (`csv`, header first) that belong to `state`, in
+/// order: the first [`TrainDigest::rows`], checked against the digest (for
+/// [`LEGACY_FORMAT`], the rows of episodes up to the state's); else why
+/// they do not.
+pub fn train_rows<'c>(state: &State, csv: &'c str) -> Result<Vec<&'c str>, String> {
+    let Some(t) = &state.train else {
+        let ep = |l: &str| l.split(',').next().and_then(|x| x.parse::<u64>().ok());
+        return Ok(csv.lines().skip(1).filter(|l| ep(l).is_some_and(|e| e <= state.episodes)).collect());
+    };
+    let n = usize::try_from(t.rows).map_err(|_| "state.json claims too many train.csv rows".to_string())?;
+    let have = csv.lines().count().saturating_sub(1);
+    let Some(head) = first_lines(csv, n + 1) else {
+        return Err(format!("train.csv has {have} rows, fewer than the {n} state.json was written with (truncated?)"));
+    };
+    if sha256(head.as_bytes()) != t.sha256 {
+        return Err(format!(
+            "train.csv's first {n} rows are not those state.json was written with (another run's, edited or replaced)"
+        ));
+    }
+    Ok(head.lines().skip(1).collect())
 }
 
 /// [`super::train::Elite`] in a checkpoint.
@@ -78,8 +175,10 @@ fn net_parts(net: &Mlp<f32>) -> (Vec<faer::Mat<f32>>, Vec<Vec<f32>>) {
     (net.layers.iter().map(|l| l.w.clone()).collect(), net.layers.iter().map(|l| l.b.clone()).collect())
 }
 
-/// The checkpoint of a trainer: (safetensors bytes, JSON text).
-pub fn save(t: &Trainer, instance: &str) -> Result<(Vec<u8>, String), String> {
+/// The checkpoint of a trainer: (safetensors bytes, JSON text), the state
+/// naming the policy bytes and `train_csv` (the train.csv written with it,
+/// header first, each line ending in `\n`) by their digests.
+pub fn save(t: &Trainer, instance: &str, train_csv: &str) -> Result<(Vec<u8>, String), String> {
     let p = &t.policy.ppo;
     let mut ts = Vec::new();
     let (aw, ab) = net_parts(&p.actor);
@@ -95,7 +194,10 @@ pub fn save(t: &Trainer, instance: &str) -> Result<(Vec<u8>, String), String> {
         .map(|(n, s, d)| TensorView::new(Dtype::F32, s.clone(), d).map(|v| (n.clone(), v)))
         .collect::<Result<_, _>>()
         .map_err(|e| e.to_string())?;
-    let st = safetensors::serialize(views, None).map_err(|e| e.to_string())?;
+    // One entry: safetensors writes its metadata in a HashMap's order,
+    // which differs from process to process for two or more.
+    let meta = std::iter::once(("episodes".to_string(), t.episodes.to_string())).collect();
+    let st = safetensors::serialize(views, Some(meta)).map_err(|e| e.to_string())?;
     let v = t.policy.vnorm;
     let state = State {
         format: CHECKPOINT_FORMAT.into(),
@@ -114,6 +216,11 @@ pub fn save(t: &Trainer, instance: &str) -> Result<(Vec<u8>, String), String> {
             actions: e.actions.clone(),
             violations: e.key.0,
             energy_j: e.key.1,
+        }),
+        policy_sha256: Some(sha256(&st)),
+        train: Some(TrainDigest {
+            rows: train_csv.lines().count().saturating_sub(1) as u64,
+            sha256: sha256(train_csv.as_bytes()),
         }),
     };
     let json = serde_json::to_string_pretty(&state).map_err(|e| e.to_string())? + "\n";
@@ -165,12 +272,11 @@ pub fn learn_key(ir: &crate::ir::ScenarioIr, method: &str) -> String {
 }
 
 /// Restores a checkpoint into `t` (built for the same instance and
-/// options); says why when it does not fit.
+/// options); says why when it does not fit (a policy file the state was not
+/// written with included).
 pub fn load(t: &mut Trainer, safetensors_bytes: &[u8], json: &str, instance: &str) -> Result<(), String> {
-    let state: State = serde_json::from_str(json).map_err(|e| format!("not a dlrc checkpoint state: {e}"))?;
-    if state.format != CHECKPOINT_FORMAT {
-        return Err(format!("checkpoint format `{}`, expected `{CHECKPOINT_FORMAT}`", state.format));
-    }
+    let state = parse_state(json)?;
+    policy_belongs(&state, safetensors_bytes)?;
     if state.instance != instance {
         return Err("the checkpoint was trained on another scenario instance, with other options, or by an older learner (`ir::LEARNER_REVISION`)".into());
     }

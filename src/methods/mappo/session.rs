@@ -149,9 +149,11 @@ impl<'a> Session<'a> {
         Ok(())
     }
 
-    /// The checkpoint's bytes: (`policy.safetensors`, `state.json`).
-    pub fn save(&self) -> Result<(Vec<u8>, String), String> {
-        checkpoint::save(&self.trainer, &self.key)
+    /// The checkpoint's bytes: (`policy.safetensors`, `state.json`), the
+    /// state naming the policy and `train_csv` (the train.csv written
+    /// with them) by their digests.
+    pub fn save(&self, train_csv: &str) -> Result<(Vec<u8>, String), String> {
+        checkpoint::save(&self.trainer, &self.key, train_csv)
     }
 
     /// Episodes trained (a checkpoint's included).
