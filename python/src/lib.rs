@@ -286,11 +286,26 @@ fn actions_of<'a>(a: &'a PyReadonlyArray2<'_, i64>, agents: usize) -> PyResult<&
     a.as_slice().map_err(|_| value_error("actions must be a contiguous array"))
 }
 
-/// The paper's MDP for one policy from Python: `dlrc.parallel_env` wraps it.
-#[pyclass(module = "dlrc._dlrc", unsendable)]
+/// A value a Python object owns, usable from any thread: `&mut self`
+/// methods reach it without a lock (`inner`), `&self` ones through one
+/// (`locked`). PyO3's borrow flag already refuses two callers at once with
+/// a `RuntimeError`; the lock only makes the type `Sync`.
+type Owned<T> = std::sync::Mutex<T>;
+
+fn inner<T>(m: &mut Owned<T>) -> &mut T {
+    m.get_mut().unwrap_or_else(std::sync::PoisonError::into_inner)
+}
+
+fn locked<T>(m: &Owned<T>) -> std::sync::MutexGuard<'_, T> {
+    m.lock().unwrap_or_else(std::sync::PoisonError::into_inner)
+}
+
+/// The paper's MDP for one policy from Python: `dlrc.parallel_env` wraps
+/// it. Usable from any thread, one at a time.
+#[pyclass(module = "dlrc._dlrc")]
 struct RawEnv {
     mdp: Mdp,
-    ep: Episode,
+    ep: Owned<Episode>,
     dims: Dims,
     joint: Vec<AgentAction>,
     sensing: LinkOutcome,
@@ -307,7 +322,7 @@ impl RawEnv {
             let mut lower = methods::lower_layer(&mdp.ir);
             lower.solve(&Sim::new(inst).sensing_problem())
         });
-        Ok(RawEnv { mdp, ep, dims, joint: Vec::new(), sensing })
+        Ok(RawEnv { mdp, ep: Owned::new(ep), dims, joint: Vec::new(), sensing })
     }
 
     /// `(agents, heads, obs_dim, state_dim)`.
@@ -321,15 +336,15 @@ impl RawEnv {
     }
     #[getter]
     fn over(&self) -> bool {
-        self.ep.over
+        locked(&self.ep).over
     }
     #[getter]
     fn slot(&self) -> usize {
-        self.ep.plan.len()
+        locked(&self.ep).plan.len()
     }
 
     fn reset(&mut self) {
-        self.ep.reset();
+        inner(&mut self.ep).reset();
     }
 
     /// `(obs, masks)`: `agents x obs_dim` float32 and `agents x masks` uint8.
@@ -337,20 +352,21 @@ impl RawEnv {
         let d = self.dims;
         let mut obs = vec![0f32; d.agents * d.obs];
         let mut masks = vec![0u8; d.agents * d.masks()];
-        self.ep.observe(&d, &mut obs, &mut masks);
+        inner(&mut self.ep).observe(&d, &mut obs, &mut masks);
         (to_2d(py, obs, d.agents, d.obs), to_2d(py, masks, d.agents, d.masks()))
     }
 
     /// The centralised critic's input.
     fn state<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f32>> {
         let mut s = vec![0.0; self.dims.state];
-        self.ep.cell.with_dependent(|_, e| e.state(&mut s));
+        locked(&self.ep).cell.with_dependent(|_, e| e.state(&mut s));
         PyArray1::from_vec(py, s.into_iter().map(|x| x as f32).collect())
     }
 
     /// Which UAVs have landed.
     fn landed(&self) -> Vec<bool> {
-        (0..self.dims.agents).map(|u| self.ep.landed(u)).collect()
+        let ep = locked(&self.ep);
+        (0..self.dims.agents).map(|u| ep.landed(u)).collect()
     }
 
     /// One step: `actions` is `agents x 3` (device, heading, speed). Returns
@@ -359,12 +375,14 @@ impl RawEnv {
     fn step(&mut self, actions: PyReadonlyArray2<'_, i64>) -> PyResult<(f64, [f64; 5], bool, bool)> {
         let a = actions_of(&actions, self.dims.agents)?;
         let mut joint = std::mem::take(&mut self.joint);
-        let checked = self.ep.check(&self.dims, a, &mut joint);
+        let ep = inner(&mut self.ep);
+        let checked = ep.check(&self.dims, a, &mut joint);
         if let Err(e) = checked {
+            let over = ep.over;
             self.joint = joint;
-            return Err(if self.ep.over { PyRuntimeError::new_err(e) } else { value_error(e) });
+            return Err(if over { PyRuntimeError::new_err(e) } else { value_error(e) });
         }
-        let out = self.ep.step(&joint);
+        let out = ep.step(&joint);
         self.joint = joint;
         let r = out.reward;
         Ok((r.total(), [r.collect, r.qos, r.energy, r.distance, r.terminal], out.done, out.truncated))
@@ -372,13 +390,14 @@ impl RawEnv {
 
     /// Devices collected, UAVs landed, energy (J) so far, the return so far.
     fn tally(&self) -> (usize, usize, f64, f64) {
-        let (d, l, e) = self.ep.tally();
-        (d, l, e, self.ep.ret)
+        let ep = locked(&self.ep);
+        let (d, l, e) = ep.tally();
+        (d, l, e, ep.ret)
     }
 
     /// The UAVs' positions (m), `agents x 3`.
     fn positions<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
-        let p: Vec<f64> = self.ep.cell.with_dependent(|_, e| e.sim().pos.iter().flatten().copied().collect());
+        let p: Vec<f64> = locked(&self.ep).cell.with_dependent(|_, e| e.sim().pos.iter().flatten().copied().collect());
         to_2d(py, p, self.dims.agents, 3)
     }
 
@@ -386,30 +405,31 @@ impl RawEnv {
     /// (JSON): its simulator actions replayed on a fresh simulator under
     /// the method's name, as the built-in learners' schedules are.
     fn schedule(&self) -> PyResult<(String, String)> {
-        if !self.ep.over {
+        let ep = locked(&self.ep);
+        if !ep.over {
             return Err(PyRuntimeError::new_err(
                 "the episode is not over: step until every UAV has landed or the budget runs out",
             ));
         }
-        let (devices, landed, _) = self.ep.tally();
+        let (devices, landed, _) = ep.tally();
         let mut report = MethodReport::finished();
         report.notes.push(format!(
             "an episode of a policy from Python in the `{}` MDP (dlrc.parallel_env): {} slots, {devices} devices, {landed} of {} UAVs landed",
             self.mdp.spec.name,
-            self.ep.plan.len(),
+            ep.plan.len(),
             self.dims.agents
         ));
         if landed < self.dims.agents {
             report.status =
                 RunStatus::GaveUp(format!("{landed} of {} UAVs landed within the budget", self.dims.agents));
         }
-        let out = methods::fly_plan(&self.mdp, &self.ep.plan, report);
+        let out = methods::fly_plan(&self.mdp, &ep.plan, report);
         Ok((out.schedule.to_json(), json(&out.report)?))
     }
 
     /// The trajectory figure of the episode so far, as PNG bytes.
     fn render_png(&self) -> Vec<u8> {
-        self.ep.cell.with_dependent(|_, e| {
+        locked(&self.ep).cell.with_dependent(|_, e| {
             let s = Schedule::from_sim(e.sim(), self.mdp.spec.name, self.mdp.spec.connected, self.sensing);
             dlrc::report::trajectory(&s).png
         })
@@ -447,10 +467,11 @@ fn png_to_rgb<'py>(py: Python<'py>, bytes: Vec<u8>) -> PyResult<Bound<'py, PyArr
 }
 
 /// `N` environments of one MDP stepped in Rust on rayon, arrays in and
-/// out, resetting each environment when its episode ends.
-#[pyclass(module = "dlrc._dlrc", unsendable)]
+/// out, resetting each environment when its episode ends. Usable from any
+/// thread, one at a time.
+#[pyclass(module = "dlrc._dlrc")]
 struct RawVecEnv {
-    eps: Vec<Episode>,
+    eps: Owned<Vec<Episode>>,
     joints: Vec<Vec<AgentAction>>,
     dims: Dims,
 }
@@ -467,17 +488,14 @@ type VecStep<'py> = (
     Bound<'py, PyArray2<f64>>,
 );
 
-impl RawVecEnv {
-    fn observe_all(&mut self, obs: &mut [f32], masks: &mut [u8]) {
-        use rayon::prelude::*;
-        let d = self.dims;
-        let (no, nm) = (d.agents * d.obs, d.agents * d.masks());
-        self.eps
-            .par_iter_mut()
-            .zip(obs.par_chunks_mut(no.max(1)))
-            .zip(masks.par_chunks_mut(nm.max(1)))
-            .for_each(|((e, o), m)| e.observe(&d, o, m));
-    }
+/// Every environment's observations and masks, into `obs` and `masks`.
+fn observe_all(eps: &mut [Episode], d: Dims, obs: &mut [f32], masks: &mut [u8]) {
+    use rayon::prelude::*;
+    let (no, nm) = (d.agents * d.obs, d.agents * d.masks());
+    eps.par_iter_mut()
+        .zip(obs.par_chunks_mut(no.max(1)))
+        .zip(masks.par_chunks_mut(nm.max(1)))
+        .for_each(|((e, o), m)| e.observe(&d, o, m));
 }
 
 #[pymethods]
@@ -494,12 +512,12 @@ impl RawVecEnv {
         for _ in 1..n {
             eps.push(Episode::new(&mdp, Some(&layout), false).0);
         }
-        Ok(RawVecEnv { eps, joints: vec![Vec::new(); n], dims })
+        Ok(RawVecEnv { eps: Owned::new(eps), joints: vec![Vec::new(); n], dims })
     }
 
     #[getter]
     fn num_envs(&self) -> usize {
-        self.eps.len()
+        locked(&self.eps).len()
     }
     /// `(agents, heads, obs_dim, state_dim)`.
     #[getter]
@@ -511,13 +529,14 @@ impl RawVecEnv {
     /// and `n x agents x masks`.
     fn reset<'py>(&mut self, py: Python<'py>) -> (Bound<'py, PyArray3<f32>>, Bound<'py, PyArray3<u8>>) {
         let d = self.dims;
-        let n = self.eps.len();
+        let eps = inner(&mut self.eps);
+        let n = eps.len();
         let mut obs = vec![0f32; n * d.agents * d.obs];
         let mut masks = vec![0u8; n * d.agents * d.masks()];
         py.detach(|| {
             use rayon::prelude::*;
-            self.eps.par_iter_mut().for_each(Episode::reset);
-            self.observe_all(&mut obs, &mut masks);
+            eps.par_iter_mut().for_each(Episode::reset);
+            observe_all(eps, d, &mut obs, &mut masks);
         });
         (to_3d(py, obs, n, d.agents, d.obs), to_3d(py, masks, n, d.agents, d.masks()))
     }
@@ -525,15 +544,16 @@ impl RawVecEnv {
     /// The centralised states, `n x state_dim`.
     fn state<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f32>> {
         let d = self.dims.state;
-        let mut out = vec![0f32; self.eps.len() * d];
+        let eps = locked(&self.eps);
+        let mut out = vec![0f32; eps.len() * d];
         let mut s = vec![0.0; d];
-        for (e, o) in self.eps.iter().zip(out.chunks_mut(d.max(1))) {
+        for (e, o) in eps.iter().zip(out.chunks_mut(d.max(1))) {
             e.cell.with_dependent(|_, env| env.state(&mut s));
             for (a, b) in o.iter_mut().zip(&s) {
                 *a = *b as f32;
             }
         }
-        to_2d(py, out, self.eps.len(), d)
+        to_2d(py, out, eps.len(), d)
     }
 
     /// One step of every environment: `actions` is `n x agents x 3`. An
@@ -543,7 +563,9 @@ impl RawVecEnv {
     /// (NaN where none finished).
     fn step<'py>(&mut self, py: Python<'py>, actions: PyReadonlyArray3<'_, i64>) -> PyResult<VecStep<'py>> {
         let d = self.dims;
-        let n = self.eps.len();
+        let eps = inner(&mut self.eps);
+        let joints = &mut self.joints;
+        let n = eps.len();
         if actions.shape() != [n, d.agents, 3] {
             return Err(value_error(format!(
                 "actions must have shape ({n}, {}, 3) (environment, UAV, head), got {:?}",
@@ -560,10 +582,9 @@ impl RawVecEnv {
         let mut finished = vec![f64::NAN; n * 4];
         let res: Result<(), String> = py.detach(|| {
             use rayon::prelude::*;
-            let errs: Vec<Option<String>> = self
-                .eps
+            let errs: Vec<Option<String>> = eps
                 .par_iter_mut()
-                .zip(self.joints.par_iter_mut())
+                .zip(joints.par_iter_mut())
                 .zip(a.par_chunks(d.agents * 3))
                 .enumerate()
                 .map(|(k, ((e, j), a))| e.check(&d, a, j).err().map(|m| format!("environment {k}: {m}")))
@@ -571,9 +592,8 @@ impl RawVecEnv {
             if let Some(e) = errs.into_iter().flatten().next() {
                 return Err(e);
             }
-            self.eps
-                .par_iter_mut()
-                .zip(self.joints.par_iter())
+            eps.par_iter_mut()
+                .zip(joints.par_iter())
                 .zip(rewards.par_iter_mut())
                 .zip(term.par_iter_mut().zip(trunc.par_iter_mut()))
                 .zip(finished.par_chunks_mut(4))
@@ -588,7 +608,7 @@ impl RawVecEnv {
                         e.reset();
                     }
                 });
-            self.observe_all(&mut obs, &mut masks);
+            observe_all(eps, d, &mut obs, &mut masks);
             Ok(())
         });
         res.map_err(value_error)?;
