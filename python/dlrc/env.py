@@ -43,13 +43,14 @@ class ParallelEnv(_ParallelEnv):
     (`uav_1` ... `uav_M`). The reward is the team's, given to every UAV
     still flying; a UAV that lands is terminated; the budget running out
     truncates every UAV left. `state()` is the centralised critic's input,
-    `render()` the trajectory map so far (RGB), and once the episode is
+    `render()` the trajectory map so far (RGB) with `render_mode="rgb_array"`
+    (None, the default as in Gymnasium, renders nothing), and once the episode is
     over `schedule()` is its schedule, which `dlrc.verify` and
     `dlrc export` accept."""
 
     metadata = {"name": "dlrc_v0", "render_modes": ["rgb_array"], "is_parallelizable": True}
 
-    def __init__(self, instance, method: str = "mappo", seed: int | None = None, render_mode: str | None = "rgb_array"):
+    def __init__(self, instance, method: str = "mappo", seed: int | None = None, render_mode: str | None = None):
         if render_mode not in (None, "rgb_array"):
             raise ValueError(f"render_mode must be 'rgb_array' or None, got {render_mode!r}")
         self._raw = _dlrc.RawEnv(_raw_instance(instance), method)
@@ -95,9 +96,9 @@ class ParallelEnv(_ParallelEnv):
     def reset(self, seed: int | None = None, options: dict | None = None):
         seed = self._seed if seed is None and not self._started else seed
         if seed is not None:
-            for u, a in enumerate(self.possible_agents):
-                self._act_spaces[a].seed(seed + u)
-                self._obs_spaces[a].seed(seed + u)
+            for a, s in zip(self.possible_agents, agent_seeds(seed, len(self.possible_agents))):
+                self._act_spaces[a].seed(s)
+                self._obs_spaces[a].seed(s)
         self._started = True
         self._raw.reset()
         self.agents = self.possible_agents[:]
@@ -162,7 +163,15 @@ class ParallelEnv(_ParallelEnv):
         return json.loads(text)
 
 
-def parallel_env(instance, method: str = "mappo", seed: int | None = None, render_mode: str | None = "rgb_array"):
+def agent_seeds(seed: int, agents: int) -> list[int]:
+    """One seed per agent, spawned from `numpy.random.SeedSequence(seed)`:
+    no two (seed, agent) pairs share a stream (seeding agent `u` with
+    `seed + u` gave seed 0's second agent seed 1's first agent's stream)."""
+    children = np.random.SeedSequence(int(seed)).spawn(agents)
+    return [int(c.generate_state(2, np.uint64)[0] >> np.uint64(1)) for c in children]
+
+
+def parallel_env(instance, method: str = "mappo", seed: int | None = None, render_mode: str | None = None):
     """The MDP of `method` on `instance` (an `Instance`, or a path that
     compiles to one) as a PettingZoo `ParallelEnv`."""
     return ParallelEnv(instance, method=method, seed=seed, render_mode=render_mode)

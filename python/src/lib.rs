@@ -68,20 +68,40 @@ impl Compiled {
 /// Compiles `path` with `set` overrides (`PATH=VALUE` strings, as
 /// `--set`): the instances and the rendered warnings, or `CompileError`
 /// with the rendered diagnostics (file, line, column, label).
+/// A missing file raises `FileNotFoundError` (with `errno`, `strerror`
+/// and `filename`, as `open` raises it); a `CompileError` carries the
+/// first error's `file`, `line`, `column` (1-based), `code` and `label`.
 #[pyfunction]
 #[pyo3(signature = (path, overrides=Vec::new()))]
-fn compile(path: &str, overrides: Vec<String>) -> PyResult<(Vec<Compiled>, String)> {
+fn compile(py: Python<'_>, path: &str, overrides: Vec<String>) -> PyResult<(Vec<Compiled>, String)> {
     let mut ov = Vec::with_capacity(overrides.len());
     for s in &overrides {
         ov.push(dlrc::Override::parse(s).map_err(|e| value_error(format!("set: {e}")))?);
     }
-    if let Err(e) = dlrc::fs::read_bounded(std::path::Path::new(path), dlrc::source::MAX_SOURCE_BYTES) {
-        return Err(pyo3::exceptions::PyOSError::new_err(format!("cannot read {path}: {e}")));
+    match dlrc::fs::read_bounded(std::path::Path::new(path), dlrc::source::MAX_SOURCE_BYTES) {
+        Ok(_) => {}
+        Err(dlrc::fs::ReadError::NotFound) => {
+            return Err(pyo3::exceptions::PyFileNotFoundError::new_err((
+                2,
+                "No such file or directory",
+                path.to_string(),
+            )));
+        }
+        Err(e) => return Err(pyo3::exceptions::PyOSError::new_err(format!("cannot read {path}: {e}"))),
     }
     let out = dlrc::compile(&dlrc::fs::path_key(std::path::Path::new(path)), &dlrc::fs::FsLoader, &ov);
     let rendered = dlrc::diag::render(&out.db, &out.diagnostics, false);
-    if out.diagnostics.iter().any(|d| d.is_error()) {
-        return Err(CompileError::new_err(rendered));
+    if let Some(d) = out.diagnostics.iter().find(|d| d.is_error()) {
+        let err = CompileError::new_err(rendered);
+        let file = out.db.file(d.primary.span.file);
+        let (line, column) = dlrc::diag::line_col(&file.text, d.primary.span.start);
+        let v = err.value(py);
+        v.setattr("file", &file.name)?;
+        v.setattr("line", line)?;
+        v.setattr("column", column)?;
+        v.setattr("code", d.code.as_str())?;
+        v.setattr("label", &d.primary.message)?;
+        return Err(err);
     }
     Ok((out.instances.into_iter().map(|ir| Compiled { ir }).collect(), rendered))
 }

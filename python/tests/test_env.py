@@ -39,7 +39,7 @@ def test_seeding_is_reset_seed(quickstart):
 
 
 def test_spaces_and_state(quickstart):
-    env = dlrc.parallel_env(quickstart)
+    env = dlrc.parallel_env(quickstart, render_mode="rgb_array")
     obs, infos = env.reset(seed=1)
     assert env.agents == ["uav_1", "uav_2"]
     for a in env.agents:

@@ -1,0 +1,54 @@
+"""Python's conventions: seeds that share no stream between agents,
+`render_mode=None` by default, `FileNotFoundError` for a missing scenario,
+and a `CompileError` that says where."""
+
+import errno
+
+import pytest
+
+import dlrc
+from dlrc.env import agent_seeds
+from conftest import REPO
+
+
+def test_no_two_seed_agent_pairs_share_a_stream(quickstart):
+    pairs = {(s, u): v for s in range(50) for u, v in enumerate(agent_seeds(s, 5))}
+    assert len(set(pairs.values())) == len(pairs)
+    # The old rule (agent u seeded with seed + u) made these two equal.
+    a, b = dlrc.parallel_env(quickstart), dlrc.parallel_env(quickstart)
+    a.reset(seed=0)
+    b.reset(seed=1)
+    draws = lambda env, agent: [tuple(env.action_space(agent).sample()) for _ in range(8)]
+    assert draws(a, "uav_2") != draws(b, "uav_1")
+
+
+def test_render_mode_defaults_to_none(quickstart):
+    env = dlrc.parallel_env(quickstart)
+    assert env.render_mode is None
+    env.reset(seed=0)
+    assert env.render() is None
+    with pytest.raises(ValueError, match="render_mode"):
+        dlrc.parallel_env(quickstart, render_mode="human")
+
+
+def test_a_missing_scenario_is_file_not_found(tmp_path):
+    missing = tmp_path / "nowhere.dlr"
+    with pytest.raises(FileNotFoundError) as e:
+        dlrc.compile(missing)
+    assert e.value.errno == errno.ENOENT and e.value.filename == str(missing)
+
+
+def test_a_compile_error_says_where(tmp_path):
+    bad = tmp_path / "bad.dlr"
+    text = (REPO / "scenarios/quickstart.dlr").read_text()
+    assert "uavs" in text
+    lines = text.splitlines()
+    k = next(i for i, l in enumerate(lines) if "uavs" in l)
+    lines[k] = lines[k].split("uavs")[0] + "uavs 0"
+    bad.write_text("\n".join(lines) + "\n")
+    with pytest.raises(dlrc.CompileError) as e:
+        dlrc.compile(bad)
+    err = e.value
+    assert err.file.endswith("bad.dlr") and err.line == k + 1 and err.column >= 1
+    assert err.code.startswith("E") and err.label
+    assert f"bad.dlr:{k + 1}:" in str(err)
