@@ -187,6 +187,8 @@ class VecEnv:
     finished episode's return, energy, devices and landings."""
 
     def __init__(self, instance, n: int, seed: int | None = None, method: str = "mappo"):
+        if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or not 1 <= n <= 4096:
+            raise ValueError(f"n must be a whole number of environments from 1 to 4096, got {n!r}")
         self._raw = _dlrc.RawVecEnv(_raw_instance(instance), method, int(n))
         self.num_envs = self._raw.num_envs
         self.num_agents, heads, self.obs_dim, self.state_dim = self._raw.dims
@@ -202,14 +204,27 @@ class VecEnv:
     def step(self, actions):
         """`(obs, masks, rewards, terminated, truncated, info)`; `info` is a
         dict of `n`-arrays `episode_return`, `episode_energy_j`,
-        `episode_devices`, `episode_landed` (NaN where no episode ended)."""
-        a = np.ascontiguousarray(np.asarray(actions, dtype=np.int64))
-        obs, masks, rewards, term, trunc, fin = self._raw.step(a)
+        `episode_devices`, `episode_landed` (NaN where no episode ended),
+        `final_obs` (`n x M x obs_dim`: the ended episode's last
+        observation, for bootstrapping at truncation; zeros elsewhere) and
+        `_final_obs` (which rows hold one). Actions must be integers: a
+        float array is refused, never truncated."""
+        a = np.asarray(actions)
+        if not np.issubdtype(a.dtype, np.integer):
+            raise ValueError(f"actions are integer indices (device, heading, speed), got dtype {a.dtype}")
+        a = np.ascontiguousarray(a, dtype=np.int64)
+        obs, masks, rewards, term, trunc, fin, last = self._raw.step(a)
+        ended = ~np.isnan(fin[:, 0])
         info = {
             "episode_return": fin[:, 0],
             "episode_energy_j": fin[:, 1],
             "episode_devices": fin[:, 2],
             "episode_landed": fin[:, 3],
+            # Gymnasium's same-step autoreset convention: the ended
+            # episode's last observation (its row of `obs` is the next
+            # episode's first), with the mask of the rows that hold one.
+            "final_obs": last,
+            "_final_obs": ended,
         }
         return obs, masks, rewards, term, trunc, info
 

@@ -497,8 +497,9 @@ struct RawVecEnv {
 }
 
 /// What a vector step returns: observations, masks, rewards, terminated,
-/// truncated, and each finished episode's return, energy, devices and
-/// landings (NaN or 0 where none finished).
+/// truncated, each finished episode's return, energy, devices and
+/// landings (NaN or 0 where none finished), and its last observation
+/// (zeros where none finished).
 type VecStep<'py> = (
     Bound<'py, PyArray3<f32>>,
     Bound<'py, PyArray3<u8>>,
@@ -506,6 +507,7 @@ type VecStep<'py> = (
     Bound<'py, PyArray1<bool>>,
     Bound<'py, PyArray1<bool>>,
     Bound<'py, PyArray2<f64>>,
+    Bound<'py, PyArray3<f32>>,
 );
 
 /// Every environment's observations and masks, into `obs` and `masks`.
@@ -600,6 +602,9 @@ impl RawVecEnv {
         let mut term = vec![false; n];
         let mut trunc = vec![false; n];
         let mut finished = vec![f64::NAN; n * 4];
+        // The last observation of each episode that ends (zeros elsewhere):
+        // Gymnasium's `final_obs`, for bootstrapping at truncation.
+        let mut last = vec![0f32; n * d.agents * d.obs];
         let res: Result<(), String> = py.detach(|| {
             use rayon::prelude::*;
             let errs: Vec<Option<String>> = eps
@@ -616,8 +621,8 @@ impl RawVecEnv {
                 .zip(joints.par_iter())
                 .zip(rewards.par_iter_mut())
                 .zip(term.par_iter_mut().zip(trunc.par_iter_mut()))
-                .zip(finished.par_chunks_mut(4))
-                .for_each(|((((e, j), r), (te, tr)), f)| {
+                .zip(finished.par_chunks_mut(4).zip(last.par_chunks_mut((d.agents * d.obs).max(1))))
+                .for_each(|((((e, j), r), (te, tr)), (f, o))| {
                     let out = e.step(j);
                     *r = out.reward.total();
                     *te = out.done;
@@ -625,6 +630,8 @@ impl RawVecEnv {
                     if e.over {
                         let (dv, l, en) = e.tally();
                         f.copy_from_slice(&[e.ret, en, dv as f64, l as f64]);
+                        let mut m = vec![0u8; d.agents * d.masks()];
+                        e.observe(&d, o, &mut m);
                         e.reset();
                     }
                 });
@@ -639,6 +646,7 @@ impl RawVecEnv {
             PyArray1::from_vec(py, term),
             PyArray1::from_vec(py, trunc),
             to_2d(py, finished, n, 4),
+            to_3d(py, last, n, d.agents, d.obs),
         ))
     }
 }

@@ -165,6 +165,14 @@ def test_hostile_input_never_crashes_the_interpreter(quickstart):
         v.step(np.zeros((2, 3, 3), dtype=np.int64))
     with pytest.raises(ValueError, match="environment 0: uav_1"):
         v.step(np.full((2, 2, 3), 99, dtype=np.int64))
+    # Floats are refused, never truncated (0.9 added once read as 0; NaN
+    # as the least int64).
+    for junk in [np.full((2, 2, 3), 0.9), np.full((2, 2, 3), np.nan)]:
+        with pytest.raises(ValueError, match="integer"):
+            v.step(junk)
+    for bad in [-1, 0, 2.5, True, 5000]:
+        with pytest.raises(ValueError, match="n must be"):
+            dlrc.VecEnv(quickstart, bad)
     with pytest.raises(ValueError):
         dlrc.isac.solve(np.full((4, 4), np.nan), np.ones(4), [0.0], 1e-12, 6.3, 0.4, 1.0)
     with pytest.raises(ValueError):
@@ -206,12 +214,18 @@ def test_the_vector_env_matches_single_environments_and_resets_itself(quickstart
             assert rewards[k] == next(iter(r.values()))
             if term[k] or trunc[k]:
                 finished += 1
+                # The ended episode's last observation, as the single
+                # environment returned it.
+                assert info["_final_obs"][k]
+                for u, a in enumerate(e.possible_agents):
+                    if a in o:
+                        assert np.array_equal(info["final_obs"][k, u], o[a]["observation"])
                 assert info["episode_return"][k] == pytest.approx(returns[k])
                 assert info["episode_energy_j"][k] == e.tally()["energy_j"]
                 e.reset()
                 returns[k] = 0.0
             else:
-                assert np.isnan(info["episode_return"][k])
+                assert np.isnan(info["episode_return"][k]) and not info["_final_obs"][k]
         for k, e in enumerate(singles):
             o, _ = (e._observations(), None)
             for u, a in enumerate(e.possible_agents):
