@@ -12,15 +12,29 @@ schedules and reports are plain dicts, arrays are numpy arrays.
 
 from __future__ import annotations
 
-import json
-import os
-import warnings
-from typing import Any, Mapping, Union
+import json as _json
+import os as _os
+import warnings as _warnings
+from importlib.metadata import PackageNotFoundError as _NotFound
+from importlib.metadata import version as _version
+from typing import Any as _Any
+from typing import Mapping as _Mapping
+from typing import Union as _Union
 
 from . import _dlrc
 from ._dlrc import CompileError
 
+# The future import's name is no part of the API (its effect is at compile time).
+del annotations
+
+try:
+    #: The installed package's version (the Rust crates' version).
+    __version__ = _version("dlrc")
+except _NotFound:  # imported from a source tree, not installed
+    __version__ = "0.1.0"
+
 __all__ = [
+    "__version__",
     "CompileError",
     "CompileWarning",
     "Instance",
@@ -48,12 +62,12 @@ class Instance:
     @property
     def ir(self) -> dict:
         if self._ir is None:
-            self._ir = json.loads(self._raw.ir_json())
+            self._ir = _json.loads(self._raw.ir_json())
         return self._ir
 
     @property
     def sweep(self) -> list:
-        return json.loads(self._raw.sweep_json())
+        return _json.loads(self._raw.sweep_json())
 
     @property
     def name(self) -> str:
@@ -67,7 +81,7 @@ class Instance:
         return f"dlrc.Instance({self.scenario!r}, {self.name!r})"
 
 
-def _overrides(set: Mapping[str, Any] | None) -> list[str]:
+def _overrides(set: _Mapping[str, _Any] | None) -> list[str]:
     out = []
     for k, v in (set or {}).items():
         if isinstance(v, bool):
@@ -76,15 +90,15 @@ def _overrides(set: Mapping[str, Any] | None) -> list[str]:
     return out
 
 
-def compile(path: Union[str, os.PathLike], set: Mapping[str, Any] | None = None) -> list[Instance]:
+def compile(path: _Union[str, _os.PathLike], set: _Mapping[str, _Any] | None = None) -> list[Instance]:
     """Compiles a `.dlr` scenario, with `set` overrides as `dlrc --set`
     takes them (`{"fleet.uavs": 3, "isac.sinr": ">= 10 dB"}`): one
     `Instance` per point of its sweeps. Errors raise `CompileError`, whose
     message is the rendered diagnostics (file, line, column and label);
     warnings are issued as `CompileWarning`."""
-    raws, rendered = _dlrc.compile(os.fspath(path), _overrides(set))
+    raws, rendered = _dlrc.compile(_os.fspath(path), _overrides(set))
     if rendered.strip():
-        warnings.warn(rendered, CompileWarning, stacklevel=2)
+        _warnings.warn(rendered, CompileWarning, stacklevel=2)
     return [Instance(r) for r in raws]
 
 
@@ -96,32 +110,32 @@ def _instance(source, set=None) -> Instance:
     found = compile(source, set)
     if len(found) != 1:
         raise ValueError(
-            f"{os.fspath(source)} compiles to {len(found)} instances (a sweep): "
+            f"{_os.fspath(source)} compiles to {len(found)} instances (a sweep): "
             "pick one from dlrc.compile(...) and pass it"
         )
     return found[0]
 
 
 def _report(text: str) -> dict:
-    r = json.loads(text)
+    r = _json.loads(text)
     r["ok"] = not r["violations"]
     return r
 
 
-def solve(source, method: str = "greedy-offline", set: Mapping[str, Any] | None = None) -> dict:
+def solve(source, method: str = "greedy-offline", set: _Mapping[str, _Any] | None = None) -> dict:
     """Solves one instance (an `Instance`, or a path that compiles to one)
     with `method`, as `dlrc solve` does: `{"schedule": dict, "report":
     dict}`, the report being the verifier's (`report["ok"]`)."""
     inst = _instance(source, set)
     schedule, report = _dlrc.solve(inst._raw, method)
-    return {"schedule": json.loads(schedule), "report": _report(report)}
+    return {"schedule": _json.loads(schedule), "report": _report(report)}
 
 
-def verify(schedule: Union[dict, str], instance: Instance | None = None) -> dict:
+def verify(schedule: _Union[dict, str], instance: Instance | None = None) -> dict:
     """Re-checks a schedule (a dict, or its JSON text) constraint by
     constraint, as `dlrc verify` does, against `instance` when given: the
     verifier's report (`report["ok"]`, `report["violations"]`)."""
-    text = schedule if isinstance(schedule, str) else json.dumps(schedule)
+    text = schedule if isinstance(schedule, str) else _json.dumps(schedule)
     return _report(_dlrc.verify(text, None if instance is None else instance._raw))
 
 

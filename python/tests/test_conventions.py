@@ -52,3 +52,11 @@ def test_a_compile_error_says_where(tmp_path):
     assert err.file.endswith("bad.dlr") and err.line == k + 1 and err.column >= 1
     assert err.code.startswith("E") and err.label
     assert f"bad.dlr:{k + 1}:" in str(err)
+
+
+def test_the_package_names_its_version_and_nothing_it_imports():
+    assert dlrc.__version__ == "0.1.0"
+    public = {n for n in dir(dlrc) if not n.startswith("_")}
+    for leaked in ["Any", "Mapping", "Union", "annotations", "json", "os", "warnings"]:
+        assert leaked not in public, leaked
+    assert set(dlrc.__all__) - {"__version__"} <= public
