@@ -107,6 +107,10 @@ class ParallelEnv(_ParallelEnv):
     def step(self, actions: dict):
         if not self.agents:
             raise RuntimeError("the episode is over: call reset() before step()")
+        if not isinstance(actions, dict):
+            raise TypeError(
+                f"actions is a dict {{agent: action}} (an action is 3 integers), got {type(actions).__name__}"
+            )
         unknown = set(actions) - set(self.agents)
         if unknown:
             raise ValueError(f"actions for agents not in the episode: {sorted(unknown)}")

@@ -47,6 +47,27 @@ class LinkSolution:
         return None if self.w is None else self.Rc + self.Rs
 
 
+# `dlrc isac`'s JSON fields, as this function's arguments are named.
+_NAMES = {
+    "p_max_w": "p_max",
+    "sigma2_w": "sigma2",
+    "gamma_th_lin": "gamma_th",
+    "Gamma_w": "Gamma",
+    "angles_deg": "angles_deg",
+    "h": "H",
+}
+
+
+def _python_names(message: str) -> str:
+    """A message of `dlrc isac`'s validation in this function's terms: no
+    "instance 0:" prefix (one link is solved), arguments by their Python
+    names."""
+    message = message.removeprefix("instance 0: ")
+    for field, name in _NAMES.items():
+        message = message.replace(f"`{field}`", f"`{name}`")
+    return message
+
+
 def solve(H, f, angles_deg, sigma2, gamma_th, Gamma, p_max, method: str = "reduced") -> LinkSolution:
     """Minimises the transmit power of one link subject to its SINR
     (`gamma_th`, linear) and the beampattern towards every sensing
@@ -55,11 +76,21 @@ def solve(H, f, angles_deg, sigma2, gamma_th, Gamma, p_max, method: str = "reduc
     noise power (W). `method` is `reduced` (exact, microseconds), `span` or
     `full` (Clarabel). Bad input raises `ValueError`."""
     H = np.ascontiguousarray(np.asarray(H, dtype=np.complex128))
-    f = np.ascontiguousarray(np.asarray(f, dtype=np.complex128).reshape(-1))
-    angles = np.ascontiguousarray(np.asarray(angles_deg, dtype=np.float64).reshape(-1))
-    if H.ndim != 2:
-        raise ValueError(f"H must be a 2-d L x L array, got shape {H.shape}")
-    text, w, rs = _dlrc.isac_solve(H, f, angles, float(sigma2), float(gamma_th), float(Gamma), float(p_max), method)
+    f = np.ascontiguousarray(np.asarray(f, dtype=np.complex128))
+    angles = np.ascontiguousarray(np.asarray(angles_deg, dtype=np.float64))
+    if H.ndim != 2 or H.shape[0] != H.shape[1]:
+        raise ValueError(f"H must be a square L x L array, got shape {H.shape}")
+    if f.shape != (H.shape[0],):
+        raise ValueError(f"f must be a vector of L = {H.shape[0]} entries (H is {H.shape}), got shape {f.shape}")
+    if angles.ndim > 1:
+        raise ValueError(f"angles_deg must be a number or a vector of angles, got shape {angles.shape}")
+    angles = angles.reshape(-1)
+    try:
+        text, w, rs = _dlrc.isac_solve(
+            H, f, angles, float(sigma2), float(gamma_th), float(Gamma), float(p_max), method
+        )
+    except ValueError as e:
+        raise ValueError(_python_names(str(e))) from None
     r = json.loads(text)
     return LinkSolution(
         status=r["status"],

@@ -60,3 +60,24 @@ def test_the_package_names_its_version_and_nothing_it_imports():
     for leaked in ["Any", "Mapping", "Union", "annotations", "json", "os", "warnings"]:
         assert leaked not in public, leaked
     assert set(dlrc.__all__) - {"__version__"} <= public
+
+
+def test_errors_name_python_arguments(quickstart):
+    import numpy as np
+
+    env = dlrc.parallel_env(quickstart)
+    env.reset(seed=0)
+    with pytest.raises(TypeError, match="dict"):
+        env.step([[0, 0, 0], [0, 0, 0]])
+    good = dict(H=np.eye(4), f=np.ones(4), angles_deg=[0.0], sigma2=1e-12, gamma_th=6.3, Gamma=0.4, p_max=1.0)
+    assert dlrc.isac.solve(**good).status
+    # f of shape (3, 4) once passed as L = 12.
+    with pytest.raises(ValueError, match="f must be a vector of L = 4"):
+        dlrc.isac.solve(**{**good, "f": np.ones((3, 4))})
+    with pytest.raises(ValueError, match="H must be a square"):
+        dlrc.isac.solve(**{**good, "H": np.ones((4, 3))})
+    for arg in ["p_max", "sigma2", "gamma_th", "Gamma"]:
+        with pytest.raises(ValueError) as e:
+            dlrc.isac.solve(**{**good, arg: float("nan")})
+        msg = str(e.value)
+        assert not msg.startswith("instance 0") and "_w`" not in msg and "_lin`" not in msg, msg
