@@ -59,6 +59,10 @@ class Instance:
         self._raw = raw
         self._ir = None
 
+    def __reduce__(self):
+        # Pickled as its IR (exact: floats round-trip), rebuilt in Rust.
+        return (_instance_from_ir_json, (self._raw.ir_json(),))
+
     @property
     def ir(self) -> dict:
         if self._ir is None:
@@ -100,6 +104,10 @@ def compile(path: _Union[str, _os.PathLike], set: _Mapping[str, _Any] | None = N
     if rendered.strip():
         _warnings.warn(rendered, CompileWarning, stacklevel=2)
     return [Instance(r) for r in raws]
+
+
+def _instance_from_ir_json(text: str) -> Instance:
+    return Instance(_dlrc.Instance.from_ir_json(text))
 
 
 def _instance(source, set=None) -> Instance:

@@ -32,10 +32,14 @@ __all__ = ["ParallelEnv", "VecEnv", "parallel_env"]
 REWARD_TERMS = ("collect", "qos", "energy", "distance", "terminal")
 
 
-def _raw_instance(instance):
+def _as_instance(instance):
     from . import Instance, _instance
 
-    return (instance if isinstance(instance, Instance) else _instance(instance))._raw
+    return instance if isinstance(instance, Instance) else _instance(instance)
+
+
+def _raw_instance(instance):
+    return _as_instance(instance)._raw
 
 
 class ParallelEnv(_ParallelEnv):
@@ -53,7 +57,10 @@ class ParallelEnv(_ParallelEnv):
     def __init__(self, instance, method: str = "mappo", seed: int | None = None, render_mode: str | None = None):
         if render_mode not in (None, "rgb_array"):
             raise ValueError(f"render_mode must be 'rgb_array' or None, got {render_mode!r}")
-        self._raw = _dlrc.RawEnv(_raw_instance(instance), method)
+        self._instance = _as_instance(instance)
+        self._raw = _dlrc.RawEnv(self._instance._raw, method)
+        #: The joint actions of this episode so far: a pickle replays them.
+        self._joints: list[np.ndarray] = []
         agents, heads, obs_dim, state_dim = self._raw.dims
         self.render_mode = render_mode
         self.method = method
@@ -101,6 +108,7 @@ class ParallelEnv(_ParallelEnv):
                 self._obs_spaces[a].seed(s)
         self._started = True
         self._raw.reset()
+        self._joints = []
         self.agents = self.possible_agents[:]
         return self._observations(), {a: {} for a in self.agents}
 
@@ -123,6 +131,7 @@ class ParallelEnv(_ParallelEnv):
                 raise ValueError(f"{a}: an action is 3 integers (device, heading, speed), got {actions[a]!r}")
             joint[self._index[a]] = x
         reward, terms, done, truncated = self._raw.step(joint)
+        self._joints.append(joint)
         landed = self._raw.landed()
         live = self.agents
         obs = self._observations()
@@ -135,6 +144,26 @@ class ParallelEnv(_ParallelEnv):
 
     def state(self) -> np.ndarray:
         return self._raw.state()
+
+    def __getstate__(self):
+        # The simulator is rebuilt from the instance and this episode's
+        # joint actions (it is deterministic); the spaces carry their
+        # sampling streams.
+        keep = ("_instance", "method", "render_mode", "_seed", "_started", "agents", "_joints")
+        state = {k: self.__dict__[k] for k in keep}
+        state["spaces"] = (self._act_spaces, self._obs_spaces)
+        return state
+
+    def __setstate__(self, state):
+        self.__init__(state["_instance"], state["method"], state["_seed"], state["render_mode"])
+        if state["_started"]:
+            self._started = True
+            self._raw.reset()
+            for joint in state["_joints"]:
+                self._raw.step(joint)
+            self._joints = list(state["_joints"])
+        self.agents = list(state["agents"])
+        self._act_spaces, self._obs_spaces = state["spaces"]
 
     def render(self):
         if self.render_mode is None:

@@ -47,6 +47,15 @@ struct Compiled {
 
 #[pymethods]
 impl Compiled {
+    /// An instance from the IR's JSON text ([`Compiled::ir_json`]): how a
+    /// pickled instance comes back. Pickles are trusted input, as Python's
+    /// always are; text that is not an IR raises `ValueError`.
+    #[staticmethod]
+    fn from_ir_json(text: &str) -> PyResult<Self> {
+        let ir: ScenarioIr =
+            serde_json::from_str(text).map_err(|e| value_error(format!("not a dlrc instance's IR: {e}")))?;
+        Ok(Compiled { ir })
+    }
     /// The IR as JSON text.
     fn ir_json(&self) -> PyResult<String> {
         json(&self.ir)

@@ -81,3 +81,35 @@ def test_errors_name_python_arguments(quickstart):
             dlrc.isac.solve(**{**good, arg: float("nan")})
         msg = str(e.value)
         assert not msg.startswith("instance 0") and "_w`" not in msg and "_lin`" not in msg, msg
+
+
+def test_envs_and_instances_pickle_and_deepcopy(quickstart):
+    import copy
+    import pickle
+
+    import numpy as np
+
+    inst = pickle.loads(pickle.dumps(quickstart))
+    assert inst.ir == quickstart.ir and inst.name == quickstart.name
+    fresh = dlrc.parallel_env(quickstart)
+    for clone in [pickle.loads(pickle.dumps(fresh)), copy.deepcopy(fresh)]:
+        assert clone.possible_agents == fresh.possible_agents and clone.agents == []
+    # Mid-episode: the copy goes on exactly as the original does.
+    env = dlrc.parallel_env(quickstart)
+    obs, _ = env.reset(seed=3)
+    for _ in range(7):
+        obs, *_ = env.step({a: env.action_space(a).sample(mask=obs[a]["action_mask"]) for a in env.agents})
+    twins = [pickle.loads(pickle.dumps(env)), copy.deepcopy(env)]
+
+    def rest(e):
+        o, out = e._observations(), []
+        while e.agents:
+            acts = {a: e.action_space(a).sample(mask=o[a]["action_mask"]) for a in e.agents}
+            o, r, *_ = e.step(acts)
+            out.append((sorted((a, tuple(int(x) for x in v)) for a, v in acts.items()), sorted(r.items())))
+        return out, e.tally()
+
+    for t in twins:
+        assert np.array_equal(t.state(), env.state())
+    mine = rest(env)
+    assert all(rest(t) == mine for t in twins)
