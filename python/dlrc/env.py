@@ -54,9 +54,24 @@ class ParallelEnv(_ParallelEnv):
 
     metadata = {"name": "dlrc_v0", "render_modes": ["rgb_array"], "is_parallelizable": True}
 
-    def __init__(self, instance, method: str = "mappo", seed: int | None = None, render_mode: str | None = None):
+    def __init__(
+        self,
+        instance,
+        method: str = "mappo",
+        seed: int | None = None,
+        render_mode: str | None = None,
+        obs: str = "dict",
+    ):
         if render_mode not in (None, "rgb_array"):
             raise ValueError(f"render_mode must be 'rgb_array' or None, got {render_mode!r}")
+        if obs not in ("dict", "flat"):
+            raise ValueError(f"obs must be 'dict' or 'flat', got {obs!r}")
+        #: `flat`: one Box per agent (the observation, then the three masks
+        #: as 0/1), and every agent stays until the episode ends (the "black
+        #: death" convention vector-env libraries need): a landed UAV's
+        #: observation is zeros, its mask allows only hovering, its action
+        #: is ignored and its reward is 0.
+        self.obs_mode = obs
         self._instance = _as_instance(instance)
         self._raw = _dlrc.RawEnv(self._instance._raw, method)
         #: The joint actions of this episode so far: a pickle replays them.
@@ -69,8 +84,11 @@ class ParallelEnv(_ParallelEnv):
         self._index = {a: u for u, a in enumerate(self.possible_agents)}
         self.heads = tuple(heads)
         nd, nh, ns = self.heads
+        flat = spaces.Box(-np.inf, np.inf, (obs_dim + nd + nh + ns,), np.float32)
         self._obs_spaces = {
-            a: spaces.Dict(
+            a: flat
+            if obs == "flat"
+            else spaces.Dict(
                 {
                     "observation": spaces.Box(-np.inf, np.inf, (obs_dim,), np.float32),
                     "action_mask": spaces.Tuple((spaces.MultiBinary(nd), spaces.MultiBinary(nh), spaces.MultiBinary(ns))),
@@ -81,6 +99,12 @@ class ParallelEnv(_ParallelEnv):
         self._act_spaces = {a: spaces.MultiDiscrete(list(self.heads)) for a in self.possible_agents}
         self.state_space = spaces.Box(-np.inf, np.inf, (state_dim,), np.float32)
         self._hover = np.array([nd - 1, 0, 0], dtype=np.int64)
+        # A landed UAV's masks under `obs="flat"`: the hover action alone.
+        self._dead_mask = np.zeros(nd + nh + ns, dtype=np.float32)
+        self._dead_mask[[nd - 1, nd, nd + nh]] = 1.0
+        self._obs_dim = obs_dim
+        #: The UAVs still flying (under `flat`, `agents` keeps the others).
+        self._live: list[str] = []
         self._seed = seed
         self._started = False
 
@@ -96,6 +120,12 @@ class ParallelEnv(_ParallelEnv):
         out = {}
         for a in self.agents:
             u = self._index[a]
+            if self.obs_mode == "flat":
+                if a in self._live:
+                    out[a] = np.concatenate([obs[u], masks[u].astype(np.float32)])
+                else:
+                    out[a] = np.concatenate([np.zeros(self._obs_dim, np.float32), self._dead_mask])
+                continue
             m = masks[u].astype(np.int8)
             out[a] = {"observation": obs[u], "action_mask": (m[:nd], m[nd : nd + nh], m[nd + nh :])}
         return out
@@ -110,6 +140,7 @@ class ParallelEnv(_ParallelEnv):
         self._raw.reset()
         self._joints = []
         self.agents = self.possible_agents[:]
+        self._live = self.possible_agents[:]
         return self._observations(), {a: {} for a in self.agents}
 
     def step(self, actions: dict):
@@ -123,7 +154,7 @@ class ParallelEnv(_ParallelEnv):
         if unknown:
             raise ValueError(f"actions for agents not in the episode: {sorted(unknown)}")
         joint = np.tile(self._hover, (len(self.possible_agents), 1))
-        for a in self.agents:
+        for a in self._live:
             if a not in actions:
                 raise ValueError(f"{a}: no action (every live agent acts each step)")
             x = np.asarray(actions[a])
@@ -133,13 +164,25 @@ class ParallelEnv(_ParallelEnv):
         reward, terms, done, truncated = self._raw.step(joint)
         self._joints.append(joint)
         landed = self._raw.landed()
-        live = self.agents
+        live = self._live
+        self._live = [a for a in live if not (done or truncated or landed[self._index[a]])]
+        if self.obs_mode == "flat":
+            # Every agent stays until the episode ends, then all end.
+            over = not self._live
+            obs = self._observations()
+            rewards = {a: (reward if a in live else 0.0) for a in self.agents}
+            terminations = {a: bool(over and not truncated) for a in self.agents}
+            truncations = {a: bool(over and truncated) for a in self.agents}
+            infos = {a: {"reward_terms": dict(zip(REWARD_TERMS, terms)), "live": a in live} for a in self.agents}
+            if over:
+                self.agents = []
+            return obs, rewards, terminations, truncations, infos
         obs = self._observations()
         rewards = {a: reward for a in live}
         terminations = {a: bool(done or landed[self._index[a]]) for a in live}
         truncations = {a: bool(truncated) for a in live}
         infos = {a: {"reward_terms": dict(zip(REWARD_TERMS, terms))} for a in live}
-        self.agents = [a for a in live if not (terminations[a] or truncations[a])]
+        self.agents = list(self._live)
         return obs, rewards, terminations, truncations, infos
 
     def state(self) -> np.ndarray:
@@ -149,13 +192,13 @@ class ParallelEnv(_ParallelEnv):
         # The simulator is rebuilt from the instance and this episode's
         # joint actions (it is deterministic); the spaces carry their
         # sampling streams.
-        keep = ("_instance", "method", "render_mode", "_seed", "_started", "agents", "_joints")
+        keep = ("_instance", "method", "render_mode", "obs_mode", "_seed", "_started", "agents", "_live", "_joints")
         state = {k: self.__dict__[k] for k in keep}
         state["spaces"] = (self._act_spaces, self._obs_spaces)
         return state
 
     def __setstate__(self, state):
-        self.__init__(state["_instance"], state["method"], state["_seed"], state["render_mode"])
+        self.__init__(state["_instance"], state["method"], state["_seed"], state["render_mode"], state["obs_mode"])
         if state["_started"]:
             self._started = True
             self._raw.reset()
@@ -163,6 +206,7 @@ class ParallelEnv(_ParallelEnv):
                 self._raw.step(joint)
             self._joints = list(state["_joints"])
         self.agents = list(state["agents"])
+        self._live = list(state["_live"])
         self._act_spaces, self._obs_spaces = state["spaces"]
 
     def render(self):
@@ -204,10 +248,12 @@ def agent_seeds(seed: int, agents: int) -> list[int]:
     return [int(c.generate_state(2, np.uint64)[0] >> np.uint64(1)) for c in children]
 
 
-def parallel_env(instance, method: str = "mappo", seed: int | None = None, render_mode: str | None = None):
+def parallel_env(
+    instance, method: str = "mappo", seed: int | None = None, render_mode: str | None = None, obs: str = "dict"
+):
     """The MDP of `method` on `instance` (an `Instance`, or a path that
     compiles to one) as a PettingZoo `ParallelEnv`."""
-    return ParallelEnv(instance, method=method, seed=seed, render_mode=render_mode)
+    return ParallelEnv(instance, method=method, seed=seed, render_mode=render_mode, obs=obs)
 
 
 class VecEnv:
