@@ -17,6 +17,7 @@ from __future__ import annotations
 import argparse
 import pathlib
 import time
+from typing import List, Optional, Sequence, Tuple
 
 import numpy as np
 import torch
@@ -27,7 +28,7 @@ import dlrc
 REPO = pathlib.Path(__file__).resolve().parents[2]
 
 
-def layer(i, o, std=np.sqrt(2)):
+def layer(i: int, o: int, std: float = float(np.sqrt(2))) -> nn.Linear:
     lin = nn.Linear(i, o)
     nn.init.orthogonal_(lin.weight, std)
     nn.init.zeros_(lin.bias)
@@ -35,31 +36,34 @@ def layer(i, o, std=np.sqrt(2)):
 
 
 class Agent(nn.Module):
-    def __init__(self, obs_dim, state_dim, heads, hidden=128):
+    def __init__(self, obs_dim: int, state_dim: int, heads: Sequence[int], hidden: int = 128) -> None:
         super().__init__()
         self.heads = list(heads)
         self.actor = nn.Sequential(layer(obs_dim, hidden), nn.Tanh(), layer(hidden, hidden), nn.Tanh(), layer(hidden, sum(heads), 0.01))
         self.critic = nn.Sequential(layer(state_dim, hidden), nn.Tanh(), layer(hidden, hidden), nn.Tanh(), layer(hidden, 1, 1.0))
 
-    def value(self, state):
-        return self.critic(state).squeeze(-1)
+    def value(self, state: torch.Tensor) -> torch.Tensor:
+        v: torch.Tensor = self.critic(state).squeeze(-1)
+        return v
 
-    def dist(self, obs, masks):
+    def dist(self, obs: torch.Tensor, masks: torch.Tensor) -> List[torch.distributions.Categorical]:
         """One masked categorical per head."""
         logits = torch.split(self.actor(obs), self.heads, dim=-1)
         ms = torch.split(masks, self.heads, dim=-1)
         return [torch.distributions.Categorical(logits=lg.masked_fill(~m, -1e9)) for lg, m in zip(logits, ms)]
 
-    def act(self, obs, masks, action=None, greedy=False):
+    def act(
+        self, obs: torch.Tensor, masks: torch.Tensor, action: Optional[torch.Tensor] = None, greedy: bool = False
+    ) -> Tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
         ds = self.dist(obs, masks)
         if action is None:
             action = torch.stack([d.probs.argmax(-1) if greedy else d.sample() for d in ds], dim=-1)
-        logp = sum(d.log_prob(action[..., k]) for k, d in enumerate(ds))
-        ent = sum(d.entropy() for d in ds)
+        logp = torch.stack([d.log_prob(action[..., k]) for k, d in enumerate(ds)]).sum(0)
+        ent = torch.stack([d.entropy() for d in ds]).sum(0)
         return action, logp, ent
 
 
-def greedy_episode(agent, inst):
+def greedy_episode(agent: Agent, inst: dlrc.Instance) -> dlrc.ParallelEnv:
     env = dlrc.parallel_env(inst, method="mappo")
     obs, _ = env.reset(seed=0)
     while env.agents:
@@ -71,7 +75,7 @@ def greedy_episode(agent, inst):
     return env
 
 
-def main():
+def main() -> int:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--scenario", default=str(REPO / "scenarios/quickstart.dlr"))
     p.add_argument("--envs", type=int, default=8)
@@ -104,10 +108,11 @@ def main():
     done_b = torch.zeros(T, n)
     val_b = torch.zeros(T, n)
 
-    obs, masks = env.reset()
-    obs, masks = torch.tensor(obs), torch.tensor(masks.astype(bool))
+    obs0, masks0 = env.reset()
+    obs, masks = torch.tensor(obs0), torch.tensor(masks0.astype(bool))
     state = torch.tensor(env.state())
-    energies, start = [], time.time()
+    energies: List[float] = []
+    start = time.time()
     for it in range(1, args.iterations + 1):
         for t in range(T):
             obs_b[t], mask_b[t], state_b[t] = obs, masks, state
@@ -118,7 +123,7 @@ def main():
             o, m, r, term, trunc, info = env.step(a.numpy())
             rew_b[t] = torch.tensor(r, dtype=torch.float32)
             done_b[t] = torch.tensor(term | trunc, dtype=torch.float32)
-            energies += [e for e in info["episode_energy_j"] if not np.isnan(e)]
+            energies += [float(e) for e in info["episode_energy_j"] if not np.isnan(e)]
             obs, masks, state = torch.tensor(o), torch.tensor(m.astype(bool)), torch.tensor(env.state())
         with torch.no_grad():
             nxt = agent.value(state)
@@ -164,7 +169,7 @@ def main():
         f"greedy policy: {s['total_energy_j'] / 1e3:.2f} kJ, {s['devices_collected']}/{s['devices_total']} devices, "
         f"verified: {'ok' if report['ok'] else report['violations'][:3]}; lane-greedy: {lane / 1e3:.2f} kJ"
     )
-    return 0 if report["recomputed_energy_j"] > 0 else 1
+    return 0 if float(report["recomputed_energy_j"]) > 0 else 1
 
 
 if __name__ == "__main__":

@@ -15,13 +15,14 @@ import pathlib
 import time
 
 import numpy as np
+import numpy.typing as npt
 
 import dlrc
 
 REPO = pathlib.Path(__file__).resolve().parents[2]
 
 
-def main():
+def main() -> None:
     p = argparse.ArgumentParser()
     p.add_argument("--envs", type=int, default=8)
     p.add_argument("--uavs", type=int, default=3)
@@ -37,10 +38,11 @@ def main():
     obs, masks = env.reset()
     cuts = np.cumsum(env.heads)[:-1]
 
-    def sample(masks):
+    def sample(masks: npt.NDArray[np.uint8]) -> npt.NDArray[np.int64]:
         # A uniform draw among the allowed entries of every head, vectorised.
         parts = np.split(masks, cuts, axis=-1)
-        return np.stack([np.argmax(rng.random(m.shape) * m, axis=-1) for m in parts], axis=-1)
+        out: npt.NDArray[np.int64] = np.stack([np.argmax(rng.random(m.shape) * m, axis=-1) for m in parts], axis=-1)
+        return out
 
     for _ in range(50):
         obs, masks, *_ = env.step(sample(masks))

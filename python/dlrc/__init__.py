@@ -18,7 +18,11 @@ import warnings as _warnings
 from importlib.metadata import PackageNotFoundError as _NotFound
 from importlib.metadata import version as _version
 from typing import Any as _Any
+from typing import Callable as _Callable
+from typing import Dict as _Dict
+from typing import List as _List
 from typing import Mapping as _Mapping
+from typing import Tuple as _Tuple
 from typing import Union as _Union
 
 from . import _dlrc
@@ -42,6 +46,7 @@ __all__ = [
     "solve",
     "verify",
     "parallel_env",
+    "ParallelEnv",
     "VecEnv",
     "isac",
 ]
@@ -57,21 +62,22 @@ class Instance:
 
     def __init__(self, raw: "_dlrc.Instance"):
         self._raw = raw
-        self._ir = None
+        self._ir: _Dict[str, _Any] | None = None
 
-    def __reduce__(self):
+    def __reduce__(self) -> _Tuple[_Callable[[str], "Instance"], _Tuple[str]]:
         # Pickled as its IR (exact: floats round-trip), rebuilt in Rust.
         return (_instance_from_ir_json, (self._raw.ir_json(),))
 
     @property
-    def ir(self) -> dict:
+    def ir(self) -> _Dict[str, _Any]:
         if self._ir is None:
             self._ir = _json.loads(self._raw.ir_json())
         return self._ir
 
     @property
-    def sweep(self) -> list:
-        return _json.loads(self._raw.sweep_json())
+    def sweep(self) -> _List[_Dict[str, _Any]]:
+        out: _List[_Dict[str, _Any]] = _json.loads(self._raw.sweep_json())
+        return out
 
     @property
     def name(self) -> str:
@@ -86,7 +92,7 @@ class Instance:
 
 
 def _overrides(set: _Mapping[str, _Any] | None) -> list[str]:
-    out = []
+    out: _List[str] = []
     for k, v in (set or {}).items():
         if isinstance(v, bool):
             raise ValueError(f"set[{k!r}]: write the value as the language does (a number, a word, `sweep [...]`)")
@@ -94,7 +100,7 @@ def _overrides(set: _Mapping[str, _Any] | None) -> list[str]:
     return out
 
 
-def compile(path: _Union[str, _os.PathLike], set: _Mapping[str, _Any] | None = None) -> list[Instance]:
+def compile(path: _Union[str, "_os.PathLike[str]"], set: _Mapping[str, _Any] | None = None) -> list[Instance]:
     """Compiles a `.dlr` scenario, with `set` overrides as `dlrc --set`
     takes them (`{"fleet.uavs": 3, "isac.sinr": ">= 10 dB"}`): one
     `Instance` per point of its sweeps. Errors raise `CompileError`, whose
@@ -110,7 +116,7 @@ def _instance_from_ir_json(text: str) -> Instance:
     return Instance(_dlrc.Instance.from_ir_json(text))
 
 
-def _instance(source, set=None) -> Instance:
+def _instance(source: _Union[Instance, str, "_os.PathLike[str]"], set: _Mapping[str, _Any] | None = None) -> Instance:
     if isinstance(source, Instance):
         if set:
             raise ValueError("`set` applies to a path; compile the scenario with it instead")
@@ -124,13 +130,17 @@ def _instance(source, set=None) -> Instance:
     return found[0]
 
 
-def _report(text: str) -> dict:
-    r = _json.loads(text)
+def _report(text: str) -> _Dict[str, _Any]:
+    r: _Dict[str, _Any] = _json.loads(text)
     r["ok"] = not r["violations"]
     return r
 
 
-def solve(source, method: str = "greedy-offline", set: _Mapping[str, _Any] | None = None) -> dict:
+def solve(
+    source: _Union[Instance, str, "_os.PathLike[str]"],
+    method: str = "greedy-offline",
+    set: _Mapping[str, _Any] | None = None,
+) -> _Dict[str, _Any]:
     """Solves one instance (an `Instance`, or a path that compiles to one)
     with `method`, as `dlrc solve` does: `{"schedule": dict, "report":
     dict}`, the report being the verifier's (`report["ok"]`)."""
@@ -139,7 +149,7 @@ def solve(source, method: str = "greedy-offline", set: _Mapping[str, _Any] | Non
     return {"schedule": _json.loads(schedule), "report": _report(report)}
 
 
-def verify(schedule: _Union[dict, str], instance: Instance | None = None) -> dict:
+def verify(schedule: _Union[_Dict[str, _Any], str], instance: Instance | None = None) -> _Dict[str, _Any]:
     """Re-checks a schedule (a dict, or its JSON text) constraint by
     constraint, as `dlrc verify` does, against `instance` when given: the
     verifier's report (`report["ok"]`, `report["violations"]`)."""

@@ -17,14 +17,25 @@ changes); `reset(seed=...)` seeds the action spaces' sampling.
 
 from __future__ import annotations
 
-import functools
 import json
+import os
+from typing import TYPE_CHECKING, Any, Dict, List, Tuple, Union
 
 import numpy as np
+import numpy.typing as npt
 from gymnasium import spaces
 from pettingzoo import ParallelEnv as _ParallelEnv
 
 from . import _dlrc
+
+if TYPE_CHECKING:
+    from . import Instance
+
+#: What names an instance: an `Instance`, or a path that compiles to one.
+InstanceLike = Union["Instance", str, "os.PathLike[str]"]
+#: An agent's observation: a dict (`obs="dict"`) or one array (`"flat"`).
+Obs = Any
+Info = Dict[str, Any]
 
 __all__ = ["ParallelEnv", "VecEnv", "parallel_env"]
 
@@ -32,17 +43,17 @@ __all__ = ["ParallelEnv", "VecEnv", "parallel_env"]
 REWARD_TERMS = ("collect", "qos", "energy", "distance", "terminal")
 
 
-def _as_instance(instance):
+def _as_instance(instance: InstanceLike) -> Instance:
     from . import Instance, _instance
 
     return instance if isinstance(instance, Instance) else _instance(instance)
 
 
-def _raw_instance(instance):
+def _raw_instance(instance: InstanceLike) -> _dlrc.Instance:
     return _as_instance(instance)._raw
 
 
-class ParallelEnv(_ParallelEnv):
+class ParallelEnv(_ParallelEnv[str, Obs, npt.NDArray[np.int64]]):
     """The MDP of `method` on one compiled instance, one agent per UAV
     (`uav_1` ... `uav_M`). The reward is the team's, given to every UAV
     still flying; a UAV that lands is terminated; the budget running out
@@ -56,12 +67,12 @@ class ParallelEnv(_ParallelEnv):
 
     def __init__(
         self,
-        instance,
+        instance: InstanceLike,
         method: str = "mappo",
         seed: int | None = None,
         render_mode: str | None = None,
         obs: str = "dict",
-    ):
+    ) -> None:
         if render_mode not in (None, "rgb_array"):
             raise ValueError(f"render_mode must be 'rgb_array' or None, got {render_mode!r}")
         if obs not in ("dict", "flat"):
@@ -108,16 +119,18 @@ class ParallelEnv(_ParallelEnv):
         self._seed = seed
         self._started = False
 
-    def observation_space(self, agent):
+    def observation_space(self, agent: str) -> spaces.Space[Any]:
+        """The agent's observation space (a `Dict`, or a `Box` under `obs="flat"`)."""
         return self._obs_spaces[agent]
 
-    def action_space(self, agent):
+    def action_space(self, agent: str) -> spaces.MultiDiscrete:
+        """The agent's three heads: device, heading, speed."""
         return self._act_spaces[agent]
 
-    def _observations(self):
+    def _observations(self) -> Dict[str, Obs]:
         obs, masks = self._raw.observe()
         nd, nh, _ = self.heads
-        out = {}
+        out: Dict[str, Obs] = {}
         for a in self.agents:
             u = self._index[a]
             if self.obs_mode == "flat":
@@ -130,7 +143,11 @@ class ParallelEnv(_ParallelEnv):
             out[a] = {"observation": obs[u], "action_mask": (m[:nd], m[nd : nd + nh], m[nd + nh :])}
         return out
 
-    def reset(self, seed: int | None = None, options: dict | None = None):
+    def reset(
+        self, seed: int | None = None, options: Dict[str, Any] | None = None
+    ) -> Tuple[Dict[str, Obs], Dict[str, Info]]:
+        """Starts an episode: every agent's observation and an empty info.
+        `seed` seeds the spaces' sampling (each agent its own stream)."""
         seed = self._seed if seed is None and not self._started else seed
         if seed is not None:
             for a, s in zip(self.possible_agents, agent_seeds(seed, len(self.possible_agents))):
@@ -143,7 +160,12 @@ class ParallelEnv(_ParallelEnv):
         self._live = self.possible_agents[:]
         return self._observations(), {a: {} for a in self.agents}
 
-    def step(self, actions: dict):
+    def step(
+        self, actions: Dict[str, Any]
+    ) -> Tuple[Dict[str, Obs], Dict[str, float], Dict[str, bool], Dict[str, bool], Dict[str, Info]]:
+        """One slot: every live agent's action (3 integers within its
+        masks); observations, rewards (the team's), terminations,
+        truncations and infos (`reward_terms`; `live` under `obs="flat"`)."""
         if not self.agents:
             raise RuntimeError("the episode is over: call reset() before step()")
         if not isinstance(actions, dict):
@@ -185,10 +207,11 @@ class ParallelEnv(_ParallelEnv):
         self.agents = list(self._live)
         return obs, rewards, terminations, truncations, infos
 
-    def state(self) -> np.ndarray:
+    def state(self) -> npt.NDArray[np.float32]:
+        """The centralised critic's input."""
         return self._raw.state()
 
-    def __getstate__(self):
+    def __getstate__(self) -> Dict[str, Any]:
         # The simulator is rebuilt from the instance and this episode's
         # joint actions (it is deterministic); the spaces carry their
         # sampling streams.
@@ -197,8 +220,10 @@ class ParallelEnv(_ParallelEnv):
         state["spaces"] = (self._act_spaces, self._obs_spaces)
         return state
 
-    def __setstate__(self, state):
-        self.__init__(state["_instance"], state["method"], state["_seed"], state["render_mode"], state["obs_mode"])
+    def __setstate__(self, state: Dict[str, Any]) -> None:
+        ParallelEnv.__init__(
+            self, state["_instance"], state["method"], state["_seed"], state["render_mode"], state["obs_mode"]
+        )
         if state["_started"]:
             self._started = True
             self._raw.reset()
@@ -209,12 +234,14 @@ class ParallelEnv(_ParallelEnv):
         self._live = list(state["_live"])
         self._act_spaces, self._obs_spaces = state["spaces"]
 
-    def render(self):
+    def render(self) -> npt.NDArray[np.uint8] | None:
+        """The trajectory map so far (RGB) under `render_mode="rgb_array"`; None otherwise."""
         if self.render_mode is None:
             return None
         return _dlrc.png_to_rgb(self._raw.render_png())
 
-    def close(self):
+    def close(self) -> None:
+        """Nothing to release (the environment holds no file or window)."""
         pass
 
     @property
@@ -222,25 +249,26 @@ class ParallelEnv(_ParallelEnv):
         """The episode has ended (every UAV landed, or the budget ran out)."""
         return self._raw.over
 
-    def tally(self) -> dict:
+    def tally(self) -> Dict[str, float]:
         """Devices collected, UAVs landed, energy (J) and return so far."""
         d, l, e, r = self._raw.tally()
         return {"devices": d, "landed": l, "energy_j": e, "return": r}
 
-    def positions(self) -> np.ndarray:
+    def positions(self) -> npt.NDArray[np.float64]:
         """Every UAV's position (m), `M x 3`."""
         return self._raw.positions()
 
-    def schedule(self) -> dict:
+    def schedule(self) -> Dict[str, Any]:
         """The finished episode's schedule (`dlrc-schedule/2`): its moves
         replayed on a fresh simulator under the method's name, verified
         and stamped as a built-in learner's schedule is. Raises while the
         episode is still running."""
         text, _report = self._raw.schedule()
-        return json.loads(text)
+        out: Dict[str, Any] = json.loads(text)
+        return out
 
 
-def agent_seeds(seed: int, agents: int) -> list[int]:
+def agent_seeds(seed: int, agents: int) -> List[int]:
     """One seed per agent, spawned from `numpy.random.SeedSequence(seed)`:
     no two (seed, agent) pairs share a stream (seeding agent `u` with
     `seed + u` gave seed 0's second agent seed 1's first agent's stream)."""
@@ -249,8 +277,12 @@ def agent_seeds(seed: int, agents: int) -> list[int]:
 
 
 def parallel_env(
-    instance, method: str = "mappo", seed: int | None = None, render_mode: str | None = None, obs: str = "dict"
-):
+    instance: InstanceLike,
+    method: str = "mappo",
+    seed: int | None = None,
+    render_mode: str | None = None,
+    obs: str = "dict",
+) -> ParallelEnv:
     """The MDP of `method` on `instance` (an `Instance`, or a path that
     compiles to one) as a PettingZoo `ParallelEnv`."""
     return ParallelEnv(instance, method=method, seed=seed, render_mode=render_mode, obs=obs)
@@ -265,7 +297,7 @@ class VecEnv:
     ends is reset within the step; its row of `info` then holds the
     finished episode's return, energy, devices and landings."""
 
-    def __init__(self, instance, n: int, seed: int | None = None, method: str = "mappo"):
+    def __init__(self, instance: InstanceLike, n: int, seed: int | None = None, method: str = "mappo") -> None:
         if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or not 1 <= n <= 4096:
             raise ValueError(f"n must be a whole number of environments from 1 to 4096, got {n!r}")
         self._raw = _dlrc.RawVecEnv(_raw_instance(instance), method, int(n))
@@ -276,11 +308,20 @@ class VecEnv:
         self.seed = seed
         self._cuts = np.cumsum(self.heads)[:-1]
 
-    def reset(self):
+    def reset(self) -> Tuple[npt.NDArray[np.float32], npt.NDArray[np.uint8]]:
         """`(obs, masks)` of every environment's first slot."""
         return self._raw.reset()
 
-    def step(self, actions):
+    def step(
+        self, actions: npt.ArrayLike
+    ) -> Tuple[
+        npt.NDArray[np.float32],
+        npt.NDArray[np.uint8],
+        npt.NDArray[np.float64],
+        npt.NDArray[np.bool_],
+        npt.NDArray[np.bool_],
+        Dict[str, npt.NDArray[Any]],
+    ]:
         """`(obs, masks, rewards, terminated, truncated, info)`; `info` is a
         dict of `n`-arrays `episode_return`, `episode_energy_j`,
         `episode_devices`, `episode_landed` (NaN where no episode ended),
@@ -294,7 +335,7 @@ class VecEnv:
         a = np.ascontiguousarray(a, dtype=np.int64)
         obs, masks, rewards, term, trunc, fin, last = self._raw.step(a)
         ended = ~np.isnan(fin[:, 0])
-        info = {
+        info: Dict[str, npt.NDArray[Any]] = {
             "episode_return": fin[:, 0],
             "episode_energy_j": fin[:, 1],
             "episode_devices": fin[:, 2],
@@ -307,10 +348,10 @@ class VecEnv:
         }
         return obs, masks, rewards, term, trunc, info
 
-    def state(self) -> np.ndarray:
+    def state(self) -> npt.NDArray[np.float32]:
         """Every environment's centralised state, `n x state_dim`."""
         return self._raw.state()
 
-    def split_masks(self, masks):
+    def split_masks(self, masks: npt.NDArray[np.uint8]) -> Tuple[npt.NDArray[np.uint8], ...]:
         """The masks cut into the three heads' (device, heading, speed)."""
         return tuple(np.split(masks, self._cuts, axis=-1))

@@ -10,6 +10,7 @@ from dataclasses import dataclass
 from typing import Optional
 
 import numpy as np
+import numpy.typing as npt
 
 from . import _dlrc
 
@@ -44,7 +45,10 @@ class LinkSolution:
     @property
     def R(self) -> Optional[np.ndarray]:
         """The whole transmit covariance `w w^H + Rs`."""
-        return None if self.w is None else self.Rc + self.Rs
+        if self.w is None or self.Rs is None:
+            return None
+        r: np.ndarray = np.outer(self.w, self.w.conj()) + self.Rs
+        return r
 
 
 # `dlrc isac`'s JSON fields, as this function's arguments are named.
@@ -68,7 +72,16 @@ def _python_names(message: str) -> str:
     return message
 
 
-def solve(H, f, angles_deg, sigma2, gamma_th, Gamma, p_max, method: str = "reduced") -> LinkSolution:
+def solve(
+    H: npt.ArrayLike,
+    f: npt.ArrayLike,
+    angles_deg: npt.ArrayLike,
+    sigma2: float,
+    gamma_th: float,
+    Gamma: float,
+    p_max: float,
+    method: str = "reduced",
+) -> LinkSolution:
     """Minimises the transmit power of one link subject to its SINR
     (`gamma_th`, linear) and the beampattern towards every sensing
     direction (`Gamma`, W), within `p_max` (W). `H` is the `L x L` channel
