@@ -45,6 +45,57 @@ pub struct OptSpec {
     pub kind: OptKind,
     pub default: OptDefault,
     pub doc: &'static str,
+    /// When the method reads the option: every condition holds (empty:
+    /// always). Setting an option its other options leave inactive is an
+    /// error at `check` (E0409), and run keys leave it out.
+    pub active_when: &'static [When],
+    /// Values the method reads only under a condition (`polish scored`
+    /// needs `refly scored`): setting one where it fails is E0409 too.
+    pub value_when: &'static [(&'static str, When)],
+}
+
+/// A condition on another option of the same method: its value is one of
+/// `values` (symbol options only).
+#[derive(Clone, Copy, Debug)]
+pub struct When {
+    pub option: &'static str,
+    pub values: &'static [&'static str],
+}
+
+impl When {
+    /// `option` reads as one of `values` in `given` (the registry's
+    /// default where `given` lacks it).
+    fn holds(&self, spec: &'static MethodSpec, given: Option<&BTreeMap<String, OptionValue>>) -> bool {
+        let o = Options { spec, values: given };
+        self.values.contains(&o.sym(self.option))
+    }
+    /// `advantage gae`, `refly flown or scored`.
+    pub fn describe(&self) -> String {
+        format!("`{} {}`", self.option, self.values.join("` or `"))
+    }
+}
+
+impl OptSpec {
+    /// The option, read only under `c`.
+    const fn when(self, c: &'static [When]) -> OptSpec {
+        OptSpec { active_when: c, ..self }
+    }
+    /// The option, whose values in `v` are read only under their
+    /// conditions.
+    const fn values_when(self, v: &'static [(&'static str, When)]) -> OptSpec {
+        OptSpec { value_when: v, ..self }
+    }
+}
+
+/// Why a method's options leave a set option unread: the option (or its
+/// value) and the conditions that fail.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Inactive {
+    /// `discount`, or `polish scored` for a value.
+    pub what: String,
+    /// What would make it read (`advantage gae`), each as the scenario
+    /// has it now (`advantage rank`).
+    pub needs: Vec<(String, String)>,
 }
 
 #[derive(Clone, Copy, Debug)]
@@ -138,6 +189,32 @@ impl MethodSpec {
     fn spec(&self, name: &str) -> Option<&'static OptSpec> {
         self.options.iter().find(|o| o.name == name)
     }
+    /// Whether the method reads option `name` under the options `given`
+    /// (the registry's defaults for the rest).
+    pub fn reads(&'static self, name: &str, given: Option<&BTreeMap<String, OptionValue>>) -> bool {
+        self.spec(name).is_some_and(|o| o.active_when.iter().all(|c| c.holds(self, given)))
+    }
+    /// Why option `name`, set to `value`, is not read under `given`: the
+    /// option's own conditions, then its value's; `None` when it is read.
+    pub fn inactive(
+        &'static self,
+        name: &str,
+        value: &OptionValue,
+        given: Option<&BTreeMap<String, OptionValue>>,
+    ) -> Option<Inactive> {
+        let o = self.spec(name)?;
+        let now = |c: &When| {
+            (c.describe(), format!("`{} {}`", c.option, Options { spec: self, values: given }.sym(c.option)))
+        };
+        let failing: Vec<_> = o.active_when.iter().filter(|c| !c.holds(self, given)).map(now).collect();
+        if !failing.is_empty() {
+            return Some(Inactive { what: format!("`{name}`"), needs: failing });
+        }
+        let v = value.as_str();
+        let failing: Vec<_> =
+            o.value_when.iter().filter(|(x, c)| *x == v && !c.holds(self, given)).map(|(_, c)| now(c)).collect();
+        (!failing.is_empty()).then(|| Inactive { what: format!("`{name} {v}`"), needs: failing })
+    }
 }
 
 /// A method's options as the scenario gives them, every value falling back
@@ -172,20 +249,58 @@ impl Options<'_> {
 }
 
 const fn int(name: &'static str, d: i64, min: i64, max: i64, doc: &'static str) -> OptSpec {
-    OptSpec { name, kind: OptKind::Int { min, max }, default: OptDefault::Int(d), doc }
+    OptSpec {
+        name,
+        kind: OptKind::Int { min, max },
+        default: OptDefault::Int(d),
+        doc,
+        active_when: &[],
+        value_when: &[],
+    }
 }
 const fn float(name: &'static str, d: f64, min: f64, max: f64, doc: &'static str) -> OptSpec {
-    OptSpec { name, kind: OptKind::Float { min, max }, default: OptDefault::Float(d), doc }
+    OptSpec {
+        name,
+        kind: OptKind::Float { min, max },
+        default: OptDefault::Float(d),
+        doc,
+        active_when: &[],
+        value_when: &[],
+    }
 }
 const fn qty(name: &'static str, dim: Dim, d: f64, min: f64, max: f64, doc: &'static str) -> OptSpec {
-    OptSpec { name, kind: OptKind::Quantity { dim, min, max }, default: OptDefault::Float(d), doc }
+    OptSpec {
+        name,
+        kind: OptKind::Quantity { dim, min, max },
+        default: OptDefault::Float(d),
+        doc,
+        active_when: &[],
+        value_when: &[],
+    }
 }
 const fn text(name: &'static str, doc: &'static str) -> OptSpec {
-    OptSpec { name, kind: OptKind::Text, default: OptDefault::Symbol(""), doc }
+    OptSpec { name, kind: OptKind::Text, default: OptDefault::Symbol(""), doc, active_when: &[], value_when: &[] }
 }
 const fn sym(name: &'static str, d: &'static str, allowed: &'static [&'static str], doc: &'static str) -> OptSpec {
-    OptSpec { name, kind: OptKind::Symbol(allowed), default: OptDefault::Symbol(d), doc }
+    OptSpec {
+        name,
+        kind: OptKind::Symbol(allowed),
+        default: OptDefault::Symbol(d),
+        doc,
+        active_when: &[],
+        value_when: &[],
+    }
 }
+
+// The conditions the learners' options are read under.
+const GAE: &[When] = &[When { option: "advantage", values: &["gae"] }];
+const RANK: &[When] = &[When { option: "advantage", values: &["rank"] }];
+const REFLOWN: &[When] = &[When { option: "refly", values: &["flown", "scored"] }];
+const SCORED: When = When { option: "refly", values: &["scored"] };
+const TOUR: &[When] = &[When { option: "headings", values: &["tour"] }];
+const TARGETS: &[When] = &[When { option: "headings", values: &["tour", "targets"] }];
+const TCH: &[When] = &[When { option: "backend", values: &["tch"] }];
+const BUDGET_ON: &[When] = &[When { option: "budget_mask", values: &["on"] }];
 
 /// The MDP's lanes and masks, shared by the learners and `lane-greedy`.
 const LANES: OptSpec = sym(
@@ -203,8 +318,14 @@ const ENV_LINK_RESERVE: OptSpec = float(
 );
 const BUDGET_MASK: OptSpec =
     sym("budget_mask", "on", &["on", "off"], "mask the moves after which the goal cannot be reached within the budget");
-const BUDGET_RESERVE: OptSpec =
-    int("budget_reserve", 10, 0, 1_000_000, "slots of the budget kept back until a UAV heads home");
+const BUDGET_RESERVE: OptSpec = int(
+    "budget_reserve",
+    10,
+    0,
+    1_000_000,
+    "with `budget_mask on`: slots of the budget kept back until a UAV heads home",
+)
+.when(BUDGET_ON);
 const ALWAYS_COLLECT: OptSpec =
     sym("always_collect", "on", &["on", "off"], "mask \"none\" while a device is collectable");
 
@@ -217,7 +338,7 @@ macro_rules! learner_options {
             int("envs", 8, 1, 1024, "environments stepped together"),
             int("hidden", 256, 1, 8192, "hidden layer width (paper Table I)"),
             float("actor_lr", 1e-4, 0.0, 1.0, "actor learning rate (paper Table I)"),
-            float("critic_lr", 3e-4, 0.0, 1.0, "critic learning rate (paper Table I)"),
+            float("critic_lr", 3e-4, 0.0, 1.0, "with `advantage gae`: critic learning rate (paper Table I)").when(GAE),
             float("entropy", 0.01, 0.0, 10.0, "entropy coefficient (paper Table I)"),
             int("minibatch", 256, 1, 1 << 20, "minibatch size (paper Table I)"),
             int("epochs", 5, 1, 100, "PPO epochs per update"),
@@ -229,44 +350,42 @@ macro_rules! learner_options {
                 "KL early stop: an update's epochs end once a minibatch's approximate KL exceeds 1.5 times this (0: never)",
             ),
             float("clip", 0.2, 0.0, 1.0, "PPO clip ratio (paper Table I)"),
-            float("gae_lambda", 0.95, 0.0, 1.0, "GAE lambda (paper Table I)"),
+            float("gae_lambda", 0.95, 0.0, 1.0, "with `advantage gae`: GAE lambda (paper Table I)").when(GAE),
             float(
                 "discount",
                 0.99,
                 0.0,
                 1.0,
-                "discount factor eta (paper Table I; 1, with complete_first and home_shaping on, makes the return rank schedules as P1 does, docs/drl-sdr.md)",
-            ),
+                "with `advantage gae`: discount factor eta (paper Table I; 1, with complete_first and home_shaping on, makes the return rank schedules as P1 does, docs/drl-sdr.md)",
+            )
+            .when(GAE),
             sym(
                 "advantage",
                 "rank",
                 &["gae", "rank"],
-                "the actor's advantages: GAE on the critic (MAPPO), or each episode's rank among the iteration's episodes by P1's order (violations, then energy)",
+                "the actor's advantages: GAE on the critic and the reward (MAPPO), or each episode's rank among the iteration's episodes by P1's order (violations, then energy; no critic, no reward)",
             ),
             sym(
                 "refly",
-                "tour",
-                &["off", "tour"],
-                "re-fly the flown run's tour (each UAV's devices in the order it collected them) with the planners' SOCP pass points and leash, and fly it when it scores better (docs/drl-sdr.md)",
-            ),
-            sym(
-                "score",
-                "reflown",
-                &["mdp", "reflown"],
-                "what scores an episode for the run flown: its flight in the MDP, or its tour re-flown as the planners fly a plan (one SOCP flight each; implies `refly tour`); `advantage rank` ranks by the same score",
+                "scored",
+                &["off", "flown", "scored"],
+                "re-fly a tour (each UAV's devices in the order it collected them) as the planners fly a plan (SOCP pass points, leash): `off` never (episodes are scored and flown by their MDP flight); `flown` the flown run's tour, flown when it scores better; `scored` every episode's, which scores it, picks the run flown and ranks the episodes for `advantage rank` (docs/drl-sdr.md)",
             ),
             sym(
                 "polish",
                 "flown",
                 &["off", "flown", "scored"],
-                "improve each UAV's order of the re-flown tour by 2-opt, its devices kept: in the flight flown only (the better of the learned order and 2-opt's), or also in every episode's score, so the policy learns who serves which devices (docs/drl-sdr.md)",
-            ),
+                "with `refly flown` or `scored`: improve each UAV's order of the re-flown tour by 2-opt, its devices kept: in the flight flown only (the better of the learned order and 2-opt's), or also in every episode's score (`scored`, with `refly scored`), so the policy learns who serves which devices (docs/drl-sdr.md)",
+            )
+            .when(REFLOWN)
+            .values_when(&[("scored", SCORED)]),
             sym(
                 "elite",
                 "auto",
                 &["off", "on", "auto"],
                 "with `advantage rank`: replay the best episode seen under the current policy each iteration, and rank and train on it with the iteration's episodes (self-imitation); `auto`: on with a prior (`prior` not 0), off from scratch, where it would hold the policy to its first, random tours",
-            ),
+            )
+            .when(RANK),
             sym(
                 "flown",
                 "best",
@@ -280,32 +399,51 @@ macro_rules! learner_options {
                 20.0,
                 "logit added at initialisation to the lane heading and to flying (0: the plain initialisation)",
             ),
-            float("collect_reward", 10.0, 0.0, 1e6, "Rc: reward per device collected"),
-            float("qos_penalty", 1.0, 0.0, 1e6, "Rq: penalty per inter-UAV link-slot the lower layer finds infeasible"),
-            float("energy_penalty", 0.1, 0.0, 1e6, "Pe: penalty per kJ of propulsion energy"),
-            float("distance_penalty", 1.0, 0.0, 1e6, "Pd: potential-based shaping per km of distance to the goal"),
+            float("collect_reward", 10.0, 0.0, 1e6, "with `advantage gae`: Rc, reward per device collected").when(GAE),
+            float(
+                "qos_penalty",
+                1.0,
+                0.0,
+                1e6,
+                "with `advantage gae`: Rq, penalty per inter-UAV link-slot the lower layer finds infeasible",
+            )
+            .when(GAE),
+            float("energy_penalty", 0.1, 0.0, 1e6, "with `advantage gae`: Pe, penalty per kJ of propulsion energy")
+                .when(GAE),
+            float(
+                "distance_penalty",
+                1.0,
+                0.0,
+                1e6,
+                "with `advantage gae`: Pd, potential-based shaping per km of distance to the goal",
+            )
+            .when(GAE),
             sym(
                 "home_shaping",
                 "off",
                 &["on", "off"],
-                "potential-based shaping on the energy of flying straight home (energy_penalty x P(V) / V per km)",
-            ),
-            float("goal_reward", 10.0, 0.0, 1e6, "terminal reward per UAV that lands"),
-            float("missed_penalty", 10.0, 0.0, 1e6, "terminal penalty per device missed"),
+                "with `advantage gae`: potential-based shaping on the energy of flying straight home (energy_penalty x P(V) / V per km)",
+            )
+            .when(GAE),
+            float("goal_reward", 10.0, 0.0, 1e6, "with `advantage gae`: terminal reward per UAV that lands").when(GAE),
+            float("missed_penalty", 10.0, 0.0, 1e6, "with `advantage gae`: terminal penalty per device missed")
+                .when(GAE),
             sym(
                 "complete_first",
                 "off",
                 &["on", "off"],
-                "each device collected and UAV landed also earns the energy term of the costliest episode, so complete schedules return more than incomplete ones",
-            ),
+                "with `advantage gae`: each device collected and UAV landed also earns the energy term of the costliest episode, so complete schedules return more than incomplete ones",
+            )
+            .when(GAE),
             sym(
                 "headings",
                 "tour",
                 &["tour", "targets", "compass"],
                 "the heading head: the compass alone (the paper); with the nearest device of the lane, of any lane, and the goal; or the next device to visit among `tour_candidates`, committed to until collected",
             ),
-            int("tour_candidates", 4, 1, 16, "with `headings tour`: the devices offered as the next to visit (the nearest of the lane, then of any lane)"),
-            LANES,
+            int("tour_candidates", 4, 1, 16, "with `headings tour`: the devices offered as the next to visit (the nearest of the lane, then of any lane)")
+                .when(TOUR),
+            LANES.when(TARGETS),
             ENV_LINK_RESERVE,
             BUDGET_MASK,
             BUDGET_RESERVE,
@@ -321,7 +459,8 @@ macro_rules! learner_options {
                 "auto",
                 &["auto", "cpu", "cuda"],
                 "libtorch's device for `backend tch`: a CUDA device when there is one (auto), the CPU, or CUDA only",
-            ),
+            )
+            .when(TCH),
             text(
                 "checkpoint",
                 "a `dlrc train --out` directory whose policy `dlrc solve` flies (training on if `episodes` is more); empty: train afresh",

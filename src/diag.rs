@@ -109,6 +109,9 @@ pub enum Code {
     Unlinkable,
     /// Options whose run needs more memory than dlrc allows (a learner's).
     TooLarge,
+    /// An option the method's other options leave unread (`discount`
+    /// under `advantage rank`).
+    InactiveOption,
 }
 
 impl Code {
@@ -149,6 +152,7 @@ impl Code {
             Uncollectable => "W0006",
             Unlinkable => "W0007",
             TooLarge => "E0408",
+            InactiveOption => "E0409",
         }
     }
     pub fn severity(self) -> Severity {

@@ -49,15 +49,6 @@ pub const BOUND_READS: &[&str] = &["time_limit", "nodes", "gap", "threads", "ord
 /// limit never reruns a plan.
 pub const BOUND_ONLY: &[&str] = &["order_solves"];
 
-/// Options added after runs were recorded, each with the value that flies
-/// as dlrc flew before the option existed (today's default may differ): at
-/// that value an option is no part of a run's fingerprint
-/// ([`ScenarioIr::run_fingerprint`]), so that adding it did not make the
-/// finished runs (and trained checkpoints) of that behaviour stale; at any
-/// other value, it is.
-pub const NEUTRAL_DEFAULTS: &[(&str, &str)] =
-    &[("advantage", "gae"), ("refly", "off"), ("score", "mdp"), ("elite", "off"), ("polish", "off")];
-
 /// The methods that train (`mappo`, `drl-sc`).
 pub const LEARNERS: &[&str] = &["mappo", "drl-sc"];
 
@@ -83,18 +74,6 @@ pub fn elite_on(elite: &str, prior: f64) -> bool {
     }
 }
 
-/// A learner's `elite auto` as the value it flies as ([`elite_on`]), so
-/// that a run key names what is flown: `auto` keeps the keys, and the
-/// trained checkpoints, of the runs recorded with `on` or `off` before it.
-fn resolve_auto(o: &mut BTreeMap<String, OptionValue>) {
-    if let (Some(e), Some(p)) = (o.get("elite"), o.get("prior"))
-        && e.as_str() == "auto"
-    {
-        let on = elite_on("auto", p.as_f64());
-        o.insert("elite".into(), OptionValue::Text(if on { "on" } else { "off" }.into()));
-    }
-}
-
 impl ScenarioIr {
     /// A stable fingerprint of the compiled instance and the dlrc version
     /// (FNV-1a, 64 bit, of the version and the IR's JSON; not a security
@@ -102,31 +81,6 @@ impl ScenarioIr {
     /// option or release.
     pub fn fingerprint(&self) -> u64 {
         fnv1a(&format!("{}{}", env!("CARGO_PKG_VERSION"), serde_json::to_string(self).unwrap_or_default()))
-    }
-
-    /// The fingerprint of one method's run: [`ScenarioIr::fingerprint`] of
-    /// the IR with only that method's options and those of the methods it
-    /// runs inside ([`RUN_READS`]: GA's and PSO's for `milp`), and no
-    /// default method or comparison list, so that a new or changed option
-    /// of one method never invalidates the finished runs of another. `method` is the
-    /// registry name (aliases resolved by the caller).
-    pub fn run_fingerprint(&self, method: &str) -> u64 {
-        let mut ir = self.clone();
-        let reads = RUN_READS.iter().find(|(m, _)| *m == method).map_or(&[][..], |(_, r)| r);
-        ir.solver.options.retain(|k, _| k == method || reads.contains(&k.as_str()));
-        if let Some(o) = ir.solver.options.get_mut("milp") {
-            o.retain(|k, _| !BOUND_ONLY.contains(&k.as_str()));
-        }
-        for o in ir.solver.options.values_mut() {
-            resolve_auto(o);
-            o.retain(|k, v| !NEUTRAL_DEFAULTS.iter().any(|(n, d)| n == k && v.as_str() == *d));
-        }
-        ir.solver.method.clear();
-        ir.solver.compare.clear();
-        if LEARNERS.contains(&method) {
-            return fnv1a(&format!("{:016x} learner revision {LEARNER_REVISION}", ir.fingerprint()));
-        }
-        ir.fingerprint()
     }
 
     /// The fingerprint of the instance's proven bound: [`ScenarioIr::fingerprint`]
@@ -414,7 +368,7 @@ pub struct Solver {
 }
 
 /// FNV-1a, 64 bit.
-fn fnv1a(text: &str) -> u64 {
+pub(crate) fn fnv1a(text: &str) -> u64 {
     let mut h: u64 = 0xcbf2_9ce4_8422_2325;
     for b in text.bytes() {
         h ^= u64::from(b);

@@ -18,6 +18,7 @@ pub mod export;
 pub mod fs;
 pub mod ir;
 pub mod isac;
+pub mod keys;
 pub mod limits;
 pub mod methods;
 pub mod model;

@@ -108,14 +108,14 @@ pub struct Learning {
     /// its greedy run.
     #[serde(default)]
     pub sampled: bool,
-    /// With `refly tour`: the flown run's tour re-flown as the planners
+    /// With `refly flown`: the flown run's tour re-flown as the planners
     /// fly a plan (absent without it, so records from before it read and
     /// seal as they did).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub refly: Option<Refly>,
 }
 
-/// What re-flying the learned tour gave (`refly tour`,
+/// What re-flying the learned tour gave (`refly flown`,
 /// `plan::refly`): the flown run's own flight in the MDP, its tour
 /// re-flown with the planners' pass points and leash, whether the re-flown
 /// flight is the one flown (it scores better: devices and landings, link

@@ -47,6 +47,16 @@ fn every_method_option_default_is_documented() {
                 _ => shown.clone(),
             };
             assert!(row.contains(&shown) || row.contains(&alt), "`{}.{}`: {row:?} lacks {shown}", m.name, o.name);
+            // An option read only under others says under which.
+            for c in o.active_when {
+                assert!(
+                    row.contains(&c.describe()),
+                    "`{}.{}`: {row:?} does not say it is read with {} only",
+                    m.name,
+                    o.name,
+                    c.describe()
+                );
+            }
         }
     }
 }

@@ -104,7 +104,9 @@ fn mappo_trains_and_its_schedule_verifies_on_any_thread_count() {
     assert!(a.report.ok(), "{:#?}", a.report.violations);
     assert!(a.schedule.connected);
     assert_eq!(a.schedule.summary.devices_collected, a.schedule.summary.devices_total);
-    assert!(a.method.history.iter().any(|h| h.name == "episode reward"));
+    // `advantage rank` (the default) returns no reward and fits no value.
+    let names: Vec<&str> = a.method.history.iter().map(|h| h.name.as_str()).collect();
+    assert!(!names.iter().any(|n| n.contains("reward") || n.contains("value loss")), "{names:?}");
     let b = run(2);
     assert_eq!(a.schedule.to_json(), b.schedule.to_json(), "thread count changed the schedule");
 }
@@ -350,6 +352,7 @@ fn the_mdp_options_come_from_the_scenario() {
     }
     let ir = quickstart(&[
         "solver.mappo.headings=compass",
+        "solver.mappo.advantage=gae",
         "solver.mappo.energy_penalty=0.5",
         "solver.mappo.link_reserve=-1",
     ]);
@@ -444,25 +447,6 @@ fn random_joint(env: &Env, rng: &mut ChaCha8Rng) -> Vec<AgentAction> {
         joint.push(AgentAction { device, heading, speed });
     }
     joint
-}
-
-/// An option added with a default that flies as before (`advantage gae`)
-/// leaves a run's key as it was without it, so finished runs and trained
-/// checkpoints stay valid; set otherwise, it keys a new run.
-#[test]
-fn a_neutral_default_leaves_the_run_key() {
-    for m in ["mappo", "drl-sc"] {
-        let gae = quickstart(&[&format!("solver.{m}.advantage=gae")]);
-        let mut before = gae.clone();
-        for o in before.solver.options.values_mut() {
-            o.remove("advantage");
-        }
-        assert_ne!(before, gae, "the registry fills `advantage` in");
-        // `advantage gae` flies as dlrc did before the option existed.
-        assert_eq!(gae.run_fingerprint(m), before.run_fingerprint(m), "{m}");
-        // The default (`rank`) is another run.
-        assert_ne!(quickstart(&[]).run_fingerprint(m), gae.run_fingerprint(m), "{m}");
-    }
 }
 
 #[test]

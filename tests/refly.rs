@@ -1,4 +1,4 @@
-//! Re-flying a tour (`plan::refly`, `solver mappo { refly tour }`): the
+//! Re-flying a tour (`plan::refly`, `solver mappo { refly flown }`): the
 //! learned tour (each UAV's devices in the order it collected them) flown
 //! as the planners fly a plan.
 #![allow(clippy::disallowed_methods)]
@@ -100,19 +100,20 @@ fn every_polish_verifies() {
     learned_and_reflown(&["solver.mappo.polish=off"]);
 }
 
-/// With `refly tour` the learner records both flights and flies the
-/// better; the schedule verifies, and the comparison's baseline is the
-/// initial policy flown by the same rule.
+/// With `refly flown` (the episodes scored by their MDP flight) the
+/// learner records both flights of the run flown and flies the better; the
+/// schedule verifies, and the comparison's baseline is the initial policy
+/// flown by the same rule.
 #[test]
 fn a_learned_tour_reflown_verifies() {
-    learned_and_reflown(&["solver.mappo.refly=tour"]);
+    learned_and_reflown(&["solver.mappo.refly=flown"]);
 }
 
-/// Trained on the re-flown tours (`score reflown`, with `advantage rank`)
+/// Trained on the re-flown tours (`refly scored`, with `advantage rank`)
 /// the same holds: the flight flown is the best of the recorded ones.
 #[test]
 fn a_tour_trained_on_its_reflight_verifies() {
-    learned_and_reflown(&["solver.mappo.score=reflown", "solver.mappo.advantage=rank"]);
+    learned_and_reflown(&["solver.mappo.refly=scored", "solver.mappo.advantage=rank"]);
 }
 
 fn learned_and_reflown(options: &[&str]) {

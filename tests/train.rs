@@ -24,18 +24,20 @@ fn train(out: &Path, episodes: &str, extra: &[&str]) -> (i32, String, String) {
     run_dlrc(&args)
 }
 
-/// The rows of a train.csv without the wall time (column 14) and the
-/// greedy evaluation's columns (23 on): a resumed session evaluates the
+/// The rows of a train.csv without the wall time and the greedy
+/// evaluation's columns (read by name): a resumed session evaluates the
 /// policy it starts from, so those record its own evaluations.
-fn episodes_in(csv: &Path) -> Vec<String> {
-    let text = std::fs::read_to_string(csv).unwrap();
-    let header: Vec<&str> = text.lines().next().unwrap().split(',').collect();
-    assert_eq!((header[14], header[23]), ("wall_s", "greedy_episode"), "train.csv's columns moved");
-    text.lines()
-        .skip(1)
-        .map(|l| {
-            let f: Vec<&str> = l.split(',').collect();
-            [&f[..14], &f[15..23]].concat().join(",")
+fn episodes_in(csv: &Path) -> Vec<dlrc::methods::mappo::log::TrainRow> {
+    let rows = dlrc::methods::mappo::log::decode(&std::fs::read_to_string(csv).unwrap()).unwrap();
+    rows.into_iter()
+        .map(|r| dlrc::methods::mappo::log::TrainRow {
+            wall_s: 0.0,
+            greedy_episode: None,
+            greedy_energy_j: None,
+            greedy_devices: None,
+            greedy_landed: None,
+            greedy_reflown_energy_j: None,
+            ..r
         })
         .collect()
 }
@@ -63,7 +65,7 @@ fn a_killed_run_with_an_elite_resumes_to_the_same_weights() {
         "--set",
         "solver.mappo.advantage=rank",
         "--set",
-        "solver.mappo.score=reflown",
+        "solver.mappo.refly=scored",
         "--set",
         "solver.mappo.elite=on",
     ];
@@ -132,18 +134,20 @@ fn several_seeds_train_apart_and_share_a_band_plot() {
     assert_eq!(code, 0, "{err}");
     assert!(stdout.contains("band over 2 seeds"), "{stdout}");
     let q = out.join("quickstart");
-    for f in ["convergence.svg", "convergence.png", "convergence-energy.svg", "seed-1/state.json", "seed-2/train.csv"] {
+    for f in ["convergence.svg", "convergence.png", "seed-1/state.json", "seed-2/train.csv"] {
         assert!(q.join(f).is_file(), "{f} missing");
     }
-    // Rank advantages (the default) train no critic: no value loss to plot.
-    assert!(!q.join("convergence-value-loss.svg").exists());
+    // Rank advantages (the default) train no critic and return no reward:
+    // no value loss or reward to plot, no such column.
+    assert!(!q.join("convergence-value-loss.svg").exists() && !q.join("convergence-reward.svg").exists());
     let csv = std::fs::read_to_string(q.join("seed-1/train.csv")).unwrap();
-    assert!(csv.lines().skip(1).all(|l| l.split(',').nth(7) == Some("NaN")), "{csv}");
+    let header: Vec<&str> = csv.lines().next().unwrap().split(',').collect();
+    assert!(!header.contains(&"value_loss") && !header.contains(&"reward"), "{header:?}");
+    assert!(dlrc::methods::mappo::log::decode(&csv).unwrap().iter().all(|r| r.value_loss.is_none()));
     let a = std::fs::read(q.join("seed-1/policy.safetensors")).unwrap();
     let b = std::fs::read(q.join("seed-2/policy.safetensors")).unwrap();
     assert!(a != b, "two seeds trained the same weights");
-    assert!(std::fs::read_to_string(q.join("convergence.svg")).unwrap().contains("range over seeds"));
-    let energy = std::fs::read_to_string(q.join("convergence-energy.svg")).unwrap();
+    let energy = std::fs::read_to_string(q.join("convergence.svg")).unwrap();
     assert!(energy.contains("range over seeds") && energy.contains("greedy run energy"), "{energy:.400}");
     let _ = std::fs::remove_dir_all(&out);
 }

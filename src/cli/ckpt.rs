@@ -11,6 +11,7 @@
 
 use super::io::{MAX_CHECKPOINT_BYTES, read_bounded, read_text, write_atomic};
 use dlrc::methods::mappo::checkpoint::{self, State};
+use dlrc::methods::mappo::log::TrainRow;
 use std::path::Path;
 
 pub(super) const STATE: &str = "state.json";
@@ -115,9 +116,9 @@ pub(super) fn read_committed(dir: &Path, repair: bool) -> Result<Committed, Stri
 }
 
 /// train.csv's rows that belong to the committed `state` of `dir`.
-pub(super) fn read_rows(dir: &Path, state: &State) -> Result<Vec<String>, String> {
+pub(super) fn read_rows(dir: &Path, state: &State) -> Result<Vec<TrainRow>, String> {
     let csv = read_text(&dir.join(TRAIN_CSV))?;
-    Ok(checkpoint::train_rows(state, &csv)?.into_iter().map(str::to_string).collect())
+    checkpoint::train_rows(state, &csv)
 }
 
 /// Writes a checkpoint into `dir` in commit order: `before` (train.csv and

@@ -11,9 +11,10 @@
 
 use super::ckpt::Start;
 use super::io::write_atomic;
-use super::train::{Curve, SeedError, SeedJob, SeedRun, band, episode_energy, field, greedy_energy, train_seed};
+use super::train::{Curve, SeedError, SeedJob, SeedRun, band, train_seed};
 use super::{EXIT_CANNOT_RUN, EXIT_INTERRUPTED, EXIT_OK};
 use dlrc::catalogue;
+use dlrc::methods::mappo::log::TrainRow;
 use dlrc::reproduce::{self, GridError, Target};
 use rayon::prelude::*;
 use std::fmt::Write as _;
@@ -28,12 +29,13 @@ const EVERY: u64 = 200;
 
 /// One seed's greedy runs from its train.csv rows: (episode, energy J,
 /// devices, landed) per evaluation.
-fn greedy_runs(rows: &[String]) -> Vec<(u64, f64, usize, usize)> {
+fn greedy_runs(rows: &[TrainRow]) -> Vec<(u64, f64, usize, usize)> {
     let mut out: Vec<(u64, f64, usize, usize)> = Vec::new();
     for r in rows {
-        let get = |k: usize| field(r, k);
-        if let (Some(ep), Some(e), Some(d), Some(l)) = (get(23), greedy_energy(r), get(25), get(26)) {
-            let run = (ep as u64, e, d as usize, l as usize);
+        if let (Some(ep), Some(e), Some(d), Some(l)) =
+            (r.greedy_episode, r.greedy_energy(), r.greedy_devices, r.greedy_landed)
+        {
+            let run = (ep, e, d, l);
             if out.last().is_none_or(|x| x.0 != run.0) {
                 out.push(run);
             }
@@ -56,13 +58,10 @@ pub enum Fig2Mode {
 
 /// The least-energy sampled episode that collected all `devices` and
 /// landed all `uavs` (episode, J), from train.csv's rows.
-fn sampled_best(rows: &[String], devices: usize, uavs: usize) -> Option<(u64, f64)> {
+fn sampled_best(rows: &[TrainRow], devices: usize, uavs: usize) -> Option<(u64, f64)> {
     rows.iter()
-        .filter_map(|r| {
-            let get = |k: usize| field(r, k);
-            let (ep, e, d, l) = (get(0)?, episode_energy(r)?, get(11)?, get(12)?);
-            (d as usize == devices && l as usize == uavs).then_some((ep as u64, e))
-        })
+        .filter(|r| r.devices == devices && r.landed == uavs)
+        .map(|r| (r.episode, r.episode_energy()))
         .min_by(|a, b| a.1.total_cmp(&b.1))
 }
 
@@ -104,7 +103,7 @@ pub fn run_fig2(
             let d = dir.join(format!("seed-{}", k + 1));
             let trained = std::fs::read_to_string(d.join("train.csv"))
                 .ok()
-                .and_then(|t| t.lines().last().and_then(|l| l.split(',').next()?.parse::<u64>().ok()));
+                .and_then(|t| dlrc::methods::mappo::log::decode(&t).ok()?.last().map(|r| r.episode));
             if !d.join("state.json").is_file() || trained.is_none_or(|e| e < episodes) {
                 return Ok(Err(format!(
                     "seed {} has no finished checkpoint in {}: `dlrc reproduce fig2 --learners` trains it",
@@ -196,8 +195,8 @@ pub fn run_fig2(
         refs.push((m, e));
     }
     let curves: Vec<_> = done.iter().map(SeedRun::curves).collect();
-    // Trained with `score reflown`: every energy is the tour re-flown.
-    let reflown = done.iter().any(|r| r.rows.iter().any(|x| field(x, 28).is_some()));
+    // Trained with `refly scored`: every energy is the tour re-flown.
+    let reflown = done.iter().any(|r| r.rows.iter().any(|x| x.greedy_reflown_energy_j.is_some()));
     let energy_label = if reflown { "greedy run energy, tour re-flown (J)" } else { "greedy run energy (J)" };
     let mut files: Vec<(String, Vec<u8>)> = Vec::new();
     for (name, curve, y) in [
@@ -220,9 +219,13 @@ pub fn run_fig2(
          the policy would fly. Lines: the mean over the seeds; bars: their range.\n",
         inst.uavs,
         if quick { " (the quick grid's network and episodes)" } else { " with its defaults" },
-        if reflown { ", its tour re-flown (`score reflown`; every energy on this page is so)" } else { "" }
+        if reflown { ", its tour re-flown (`refly scored`; every energy on this page is so)" } else { "" }
     );
-    let _ = writeln!(page, "![episode reward](fig2-reward.svg)\n\n![greedy run energy](fig2-energy.svg)\n");
+    for (file, alt) in [("fig2-reward", "episode reward"), ("fig2-energy", "greedy run energy")] {
+        if files.iter().any(|(f, _)| *f == format!("{file}.svg")) {
+            let _ = writeln!(page, "![{alt}]({file}.svg)\n");
+        }
+    }
     let _ = writeln!(
         page,
         "| learner seed | initial policy (greedy, episode 0) | best greedy run (episode) | last greedy run | best of both and the sampled episodes (`flown best`) |"

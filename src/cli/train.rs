@@ -12,8 +12,9 @@ use super::io::write_atomic;
 use super::{EXIT_CANNOT_RUN, EXIT_INTERRUPTED, EXIT_OK, STOP, compile_checked};
 use dlrc::catalogue;
 use dlrc::methods::mappo::checkpoint;
+use dlrc::methods::mappo::log::{self, TrainRow};
 use dlrc::methods::mappo::session::Session;
-use dlrc::methods::mappo::train::{EpisodeStats, Iteration};
+use dlrc::methods::mappo::train::{AdvantageKind, EpisodeStats};
 use dlrc::outcome::{MethodReport, Series};
 use std::io::IsTerminal;
 use std::ops::ControlFlow;
@@ -40,54 +41,15 @@ pub struct TrainArgs {
     pub set: Vec<String>,
 }
 
-const HEADER: &str = "episode,reward,collect,qos,energy_term,distance,terminal,value_loss,policy_loss,entropy,energy_j,devices,landed,infeasible_link_slots,wall_s,approx_kl,clip_fraction,entropy_device,entropy_heading,entropy_speed,minibatches,sampled_mean_energy_j,sampled_min_energy_j,greedy_episode,greedy_energy_j,greedy_devices,greedy_landed,reflown_energy_j,greedy_reflown_energy_j";
-
-/// One episode's row: its own terms, then its iteration's (the update's
-/// statistics, the sampled episodes' mean and least energy, and the last
-/// greedy evaluation at or before the iteration's end).
-fn row(e: &EpisodeStats, it: &Iteration, greedy: Option<&(u64, EpisodeStats)>, wall: f64) -> String {
-    let r = &e.reward;
-    let u = &it.update;
-    let n = it.episodes.len().max(1) as f64;
-    let mean_e = it.episodes.iter().map(|x| x.energy_j).sum::<f64>() / n;
-    let min_e = it.episodes.iter().map(|x| x.energy_j).fold(f64::INFINITY, f64::min);
-    // The re-flown tour's energy (`score reflown`), empty otherwise.
-    let reflown = |s: &EpisodeStats| s.reflown.map_or_else(String::new, |r| r.energy_j.to_string());
-    let g =
-        greedy.map_or_else(|| ",,,".to_string(), |(ep, s)| format!("{ep},{},{},{}", s.energy_j, s.devices, s.landed));
-    let gr = greedy.map_or_else(String::new, |(_, s)| reflown(s));
-    let g = format!("{g},{},{gr}", reflown(e));
-    format!(
-        "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{:.3},{},{},{},{},{},{},{},{},{g}",
-        e.episode,
-        r.total(),
-        r.collect,
-        r.qos,
-        r.energy,
-        r.distance,
-        r.terminal,
-        u.value_loss,
-        u.policy_loss,
-        u.entropy,
-        e.energy_j,
-        e.devices,
-        e.landed,
-        e.infeasible_link_slots,
-        wall,
-        u.approx_kl,
-        u.clip_fraction,
-        u.head_entropy[0],
-        u.head_entropy[1],
-        u.head_entropy[2],
-        u.minibatches,
-        mean_e,
-        min_e,
-    )
-}
-
-/// Column `k` of a train.csv row ([`HEADER`]) as a number, if it has one.
-pub(super) fn field(row: &str, k: usize) -> Option<f64> {
-    row.split(',').nth(k).and_then(|x| x.parse::<f64>().ok())
+/// A train.csv row's column `name` as a number, if it has one (the
+/// curves' reader; every column is read by its name).
+fn column(r: &TrainRow, name: &str) -> Option<f64> {
+    match name {
+        "reward" => r.reward,
+        "value_loss" => r.value_loss,
+        _ => None,
+    }
+    .filter(|x| x.is_finite())
 }
 
 /// One seed's curves, per episode: the smoothed reward and value loss,
@@ -106,23 +68,15 @@ pub(super) enum Curve {
     GreedyEnergy,
 }
 
-/// A train.csv row's episode energy (J): its tour re-flown where it was
-/// scored so (`score reflown`, what would be flown), else its MDP flight.
-pub(super) fn episode_energy(row: &str) -> Option<f64> {
-    field(row, 27).or_else(|| field(row, 10))
-}
-
-/// A train.csv row's last greedy run's energy (J), re-flown where it was
-/// scored so, where there has been a greedy run.
-pub(super) fn greedy_energy(row: &str) -> Option<f64> {
-    field(row, 23)?;
-    field(row, 28).or_else(|| field(row, 24))
-}
-
 /// Per episode row of train.csv, the last greedy run's energy (J), where
-/// there has been one ([`greedy_energy`]).
-pub(super) fn greedy_curve(rows: &[String]) -> Vec<[f64; 2]> {
-    rows.iter().filter_map(|r| Some([field(r, 0)?, greedy_energy(r)?])).collect()
+/// there has been one ([`TrainRow::greedy_energy`]).
+pub(super) fn greedy_curve(rows: &[TrainRow]) -> Vec<[f64; 2]> {
+    rows.iter().filter_map(|r| Some([r.episode as f64, r.greedy_energy()?])).collect()
+}
+
+/// Per episode row, column `name` where it has a value ([`column`]).
+fn curve_of(rows: &[TrainRow], name: &str) -> Vec<[f64; 2]> {
+    rows.iter().filter_map(|r| Some([r.episode as f64, column(r, name)?])).collect()
 }
 
 /// A run's energy as it would be flown: its tour re-flown where it was
@@ -214,15 +168,22 @@ pub fn run(args: TrainArgs) -> i32 {
                     return EXIT_CANNOT_RUN;
                 }
             };
-            let last =
-                run.reward.iter().rev().take(20).map(|p| p[1]).sum::<f64>() / run.reward.len().clamp(1, 20) as f64;
+            let reward = curve_of(&run.rows, "reward");
+            let n = reward.len().clamp(1, 20);
+            let last = reward.iter().rev().take(20).map(|p| p[1]).sum::<f64>() / n as f64;
+            // The reward is returned (and worth printing) with `advantage
+            // gae` only.
+            let said = if reward.is_empty() {
+                String::new()
+            } else {
+                format!("; mean reward of the last {n} episodes: {last:.1}")
+            };
             outln!(
-                "{label}: trained {} episodes ({} in this run) in {:.1} s (updates on {}); mean reward of the last {} episodes: {last:.1}; best greedy run {:.0} J, {}/{} devices (after episode {}) -> {}",
+                "{label}: trained {} episodes ({} in this run) in {:.1} s (updates on {}){said}; best greedy run {:.0} J, {}/{} devices (after episode {}) -> {}",
                 run.episodes,
                 run.trained,
                 run.secs,
                 run.backend,
-                run.reward.len().clamp(1, 20),
                 flown_energy(&run.best.stats),
                 run.best.stats.devices,
                 inst.devices.len(),
@@ -233,8 +194,10 @@ pub fn run(args: TrainArgs) -> i32 {
         }
         if seeds > 1 {
             for (name, curve, label) in [
-                ("convergence", Curve::Reward, "episode reward (20-episode mean)"),
-                ("convergence-energy", Curve::GreedyEnergy, "greedy run energy (J)"),
+                // The energy flown always; the reward and the value loss
+                // where they are trained on (`advantage gae`).
+                ("convergence", Curve::GreedyEnergy, "greedy run energy (J)"),
+                ("convergence-reward", Curve::Reward, "episode reward (20-episode mean)"),
                 ("convergence-value-loss", Curve::ValueLoss, "value loss (20-episode mean)"),
             ] {
                 let f =
@@ -279,12 +242,10 @@ pub(super) enum SeedError {
     Failed(String),
 }
 
-/// What one seed's training left: train.csv's rows, the reward and value
-/// loss per episode, and the best greedy run.
+/// What one seed's training left: train.csv's rows and the best greedy
+/// run.
 pub(super) struct SeedRun {
-    pub rows: Vec<String>,
-    pub reward: Vec<[f64; 2]>,
-    pub vloss: Vec<[f64; 2]>,
+    pub rows: Vec<TrainRow>,
     /// Episodes trained in all, and in this run.
     pub episodes: u64,
     pub trained: u64,
@@ -296,8 +257,8 @@ pub(super) struct SeedRun {
 impl SeedRun {
     pub(super) fn curves(&self) -> Curves {
         Curves {
-            reward: smooth(&self.reward, 20),
-            value_loss: smooth(&self.vloss, 20),
+            reward: smooth(&curve_of(&self.rows, "reward"), 20),
+            value_loss: smooth(&curve_of(&self.rows, "value_loss"), 20),
             greedy_j: greedy_curve(&self.rows),
         }
     }
@@ -311,20 +272,12 @@ pub(super) fn train_seed(job: &SeedJob, progress: &mut dyn FnMut(u64, &str)) -> 
     let (ir, dir) = (job.ir, job.dir);
     let key = checkpoint::learn_key(ir, job.options.spec.name);
     let mut s = Session::new(job.inst, job.options, &ir.solver.lower, key, job.seed).map_err(SeedError::Failed)?;
-    let mut rows: Vec<String> = Vec::new();
-    let mut reward: Vec<[f64; 2]> = Vec::new();
-    let mut vloss: Vec<[f64; 2]> = Vec::new();
+    let mut rows: Vec<TrainRow> = Vec::new();
     if ckpt::prepare(dir, job.start).map_err(SeedError::Failed)? {
         let loaded = (|| -> Result<bool, String> {
             let c = ckpt::read_committed(dir, true)?;
             s.restore(&c.policy, &c.state_json)?;
-            for line in ckpt::read_rows(dir, &c.state)? {
-                let f: Vec<&str> = line.split(',').collect();
-                let ep: f64 = f.first().and_then(|x| x.parse().ok()).unwrap_or(f64::NAN);
-                reward.push([ep, f.get(1).and_then(|x| x.parse().ok()).unwrap_or(f64::NAN)]);
-                vloss.push([ep, f.get(7).and_then(|x| x.parse().ok()).unwrap_or(f64::NAN)]);
-                rows.push(line);
-            }
+            rows = ckpt::read_rows(dir, &c.state)?;
             Ok(c.legacy)
         })();
         match loaded {
@@ -340,35 +293,33 @@ pub(super) fn train_seed(job: &SeedJob, progress: &mut dyn FnMut(u64, &str)) -> 
     }
     progress(s.episodes(), "");
     let started = Instant::now();
-    let write = |s: &Session, rows: &[String], reward: &[[f64; 2]], vloss: &[[f64; 2]]| {
-        write_checkpoint(dir, job.title, s, rows, reward, vloss)
-    };
+    let write = |s: &Session, rows: &[TrainRow]| write_checkpoint(dir, job.title, s, rows);
     let mut failed: Option<SeedError> = None;
     s.train_to(job.episodes, |s, it| {
         let before = s.log.len().checked_sub(2).map_or(s.started_at, |p| s.log[p].episodes);
         let wall = started.elapsed().as_secs_f64();
         for e in &it.episodes {
-            rows.push(row(e, it, s.evaluations.last(), wall));
-            reward.push([e.episode as f64, e.reward.total()]);
-            vloss.push([e.episode as f64, it.update.value_loss]);
+            rows.push(TrainRow::of(e, it, s.evaluations.last(), wall, &s.cfg));
         }
         let l = s.log.last().copied();
         let best = s.evaluations.iter().map(|(_, st)| flown_energy(st)).fold(f64::INFINITY, f64::min);
+        let gae = s.cfg.advantage == AdvantageKind::Gae;
         let msg = l.map_or(String::new(), |l| {
+            let reward = if gae { format!("reward {:.1}, ", l.mean_reward) } else { String::new() };
             format!(
-                "reward {:.1}, energy {:.0} J, devices {:.1}; best greedy run {best:.0} J",
-                l.mean_reward, l.mean_energy_j, l.mean_devices
+                "{reward}energy {:.0} J, devices {:.1}; best greedy run {best:.0} J",
+                l.mean_energy_j, l.mean_devices
             )
         });
         progress(s.episodes(), &msg);
         if STOP.load(Ordering::SeqCst) {
-            let _ = write(s, &rows, &reward, &vloss);
+            let _ = write(s, &rows);
             failed = Some(SeedError::Interrupted(s.episodes()));
             return ControlFlow::Break(());
         }
         let crossed = job.every > 0 && before / job.every != s.episodes() / job.every;
         if (crossed || s.episodes() >= job.episodes)
-            && let Err(e) = write(s, &rows, &reward, &vloss)
+            && let Err(e) = write(s, &rows)
         {
             failed = Some(SeedError::Failed(format!("cannot write the checkpoint: {e}")));
             return ControlFlow::Break(());
@@ -380,8 +331,7 @@ pub(super) fn train_seed(job: &SeedJob, progress: &mut dyn FnMut(u64, &str)) -> 
     }
     // Nothing to train (already at the target): still leave the files.
     if s.log.is_empty() {
-        write(&s, &rows, &reward, &vloss)
-            .map_err(|e| SeedError::Failed(format!("cannot write the checkpoint: {e}")))?;
+        write(&s, &rows).map_err(|e| SeedError::Failed(format!("cannot write the checkpoint: {e}")))?;
     }
     let best = s.best().clone();
     Ok(SeedRun {
@@ -391,8 +341,6 @@ pub(super) fn train_seed(job: &SeedJob, progress: &mut dyn FnMut(u64, &str)) -> 
         backend: s.trainer.backend(),
         best,
         rows,
-        reward,
-        vloss,
     })
 }
 
@@ -401,29 +349,27 @@ pub(super) fn train_seed(job: &SeedJob, progress: &mut dyn FnMut(u64, &str)) -> 
 const PROGRESS_EVERY: std::time::Duration = std::time::Duration::from_secs(10);
 
 /// The checkpoint, train.csv and the convergence plot, each atomically.
-fn write_checkpoint(
-    dir: &std::path::Path,
-    title: &str,
-    s: &Session,
-    rows: &[String],
-    reward: &[[f64; 2]],
-    vloss: &[[f64; 2]],
-) -> Result<(), String> {
-    let mut csv = String::from(HEADER);
-    csv.push('\n');
-    for r in rows {
-        csv.push_str(r);
-        csv.push('\n');
-    }
+fn write_checkpoint(dir: &std::path::Path, title: &str, s: &Session, rows: &[TrainRow]) -> Result<(), String> {
+    let csv = log::encode(rows)?;
     let (st, json) = s.save(&csv)?;
     let mut m = MethodReport::finished();
-    m.history.push(Series::new("episode reward (20-episode mean)", "episode", "reward", smooth(reward, 20)));
-    m.history.push(Series::new("value loss (20-episode mean)", "episode", "value loss", smooth(vloss, 20)));
+    // The reward and the value loss where they are trained on (`advantage
+    // gae`): no panel of a quantity the learner never reads.
+    for (name, y, col) in [
+        ("episode reward (20-episode mean)", "reward", "reward"),
+        ("value loss (20-episode mean)", "value loss", "value_loss"),
+    ] {
+        let c = curve_of(rows, col);
+        if !c.is_empty() {
+            m.history.push(Series::new(name, "episode", y, smooth(&c, 20)));
+        }
+    }
     // The energy panel, from the rows (so that a resumed run's curve is
     // whole): the sampled episodes' energy and the greedy runs'.
     // Each the tour re-flown where it was scored so: what would be flown.
-    let sampled: Vec<[f64; 2]> = rows.iter().filter_map(|r| Some([field(r, 0)?, episode_energy(r)?])).collect();
-    let mut greedy: Vec<[f64; 2]> = rows.iter().filter_map(|r| Some([field(r, 23)?, greedy_energy(r)?])).collect();
+    let sampled: Vec<[f64; 2]> = rows.iter().map(|r| [r.episode as f64, r.episode_energy()]).collect();
+    let mut greedy: Vec<[f64; 2]> =
+        rows.iter().filter_map(|r| Some([r.greedy_episode? as f64, r.greedy_energy()?])).collect();
     greedy.dedup_by(|a, b| a[0] == b[0]);
     m.history.push(Series::new(
         "sampled episode energy (20-episode mean)",
@@ -431,7 +377,7 @@ fn write_checkpoint(
         "energy (J)",
         smooth(&sampled, 20),
     ));
-    let reflown = rows.iter().any(|r| field(r, 28).is_some());
+    let reflown = rows.iter().any(|r| r.greedy_reflown_energy_j.is_some());
     let name = if reflown { "greedy run energy, tour re-flown" } else { "greedy run energy" };
     m.history.push(Series::new(name, "episode", "energy (J)", greedy));
     // The state last (the commit point, naming the policy and the rows by

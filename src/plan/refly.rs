@@ -60,7 +60,7 @@ pub fn refly(
     (routes, c, false)
 }
 
-/// One flight of `routes` as a score for training (`score reflown`): the
+/// One flight of `routes` as a score for training (`refly scored`): the
 /// SOCP's pass points at the first of [`SHARES`], the end pulling away
 /// held, links evaluated. [`refly`] tries every passing for the flight
 /// that is flown. With `polish`, the routes are first improved by 2-opt

@@ -10,6 +10,7 @@
 //! of episode 104, another seed's train.csv, a truncated one) are refused
 //! with the reason ([`policy_belongs`], [`train_rows`]), never trained on.
 
+use super::log::TrainRow;
 use super::nn::{Adam, Grads, Mlp};
 use super::ppo::ValueNorm;
 use super::train::Trainer;
@@ -120,13 +121,15 @@ pub fn policy_belongs(state: &State, policy: &[u8]) -> Result<(), String> {
 }
 
 /// The rows of train.csv (`csv`, header first) that belong to `state`, in
-/// order: the first [`TrainDigest::rows`], checked against the digest (for
+/// order, read by column name ([`super::log::decode`]): the first
+/// [`TrainDigest::rows`], checked against the digest (for
 /// [`LEGACY_FORMAT`], the rows of episodes up to the state's); else why
 /// they do not.
-pub fn train_rows<'c>(state: &State, csv: &'c str) -> Result<Vec<&'c str>, String> {
+pub fn train_rows(state: &State, csv: &str) -> Result<Vec<TrainRow>, String> {
     let Some(t) = &state.train else {
-        let ep = |l: &str| l.split(',').next().and_then(|x| x.parse::<u64>().ok());
-        return Ok(csv.lines().skip(1).filter(|l| ep(l).is_some_and(|e| e <= state.episodes)).collect());
+        let mut rows = super::log::decode(csv)?;
+        rows.retain(|r| r.episode <= state.episodes);
+        return Ok(rows);
     };
     let n = usize::try_from(t.rows).map_err(|_| "state.json claims too many train.csv rows".to_string())?;
     let have = csv.lines().count().saturating_sub(1);
@@ -138,7 +141,7 @@ pub fn train_rows<'c>(state: &State, csv: &'c str) -> Result<Vec<&'c str>, Strin
             "train.csv's first {n} rows are not those state.json was written with (another run's, edited or replaced)"
         ));
     }
-    Ok(head.lines().skip(1).collect())
+    super::log::decode(head)
 }
 
 /// [`super::train::Elite`] in a checkpoint.

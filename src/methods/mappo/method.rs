@@ -33,7 +33,7 @@ pub fn build(o: &Options, lower: &ir::LowerLayer) -> Box<dyn Method> {
     })
 }
 
-/// `refly tour`: re-flies the tour of the best run (and of the initial
+/// `refly flown` or `scored`: re-flies the tour of the best run (and of the initial
 /// policy's greedy run) as the planners fly a plan ([`crate::plan::refly`]),
 /// with the MDP's link reach as the leash, and flies on `sim` whichever of
 /// the MDP's flight and the re-flight scores better (devices and landings
@@ -134,7 +134,7 @@ impl Method for Mappo {
             ControlFlow::Continue(())
         });
         let best = session.best().clone();
-        let refly = if o.sym("refly") == "tour" || o.sym("score") == "reflown" {
+        let refly = if o.sym("refly") != "off" {
             Some(fly_reflown(sim, lower_layer, &session, &best))
         } else {
             crate::methods::method::replay(sim, lower_layer, &best.actions);
@@ -145,7 +145,7 @@ impl Method for Mappo {
             session.log.iter().map(|l| [l.episodes as f64, f(l)]).collect()
         };
         // Each greedy run as it would be flown: its tour re-flown where it
-        // was scored so (`score reflown`).
+        // was scored so (`refly scored`).
         let greedy = session
             .evaluations
             .iter()
@@ -153,9 +153,16 @@ impl Method for Mappo {
             .collect();
         let greedy_name =
             if session.cfg.score_reflown { "greedy run energy, tour re-flown" } else { "greedy run energy" };
-        report.history.push(Series::new("episode reward", "episode", "reward", curve(|l| l.mean_reward)));
+        // The reward and the value loss only where they are trained on
+        // (`advantage gae`: a reward returned, a critic fitted).
+        let gae = session.cfg.advantage == super::train::AdvantageKind::Gae;
+        if gae {
+            report.history.push(Series::new("episode reward", "episode", "reward", curve(|l| l.mean_reward)));
+        }
         report.history.push(Series::new(greedy_name, "episode", "energy (J)", greedy));
-        report.history.push(Series::new("value loss", "episode", "value loss", curve(|l| l.value_loss)));
+        if gae {
+            report.history.push(Series::new("value loss", "episode", "value loss", curve(|l| l.value_loss)));
+        }
         let trainer = &session.trainer;
         if let Some(e) = from {
             report.notes.push(format!(

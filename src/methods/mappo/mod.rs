@@ -10,6 +10,7 @@
 //!   epochs, the greedy run;
 //! - `torch` (feature `tch`): the same networks and losses on libtorch;
 //! - `checkpoint`: safetensors weights and moments, JSON state, the key;
+//! - `log`: `train.csv`'s row, read and written by column name;
 //! - `session`: the one training loop `dlrc solve` and `dlrc train` run.
 //!
 //! The method trains on the instance through a
@@ -18,6 +19,7 @@
 //! verification are those of every other method.
 
 pub mod checkpoint;
+pub mod log;
 pub mod nn;
 pub mod ppo;
 pub mod session;

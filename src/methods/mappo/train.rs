@@ -43,7 +43,7 @@ pub struct TrainConfig {
     pub keep_sampled: bool,
     /// Where the actor's advantages come from.
     pub advantage: AdvantageKind,
-    /// Score every episode by its tour re-flown (`score reflown`):
+    /// Score every episode by its tour re-flown (`refly scored`):
     /// [`EpisodeStats::reflown`] picks the run flown and, with `advantage
     /// rank`, ranks the iteration's episodes.
     pub score_reflown: bool,
@@ -68,7 +68,7 @@ pub enum Polish {
     /// In the flight flown only (the learned tour and its 2-opt, the
     /// better); training is unchanged.
     Flown,
-    /// Also in every episode's score (`score reflown`), so the episodes
+    /// Also in every episode's score (`refly scored`), so the episodes
     /// are ranked by the polished tour: the policy learns who serves which
     /// devices, and the order is 2-opt's.
     Scored,
@@ -99,7 +99,7 @@ pub struct Elite {
 
 /// An episode's place in P1's order: violations (devices and UAVs missed,
 /// infeasible link slots), then energy; its re-flown tour's when it was
-/// scored so (`score reflown`), else its MDP flight's.
+/// scored so (`refly scored`), else its MDP flight's.
 pub fn rank_key(e: &EpisodeStats, devices: usize, agents: usize) -> (usize, f64) {
     let r = e.reflown.unwrap_or_else(|| e.mdp_score(devices, agents));
     (r.missed + r.broken, r.energy_j)
@@ -138,7 +138,7 @@ impl AdvantageKind {
 /// Centred ranks of the episodes by (violations, energy), standardised to
 /// mean 0 and standard deviation 1 (ties share their mean rank; all tied:
 /// all 0). An episode scored by its re-flown tour ([`EpisodeStats::reflown`],
-/// `score reflown`) is ranked by that flight, the one that would be flown.
+/// `refly scored`) is ranked by that flight, the one that would be flown.
 pub fn rank_advantages(episodes: &[EpisodeStats], devices: usize, agents: usize) -> Vec<f64> {
     let key = |e: &EpisodeStats| rank_key(e, devices, agents);
     let n = episodes.len();
@@ -271,7 +271,7 @@ impl TrainConfig {
             backend: Backend::from_names(o.sym("backend"), o.sym("device")),
             keep_sampled: o.sym("flown") != "greedy",
             advantage: AdvantageKind::from_name(o.sym("advantage")),
-            score_reflown: o.sym("score") == "reflown",
+            score_reflown: o.sym("refly") == "scored",
             elite: crate::ir::elite_on(o.sym("elite"), o.num("prior")),
             polish: Polish::from_name(o.sym("polish")),
         }
@@ -288,7 +288,7 @@ pub struct EpisodeStats {
     pub landed: usize,
     pub infeasible_link_slots: usize,
     pub slots: usize,
-    /// With `score reflown`: the episode's tour re-flown
+    /// With `refly scored`: the episode's tour re-flown
     /// ([`Env::reflown_score`]).
     pub reflown: Option<crate::plan::pass::Score>,
 }

@@ -238,7 +238,7 @@ impl Cx<'_> {
 
     pub(super) fn method_options(
         &mut self,
-        spec: &methods::MethodSpec,
+        spec: &'static methods::MethodSpec,
         s: Option<&Stmt>,
     ) -> Option<BTreeMap<String, OptionValue>> {
         let mut f = match s {
@@ -247,6 +247,7 @@ impl Cx<'_> {
         };
         let mut out = BTreeMap::new();
         let mut ok = true;
+        let mut given = Vec::new();
         for o in spec.options {
             let v = match f.get(o.name) {
                 None => Some(match o.default {
@@ -254,13 +255,43 @@ impl Cx<'_> {
                     OptDefault::Float(x) => OptionValue::Float(x),
                     OptDefault::Symbol(t) => OptionValue::Text(t.to_string()),
                 }),
-                Some(st) => self.value(&st, &f.path.clone(), &[], None).and_then(|v| self.option_value(o, &v)),
+                Some(st) => {
+                    given.push((o.name, st.head.span));
+                    self.value(&st, &f.path.clone(), &[], None).and_then(|v| self.option_value(o, &v))
+                }
             };
             match v {
                 Some(v) => {
                     out.insert(o.name.to_string(), v);
                 }
                 None => ok = false,
+            }
+        }
+        // An option set where the method's other options leave it unread
+        // (`discount` under `advantage rank`): an error, naming what
+        // would make it read.
+        for (name, span) in given {
+            if let Some(v) = out.get(name)
+                && let Some(why) = spec.inactive(name, v, Some(&out))
+            {
+                let needs: Vec<String> = why.needs.iter().map(|(n, _)| n.clone()).collect();
+                let now: Vec<String> = why.needs.iter().map(|(_, h)| h.clone()).collect();
+                self.err(
+                    Diagnostic::new(
+                        Code::InactiveOption,
+                        span,
+                        format!(
+                            "`{}` does not read {} with {}: it is read only with {}",
+                            spec.name,
+                            why.what,
+                            now.join(" and "),
+                            needs.join(" and ")
+                        ),
+                        "not read",
+                    )
+                    .with_help(format!("remove it, or set {}", needs.join(" and "))),
+                );
+                ok = false;
             }
         }
         for (st, used) in f.stmts.iter().zip(&f.used) {
