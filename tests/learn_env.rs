@@ -301,7 +301,8 @@ fn one_uav_learns_to_collect_three_devices_and_land() {
 /// same actions, and trains on it.
 #[test]
 fn the_elite_is_the_best_episode_seen_and_is_replayed() {
-    use dlrc::methods::mappo::train::{AdvantageKind, TrainConfig, Trainer, rank_key};
+    use dlrc::methods::mappo::select::rank_key;
+    use dlrc::methods::mappo::train::{AdvantageKind, TrainConfig, Trainer};
     // The paper corridor with one UAV: its tours differ in energy (on the
     // quickstart corridor the straight flight collects every device).
     let ir = common::paper(1);

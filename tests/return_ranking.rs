@@ -13,7 +13,8 @@
 #![allow(clippy::disallowed_methods)]
 
 use dlrc::env::{Env, EnvConfig};
-use dlrc::methods::mappo::train::{EpisodeStats, rank_advantages};
+use dlrc::methods::mappo::select::rank_advantages;
+use dlrc::methods::mappo::train::EpisodeStats;
 mod common;
 
 use common::{flown, paper};

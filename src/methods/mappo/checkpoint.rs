@@ -144,7 +144,7 @@ pub fn train_rows(state: &State, csv: &str) -> Result<Vec<TrainRow>, String> {
     super::log::decode(head)
 }
 
-/// [`super::train::Elite`] in a checkpoint.
+/// [`super::select::Elite`] in a checkpoint.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct EliteState {
     /// Joint actions, slot-major: device, heading and speed indices.
@@ -348,7 +348,7 @@ pub fn load(t: &mut Trainer, safetensors_bytes: &[u8], json: &str, instance: &st
             return Err("the checkpoint's elite episode has an action beyond its head or a non-finite energy".into());
         }
     }
-    t.elite = state.elite.map(|e| super::train::Elite { actions: e.actions, key: (e.violations, e.energy_j) });
+    t.elite = state.elite.map(|e| super::select::Elite { actions: e.actions, key: (e.violations, e.energy_j) });
     t.rng = rng;
     t.episodes = state.episodes;
     t.reload_backend();

@@ -33,58 +33,6 @@ pub fn build(o: &Options, lower: &ir::LowerLayer) -> Box<dyn Method> {
     })
 }
 
-/// `refly flown` or `scored`: re-flies the tour of the best run (and of the initial
-/// policy's greedy run) as the planners fly a plan ([`crate::plan::refly`]),
-/// with the MDP's link reach as the leash, and flies on `sim` whichever of
-/// the MDP's flight and the re-flight scores better (devices and landings
-/// missed, infeasible link slots, then energy; ties: the MDP's), or the
-/// initial policy's tour re-flown when it beats both.
-fn fly_reflown(
-    sim: &mut Sim,
-    lower: &mut dyn LowerLayer,
-    session: &Session<'_>,
-    best: &super::session::Best,
-) -> crate::outcome::Refly {
-    let inst = sim.inst;
-    let radius = crate::plan::Radii::of(inst);
-    let keep = session.keep_m();
-    let leash = (keep.is_finite() && keep > 0.0).then_some(keep);
-    let score = |s: &super::train::EpisodeStats| s.mdp_score(inst.devices.len(), inst.uavs);
-    let mdp = score(&best.stats);
-    let polish = session.cfg.polish != super::train::Polish::Off;
-    let (routes, c, polished) = crate::plan::refly::refly(inst, lower, &radius, leash, &best.actions, polish);
-    // The initial policy's greedy run, flown by the same rule: the
-    // baseline, and a candidate (the training scores tours by one flight,
-    // the flight flown tries every passing).
-    let initial = session.evaluations.first().filter(|_| !session.initial_actions.is_empty()).map(|(_, s0)| {
-        let own = score(s0);
-        let (routes0, c0, _) = crate::plan::refly::refly(inst, lower, &radius, leash, &session.initial_actions, polish);
-        (own, routes0, c0)
-    });
-    let initial_reflown = initial.as_ref().filter(|(own, _, c0)| c0.score.beats(own) && c0.score.beats(&c.score));
-    let from_initial = initial_reflown.is_some_and(|(_, _, c0)| c0.score.beats(&mdp));
-    let flown = from_initial || c.score.beats(&mdp);
-    match initial_reflown {
-        Some((_, r0, c0)) if from_initial => {
-            crate::plan::leash::fly_chain(sim, lower, r0, &radius, c0.pass.as_deref(), leash, c0.hold);
-        }
-        _ if flown => {
-            crate::plan::leash::fly_chain(sim, lower, &routes, &radius, c.pass.as_deref(), leash, c.hold);
-        }
-        _ => crate::methods::method::replay(sim, lower, &best.actions),
-    }
-    let initial_energy_j =
-        initial.map(|(own, _, c0)| if c0.score.beats(&own) { c0.score.energy_j } else { own.energy_j });
-    crate::outcome::Refly {
-        mdp_energy_j: best.stats.energy_j,
-        reflown_energy_j: c.score.energy_j,
-        flown,
-        initial_energy_j,
-        from_initial,
-        polished: polished && flown && !from_initial,
-    }
-}
-
 fn hover_to_end(sim: &mut Sim, lower: &mut dyn LowerLayer) {
     crate::methods::method::replay(sim, lower, &[]);
 }
@@ -135,7 +83,14 @@ impl Method for Mappo {
         });
         let best = session.best().clone();
         let refly = if o.sym("refly") != "off" {
-            Some(fly_reflown(sim, lower_layer, &session, &best))
+            Some(super::select::fly_reflown(
+                sim,
+                lower_layer,
+                session.keep_m(),
+                session.initial_run(),
+                session.cfg.polish,
+                &best,
+            ))
         } else {
             crate::methods::method::replay(sim, lower_layer, &best.actions);
             None

@@ -6,11 +6,15 @@
 //! - `nn`: dense networks with hand-written backward passes, Adam;
 //! - `ppo`: masked categorical heads, the clipped surrogate and value
 //!   losses, GAE, value normalisation, the `PpoBackend` trait;
-//! - `train`: rollouts over many environments in parallel, the update
-//!   epochs, the greedy run;
+//! - `config`: the learner's options as a configuration;
+//! - `rollout`: the policy and one episode of it (sampled, greedy, replayed);
+//! - `train`: an iteration over many environments in parallel: rollout,
+//!   score, elite, advantages, the update epochs;
 //! - `torch` (feature `tch`): the same networks and losses on libtorch;
 //! - `checkpoint`: safetensors weights and moments, JSON state, the key;
 //! - `log`: `train.csv`'s row, read and written by column name;
+//! - `select`: an episode's score (MDP or re-flown), P1's order and the
+//!   rank advantages, the elite, the run kept and how it is flown;
 //! - `session`: the one training loop `dlrc solve` and `dlrc train` run.
 //!
 //! The method trains on the instance through a
@@ -19,9 +23,12 @@
 //! verification are those of every other method.
 
 pub mod checkpoint;
+pub mod config;
 pub mod log;
 pub mod nn;
 pub mod ppo;
+pub mod rollout;
+pub mod select;
 pub mod session;
 #[cfg(feature = "tch")]
 pub mod torch;

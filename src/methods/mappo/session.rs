@@ -23,29 +23,7 @@ use std::ops::ControlFlow;
 /// Iterations between evaluations of the greedy policy.
 pub const EVAL_EVERY_ITERATIONS: usize = 10;
 
-/// Whether greedy run `a` beats `b`: every UAV landed, then more devices,
-/// then fewer infeasible link-slots, then less energy.
-pub fn better(a: &EpisodeStats, b: &EpisodeStats, uavs: usize) -> bool {
-    if let (Some(x), Some(y)) = (a.reflown, b.reflown) {
-        return x.beats(&y);
-    }
-    let key = |s: &EpisodeStats| (s.landed == uavs, s.devices, std::cmp::Reverse(s.infeasible_link_slots));
-    match key(a).cmp(&key(b)) {
-        std::cmp::Ordering::Equal => a.energy_j < b.energy_j,
-        o => o == std::cmp::Ordering::Greater,
-    }
-}
-
-/// The best run seen: its actions slot by slot, its stats, the episode
-/// count of the policy that flew it, and whether it was a sampled
-/// training episode (`flown best`) rather than a greedy run.
-#[derive(Clone, Debug)]
-pub struct Best {
-    pub actions: Vec<Vec<Action>>,
-    pub stats: EpisodeStats,
-    pub episode: u64,
-    pub sampled: bool,
-}
+pub use super::select::Best;
 
 /// One iteration's summary: episodes trained after it, the mean episode
 /// reward and the value loss.
@@ -115,6 +93,13 @@ impl<'a> Session<'a> {
         })
     }
 
+    /// The initial policy's greedy run (its stats and simulator actions,
+    /// slot by slot), once evaluated.
+    pub fn initial_run(&self) -> Option<(&EpisodeStats, &[Vec<Action>])> {
+        let (_, s0) = self.evaluations.first()?;
+        (!self.initial_actions.is_empty()).then_some((s0, &self.initial_actions[..]))
+    }
+
     /// The reach the MDP keeps each chain link within (infinite: no link
     /// mask).
     pub fn keep_m(&self) -> f64 {
@@ -166,13 +151,13 @@ impl<'a> Session<'a> {
         let (actions, mut stats) = greedy_actions(&mut self.eval, &self.trainer.policy);
         if self.cfg.score_reflown {
             let flat: Vec<Action> = actions.iter().flatten().copied().collect();
-            stats.reflown = Some(self.eval.reflown_score(&flat, self.cfg.polish.scored()));
+            stats.reflown = Some(super::select::reflown_score(&mut self.eval, &flat, self.cfg.polish.scored()));
         }
         if self.evaluations.is_empty() {
             self.initial_actions = actions.clone();
         }
         self.evaluations.push((self.trainer.episodes, stats));
-        if self.best.as_ref().is_none_or(|b| better(&stats, &b.stats, self.inst.uavs)) {
+        if self.best.as_ref().is_none_or(|b| super::select::better(&stats, &b.stats, self.inst.uavs)) {
             self.best = Some(Best { actions, stats, episode: self.trainer.episodes, sampled: false });
         }
         self.since_eval = 0;
@@ -190,7 +175,8 @@ impl<'a> Session<'a> {
         // this iteration's update.
         let m = self.inst.uavs.max(1);
         for (st, a) in it.episodes.iter().zip(&it.actions) {
-            if !a.is_empty() && self.best.as_ref().is_some_and(|b| better(st, &b.stats, self.inst.uavs)) {
+            if !a.is_empty() && self.best.as_ref().is_some_and(|b| super::select::better(st, &b.stats, self.inst.uavs))
+            {
                 let actions = a.chunks(m).map(<[Action]>::to_vec).collect();
                 self.best = Some(Best { actions, stats: *st, episode: before, sampled: true });
             }
