@@ -77,8 +77,10 @@ fn fig2_alone_cannot_run_without_drl_sdr() {
     assert!(err.contains("mappo"), "{err}");
 }
 
-/// `dlrc reproduce fig2 --learners --quick` trains 5 learner seeds and
-/// writes the page, both bands and each seed's checkpoint; run again (with
+/// `dlrc reproduce fig2 --learners --quick` trains 5 learner seeds, each
+/// beside its frozen-policy control (`actor_lr 0`), and writes the page,
+/// the bands (learning and control in each) and each run's checkpoint;
+/// run again (with
 /// or without `--learners`) it trains nothing and writes the same page;
 /// `--retrain` trains every seed again, to the same weights.
 #[test]
@@ -87,15 +89,33 @@ fn fig2_trains_five_seeds_once_and_regenerates_from_their_checkpoints() {
     let o = out.to_str().unwrap();
     let (code, _, err) = run_dlrc(&["reproduce", "fig2", "--learners", "--quick", "--out", o]);
     assert_eq!(code, 0, "{err}");
-    assert!(err.contains("fig2: 80 episodes trained"), "{err}");
+    assert!(err.contains("fig2: 160 episodes trained"), "{err}");
     let dir = out.join("fig2");
-    for f in ["fig2.md", "fig2-reward.svg", "fig2-energy.svg", "seed-1/state.json", "seed-5/train.csv"] {
+    for f in [
+        "fig2.md",
+        "fig2-sampled.svg",
+        "fig2-energy.svg",
+        "seed-1/state.json",
+        "seed-5/train.csv",
+        "control-5/state.json",
+    ] {
         assert!(dir.join(f).is_file(), "{f} missing");
     }
+    // The default `advantage rank` returns no reward: no reward curve.
+    assert!(!dir.join("fig2-reward.svg").exists());
+    let energy = std::fs::read_to_string(dir.join("fig2-energy.svg")).unwrap();
+    assert!(energy.contains("learning") && energy.contains("frozen-policy control"), "{energy:.600}");
     let page = std::fs::read_to_string(dir.join("fig2.md")).unwrap();
-    for needle in ["| 5 |", "initial policy", "`chain-offline`", "fig2-energy.svg"] {
+    for needle in
+        ["| 5 |", "initial policy", "`chain-offline`", "fig2-energy.svg", "frozen-policy control", "learning's share"]
+    {
         assert!(page.contains(needle), "fig2.md lacks {needle:?}:\n{page}");
     }
+    // The control's policy never moved: its last greedy run is its first.
+    let rows =
+        dlrc::methods::mappo::log::decode(&std::fs::read_to_string(dir.join("control-2/train.csv")).unwrap()).unwrap();
+    let greedy: Vec<f64> = rows.iter().filter_map(|r| r.greedy_energy()).collect();
+    assert!(greedy.windows(2).all(|w| w[0] == w[1]), "{greedy:?}");
     let weights = std::fs::read(dir.join("seed-3/policy.safetensors")).unwrap();
     for args in
         [&["reproduce", "fig2", "--learners", "--quick", "--out", o][..], &["reproduce", "fig2", "--quick", "--out", o]]
@@ -107,7 +127,7 @@ fn fig2_trains_five_seeds_once_and_regenerates_from_their_checkpoints() {
     }
     let (code, _, err) = run_dlrc(&["reproduce", "fig2", "--learners", "--retrain", "--quick", "--out", o]);
     assert_eq!(code, 0, "{err}");
-    assert!(err.contains("fig2: 80 episodes trained"), "{err}");
+    assert!(err.contains("fig2: 160 episodes trained"), "{err}");
     assert_eq!(std::fs::read(dir.join("seed-3/policy.safetensors")).unwrap(), weights, "a retrained seed differs");
     let _ = std::fs::remove_dir_all(&out);
 }
@@ -205,7 +225,7 @@ fn docs_results_come_from_the_current_full_grid() {
     );
     for k in 1..=5 {
         let csv = std::fs::read_to_string(docs.join(format!("fig2/seed-{k}/train.csv"))).unwrap();
-        let last: u64 = csv.lines().last().and_then(|l| l.split(',').next()?.parse().ok()).unwrap();
+        let last = dlrc::methods::mappo::log::decode(&csv).unwrap().last().map(|r| r.episode).unwrap();
         assert_eq!(last, 2000, "fig2 seed {k}");
         assert!(docs.join(format!("fig2/seed-{k}/policy.safetensors")).is_file());
     }

@@ -58,6 +58,8 @@ pub(super) struct Curves {
     reward: Vec<[f64; 2]>,
     value_loss: Vec<[f64; 2]>,
     greedy_j: Vec<[f64; 2]>,
+    /// The sampled episodes' energy as it would be flown (20-episode mean).
+    sampled_j: Vec<[f64; 2]>,
 }
 
 /// Which of [`Curves`] a band plots.
@@ -66,6 +68,7 @@ pub(super) enum Curve {
     Reward,
     ValueLoss,
     GreedyEnergy,
+    SampledEnergy,
 }
 
 /// Per episode row of train.csv, the last greedy run's energy (J), where
@@ -260,6 +263,10 @@ impl SeedRun {
             reward: smooth(&curve_of(&self.rows, "reward"), 20),
             value_loss: smooth(&curve_of(&self.rows, "value_loss"), 20),
             greedy_j: greedy_curve(&self.rows),
+            sampled_j: smooth(
+                &self.rows.iter().map(|r| [r.episode as f64, r.episode_energy()]).collect::<Vec<_>>(),
+                20,
+            ),
         }
     }
 }
@@ -395,11 +402,19 @@ fn write_checkpoint(dir: &std::path::Path, title: &str, s: &Session, rows: &[Tra
 /// The mean over seeds of a curve, with the range over seeds, every 20
 /// episodes (of the episodes every seed has).
 pub(super) fn band(curves: &[Curves], curve: Curve, title: &str, y: &str) -> Option<dlrc::report::Figure> {
+    let s = band_series(curves, curve, "mean over seeds")?;
+    dlrc::report::line_plot(title, "episode", y, "range over seeds", &[s])
+}
+
+/// [`band`]'s curve, named `name`, to plot beside others; `None` for a
+/// curve never recorded (the value loss where no critic is trained).
+pub(super) fn band_series(curves: &[Curves], curve: Curve, name: &str) -> Option<dlrc::report::PlotSeries> {
     fn pick(c: &Curves, curve: Curve) -> &[[f64; 2]] {
         match curve {
             Curve::Reward => &c.reward,
             Curve::ValueLoss => &c.value_loss,
             Curve::GreedyEnergy => &c.greedy_j,
+            Curve::SampledEnergy => &c.sampled_j,
         }
     }
     let pick = |c| pick(c, curve);
@@ -416,10 +431,8 @@ pub(super) fn band(curves: &[Curves], curve: Curve, title: &str, y: &str) -> Opt
         points.push([pick(&curves[0])[i][0], mean, lo, hi]);
     }
     points.dedup_by(|a, b| a[0] == b[0]);
-    // A curve never recorded (the value loss where no critic is trained).
     if points.iter().all(|p| !p[1].is_finite()) {
         return None;
     }
-    let s = dlrc::report::PlotSeries { name: "mean over seeds".into(), points, invalid: Vec::new() };
-    dlrc::report::line_plot(title, "episode", y, "range over seeds", &[s])
+    Some(dlrc::report::PlotSeries { name: name.into(), points, invalid: Vec::new() })
 }

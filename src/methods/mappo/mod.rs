@@ -37,3 +37,15 @@ pub mod train;
 pub use method::build;
 
 mod method;
+
+/// The frozen-policy control of learner `method`'s run on `ir`: the same
+/// scenario with the actor's learning rate 0, so the same sampling,
+/// selection, re-flight and polish with a policy that never moves: what
+/// the search flies without learning (docs/drl-sdr.md, "The control").
+pub fn frozen(ir: &crate::ir::ScenarioIr, method: &str) -> crate::ir::ScenarioIr {
+    let mut x = ir.clone();
+    if let Some(o) = x.solver.options.get_mut(method) {
+        o.insert("actor_lr".into(), crate::ir::OptionValue::Float(0.0));
+    }
+    x
+}
