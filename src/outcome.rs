@@ -113,6 +113,23 @@ pub struct Learning {
     /// seal as they did).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub refly: Option<Refly>,
+    /// The trained policy's own flight: its last greedy run in the MDP,
+    /// with no re-flight, no polish and no sampled episode (absent in
+    /// records from before it).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub policy_flight: Option<PolicyFlight>,
+}
+
+/// A policy's greedy run in the MDP, as the policy alone flies it.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, serde::Deserialize)]
+pub struct PolicyFlight {
+    /// Episodes trained when it was evaluated.
+    pub episode: u64,
+    pub energy_j: f64,
+    pub devices: usize,
+    pub landed: usize,
+    /// Every device collected and every UAV landed.
+    pub complete: bool,
 }
 
 /// What re-flying the learned tour gave (`refly flown`,

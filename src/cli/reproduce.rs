@@ -357,6 +357,9 @@ fn run_target(t: Target, args: &ReproduceArgs, pool: &rayon::ThreadPool) -> Resu
             figure(format!("{stem}-time"), pages::plot(&g.exp, &cells, true));
         }
         text.push_str(&page);
+        if let Some(c) = reproduce::controls::section(&recs, gap_label(t)) {
+            text.push_str(&c);
+        }
         if !args.quick {
             // This grid's bounds (a sensitivity reading shares its
             // instances' names with the others).

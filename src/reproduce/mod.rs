@@ -8,6 +8,7 @@
 //! ([`pages`]). The CLI owns the results file (JSONL, appended as each run
 //! finishes, so a killed run loses nothing), the threads and the writing.
 
+pub mod controls;
 pub mod pages;
 
 use crate::catalogue as registry;
@@ -251,6 +252,22 @@ pub struct Job {
     pub method: &'static str,
     pub x: f64,
     pub seed: u64,
+    /// The frozen-policy control of a learner's run (`method` with the
+    /// actor frozen, [`crate::methods::mappo::frozen`]): the same search
+    /// without learning, beside every learner run.
+    pub control: bool,
+}
+
+impl Job {
+    /// The row the run goes to: its method, or `mappo (control)`.
+    pub fn label(&self) -> String {
+        label(self.method, self.control)
+    }
+}
+
+/// The row of `method`'s runs, or of its frozen-policy controls.
+pub fn label(method: &str, control: bool) -> String {
+    if control { format!("{method} (control)") } else { method.to_string() }
 }
 
 /// Why an experiment's grid could not be built.
@@ -340,16 +357,29 @@ pub fn jobs(exp: &Experiment) -> Result<(Vec<Job>, Vec<Skipped>), GridError> {
         let x = sweep_value(ir, exp.x_param).unwrap_or(f64::NAN);
         let seed = sweep_value(ir, "devices.count.seed").map(|s| s as u64).unwrap_or(0);
         for m in ms {
-            let fingerprint = ir.run_fingerprint(m);
-            jobs.push(Job {
-                key: format!("{}|{}|{}|{m}|{fingerprint:016x}", exp.target.name(), exp.reading.name, ir.instance),
-                target: exp.target,
-                reading: exp.reading.name,
-                ir: ir.clone(),
-                method: m,
-                x,
-                seed,
-            });
+            // A learner's run is paired with its frozen-policy control
+            // (Fig. 2 trains its own, with the learner seeds).
+            let learns = registry::method(m).is_some_and(|s| s.learns()) && exp.target != Target::Fig2;
+            for control in [false, true].into_iter().filter(|c| !c || learns) {
+                let ir = if control { crate::methods::mappo::frozen(ir, m) } else { ir.clone() };
+                let fingerprint = ir.run_fingerprint(m);
+                let name = if control { format!("{m}:control") } else { m.to_string() };
+                jobs.push(Job {
+                    key: format!(
+                        "{}|{}|{}|{name}|{fingerprint:016x}",
+                        exp.target.name(),
+                        exp.reading.name,
+                        ir.instance
+                    ),
+                    target: exp.target,
+                    reading: exp.reading.name,
+                    ir,
+                    method: m,
+                    x,
+                    seed,
+                    control,
+                });
+            }
         }
     }
     Ok((jobs, skipped))
@@ -369,6 +399,9 @@ pub struct RunRecord {
     pub reading: String,
     pub x: f64,
     pub seed: u64,
+    /// A learner's frozen-policy control ([`Job::control`]).
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub control: bool,
     #[serde(flatten)]
     pub run: RunSummary,
     /// A checksum of the line's other fields, written with the run: a
@@ -466,6 +499,13 @@ pub fn bound_line(b: &BoundRecord) -> String {
     serde_json::to_string(b).unwrap_or_default() + "\n"
 }
 
+impl RunRecord {
+    /// The row the run goes to ([`Job::label`]).
+    pub fn label(&self) -> String {
+        label(&self.run.method, self.control)
+    }
+}
+
 impl std::ops::Deref for RunRecord {
     type Target = RunSummary;
     fn deref(&self) -> &RunSummary {
@@ -487,6 +527,7 @@ pub fn record(job: &Job, o: &Outcome) -> RunRecord {
         reading: job.reading.to_string(),
         x: job.x,
         seed: job.seed,
+        control: job.control,
         run: RunSummary {
             instance: job.ir.instance.clone(),
             ..RunSummary::of(&o.schedule, &o.report, Some(&o.method))
@@ -549,6 +590,23 @@ mod tests {
         }
     }
 
+    /// With the learners, every learner run of a grid has its frozen-policy
+    /// control beside it: the same instance, the actor frozen, its own key.
+    #[test]
+    fn every_learner_run_has_its_control() {
+        let (jobs, _) = jobs(&experiments(Target::Table3, true, true)[0]).unwrap();
+        let learned: Vec<&Job> = jobs.iter().filter(|j| j.method == "mappo" && !j.control).collect();
+        assert!(!learned.is_empty());
+        for l in learned {
+            let c = jobs.iter().find(|j| j.control && j.method == l.method && j.x == l.x && j.seed == l.seed).unwrap();
+            assert_ne!(c.key, l.key);
+            assert_eq!(c.ir.solver.options["mappo"]["actor_lr"].as_f64(), 0.0);
+            assert_eq!(c.ir.instance, l.ir.instance);
+            assert_eq!(c.label(), "mappo (control)");
+        }
+        assert!(jobs.iter().filter(|j| j.control).all(|j| crate::catalogue::method(j.method).unwrap().learns()));
+    }
+
     #[test]
     fn a_changed_instance_changes_the_key() {
         let a = &jobs(&experiments(Target::Fig4, true, false)[0]).unwrap().0[0];
@@ -567,6 +625,7 @@ mod tests {
             reading: "baseline".into(),
             x: 8.0,
             seed: 7,
+            control: false,
             run: RunSummary {
                 instance: "i".into(),
                 method: "greedy-offline".into(),

@@ -59,22 +59,22 @@ pub struct Cell {
 /// Groups the finished records of a grid by (x, method), in the grid's
 /// order.
 pub fn cells(jobs: &[Job], recs: &[Option<&RunRecord>]) -> Vec<Cell> {
-    let mut keys: Vec<(f64, &str)> = Vec::new();
+    let mut keys: Vec<(f64, String)> = Vec::new();
     for j in jobs {
-        if !keys.iter().any(|(x, m)| *x == j.x && *m == j.method) {
-            keys.push((j.x, j.method));
+        if !keys.iter().any(|(x, m)| *x == j.x && *m == j.label()) {
+            keys.push((j.x, j.label()));
         }
     }
     let mut out = Vec::new();
     for (x, m) in keys {
-        let rs: Vec<&RunRecord> = recs.iter().flatten().filter(|r| r.x == x && r.method == m).copied().collect();
+        let rs: Vec<&RunRecord> = recs.iter().flatten().filter(|r| r.x == x && r.label() == m).copied().collect();
         let energies: Vec<f64> = rs.iter().map(|r| r.energy_j).collect();
         let Some(energy) = Stat::of(&energies) else { continue };
         let times: Vec<f64> = rs.iter().filter_map(|r| r.mission_time_s).collect();
         let links: Vec<f64> = rs.iter().map(|r| r.infeasible_link_slots as f64).collect();
         out.push(Cell {
             x,
-            method: m.to_string(),
+            method: m,
             energy,
             time: Stat::of(&times),
             runs: rs.len(),
@@ -463,13 +463,13 @@ fn findings(exp: &Experiment, cs: &[Cell], ctx: Context) -> Vec<String> {
 /// bound is a defect of the bound and is named as one.
 pub fn gaps(recs: &[Option<&RunRecord>], bounds: &[BoundRecord], x_label: &str) -> String {
     let mut xv: Vec<f64> = Vec::new();
-    let mut ms: Vec<&str> = Vec::new();
+    let mut ms: Vec<String> = Vec::new();
     for r in recs.iter().flatten() {
         if !xv.contains(&r.x) {
             xv.push(r.x);
         }
-        if !ms.contains(&r.method.as_str()) {
-            ms.push(&r.method);
+        if !ms.contains(&r.label()) {
+            ms.push(r.label());
         }
     }
     let bound_of = |r: &RunRecord| bounds.iter().find(|b| b.instance == r.instance).map(|b| b.lower_bound_j);
@@ -506,7 +506,7 @@ pub fn gaps(recs: &[Option<&RunRecord>], bounds: &[BoundRecord], x_label: &str) 
                 let gs: Vec<f64> = recs
                     .iter()
                     .flatten()
-                    .filter(|r| r.x == x && r.method == *m)
+                    .filter(|r| r.x == x && r.label() == *m)
                     .filter_map(|r| {
                         let b = bound_of(r)?;
                         let g = r.energy_j / b - 1.0;

@@ -135,6 +135,13 @@ impl Method for Mappo {
                 episodes: trainer.episodes,
                 sampled: best.sampled,
                 refly,
+                policy_flight: session.evaluations.last().map(|(e, s)| crate::outcome::PolicyFlight {
+                    episode: *e,
+                    energy_j: s.energy_j,
+                    devices: s.devices,
+                    landed: s.landed,
+                    complete: s.devices == inst.devices.len() && s.landed == inst.uavs,
+                }),
             });
         }
         let stats = best.stats;
