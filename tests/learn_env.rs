@@ -271,6 +271,8 @@ fn one_uav_learns_to_collect_three_devices_and_land() {
         advantage: dlrc::methods::mappo::train::AdvantageKind::Gae,
         score_reflown: false,
         elite: false,
+        // The slot-level heading head (the environment's own default).
+        env: EnvConfig::default(),
         ..TrainConfig::default()
     };
     let mut envs = VecEnv::new(&inst, cfg.envs, || dlrc::methods::lower_layer(&ir), cfg.env);
@@ -315,6 +317,7 @@ fn the_elite_is_the_best_episode_seen_and_is_replayed() {
         advantage: AdvantageKind::Rank,
         score_reflown: true,
         elite: true,
+        env: EnvConfig::default(),
         ..TrainConfig::default()
     };
     let mut envs = VecEnv::new(&inst, cfg.envs, || dlrc::methods::lower_layer(&ir), cfg.env);
@@ -483,7 +486,14 @@ fn rank_advantages_train_the_same_actor_without_the_critic() {
     use dlrc::methods::mappo::train::{AdvantageKind, TrainConfig, Trainer};
     let ir = common::paper(2);
     let inst = dlrc::model::Instance::from_ir(&ir);
-    let cfg = TrainConfig { hidden: 32, envs: 4, minibatch: 64, seed: 5, ..TrainConfig::default() };
+    let cfg = TrainConfig {
+        hidden: 32,
+        envs: 4,
+        minibatch: 64,
+        seed: 5,
+        env: EnvConfig::default(),
+        ..TrainConfig::default()
+    };
     assert_eq!(cfg.advantage, AdvantageKind::Rank);
     let run = |critic: bool| {
         let mut envs = VecEnv::new(&inst, cfg.envs, || dlrc::methods::lower_layer(&ir), cfg.env);

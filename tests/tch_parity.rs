@@ -184,7 +184,16 @@ fn small_training(backend: Backend) -> (dlrc::ir::ScenarioIr, TrainConfig) {
         ["fleet.uavs=1", "devices.count=3"].iter().map(|s| dlrc::Override::parse(s).unwrap()).collect();
     let out = dlrc::compile("scenarios/quickstart.dlr", &loader, &sets);
     assert!(!out.has_errors(), "{:?}", out.diagnostics);
-    let cfg = TrainConfig { hidden: 32, envs: 2, minibatch: 64, epochs: 2, seed: 5, backend, ..TrainConfig::default() };
+    let cfg = TrainConfig {
+        hidden: 32,
+        envs: 2,
+        minibatch: 64,
+        epochs: 2,
+        seed: 5,
+        backend,
+        env: dlrc::env::EnvConfig::default(),
+        ..TrainConfig::default()
+    };
     (out.instances[0].clone(), cfg)
 }
 

@@ -149,27 +149,12 @@ impl Backend {
     }
 }
 
+/// The catalogue's defaults for `mappo` (the one place they are kept),
+/// with the scenario seed 0.
 impl Default for TrainConfig {
     fn default() -> Self {
-        TrainConfig {
-            hidden: 256,
-            minibatch: 256,
-            epochs: 5,
-            envs: 4,
-            gamma: 0.99,
-            lambda: 0.95,
-            target_kl: 0.02,
-            seed: 1,
-            ppo: PpoConfig::default(),
-            env: EnvConfig::default(),
-            prior: 2.0,
-            backend: Backend::Faer,
-            keep_sampled: true,
-            advantage: AdvantageKind::Rank,
-            score_reflown: true,
-            elite: true,
-            polish: Polish::Flown,
-        }
+        let spec = crate::catalogue::method("mappo").expect("mappo is in the catalogue");
+        TrainConfig::from_options(&crate::catalogue::Options { spec, values: None }, 0)
     }
 }
 
