@@ -118,6 +118,21 @@ pub struct Learning {
     /// records from before it).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub policy_flight: Option<PolicyFlight>,
+    /// With `control on`: the frozen-policy control's flight (the same run
+    /// with the actor's learning rate 0), flown on a simulator of its own.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub control: Option<ControlFlight>,
+}
+
+/// The frozen-policy control's flight (`control on`): what the same
+/// search flies with a policy that never moves.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, serde::Deserialize)]
+pub struct ControlFlight {
+    pub energy_j: f64,
+    pub devices: usize,
+    pub landed: usize,
+    /// Every device collected and every UAV landed.
+    pub complete: bool,
 }
 
 /// A policy's greedy run in the MDP, as the policy alone flies it.
@@ -191,6 +206,15 @@ impl Learning {
                     "the MDP's flight is flown"
                 },
                 r.initial_energy_j.map_or(String::new(), |e| format!("; the initial policy flown by the same rule {e:.0} J"))
+            ));
+        }
+        if let Some(c) = &self.control {
+            line.push_str(&format!(
+                "; the frozen-policy control (the same search, `actor_lr 0`) flew {:.0} J with {} devices and {} UAVs landed{}",
+                c.energy_j,
+                c.devices,
+                c.landed,
+                if c.complete { "" } else { " (incomplete)" }
             ));
         }
         line

@@ -332,3 +332,35 @@ fn mixed_checkpoint_pieces_are_refused() {
     assert!(!qa.join("policy.kept.safetensors").exists());
     let _ = (std::fs::remove_dir_all(&a), std::fs::remove_dir_all(&b), std::fs::remove_dir_all(&o));
 }
+
+/// `solver mappo { control on }`: a single solve records its frozen-policy
+/// control, and the control recorded is the run with `actor_lr 0` itself
+/// (the same energy, bit for bit), with learning's gain in words.
+#[test]
+fn a_solve_records_its_control_when_asked() {
+    let (a, b) = (scratch("control-on"), scratch("control-direct"));
+    let solve = |out: &Path, extra: &[&str]| {
+        let o = out.to_string_lossy().to_string();
+        let mut args = vec!["solve", "scenarios/quickstart.dlr", "--method", "mappo", "--out", &o, "--no-bound"];
+        args.extend(["--set", "solver.mappo.episodes=96"]);
+        args.extend(OPTS);
+        args.extend(extra);
+        let (code, stdout, err) = run_dlrc(&args);
+        assert_eq!(code, 0, "{stdout}{err}");
+        let run: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(out.join("quickstart/run.json")).unwrap()).unwrap();
+        let sched: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(out.join("quickstart/schedule.json")).unwrap()).unwrap();
+        (run, sched["summary"]["total_energy_j"].as_f64().unwrap())
+    };
+    let (run, _) = solve(&a, &["--set", "solver.mappo.control=on"]);
+    let (direct, direct_j) = solve(&b, &["--set", "solver.mappo.actor_lr=0"]);
+    let control = &run["learning"]["control"];
+    assert_eq!(control["energy_j"].as_f64(), Some(direct_j), "{run}");
+    assert_eq!(control["complete"].as_bool(), Some(true), "{run}");
+    assert!(direct["learning"].get("control").is_none(), "{direct}");
+    let report = std::fs::read_to_string(a.join("quickstart/report.md")).unwrap();
+    assert!(report.contains("the frozen-policy control (the same search, `actor_lr 0`) flew"), "{report}");
+    assert!(report.contains("learning's gain over its frozen-policy control"), "{report}");
+    let _ = (std::fs::remove_dir_all(&a), std::fs::remove_dir_all(&b));
+}

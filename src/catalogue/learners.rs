@@ -174,6 +174,12 @@ macro_rules! learner_options {
                 "libtorch's device for `backend tch`: a CUDA device when there is one (auto), the CPU, or CUDA only",
             )
             .when(TCH),
+            sym(
+                "control",
+                "off",
+                &["off", "on"],
+                "also train and fly the frozen-policy control (this run with `actor_lr 0`, from the initial policy: the same sampling, selection, re-flight and polish, a policy that never moves) and record it beside the learned run in report.md and run.json, with learning's share of the gain (docs/drl-sdr.md, The control); about doubles the run's time",
+            ),
             text(
                 "checkpoint",
                 "a `dlrc train --out` directory whose policy `dlrc solve` flies (training on if `episodes` is more); empty: train afresh",

@@ -33,8 +33,70 @@ pub fn build(o: &Options, lower: &ir::LowerLayer) -> Box<dyn Method> {
     })
 }
 
+/// What learning adds over the frozen-policy control, in words.
+fn control_note(flown_j: f64, c: &crate::outcome::ControlFlight) -> String {
+    let gain = c.energy_j - flown_j;
+    let pct = 100.0 * gain / c.energy_j.max(f64::MIN_POSITIVE);
+    if !c.complete {
+        format!(
+            "learning's gain over its frozen-policy control: the control's flight is incomplete ({} devices, {} UAVs landed)",
+            c.devices, c.landed
+        )
+    } else if gain.abs() < 0.5 {
+        format!(
+            "learning's gain over its frozen-policy control: none; the control flies the same energy ({:.0} J): the search without learning does as well here",
+            c.energy_j
+        )
+    } else if gain > 0.0 {
+        format!(
+            "learning's gain over its frozen-policy control: {gain:.0} J ({pct:.2} % of the control's {:.0} J); one learner seed is one sample (docs/drl-sdr.md, The control)",
+            c.energy_j
+        )
+    } else {
+        format!(
+            "learning's gain over its frozen-policy control: none; the control flies {:.0} J less ({:.2} %): the search without learning does as well here",
+            -gain, -pct
+        )
+    }
+}
+
 fn hover_to_end(sim: &mut Sim, lower: &mut dyn LowerLayer) {
     crate::methods::method::replay(sim, lower, &[]);
+}
+
+impl Mappo {
+    /// The frozen-policy control of this run (`control on`): the same
+    /// options with `actor_lr 0`, from the initial policy (no checkpoint),
+    /// flown on a simulator of its own like `sim`.
+    fn control_flight(&self, sim: &Sim) -> crate::outcome::ControlFlight {
+        let mut values = self.values.clone().unwrap_or_default();
+        values.insert("actor_lr".into(), ir::OptionValue::Float(0.0));
+        values.insert("control".into(), ir::OptionValue::Text("off".into()));
+        values.remove("checkpoint");
+        let progress = self.progress.clone().map(|p| -> Progress { std::sync::Arc::new(move |x| p(0.5 + 0.49 * x)) });
+        let mut control = Mappo {
+            spec: self.spec,
+            values: Some(values),
+            lower: self.lower.clone(),
+            episodes: self.episodes,
+            progress,
+            checkpoint: None,
+        };
+        let inst = sim.inst;
+        let mut own = Sim::new(inst);
+        own.evaluate_links = sim.evaluate_links;
+        own.record = false;
+        let mut lower = crate::isac::select::lower_layer(&self.lower);
+        control.run(&mut own, lower.as_mut());
+        let devices = own.collected.iter().filter(|c| **c).count();
+        let landed = own.arrival.iter().filter(|a| a.is_some()).count();
+        crate::outcome::ControlFlight {
+            energy_j: own.energy_j.iter().sum(),
+            devices,
+            landed,
+            complete: devices == inst.devices.len() && landed == inst.uavs,
+        }
+    }
 }
 
 impl Method for Mappo {
@@ -72,12 +134,15 @@ impl Method for Mappo {
         }
         let from = self.checkpoint.as_ref().map(|_| session.started_at);
         let iterations = self.episodes.saturating_sub(session.episodes()).div_ceil(session.cfg.envs as u64).max(1);
+        // With the control, this run is the first half of the work.
+        let with_control = o.sym("control") == "on";
+        let share = if with_control { 0.5 } else { 0.99 };
         let progress = self.progress.clone();
         let mut done = 0u64;
         session.train_to(self.episodes, |_, _| {
             done += 1;
             if let Some(p) = &progress {
-                p(done as f64 / iterations as f64 * 0.99);
+                p(done as f64 / iterations as f64 * share);
             }
             ControlFlow::Continue(())
         });
@@ -142,7 +207,14 @@ impl Method for Mappo {
                     landed: s.landed,
                     complete: s.devices == inst.devices.len() && s.landed == inst.uavs,
                 }),
+                control: None,
             });
+        }
+        if with_control && let Some(l) = &mut report.learning {
+            let c = self.control_flight(sim);
+            let flown: f64 = sim.energy_j.iter().sum();
+            report.notes.push(control_note(flown, &c));
+            l.control = Some(c);
         }
         let stats = best.stats;
         report.notes.push(format!(
