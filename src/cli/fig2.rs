@@ -270,8 +270,8 @@ pub fn run_fig2(
         if let (Some(f), Some(b)) = (first, best) {
             change.push(b.1 / f.1 - 1.0);
         }
-        let fl = flown(&r.rows, n, inst.uavs);
-        let fc = flown(&c.rows, n, inst.uavs);
+        let fl = flown(&g, &r.rows, n, inst.uavs);
+        let fc = flown(&greedy_runs(&c.rows), &c.rows, n, inst.uavs);
         if let (Some(f), Some((l, _)), Some((c, _))) = (first, &fl, &fc) {
             initial.push(f.1);
             learned.push(*l);
@@ -350,9 +350,9 @@ fn finished(d: &std::path::Path, ir: &dlrc::ir::ScenarioIr, method: &str, episod
 /// What `flown best` flies, from a seed's rows: the better of the best
 /// complete greedy run and the best complete sampled episode (from the
 /// rows, so a regenerated page says the same), with which it was.
-fn flown(rows: &[TrainRow], devices: usize, uavs: usize) -> Option<(f64, String)> {
-    let best =
-        greedy_runs(rows).into_iter().filter(|x| x.2 == devices && x.3 == uavs).min_by(|a, b| a.1.total_cmp(&b.1));
+/// `greedy` is [`greedy_runs`] of the rows.
+fn flown(greedy: &[(u64, f64, usize, usize)], rows: &[TrainRow], devices: usize, uavs: usize) -> Option<(f64, String)> {
+    let best = greedy.iter().copied().filter(|x| x.2 == devices && x.3 == uavs).min_by(|a, b| a.1.total_cmp(&b.1));
     match (best, sampled_best(rows, devices, uavs)) {
         (Some(b), Some(e)) if e.1 < b.1 => Some((e.1, format!("sampled episode {}", e.0))),
         (Some(b), _) => Some((b.1, format!("the greedy run after episode {}", b.0))),

@@ -77,6 +77,12 @@ pub(super) fn greedy_curve(rows: &[TrainRow]) -> Vec<[f64; 2]> {
     rows.iter().filter_map(|r| Some([r.episode as f64, r.greedy_energy()?])).collect()
 }
 
+/// Per episode row of train.csv, the sampled episode's energy as it would
+/// be flown ([`TrainRow::episode_energy`]), unsmoothed.
+pub(super) fn sampled_curve(rows: &[TrainRow]) -> Vec<[f64; 2]> {
+    rows.iter().map(|r| [r.episode as f64, r.episode_energy()]).collect()
+}
+
 /// Per episode row, column `name` where it has a value ([`column`]).
 fn curve_of(rows: &[TrainRow], name: &str) -> Vec<[f64; 2]> {
     rows.iter().filter_map(|r| Some([r.episode as f64, column(r, name)?])).collect()
@@ -263,10 +269,7 @@ impl SeedRun {
             reward: smooth(&curve_of(&self.rows, "reward"), 20),
             value_loss: smooth(&curve_of(&self.rows, "value_loss"), 20),
             greedy_j: greedy_curve(&self.rows),
-            sampled_j: smooth(
-                &self.rows.iter().map(|r| [r.episode as f64, r.episode_energy()]).collect::<Vec<_>>(),
-                20,
-            ),
+            sampled_j: smooth(&sampled_curve(&self.rows), 20),
         }
     }
 }
@@ -374,7 +377,7 @@ fn write_checkpoint(dir: &std::path::Path, title: &str, s: &Session, rows: &[Tra
     // The energy panel, from the rows (so that a resumed run's curve is
     // whole): the sampled episodes' energy and the greedy runs'.
     // Each the tour re-flown where it was scored so: what would be flown.
-    let sampled: Vec<[f64; 2]> = rows.iter().map(|r| [r.episode as f64, r.episode_energy()]).collect();
+    let sampled = sampled_curve(rows);
     let mut greedy: Vec<[f64; 2]> =
         rows.iter().filter_map(|r| Some([r.greedy_episode? as f64, r.greedy_energy()?])).collect();
     greedy.dedup_by(|a, b| a[0] == b[0]);
