@@ -39,6 +39,18 @@ pub mod verify;
 
 pub use sema::{CompileOutput, FieldSpans, Override};
 
+/// The optional features this build has (`sdp`: the lower layer's Clarabel
+/// SDP forms; `milp`: HiGHS; `tch`: libtorch), for the bindings and reports
+/// to say what runs here.
+pub const FEATURES: &[&str] = &[
+    #[cfg(feature = "sdp")]
+    "sdp",
+    #[cfg(feature = "milp")]
+    "milp",
+    #[cfg(feature = "tch")]
+    "tch",
+];
+
 /// Compiles the file at `root`: the front-end ([`sema::compile`]), then the
 /// feasibility pre-checks ([`precheck`]).
 pub fn compile(root: &str, loader: &dyn source::Loader, overrides: &[Override]) -> CompileOutput {

@@ -37,8 +37,15 @@ try:
 except _NotFound:  # imported from a source tree, not installed
     __version__ = "0.1.0"
 
+#: The optional features of this build: "sdp" (the lower layer's Clarabel
+#: SDP forms, `isac.solve(method="span" | "full")`), "milp" (HiGHS:
+#: `milp`, `milp-connected`). The cluster wheel (python/cluster-wheel)
+#: has "milp" alone.
+features: frozenset[str] = frozenset(_dlrc.FEATURES)
+
 __all__ = [
     "__version__",
+    "features",
     "CompileError",
     "CompileWarning",
     "Instance",

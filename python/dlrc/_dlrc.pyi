@@ -4,6 +4,8 @@ modules wrap it (dlrc, dlrc.env, dlrc.isac)."""
 import numpy as np
 import numpy.typing as npt
 
+FEATURES: list[str]
+
 class CompileError(Exception):
     """A scenario that does not compile: the rendered diagnostics, and
     where the first error is."""

@@ -355,6 +355,7 @@ fn verify(schedule: &str, instance: Option<&Compiled>) -> PyResult<String> {
 #[pymodule]
 fn _dlrc(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("CompileError", m.py().get_type::<CompileError>())?;
+    m.add("FEATURES", dlrc::FEATURES.to_vec())?;
     m.add_class::<Compiled>()?;
     m.add_class::<RawEnv>()?;
     m.add_class::<vec_env::RawVecEnv>()?;

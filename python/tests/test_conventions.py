@@ -113,3 +113,16 @@ def test_envs_and_instances_pickle_and_deepcopy(quickstart):
         assert np.array_equal(t.state(), env.state())
     mine = rest(env)
     assert all(rest(t) == mine for t in twins)
+
+
+def test_features_say_what_runs(quickstart):
+    """`dlrc.features` names this build's optional features, and a method
+    runs exactly where its feature is there (the cluster wheel has no
+    `sdp`)."""
+    assert isinstance(dlrc.features, frozenset)
+    assert dlrc.features <= {"sdp", "milp", "tch"}
+    if "milp" in dlrc.features:
+        assert dlrc.solve(quickstart, method="milp")["schedule"]["summary"]["devices_collected"] > 0
+    else:
+        with pytest.raises(ValueError, match="milp"):
+            dlrc.solve(quickstart, method="milp")

@@ -50,6 +50,7 @@ def test_the_recovered_beam_meets_p2():
             assert (a.conj() @ R @ a).real >= Gamma * (1 - 1e-6)
 
 
+@pytest.mark.skipif("sdp" not in dlrc.features, reason="the SDP forms need the `sdp` feature (not in the cluster wheel)")
 def test_every_form_agrees_on_the_minimum():
     x = fixture("isac-links.json")[2]
     r = dlrc.isac.solve(*args(x))
