@@ -28,6 +28,9 @@ pub struct ReproduceArgs {
     pub retrain: bool,
 }
 
+/// A run's record, its unit's seconds and runs, or why it failed.
+type Finished = Result<(RunRecord, f64, usize), String>;
+
 /// The results file may hold many runs; it is read whole (bounded).
 const MAX_RESULTS_BYTES: u64 = 256 * 1024 * 1024;
 
@@ -275,43 +278,56 @@ fn run_target(t: Target, args: &ReproduceArgs, pool: &rayon::ThreadPool) -> Resu
     };
     let mut code = EXIT_OK;
     let mut write_failed = None;
-    let task = |i: usize| {
+    // GA, PSO and milp of an instance run as one unit, milp taking their
+    // plans (`reproduce::units`); a unit's runs share its time.
+    let units = reproduce::units(&todo);
+    let task = |u: usize| {
         let t0 = Instant::now();
-        reproduce::run(todo[i]).map(|r| (r, t0.elapsed().as_secs_f64())).map_err(|e| e.to_string())
+        let jobs: Vec<&Job> = units[u].iter().map(|&i| todo[i]).collect();
+        let recs = reproduce::run_unit(&jobs);
+        let secs = t0.elapsed().as_secs_f64();
+        let n = recs.len();
+        units[u].iter().zip(recs).map(|(&i, r)| (i, r.map(|r| (r, secs, n)).map_err(|e| e.to_string()))).collect()
     };
     runner::stream(
         pool,
-        todo.len(),
+        units.len(),
         task,
-        |i, r| {
-            let j = todo[i];
-            match r {
-                Err(e) => {
-                    errln!("{} [{}] {}: {e}", t.name(), j.ir.instance, j.method);
-                    code = code.max(EXIT_CANNOT_RUN);
-                }
-                Ok((rec, secs)) => {
-                    // One write per record, flushed to the disk before the
-                    // next: a kill leaves at most a torn last line, which
-                    // the next start drops.
-                    let line = reproduce::record_line(&rec);
-                    if let Err(e) = file.write_all(line.as_bytes()).and_then(|_| file.sync_data()) {
-                        write_failed.get_or_insert(e.to_string());
+        |_, rs: Vec<(usize, Finished)>| {
+            for (i, r) in rs {
+                let j = todo[i];
+                match r {
+                    Err(e) => {
+                        errln!("{} [{}] {}: {e}", t.name(), j.ir.instance, j.method);
+                        code = code.max(EXIT_CANNOT_RUN);
                     }
-                    let verdict =
-                        if rec.verified() { "verified".to_string() } else { format!("{} VIOLATIONS", rec.violations) };
-                    let time = rec.mission_time_s.map(|m| format!("{m} s")).unwrap_or_else(|| "unfinished".into());
-                    outln!(
-                        "{} [{}] [{}] {}: {:.3}e5 J, {time}, {}/{} devices, {verdict} ({secs:.2} s)",
-                        t.name(),
-                        rec.reading,
-                        rec.instance,
-                        rec.method,
-                        rec.energy_j / 1e5,
-                        rec.devices_collected,
-                        rec.devices_total
-                    );
-                    done.push(rec);
+                    Ok((rec, secs, n)) => {
+                        // One write per record, flushed to the disk before the
+                        // next: a kill leaves at most a torn last line, which
+                        // the next start drops.
+                        let line = reproduce::record_line(&rec);
+                        if let Err(e) = file.write_all(line.as_bytes()).and_then(|_| file.sync_data()) {
+                            write_failed.get_or_insert(e.to_string());
+                        }
+                        let verdict = if rec.verified() {
+                            "verified".to_string()
+                        } else {
+                            format!("{} VIOLATIONS", rec.violations)
+                        };
+                        let time = rec.mission_time_s.map(|m| format!("{m} s")).unwrap_or_else(|| "unfinished".into());
+                        outln!(
+                            "{} [{}] [{}] {}: {:.3}e5 J, {time}, {}/{} devices, {verdict} ({secs:.2} s{})",
+                            t.name(),
+                            rec.reading,
+                            rec.instance,
+                            rec.method,
+                            rec.energy_j / 1e5,
+                            rec.devices_collected,
+                            rec.devices_total,
+                            if n > 1 { format!(" for {n} runs together") } else { String::new() }
+                        );
+                        done.push(rec);
+                    }
                 }
             }
         },

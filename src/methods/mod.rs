@@ -15,6 +15,8 @@ pub mod method;
 pub mod milp;
 pub mod offline;
 pub mod pso;
+#[cfg(feature = "milp")]
+pub mod shared;
 
 pub use method::{Checkpoint, Method};
 
@@ -113,14 +115,20 @@ pub fn solve_with(
         let key = mappo::checkpoint::learn_key(ir, spec.name);
         m.set_checkpoint(&inst, c, &key).map_err(SolveError::Checkpoint)?;
     }
+    Ok(run_built(ir, &inst, spec, m.as_mut()))
+}
+
+/// Runs the built method `m` of `spec` on `inst` (the instance of `ir` as
+/// the method flies it), records and verifies.
+pub fn run_built(ir: &ScenarioIr, inst: &Instance, spec: &MethodSpec, m: &mut dyn Method) -> Outcome {
     let mut lower = lower_layer(ir);
     let sensing = {
-        let sim = Sim::new(&inst);
+        let sim = Sim::new(inst);
         lower.solve(&sim.sensing_problem())
     };
-    let mut sim = Sim::new(&inst);
+    let mut sim = Sim::new(inst);
     let method = m.run(&mut sim, lower.as_mut());
-    Ok(finish(&sim, spec, sensing, method))
+    finish(&sim, spec, sensing, method)
 }
 
 /// The MDP of a method that runs one, as that method builds it: the

@@ -39,6 +39,9 @@ pub struct Searched<S: Search> {
     pub search: S,
     pub passes: PassMode,
     pub progress: Option<Progress>,
+    /// The plan the last run flew (what `search_plan` returns for the
+    /// same instance): another method's incumbent without searching again.
+    pub flown: Option<Plan>,
 }
 
 impl<S: Search> Searched<S> {
@@ -46,7 +49,11 @@ impl<S: Search> Searched<S> {
     where
         S: 'static,
     {
-        Box::new(Searched { search, passes, progress: None })
+        Box::new(Searched::new(search, passes))
+    }
+
+    pub fn new(search: S, passes: PassMode) -> Self {
+        Searched { search, passes, progress: None, flown: None }
     }
 }
 
@@ -56,7 +63,10 @@ impl<S: Search> Method for Searched<S> {
     }
     fn run(&mut self, sim: &mut Sim, lower: &mut dyn LowerLayer) -> MethodReport {
         let (search, progress) = (&self.search, self.progress.as_ref());
-        search_and_fly(sim, lower, search.miss_penalty(), S::CURVE, self.passes, |p| search.optimize(p, progress))
+        let (report, plan) =
+            search_and_fly(sim, lower, search.miss_penalty(), S::CURVE, self.passes, |p| search.optimize(p, progress));
+        self.flown = Some(plan);
+        report
     }
 }
 
@@ -64,13 +74,19 @@ impl<S: Search> Method for Searched<S> {
 /// best plan in `sim` with the scenario's lower layer (what PSO and GA do
 /// in `Method::run`).
 pub fn fly_best(sim: &mut Sim, lower: &mut dyn LowerLayer, miss_penalty: f64, optimize: impl FnOnce(&Problem) -> Plan) {
-    fly_best_with(sim, lower, Problem::new(sim.inst, miss_penalty), optimize)
+    fly_best_with(sim, lower, Problem::new(sim.inst, miss_penalty), optimize);
 }
 
 /// [`fly_best`] on a prepared problem.
-fn fly_best_with(sim: &mut Sim, lower: &mut dyn LowerLayer, prob: Problem, optimize: impl FnOnce(&Problem) -> Plan) {
+fn fly_best_with(
+    sim: &mut Sim,
+    lower: &mut dyn LowerLayer,
+    prob: Problem,
+    optimize: impl FnOnce(&Problem) -> Plan,
+) -> Plan {
     let best = optimize(&prob);
     prob.fly(sim, lower, &best);
+    best
 }
 
 /// `plan`'s routes with the SOCP's pass points (`plan::pass`), at each of
@@ -224,13 +240,13 @@ pub fn search_and_fly(
     curve: (&str, &str),
     passes: PassMode,
     optimize: impl FnOnce(&Problem) -> (Plan, Vec<f64>),
-) -> MethodReport {
+) -> (MethodReport, Plan) {
     let mut history = Vec::new();
     let mut note = String::new();
     let mut prob = Problem::new(sim.inst, miss_penalty);
     prob.socp_seeds = passes != PassMode::Own;
     let mut greedy = false;
-    fly_best_with(sim, lower, prob, |p| {
+    let plan = fly_best_with(sim, lower, prob, |p| {
         let f = flown_plan(p, optimize(p), passes);
         (history, note, greedy) = (f.history, f.note, f.greedy);
         f.plan
@@ -240,7 +256,7 @@ pub fn search_and_fly(
     if greedy {
         report.flew = Some("Greedy-offline's plan".into());
     }
-    report
+    (report, plan)
 }
 
 /// What a search flies ([`flown_plan`]).

@@ -91,3 +91,30 @@ fn a_torn_last_line_is_dropped() {
     let unsealed = record_line(&RunRecord { seal: String::new(), ..r.clone() });
     assert_eq!(parse_results(&unsealed).1, 1);
 }
+
+/// GA, PSO and milp of every instance form one unit (one search of each
+/// for the three runs); every other run, and every run of an instance
+/// whose three are not all to do, is a unit of its own.
+#[cfg(feature = "milp")]
+#[test]
+fn searches_and_milp_of_an_instance_run_as_one_unit() {
+    let (jobs, _) = jobs(&experiments(Target::Table3, true, false)[0]).unwrap();
+    let todo: Vec<&Job> = jobs.iter().collect();
+    let u = units(&todo);
+    let mut seen: Vec<usize> = u.iter().flatten().copied().collect();
+    seen.sort();
+    assert_eq!(seen, (0..todo.len()).collect::<Vec<_>>(), "every run once");
+    let three: Vec<&Vec<usize>> = u.iter().filter(|u| u.len() == 3).collect();
+    let instances: std::collections::HashSet<&str> = jobs.iter().map(|j| j.ir.instance.as_str()).collect();
+    assert_eq!(three.len(), instances.len());
+    for unit in three {
+        let [a, b, c] = [todo[unit[0]], todo[unit[1]], todo[unit[2]]];
+        assert_eq!([a.method, b.method, c.method], crate::methods::shared::METHODS);
+        assert!(a.ir.instance == b.ir.instance && b.ir.instance == c.ir.instance);
+    }
+    assert!(u.iter().all(|u| u.len() == 1 || u.len() == 3));
+    // GA done already: PSO and milp of that instance run alone.
+    let ga = todo.iter().position(|j| j.method == "ga").unwrap();
+    let rest: Vec<&Job> = todo.iter().enumerate().filter(|(i, _)| *i != ga).map(|(_, j)| *j).collect();
+    assert_eq!(units(&rest).iter().filter(|u| u.len() == 3).count(), instances.len() - 1);
+}

@@ -35,7 +35,7 @@ pub use routing::{MipBackend, MipSettings, MipStatus, Routing, Solved, clearance
 use super::chain_offline::ChainOffline;
 use super::ga::Ga;
 use super::method::Method;
-use super::offline::{Problem, search_plan};
+use super::offline::{Plan, Problem, search_plan};
 use super::pso::Pso;
 use crate::catalogue::Options;
 use crate::ir::ScenarioIr;
@@ -160,6 +160,9 @@ pub struct Milp {
 pub struct Searches {
     pub ga: (Ga, PassMode),
     pub pso: (Pso, PassMode),
+    /// GA's and PSO's plans when their own runs flew them already
+    /// (`methods::shared`): taken as they are, not searched again.
+    pub given: Option<[Plan; 2]>,
 }
 
 impl Searches {
@@ -173,16 +176,18 @@ impl Searches {
         Some(Searches {
             ga: (Ga::from_options(&ga), PassMode::from_sym(ga.sym("passes"))),
             pso: (Pso::from_options(&pso), PassMode::from_sym(pso.sym("passes"))),
+            given: None,
         })
     }
 
     /// Their plans, each exactly as that method flies it (its order, and
     /// its pass points or Greedy-offline's aim).
     pub fn plans(&self, inst: &Instance) -> Vec<Candidate> {
-        let plans = [
-            ("GA's plan", search_plan(inst, &self.ga.0, self.ga.1)),
-            ("PSO's plan", search_plan(inst, &self.pso.0, self.pso.1)),
-        ];
+        let [ga, pso] = match &self.given {
+            Some(given) => given.clone(),
+            None => [search_plan(inst, &self.ga.0, self.ga.1), search_plan(inst, &self.pso.0, self.pso.1)],
+        };
+        let plans = [("GA's plan", ga), ("PSO's plan", pso)];
         let prob = Problem::new(inst, 0.0);
         plans
             .into_iter()
@@ -532,6 +537,12 @@ pub fn settings(o: &Options) -> MipSettings {
 /// Builds `milp` (the catalogue's entry); GA and PSO, its incumbents, with
 /// the scenario's options for them.
 pub fn build(o: &Options, ir: &ScenarioIr) -> Box<dyn Method> {
+    build_given(o, ir, None)
+}
+
+/// [`build`], with GA's and PSO's plans given (`Searches::given`) when
+/// their runs on the same instance flew them.
+pub fn build_given(o: &Options, ir: &ScenarioIr, given: Option<[Plan; 2]>) -> Box<dyn Method> {
     Box::new(Milp {
         settings: settings(o),
         candidates: o.int("candidates").max(1),
@@ -539,7 +550,11 @@ pub fn build(o: &Options, ir: &ScenarioIr) -> Box<dyn Method> {
         connected: None,
         rounds: o.int("rounds").max(1),
         passes: PassMode::from_sym(o.sym("passes")),
-        searches: if o.sym("incumbents") == "searches" { Searches::of(ir) } else { None },
+        searches: if o.sym("incumbents") == "searches" {
+            Searches::of(ir).map(|s| Searches { given, ..s })
+        } else {
+            None
+        },
     })
 }
 
