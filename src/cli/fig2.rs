@@ -211,6 +211,12 @@ pub fn run_fig2(
         if let Some(f) = dlrc::report::line_plot(&t, "episode", y, "range over seeds", &series) {
             files.push((format!("{name}.svg"), f.svg.into_bytes()));
             files.push((format!("{name}.png"), f.png));
+        } else {
+            // No such curve (no reward under `advantage rank`): a plot of
+            // an earlier run must not stay beside this page.
+            for ext in ["svg", "png"] {
+                let _ = std::fs::remove_file(dir.join(format!("{name}.{ext}")));
+            }
         }
     }
     let mut page = String::new();

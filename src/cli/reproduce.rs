@@ -384,6 +384,9 @@ fn run_target(t: Target, args: &ReproduceArgs, pool: &rayon::ThreadPool) -> Resu
                 .filter_map(|(k, _)| bounds.iter().find(|b| b.key == *k).cloned())
                 .collect();
             text.push_str(&pages::gaps(&recs, &mine, gap_label(t)));
+            if let Some(n) = pages::links_bind(&cells, gap_label(t)) {
+                text.push_str(&n);
+            }
         }
         ordered.extend(recs);
     }

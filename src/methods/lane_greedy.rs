@@ -3,7 +3,8 @@
 //! first collectable device, head for the nearest uncollected device of
 //! its own lane (the lanes are chain-offline's pick, `lanes best`), and
 //! fly at `V` whenever flying is allowed. It is what DRL-SDR's `prior`
-//! starts near, so every comparison shows what learning adds over it.
+//! starts near; what learning adds is measured against the frozen-policy
+//! control (`mappo::frozen`), not against it: the learners also search.
 //! The episode runs in an environment of its own; its simulator actions
 //! are replayed on the simulator the schedule comes from.
 

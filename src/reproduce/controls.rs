@@ -35,7 +35,7 @@ pub fn section(recs: &[Option<&RunRecord>], x_label: &str) -> Option<String> {
          last greedy run in the MDP, with no re-flight, no polish and no sampled episode). kJ, mean over the layout \
          seeds; the gain is the control's energy minus the learned run's, per seed, mean [least, largest].\n"
     );
-    let mut nil: Vec<String> = Vec::new();
+    let mut nil: Vec<(&str, Vec<String>)> = Vec::new();
     for m in learners {
         let _ = writeln!(
             o,
@@ -68,7 +68,10 @@ pub fn section(recs: &[Option<&RunRecord>], x_label: &str) -> Option<String> {
                     let (lo, hi) =
                         gains.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &v| (a.min(v), b.max(v)));
                     if lo <= 0.0 && hi >= 0.0 || g.abs() < 0.5 {
-                        nil.push(format!("`{m}` at {x_label} = {x}"));
+                        match nil.iter_mut().find(|(n, _)| *n == m) {
+                            Some((_, xs)) => xs.push(x.to_string()),
+                            None => nil.push((m, vec![x.to_string()])),
+                        }
                     }
                     format!("{} [{}, {}]", kj(g), kj(lo), kj(hi))
                 }
@@ -93,7 +96,7 @@ pub fn section(recs: &[Option<&RunRecord>], x_label: &str) -> Option<String> {
             o,
             "Learning adds nothing beyond the spread over the layout seeds at {}: there the schedule flown is the search's \
              (sampling, selection, re-flight, polish), not learning's.\n",
-            nil.join(", ")
+            nil.iter().map(|(m, xs)| format!("`{m}` at {x_label} = {}", xs.join(", "))).collect::<Vec<_>>().join("; ")
         );
     }
     Some(o)

@@ -388,7 +388,7 @@ fn differences(cs: &[Cell], xv: &[f64], skipped: &[(String, String)]) -> Vec<Str
             .collect();
         if !vs.is_empty() {
             out.push(format!(
-                "`{m}` against `chain-offline`: {}. The schedule flown is the best of the policy's greedy runs and its sampled training episodes (`flown best`), each scored by its tour re-flown, with the initial policy's tour re-flown beside it; `lane-greedy`, the policy the learner starts near, shows what the learning adds ([drl-sdr.md]({DOCS_LINK}drl-sdr.md)).",
+                "`{m}` against `chain-offline`: {}. The schedule flown is the best of the policy's greedy runs and its sampled training episodes (`flown best`), each scored by its tour re-flown as the planners fly a plan and polished, with the initial policy's tour re-flown beside it: much of that is search, not learning. Learning's own share is the gain over the frozen-policy control (the same run with the actor frozen) in the table of the DRL rows beside their controls; `lane-greedy` is the scripted policy the learner starts near, not a control ([drl-sdr.md]({DOCS_LINK}drl-sdr.md)).",
                 vs.join(", ")
             ));
         }
@@ -435,7 +435,14 @@ fn findings(exp: &Experiment, cs: &[Cell], ctx: Context) -> Vec<String> {
                     }
                 }
             }
-            out.push("The paper reports, at 40 MDs, DRL-SDR below GA, PSO, Greedy-offline, Greedy-online and DRL-S&C by 34.60, 30.65, 15.20, 5.48 and 2.16 %; DRL-SDR is not in this build, so those rows cannot be compared yet.".into());
+            out.push(format!(
+                "The paper reports, at 40 MDs, DRL-SDR below GA, PSO, Greedy-offline, Greedy-online and DRL-S&C by 34.60, 30.65, 15.20, 5.48 and 2.16 %; {}",
+                if ms.contains(&"mappo") {
+                    "compare the `mappo` row (DRL-SDR) with those above, and its control below."
+                } else {
+                    "the DRL rows are not on this page, so those figures are not compared here."
+                }
+            ));
         }
         Target::Fig4 | Target::Sensitivity => {
             for &x in &xv {
@@ -449,7 +456,14 @@ fn findings(exp: &Experiment, cs: &[Cell], ctx: Context) -> Vec<String> {
                 }
             }
             if exp.target == Target::Fig4 {
-                out.push("The paper: DRL-S&C about 2.2 % above DRL-SDR for most thresholds, DRL-S&C better above 10 dB, and Greedy-offline better than DRL-SDR at 14 dB. Neither DRL method is in this build; the rows above show the cost that keeping the ISAC links adds on these scenarios, which is what those findings rest on.".into());
+                out.push(format!(
+                    "The paper: DRL-S&C about 2.2 % above DRL-SDR for most thresholds, DRL-S&C better above 10 dB, and Greedy-offline better than DRL-SDR at 14 dB. {}The rows above show the cost that keeping the ISAC links adds on these scenarios, which is what those findings rest on.",
+                    if ms.contains(&"mappo") {
+                        ""
+                    } else {
+                        "The DRL rows are not on this page, so those figures are not compared here. "
+                    }
+                ));
             }
         }
         Target::Fig2 => {}
@@ -535,6 +549,31 @@ pub fn gaps(recs: &[Option<&RunRecord>], bounds: &[BoundRecord], x_label: &str) 
         o.push_str(&format!("**Defect: a verified schedule below its bound:** {b}.\n\n"));
     }
     o
+}
+
+/// Where the links bind (keeping them, `chain-offline`, costs more than
+/// 1 % over the disconnected `greedy-offline`), a sentence under the gap
+/// table: the bound ignores the links, so a connected method's gap there
+/// is mostly the links' cost, not what a better plan could save.
+pub fn links_bind(cs: &[Cell], x_label: &str) -> Option<String> {
+    let bind: Vec<String> = xs(cs)
+        .into_iter()
+        .filter(|&x| {
+            let (Some(free), Some(chain)) = (cell(cs, x, "greedy-offline"), cell(cs, x, "chain-offline")) else {
+                return false;
+            };
+            chain.energy.mean > 1.01 * free.energy.mean
+        })
+        .map(|x| format!("{x_label} = {}", fmt_x(x)))
+        .collect();
+    (!bind.is_empty()).then(|| {
+        format!(
+            "The bound ignores the inter-UAV links (it relaxes ISAC, the separation and the chain): where the links bind \
+             ({}: keeping them costs more than 1 % over the disconnected plan), a connected method's gap is mostly what \
+             the links cost, not what a better plan could save.\n\n",
+            bind.join(", ")
+        )
+    })
 }
 
 /// The sensitivity study's summary: per reading, from which threshold
@@ -659,5 +698,31 @@ mod tests {
         assert_eq!(s.show(1.0, 2), "2.00 ± 1.00");
         assert_eq!(Stat::of(&[4.0]).unwrap().show(2.0, 1), "2.0");
         assert!(Stat::of(&[]).is_none());
+    }
+
+    /// The links bind where chain-offline costs more than 1 % over
+    /// greedy-offline; the sentence names those x values only.
+    #[test]
+    fn the_gap_table_says_where_the_bound_ignores_binding_links() {
+        let c = |x: f64, m: &str, e: f64| Cell {
+            x,
+            method: m.into(),
+            energy: Stat::of(&[e]).unwrap(),
+            time: None,
+            runs: 1,
+            verified: 1,
+            target_met: 0,
+            infeasible_link_slots: Stat::of(&[0.0]).unwrap(),
+        };
+        let cs = [
+            c(8.0, "greedy-offline", 100.0),
+            c(8.0, "chain-offline", 100.5),
+            c(12.0, "greedy-offline", 100.0),
+            c(12.0, "chain-offline", 107.0),
+        ];
+        let s = links_bind(&cs, "SINR (dB)").unwrap();
+        assert!(s.contains("(SINR (dB) = 12: keeping them costs more than 1 %"), "{s}");
+        assert!(!s.contains("= 8"), "{s}");
+        assert!(links_bind(&cs[..2], "SINR (dB)").is_none());
     }
 }
