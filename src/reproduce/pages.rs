@@ -564,13 +564,13 @@ pub fn links_bind(cs: &[Cell], x_label: &str) -> Option<String> {
             };
             chain.energy.mean > 1.01 * free.energy.mean
         })
-        .map(|x| format!("{x_label} = {}", fmt_x(x)))
+        .map(fmt_x)
         .collect();
     (!bind.is_empty()).then(|| {
         format!(
             "The bound ignores the inter-UAV links (it relaxes ISAC, the separation and the chain): where the links bind \
-             ({}: keeping them costs more than 1 % over the disconnected plan), a connected method's gap is mostly what \
-             the links cost, not what a better plan could save.\n\n",
+             ({x_label} = {}: keeping them costs more than 1 % over the disconnected plan), a connected method's gap is \
+             mostly what the links cost, not what a better plan could save.\n\n",
             bind.join(", ")
         )
     })
