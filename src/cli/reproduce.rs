@@ -383,8 +383,8 @@ fn run_target(t: Target, args: &ReproduceArgs, pool: &rayon::ThreadPool) -> Resu
                 .iter()
                 .filter_map(|(k, _)| bounds.iter().find(|b| b.key == *k).cloned())
                 .collect();
-            text.push_str(&pages::gaps(&recs, &mine, gap_label(t)));
-            if let Some(n) = pages::links_bind(&cells, gap_label(t)) {
+            text.push_str(&reproduce::gaps::gaps(&recs, &mine, gap_label(t)));
+            if let Some(n) = reproduce::gaps::links_bind(&cells, gap_label(t)) {
                 text.push_str(&n);
             }
         }
