@@ -126,3 +126,40 @@ fn no_bound_skips_the_bounds() {
     assert!(md.contains("| method | metric |"), "{md}");
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// `verify --scenario` against a scenario the schedule was not solved
+/// from names what the schedule was solved for and what the file has (no
+/// empty names).
+#[test]
+fn verify_against_the_wrong_scenario_names_both() {
+    let dir = std::env::temp_dir().join(format!("dlrc-cli-wrong-{}", std::process::id()));
+    let d = dir.to_string_lossy().into_owned();
+    let (code, _, err) = dlrc(&["solve", "scenarios/quickstart.dlr", "--out", &d]);
+    assert_eq!(code, 0, "{err}");
+    let sched = dir.join("quickstart/schedule.json").to_string_lossy().into_owned();
+    let (code, _, err) = dlrc(&["verify", &sched, "--scenario", "scenarios/paper/table3.dlr"]);
+    assert_eq!(code, 1, "{err}");
+    assert!(err.contains("was solved for scenario `quickstart`"), "{err}");
+    assert!(err.contains("`table3` [fleet.uavs=1]") && !err.contains("``"), "{err}");
+    let (code, out, err) = dlrc(&["verify", &sched, "--scenario", "scenarios/quickstart.dlr"]);
+    assert_eq!(code, 0, "{err}");
+    assert!(out.starts_with("ok: "), "{out}");
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// A disconnected method whose links break says so on its solve line,
+/// and energies read in kJ.
+#[test]
+fn a_disconnected_run_says_its_links_were_not_kept() {
+    let dir = std::env::temp_dir().join(format!("dlrc-cli-links-{}", std::process::id()));
+    let d = dir.to_string_lossy().into_owned();
+    let args = ["solve", "scenarios/quickstart.dlr", "--method", "greedy-offline", "--out", &d];
+    let (code, out, err) = dlrc(&[&args[..], &["--set", "isac.sinr=>= 60 dB"]].concat());
+    assert_eq!(code, 0, "{err}");
+    assert!(out.contains("constraints hold, links not kept (") && out.contains(" infeasible)"), "{out}");
+    assert!(out.contains(" kJ, ") && !out.contains("e5 J"), "{out}");
+    let (code, out, _) = dlrc(&args);
+    assert_eq!(code, 0);
+    assert!(out.contains("all constraints hold"), "{out}");
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -225,3 +225,46 @@ fn ticks_read_as_written() {
         assert!(!plots[0].1.svg.contains(frac), "a fractional tick {frac} on the UAV axis");
     }
 }
+
+/// One style per method in every figure: each method's style is its own
+/// (no two methods, nor the frozen-policy control, share one), and a
+/// method keeps it whatever the other series of the figure: GA's orange
+/// and its marker in a sweep plot and in the comparison bars whether it
+/// is drawn alone or after another method, and in the reproduction's
+/// plots by name.
+#[test]
+fn a_method_has_one_style_in_every_figure() {
+    use dlrc::report::{CONTROL_STYLE, DISTINCT_SERIES, method_style, series_color, series_style};
+    let styles: Vec<usize> = dlrc::catalogue::METHODS.iter().map(|m| method_style(m.name).unwrap()).collect();
+    for (i, a) in styles.iter().enumerate() {
+        assert!(*a < DISTINCT_SERIES && *a != CONTROL_STYLE);
+        assert!(!styles[i + 1..].contains(a), "two methods share style {a}");
+    }
+    const { assert!(CONTROL_STYLE < DISTINCT_SERIES) };
+    let hex = |k: usize| {
+        let c = series_color(k);
+        format!("#{:02X}{:02X}{:02X}", c.0, c.1, c.2)
+    };
+    // The learners' controls: a style each, no method's, and never yellow.
+    let controls = [series_style("mappo (control)", 0), series_style("drl-sc (control)", 1)];
+    assert_eq!(controls, [CONTROL_STYLE, CONTROL_STYLE + 1]);
+    assert!(!styles.contains(&controls[1]) && controls[1] < DISTINCT_SERIES);
+    for k in 0..DISTINCT_SERIES {
+        assert_ne!(hex(k), "#F0E442", "style {k} is yellow");
+    }
+    let ga = hex(method_style("ga").unwrap());
+    let first = hex(0);
+    let sets = ["fleet.uavs=sweep [1, 2]"];
+    let alone = rows(&sets, &["ga"]);
+    let after = rows(&sets, &["greedy-online", "ga"]);
+    for rs in [&alone, &after] {
+        let sweep = dlrc::report::sweep_plots("q", rs);
+        let bars = dlrc::report::comparison("q", rs);
+        for svg in sweep.iter().map(|(_, f)| &f.svg).chain(std::iter::once(&bars.svg)) {
+            assert!(svg.to_uppercase().contains(&ga), "GA's colour {ga} missing");
+        }
+    }
+    // Drawn alone, GA does not take the first series' colour.
+    let sweep = dlrc::report::sweep_plots("q", &alone);
+    assert!(sweep.iter().all(|(_, f)| !f.svg.to_uppercase().contains(&first)), "GA drawn in series 0's {first}");
+}

@@ -297,6 +297,33 @@ fn the_cli_exports_the_quickstart_plans_in_examples() {
         assert_eq!(code, 0, "{err}");
     }
     assert!(dir.join("quickstart/mission.geojson").is_file() && dir.join("quickstart/mission.kml").is_file());
+    // `--out` is a directory for every format, and a file name is refused.
+    let into = dir.join("into").to_string_lossy().to_string();
+    for (to, file) in [("geojson", "mission.geojson"), ("kml", "mission.kml")] {
+        let (code, _, err) = common::run_dlrc(&["export", &sched, "--to", to, "--out", &into]);
+        assert_eq!(code, 0, "{err}");
+        assert!(dir.join("into").join(file).is_file(), "{to}: no {file} in --out");
+        let named = dir.join(format!("named.{to}")).to_string_lossy().to_string();
+        let (code, _, err) = common::run_dlrc(&["export", &sched, "--to", to, "--out", &named]);
+        assert_eq!(code, 2, "{to}: {err}");
+        assert!(err.contains("names a file") && !dir.join(format!("named.{to}")).exists(), "{err}");
+    }
+    // Rates outside a physical range are refused; a wide pad spacing that
+    // puts pads outside the area is a warning.
+    for (opt, v) in [("--descent-rate", "1e-300"), ("--climb-rate", "1e-9"), ("--climb-rate", "30")] {
+        let (code, _, err) = common::run_dlrc(&["export", &sched, "--to", "kml", "--out", &into, opt, v]);
+        assert_eq!(code, 2, "{opt} {v}: {err}");
+        assert!(err.contains("rate lies in [0.1, 20] m/s"), "{err}");
+    }
+    // The quickstart starts and ends in corners of its area: pads side by
+    // side across the diagonal lie outside at any spacing but 0.
+    let (code, _, err) = common::run_dlrc(&["export", &sched, "--to", "kml", "--out", &into, "--pad-spacing", "1000"]);
+    assert_eq!(code, 0, "{err}");
+    assert!(err.contains("warning: 4 of the 4 pads lie outside the scenario's 1000 m x 1000 m area"), "{err}");
+    assert!(err.contains("by 353.6 m") && err.contains("only `--pad-spacing 0`"), "{err}");
+    let (code, _, err) = common::run_dlrc(&["export", &sched, "--to", "kml", "--out", &into, "--pad-spacing", "0"]);
+    assert_eq!(code, 0, "{err}");
+    assert!(!err.contains("outside the scenario's"), "{err}");
     let _ = std::fs::remove_dir_all(&dir);
 }
 

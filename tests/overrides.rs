@@ -97,3 +97,43 @@ fn arithmetic_follows_the_usual_precedence() {
         assert_eq!(out.instances[0].objective.horizon_s, want, "{expr}");
     }
 }
+
+/// A child scenario may replace its parent's form of a section: explicit
+/// `positions` where the parent generated `count` devices (its `height`
+/// dropped with it), and `count` where the parent listed positions; the
+/// child solves, and `--set` does the same.
+#[test]
+fn a_child_replaces_an_inherited_count_with_positions_and_back() {
+    use dlrc::source::MemoryLoader;
+    let src = "import \"std/paper/xie2026\"\n\
+               scenario child extends xie2026.baseline {\n  \
+                 fleet { uavs 2 }\n  \
+                 devices { positions [(500 m, 600 m, 0 m), (1500 m, 1800 m, 10 m)] }\n\
+               }\n\
+               scenario grandchild extends child {\n  \
+                 devices { count 4 near lines within 50 m seed 3 }\n\
+               }\n";
+    let out = dlrc::compile_source("child.dlr", src, &MemoryLoader::default(), &[]);
+    assert!(!out.has_errors(), "{:?}", out.diagnostics);
+    let child = out.instances.iter().find(|i| i.scenario == "child").unwrap();
+    match &child.devices.placement {
+        Placement::Explicit { positions_m } => assert_eq!(positions_m.len(), 2),
+        other => panic!("{other:?}"),
+    }
+    let o = dlrc::methods::solve(child, "greedy-offline").unwrap();
+    assert!(o.report.ok() && o.schedule.summary.devices_collected == 2, "{:?}", o.schedule.summary);
+    let grandchild = out.instances.iter().find(|i| i.scenario == "grandchild").unwrap();
+    assert_eq!(near_lines(grandchild).0, 4);
+    // The same by `--set`, both ways.
+    let ir = compile(&["devices.positions=[(100 m, 200 m, 0 m)]"]).unwrap();
+    assert!(matches!(&ir.devices.placement, Placement::Explicit { positions_m } if positions_m.len() == 1));
+    // Both forms in one block stay an error, located in the user's file.
+    let both = "import \"std/paper/xie2026\"\n\
+                scenario both extends xie2026.baseline {\n  \
+                  devices {\n    count 3\n    positions [(1 m, 1 m, 0 m)]\n  }\n\
+                }\n";
+    let out = dlrc::compile_source("both.dlr", both, &MemoryLoader::default(), &[]);
+    assert!(out.has_errors());
+    let text = dlrc::diag::render(&out.db, &out.diagnostics, false);
+    assert!(text.contains("not both") && !text.contains("std/paper"), "{text}");
+}

@@ -142,7 +142,17 @@ fn sweep_scripts_quote_what_they_carry() {
     let (code, _, err) = run_dlrc(&args);
     assert_eq!(code, 2, "{err}");
     assert!(err.contains("control character"), "{err}");
-    for (opt, v) in [("--time", "2 hours"), ("--time", "1-2-3"), ("--mem", "4GB;rm"), ("--mem", "")] {
+    // A refused command creates nothing.
+    assert!(!bad.exists(), "the refused --out was created");
+    for (opt, v) in [
+        ("--time", "2 hours"),
+        ("--time", "1-2-3"),
+        ("--time", "99:99:99"),
+        ("--time", "1:60"),
+        ("--time", "2-24:00:00"),
+        ("--mem", "4GB;rm"),
+        ("--mem", ""),
+    ] {
         let mut args = vec!["sweep"];
         args.extend(GRID);
         args.extend([opt, v, "--out", "/tmp/unused"]);

@@ -3,7 +3,7 @@
 
 use super::io::{ScheduleFileError, read_schedule, write_atomic};
 use super::{EXIT_CANNOT_RUN, EXIT_INVALID, EXIT_OK};
-use dlrc::export::{self, Format, Georef};
+use dlrc::export::{self, Format, Georef, Pads};
 use dlrc::ir::GeoOrigin;
 use std::path::{Path, PathBuf};
 
@@ -105,6 +105,49 @@ pub fn run(args: ExportArgs) -> i32 {
             return EXIT_CANNOT_RUN;
         }
     };
+    let outside = pads.outside(&sched.instance);
+    if let Some(far) = outside.iter().map(|o| o.2).reduce(f64::max) {
+        let (u, what, d) = outside[0];
+        // The widest spacing that keeps every pad inside (pads move out
+        // along a line as the spacing grows, so inside is an interval).
+        let inside = |m: f64| Pads { spacing_m: m, ..pads }.outside(&sched.instance).is_empty();
+        let (mut lo, mut hi) = (0.0, pads.spacing_m);
+        for _ in 0..50 {
+            let mid = 0.5 * (lo + hi);
+            if inside(mid) { lo = mid } else { hi = mid }
+        }
+        let advice = if lo >= 0.1 {
+            format!("`--pad-spacing {:.1}` or less keeps them inside", (lo * 10.0).floor() / 10.0)
+        } else {
+            "the start or the goal lies on the area's edge, so only `--pad-spacing 0` keeps them inside".to_string()
+        };
+        errln!(
+            "warning: {} of the {} pads lie outside the scenario's {} m x {} m area (UAV {}'s {what} pad by {d:.1} m, the farthest by {far:.1} m) at a pad spacing of {} m: the plans fly there; {advice}",
+            outside.len(),
+            2 * sched.instance.uavs,
+            sched.instance.area_m[0],
+            sched.instance.area_m[1],
+            u + 1,
+            pads.spacing_m
+        );
+    }
+    // `--out` is a directory for every format: the plans, mission.geojson
+    // or mission.kml go into it (the schedule's own directory without it).
+    if let Some(out) = &args.out
+        && let Some(ext) = out.extension().and_then(|e| e.to_str())
+        && ["plan", "geojson", "json", "kml"].contains(&ext.to_ascii_lowercase().as_str())
+    {
+        errln!(
+            "error: `--out {}` names a file; `--out` is the directory export writes into ({} there)",
+            out.display(),
+            match format {
+                Format::Qgc => "uav-N.plan",
+                Format::GeoJson => "mission.geojson",
+                Format::Kml => "mission.kml",
+            }
+        );
+        return EXIT_CANNOT_RUN;
+    }
     let dir = args.schedule.parent().map(Path::to_path_buf).unwrap_or_default();
     let made: Result<Vec<(PathBuf, String)>, export::ExportError> = match format {
         Format::Qgc => {
@@ -113,9 +156,9 @@ pub fn run(args: ExportArgs) -> i32 {
                 .map(|plans| plans.into_iter().map(|(id, t)| (out.join(format!("uav-{}.plan", id + 1)), t)).collect())
         }
         Format::GeoJson => export::geojson(&sched, &g, &pads)
-            .map(|t| vec![(args.out.clone().unwrap_or(dir.join("mission.geojson")), t)]),
+            .map(|t| vec![(args.out.clone().unwrap_or(dir).join("mission.geojson"), t)]),
         Format::Kml => export::kml(&sched, &g, &pads, start)
-            .map(|t| vec![(args.out.clone().unwrap_or(dir.join("mission.kml")), t)]),
+            .map(|t| vec![(args.out.clone().unwrap_or(dir).join("mission.kml"), t)]),
     };
     let files = match made {
         Ok(f) => f,

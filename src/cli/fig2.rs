@@ -204,10 +204,16 @@ pub fn run_fig2(
         ("fig2-reward", Curve::Reward, "episode reward (20-episode mean)"),
     ] {
         let t = format!("DRL-SDR at M = {} over {FIG2_SEEDS} learner seeds", inst.uavs);
-        let series: Vec<_> = [(&curves, "learning"), (&control_curves, "frozen-policy control (actor_lr 0)")]
-            .into_iter()
-            .filter_map(|(c, n)| band_series(c, curve, n))
-            .collect();
+        // Learning in DRL-SDR's (mappo's) style, as in every other figure;
+        // the control in a style no method has.
+        let learning = dlrc::report::method_style("mappo").unwrap_or(0);
+        let series: Vec<_> = [
+            (&curves, "learning", learning),
+            (&control_curves, "frozen-policy control (actor_lr 0)", dlrc::report::CONTROL_STYLE),
+        ]
+        .into_iter()
+        .filter_map(|(c, n, st)| band_series(c, curve, n, st))
+        .collect();
         if let Some(f) = dlrc::report::line_plot(&t, "episode", y, "range over seeds", &series) {
             files.push((format!("{name}.svg"), f.svg.into_bytes()));
             files.push((format!("{name}.png"), f.png));
@@ -232,7 +238,7 @@ pub fn run_fig2(
         inst.uavs,
         if quick { " (the quick grid's network and episodes)" } else { " with its defaults" },
         if reflown { ", its tour re-flown (`refly scored`; every energy on this page is so)" } else { "" },
-        if curves.iter().all(|c| band_series(std::slice::from_ref(c), Curve::Reward, "").is_none()) {
+        if curves.iter().all(|c| band_series(std::slice::from_ref(c), Curve::Reward, "", 0).is_none()) {
             " The default `advantage rank` returns no reward, so there is no reward curve: the paper's Fig. 2 plots the \
              reward of its GAE learner."
         } else {

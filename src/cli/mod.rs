@@ -325,8 +325,9 @@ enum Command {
         /// and metres (default: the scenario's `corridor { origin ... }`).
         #[arg(long, value_name = "LAT,LON[,ALT]", allow_hyphen_values = true)]
         origin: Option<String>,
-        /// Output: a directory for qgc (uav-1.plan, ...), a file otherwise
-        /// (default: beside the schedule, mission.geojson / mission.kml).
+        /// The directory to write into, for every format: uav-1.plan, ...
+        /// (qgc), mission.geojson or mission.kml (default: the schedule's
+        /// own directory); a file name is refused.
         #[arg(long)]
         out: Option<PathBuf>,
         /// The mission's start time (RFC 3339), for the KML timestamps.

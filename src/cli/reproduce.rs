@@ -309,19 +309,23 @@ fn run_target(t: Target, args: &ReproduceArgs, pool: &rayon::ThreadPool) -> Resu
                         if let Err(e) = file.write_all(line.as_bytes()).and_then(|_| file.sync_data()) {
                             write_failed.get_or_insert(e.to_string());
                         }
-                        let verdict = if rec.verified() {
-                            "verified".to_string()
-                        } else {
-                            format!("{} VIOLATIONS", rec.violations)
+                        let verdict = match super::solve::verdict(
+                            rec.verified(),
+                            rec.violations,
+                            rec.connected,
+                            rec.infeasible_link_slots,
+                        ) {
+                            v if v.starts_with("all ") => "verified".to_string(),
+                            v => v,
                         };
                         let time = rec.mission_time_s.map(|m| format!("{m} s")).unwrap_or_else(|| "unfinished".into());
                         outln!(
-                            "{} [{}] [{}] {}: {:.3}e5 J, {time}, {}/{} devices, {verdict} ({secs:.2} s{})",
+                            "{} [{}] [{}] {}: {}, {time}, {}/{} devices, {verdict} ({secs:.2} s{})",
                             t.name(),
                             rec.reading,
                             rec.instance,
                             rec.method,
-                            rec.energy_j / 1e5,
+                            dlrc::report::kj(rec.energy_j),
                             rec.devices_collected,
                             rec.devices_total,
                             if n > 1 { format!(" for {n} runs together") } else { String::new() }

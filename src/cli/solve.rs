@@ -196,7 +196,7 @@ pub fn run(args: SolveArgs) -> i32 {
     let bar =
         if terminal { indicatif::ProgressBar::new(1000 * todo.len() as u64) } else { indicatif::ProgressBar::hidden() };
     bar.set_style(
-        indicatif::ProgressStyle::with_template("{bar:30} {percent:>3}% {elapsed_precise} {msg}")
+        indicatif::ProgressStyle::with_template("{bar:30} {percent:>3}% {elapsed_precise}, about {eta} left {msg}")
             .unwrap_or(indicatif::ProgressStyle::default_bar()),
     );
     bar.set_message(format!("{} run{}", todo.len(), if todo.len() == 1 { "" } else { "s" }));
@@ -266,12 +266,13 @@ pub fn run(args: SolveArgs) -> i32 {
                 // A hidden bar (no terminal) has no length: the total is
                 // the runs' (it printed "300000 %" when read from the bar).
                 let share = bar.position() as f64 / (1000 * todo.len()).max(1) as f64;
+                let elapsed = started.elapsed().as_secs_f64();
                 errln!(
-                    "progress: {}/{} runs done, {:.0} % of the work, {:.0} s",
+                    "progress: {}/{} runs done, {:.0} % of the work, {elapsed:.0} s, {}",
                     finished.get(),
                     todo.len(),
                     100.0 * share,
-                    started.elapsed().as_secs_f64()
+                    eta(elapsed, share)
                 );
             }
         },
@@ -423,6 +424,36 @@ fn write_comparison(jobs: &[Run], mut rows: Vec<Row>, out: &Path, comparison: &C
     code
 }
 
+/// The time left at `share` of the work after `elapsed` seconds, at the
+/// rate so far (a run that reports no fraction until it ends, as the MIP,
+/// makes the estimate coarse: it says so until a tenth is done).
+pub(crate) fn eta(elapsed: f64, share: f64) -> String {
+    if share <= 0.0 || elapsed <= 0.0 {
+        return "no estimate yet".into();
+    }
+    let left = elapsed * (1.0 - share.min(1.0)) / share;
+    let rough = if share < 0.1 { ", rough" } else { "" };
+    match left {
+        l if l < 90.0 => format!("about {l:.0} s left{rough}"),
+        l if l < 5400.0 => format!("about {:.0} min left{rough}", l / 60.0),
+        l => format!("about {:.1} h left{rough}", l / 3600.0),
+    }
+}
+
+/// What a run's verification says on its line: a disconnected method's
+/// schedule that breaks links holds every constraint it has, and says that
+/// its links were not kept.
+pub(crate) fn verdict(ok: bool, violations: usize, connected: bool, infeasible_link_slots: usize) -> String {
+    if !ok {
+        format!("{violations} VIOLATIONS")
+    } else if !connected && infeasible_link_slots > 0 {
+        let s = if infeasible_link_slots == 1 { "" } else { "s" };
+        format!("constraints hold, links not kept ({infeasible_link_slots} link-slot{s} infeasible)")
+    } else {
+        "all constraints hold".to_string()
+    }
+}
+
 fn result_line(label: &str, method: &str, o: &Outcome, secs: f64, run: &Run) -> String {
     let sm = &o.schedule.summary;
     let mut time = sm.mission_time_s.map(|t| format!("{t} s")).unwrap_or_else(|| "unfinished".into());
@@ -430,11 +461,8 @@ fn result_line(label: &str, method: &str, o: &Outcome, secs: f64, run: &Run) -> 
         let met = sm.mission_time_s.is_some_and(|m| m <= t);
         time += if met { " (target met)" } else { " (target missed)" };
     }
-    let verdict = if o.report.ok() {
-        "all constraints hold".to_string()
-    } else {
-        format!("{} VIOLATIONS", o.report.violations.len())
-    };
+    let verdict =
+        verdict(o.report.ok(), o.report.violations.len(), o.schedule.connected, o.report.infeasible_link_slots);
     // A run that could not finish says why, when the pre-checks know.
     let failed = !o.report.ok() || sm.mission_time_s.is_none() || sm.devices_collected < sm.devices_total;
     // The run's own causes (which MDs or UAVs, and why), then the
@@ -446,8 +474,8 @@ fn result_line(label: &str, method: &str, o: &Outcome, secs: f64, run: &Run) -> 
     let cause = if causes.is_empty() { String::new() } else { format!("; cause: {}", causes.join("; ")) };
     let flew = o.method.flew.as_ref().map(|f| format!(", flew {f}")).unwrap_or_default();
     format!(
-        "{label} {method}: {:.3}e5 J, {time}, {}/{} devices, {verdict}{cause}{flew} ({secs:.2} s) -> {}",
-        sm.total_energy_j / 1e5,
+        "{label} {method}: {}, {time}, {}/{} devices, {verdict}{cause}{flew} ({secs:.2} s) -> {}",
+        dlrc::report::kj(sm.total_energy_j),
         sm.devices_collected,
         sm.devices_total,
         run.dir.display()

@@ -29,10 +29,21 @@ pub fn slurm_time(s: &str) -> Result<String, String> {
     let parts: Vec<&str> = rest.split(':').collect();
     let digits = |x: &str| !x.is_empty() && x.len() <= 6 && x.bytes().all(|b| b.is_ascii_digit());
     let ok = days.is_none_or(digits) && parts.iter().all(|p| digits(p)) && parts.len() <= 3;
-    if ok {
+    // The fields after the first in each form are clock fields: minutes
+    // and seconds below 60, and hours below 24 after a day count (the
+    // first field alone may be any count: `90` minutes, `30:00:00`).
+    let value = |x: &str| x.parse::<u64>().unwrap_or(u64::MAX);
+    let clock = ok
+        && match (days.is_some(), parts.len()) {
+            (true, n) => value(parts[0]) < 24 && parts[1..n].iter().all(|p| value(p) < 60),
+            (false, n) => parts[1..n].iter().all(|p| value(p) < 60),
+        };
+    if clock {
         Ok(s.to_string())
     } else {
-        Err(format!("`{s}` is not a Slurm time: write minutes, H:M:S or D-H:M:S, e.g. 02:00:00"))
+        Err(format!(
+            "`{s}` is not a Slurm time: write minutes, H:M:S or D-H:M:S (minutes and seconds below 60, hours below 24 after days), e.g. 02:00:00"
+        ))
     }
 }
 
@@ -71,12 +82,10 @@ pub fn run(args: SweepArgs) -> i32 {
     let a = &args.solve;
     let tasks = args.array_size.unwrap_or(DEFAULT_MAX_TASKS).clamp(1, jobs.len());
     let slurm_dir = a.out.join("slurm");
-    if let Err(e) = std::fs::create_dir_all(slurm_dir.join("logs")) {
-        errln!("error: cannot create {}: {e}", slurm_dir.join("logs").display());
-        return EXIT_CANNOT_RUN;
-    }
+    // Nothing is created before every check has passed: `--out` need not
+    // exist yet (made absolute without touching the disk).
     let paths = (|| -> std::io::Result<(PathBuf, PathBuf, PathBuf)> {
-        Ok((std::env::current_exe()?, absolute(&a.file)?, absolute(&a.out)?))
+        Ok((std::env::current_exe()?, absolute(&a.file)?, std::path::absolute(&a.out)?))
     })();
     let (exe, file, out) = match paths {
         Ok(p) => p,
@@ -182,6 +191,10 @@ pub fn run(args: SweepArgs) -> i32 {
          echo \"submitted array job $array ({tasks} tasks) and merge job ${{merge%%;*}}\"\n",
         logs = sh(&logs.to_string_lossy()),
     );
+    if let Err(e) = std::fs::create_dir_all(slurm_dir.join("logs")) {
+        errln!("error: cannot create {}: {e}", slurm_dir.join("logs").display());
+        return EXIT_CANNOT_RUN;
+    }
     for (name, text) in [("array.sbatch", &array), ("merge.sbatch", &merge), ("submit.sh", &submit)] {
         let path = slurm_dir.join(name);
         if let Err(e) = write_atomic(&path, text.as_bytes()) {
@@ -200,4 +213,19 @@ pub fn run(args: SweepArgs) -> i32 {
         sh(&slurm_dir.join("submit.sh").to_string_lossy())
     );
     EXIT_OK
+}
+
+#[cfg(test)]
+mod tests {
+    use super::slurm_time;
+
+    #[test]
+    fn slurm_times_are_clock_times() {
+        for ok in ["90", "2:30", "02:00:00", "30:00:00", "1-12", "1-12:30", "1-23:59:59"] {
+            assert_eq!(slurm_time(ok).as_deref(), Ok(ok), "{ok}");
+        }
+        for bad in ["99:99:99", "1:60", "0:61:00", "2-24", "2-24:00:00", "1-2-3", "", "1:2:3:4", "2 hours"] {
+            assert!(slurm_time(bad).is_err(), "{bad} accepted");
+        }
+    }
 }

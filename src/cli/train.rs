@@ -209,8 +209,13 @@ pub fn run(args: TrainArgs) -> i32 {
                 ("convergence-reward", Curve::Reward, "episode reward (20-episode mean)"),
                 ("convergence-value-loss", Curve::ValueLoss, "value loss (20-episode mean)"),
             ] {
-                let f =
-                    band(&curves, curve, &format!("{}: {} training over {seeds} seeds", ir.scenario, spec.name), label);
+                let f = band(
+                    &curves,
+                    curve,
+                    &format!("{}: {} training over {seeds} seeds", ir.scenario, spec.name),
+                    label,
+                    dlrc::report::method_style(spec.name).unwrap_or(0),
+                );
                 if let Some(f) = f {
                     for (ext, bytes) in [("svg", f.svg.into_bytes()), ("png", f.png)] {
                         let p = base.join(format!("{name}.{ext}"));
@@ -404,14 +409,26 @@ fn write_checkpoint(dir: &std::path::Path, title: &str, s: &Session, rows: &[Tra
 
 /// The mean over seeds of a curve, with the range over seeds, every 20
 /// episodes (of the episodes every seed has).
-pub(super) fn band(curves: &[Curves], curve: Curve, title: &str, y: &str) -> Option<dlrc::report::Figure> {
-    let s = band_series(curves, curve, "mean over seeds")?;
+pub(super) fn band(
+    curves: &[Curves],
+    curve: Curve,
+    title: &str,
+    y: &str,
+    style: usize,
+) -> Option<dlrc::report::Figure> {
+    let s = band_series(curves, curve, "mean over seeds", style)?;
     dlrc::report::line_plot(title, "episode", y, "range over seeds", &[s])
 }
 
-/// [`band`]'s curve, named `name`, to plot beside others; `None` for a
-/// curve never recorded (the value loss where no critic is trained).
-pub(super) fn band_series(curves: &[Curves], curve: Curve, name: &str) -> Option<dlrc::report::PlotSeries> {
+/// [`band`]'s curve, named `name`, in `style` (`report::method_style`),
+/// to plot beside others; `None` for a curve never recorded (the value
+/// loss where no critic is trained).
+pub(super) fn band_series(
+    curves: &[Curves],
+    curve: Curve,
+    name: &str,
+    style: usize,
+) -> Option<dlrc::report::PlotSeries> {
     fn pick(c: &Curves, curve: Curve) -> &[[f64; 2]] {
         match curve {
             Curve::Reward => &c.reward,
@@ -437,5 +454,5 @@ pub(super) fn band_series(curves: &[Curves], curve: Curve, name: &str) -> Option
     if points.iter().all(|p| !p[1].is_finite()) {
         return None;
     }
-    Some(dlrc::report::PlotSeries { name: name.into(), points, invalid: Vec::new() })
+    Some(dlrc::report::PlotSeries { name: name.into(), style, points, invalid: Vec::new() })
 }

@@ -29,11 +29,33 @@ pub fn verify(path: &Path, scenario: Option<&Path>, set: &[String]) -> i32 {
             let Some(ir) =
                 res.instances.iter().find(|i| i.scenario == sched.scenario && i.instance == sched.instance_name)
             else {
+                // What the schedule was solved for, and what the file has.
+                let wanted = if sched.instance_name.is_empty() {
+                    format!("scenario `{}` (one instance, no sweep)", sched.scenario)
+                } else {
+                    format!("instance `{}` of scenario `{}`", sched.instance_name, sched.scenario)
+                };
+                let mut have: Vec<String> = res
+                    .instances
+                    .iter()
+                    .map(|i| {
+                        if i.instance.is_empty() {
+                            format!("`{}`", i.scenario)
+                        } else {
+                            format!("`{}` [{}]", i.scenario, i.instance)
+                        }
+                    })
+                    .collect();
+                have.dedup();
+                let shown = if have.len() > 6 {
+                    format!("{}, ... ({} in all)", have[..6].join(", "), have.len())
+                } else {
+                    have.join(", ")
+                };
                 errln!(
-                    "error: {} has no instance `{}` of scenario `{}`",
-                    f.display(),
-                    sched.instance_name,
-                    sched.scenario
+                    "error: {} was solved for {wanted}, which {} does not have (it has {shown}); pass the scenario it was solved from",
+                    path.display(),
+                    f.display()
                 );
                 return EXIT_INVALID;
             };

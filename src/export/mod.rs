@@ -165,8 +165,13 @@ impl Pads {
         Pads { spacing_m, climb_m_s: Self::CLIMB_M_S, descent_m_s: Self::DESCENT_M_S }
     }
 
+    /// The vertical speeds a climb or a descent may be given (m/s): from a
+    /// slow 0.1 m/s (a 100 m climb in under 17 minutes) to 20 m/s, beyond
+    /// any multirotor's automatic climb (PX4 allows up to 8 m/s).
+    pub const RATES_M_S: std::ops::RangeInclusive<f64> = 0.1..=20.0;
+
     /// `self` with the values given, each checked: a spacing in [0, 1000] m,
-    /// speeds in (0, 50] m/s.
+    /// speeds in [`Pads::RATES_M_S`].
     pub fn with(
         self,
         spacing_m: Option<f64>,
@@ -179,9 +184,10 @@ impl Pads {
         if !(0.0..=1000.0).contains(&spacing_m) {
             return Err(format!("the pad spacing lies in [0, 1000] m, not {spacing_m}"));
         }
+        let rates = Self::RATES_M_S;
         for (what, v) in [("climb", climb_m_s), ("descent", descent_m_s)] {
-            if !(v > 0.0 && v <= 50.0) {
-                return Err(format!("the {what} rate lies in (0, 50] m/s, not {v}"));
+            if !rates.contains(&v) {
+                return Err(format!("the {what} rate lies in [{}, {}] m/s, not {v}", rates.start(), rates.end()));
             }
         }
         Ok(Pads { spacing_m, climb_m_s, descent_m_s })
@@ -194,6 +200,27 @@ impl Pads {
         let n = if len > 1e-9 { [-dy / len, dx / len] } else { [0.0, 1.0] };
         let k = self.spacing_m * (uav as f64 - (inst.uavs.max(1) as f64 - 1.0) / 2.0);
         [k * n[0], k * n[1]]
+    }
+
+    /// The pads that lie outside the scenario's area (by more than a
+    /// millimetre): per pad the UAV, `take-off` or `landing`, and how far
+    /// outside (m).
+    pub fn outside(&self, inst: &crate::schedule::InstanceData) -> Vec<(usize, &'static str, f64)> {
+        let beyond = |p: [f64; 2]| {
+            let dx = (-p[0]).max(p[0] - inst.area_m[0]).max(0.0);
+            let dy = (-p[1]).max(p[1] - inst.area_m[1]).max(0.0);
+            (dx * dx + dy * dy).sqrt()
+        };
+        let mut out = Vec::new();
+        for u in 0..inst.uavs {
+            for (what, p) in [("take-off", self.takeoff(inst, u)), ("landing", self.landing(inst, u))] {
+                let d = beyond(p);
+                if d > 1e-3 {
+                    out.push((u, what, d));
+                }
+            }
+        }
+        out
     }
 
     pub fn takeoff(&self, inst: &crate::schedule::InstanceData, uav: usize) -> [f64; 2] {

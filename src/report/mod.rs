@@ -12,9 +12,9 @@ mod comparison;
 mod figures;
 pub use comparison::{NotRun, comparison_markdown};
 pub use figures::{
-    DISTINCT_SERIES, Figure, MIN_TEXT_PX, Marker, PT_PER_PX, PlotSeries, TIGHT_MARGIN, WIDTH, comparison, convergence,
-    equal_aspect, integer_tick, line_plot, line_style, marker, mean_ci95, sweep_axis, sweep_plots, tick, timeline,
-    trajectory,
+    CONTROL_STYLE, DISTINCT_SERIES, Figure, MIN_TEXT_PX, Marker, PT_PER_PX, PlotSeries, TIGHT_MARGIN, WIDTH,
+    comparison, convergence, equal_aspect, integer_tick, line_plot, line_style, marker, mean_ci95, method_style,
+    series_color, series_style, sweep_axis, sweep_plots, tick, timeline, trajectory,
 };
 use std::fmt::Write as _;
 
@@ -58,7 +58,8 @@ pub fn collectors(s: &Schedule) -> Vec<Option<usize>> {
     s.collections().into_iter().map(|c| c.map(|(u, _)| u)).collect()
 }
 
-fn kj(x: f64) -> String {
+/// An energy in kJ, to 10 J (the solve line, reports).
+pub fn kj(x: f64) -> String {
     format!("{:.2} kJ", x / 1e3)
 }
 
@@ -186,7 +187,8 @@ pub fn markdown(s: &Schedule, r: &Report, m: &MethodReport) -> String {
         let _ = writeln!(o, "- flew {f}, not its own plan (the notes say why)");
     }
     for b in &m.bounds {
-        let _ = writeln!(o, "- {}: {} {}", b.name, b.value, b.unit);
+        let value = if b.unit == "J" { kj(b.value) } else { format!("{:.6} {}", b.value, b.unit) };
+        let _ = writeln!(o, "- {}: {value}", b.name);
     }
     for n in &m.notes {
         let _ = writeln!(o, "- {n}");

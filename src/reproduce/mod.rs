@@ -8,6 +8,7 @@
 //! ([`pages`]). The CLI owns the results file (JSONL, appended as each run
 //! finishes, so a killed run loses nothing), the threads and the writing.
 
+mod cannot;
 pub mod controls;
 pub mod gaps;
 pub mod pages;

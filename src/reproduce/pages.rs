@@ -131,10 +131,25 @@ fn pct(a: f64, b: f64) -> String {
 /// the seeds' range as error bars; points with a failed verification are
 /// marked.
 pub fn plot(exp: &Experiment, cs: &[Cell], time: bool) -> Figure {
-    let series: Vec<PlotSeries> = methods(cs)
+    let series = plot_series(cs, time);
+    let what = if time { "mission time" } else { "total energy" };
+    let title = match exp.reading.title {
+        "" => format!("{}: {what}", exp.target.name()),
+        t => format!("{}, {t}: {what}", exp.target.name()),
+    };
+    let y = if time { "mission time (s)" } else { "total energy (x1e5 J)" };
+    line_plot(&title, exp.x_label, y, "range over seeds", &series).unwrap_or_default()
+}
+
+/// [`plot`]'s curves: per method, in its style (`report::method_style`),
+/// the mean and the seeds' range at each x.
+pub fn plot_series(cs: &[Cell], time: bool) -> Vec<PlotSeries> {
+    methods(cs)
         .into_iter()
-        .map(|m| PlotSeries {
+        .enumerate()
+        .map(|(k, m)| PlotSeries {
             name: m.to_string(),
+            style: crate::report::series_style(m, k),
             points: cs
                 .iter()
                 .filter(|c| c.method == m)
@@ -146,14 +161,7 @@ pub fn plot(exp: &Experiment, cs: &[Cell], time: bool) -> Figure {
                 .collect(),
             invalid: cs.iter().filter(|c| c.method == m && c.verified < c.runs).map(|c| c.x).collect(),
         })
-        .collect();
-    let what = if time { "mission time" } else { "total energy" };
-    let title = match exp.reading.title {
-        "" => format!("{}: {what}", exp.target.name()),
-        t => format!("{}, {t}: {what}", exp.target.name()),
-    };
-    let y = if time { "mission time (s)" } else { "total energy (x1e5 J)" };
-    line_plot(&title, exp.x_label, y, "range over seeds", &series).unwrap_or_default()
+        .collect()
 }
 
 /// The Markdown page of one experiment: how it was run, the tables, the
@@ -555,32 +563,7 @@ pub fn unavailable_page(target: Target, method: &str, why: &str) -> String {
     format!("## {}\n\nNot reproduced: it needs `{method}` ({why}).\n\n", target.title())
 }
 
-/// The reasons that hold whatever the numbers: what cannot reproduce.
-pub const CANNOT_REPRODUCE: &str = "\
-## What reproduces and what cannot
-
-- **The single-UAV row is below hover power.** The paper's DRL-SDR with one UAV uses
-  0.56e5 J over 352 s: 159 W on average, below the 168.48 W the Zeng model needs just
-  to hover. No schedule of this model can reach it; ours are above the model's floor by
-  construction (the verifier recomputes every slot's energy).
-- **A connected optimum cannot beat the disconnected one.** The energy is propulsion
-  only, and keeping the links is a constraint added to the disconnected problem, so its
-  optimum can never be lower. The paper's \"connected beats disconnected\" can only come
-  from weaker disconnected baselines; here `chain-offline` flies Greedy-offline's plan
-  with the links kept, so their difference is the price of the links alone.
-- **The ISAC power cost is a cliff.** Under the documented readings both UAVs fly at the
-  same altitude, the line of sight is the 0 deg sensing direction, and the sensing beams
-  (92 of the 100 mW) carry the link for free up to a distance, beyond which it is
-  infeasible: the link adds no energy until the chain must bend, then a lot. A smooth
-  rise of energy with the threshold, as in the paper's Fig. 4, needs another reading
-  (the sensitivity page runs three).
-- **DRL-SDR and DRL-S&C** are in every build, but they train on every instance, so
-  `dlrc reproduce` trains them only with `--learners`. The runs it trained stay in the
-  results files, and a page regenerated without `--learners` shows a learner once every
-  one of its runs of that grid is there. A grid without them says so. Fig. 2 trains 5
-  learner seeds once (`--learners`, about 9 minutes on 2 cores) and is regenerated from
-  their checkpoints after that. docs/drl-sdr.md discusses the learners' Table III runs.
-";
+pub use super::cannot::CANNOT_REPRODUCE;
 
 #[cfg(test)]
 mod tests {

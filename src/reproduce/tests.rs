@@ -118,3 +118,26 @@ fn searches_and_milp_of_an_instance_run_as_one_unit() {
     let rest: Vec<&Job> = todo.iter().enumerate().filter(|(i, _)| *i != ga).map(|(_, j)| *j).collect();
     assert_eq!(units(&rest).iter().filter(|u| u.len() == 3).count(), instances.len() - 1);
 }
+
+/// The reproduction's plots draw each method in its own style, whatever
+/// the grid's order of methods.
+#[test]
+fn the_plots_draw_each_method_in_its_style() {
+    let stat = pages::Stat::of(&[1.0e5, 1.1e5]).unwrap();
+    let cell = |m: &str| pages::Cell {
+        x: 1.0,
+        method: m.to_string(),
+        energy: stat,
+        time: Some(stat),
+        runs: 2,
+        verified: 2,
+        target_met: 2,
+        infeasible_link_slots: stat,
+    };
+    for order in [["mappo", "ga", "milp"], ["milp", "mappo", "ga"]] {
+        let cs: Vec<pages::Cell> = order.iter().map(|m| cell(m)).collect();
+        for s in pages::plot_series(&cs, false) {
+            assert_eq!(Some(s.style), crate::report::method_style(&s.name), "{}", s.name);
+        }
+    }
+}

@@ -36,8 +36,9 @@ pub(super) fn merge_override(mut base: Vec<Stmt>, over: Stmt) -> Vec<Stmt> {
             let b = &mut base[i];
             match (&b.block, over.block) {
                 (Some(bb), Some(ob)) if over.arg.is_none() && over.modifiers.is_empty() => {
-                    let mut items = block_stmts(bb);
-                    for s in block_stmts(&ob) {
+                    let given = block_stmts(&ob);
+                    let mut items = drop_replaced_forms(&over.head.name, block_stmts(bb), &given);
+                    for s in given {
                         items = merge_override(items, s);
                     }
                     b.block = Some(Block { items: items.into_iter().map(Item::Stmt).collect(), span: ob.span });
@@ -115,6 +116,29 @@ pub(super) fn block_stmts(b: &Block) -> Vec<Stmt> {
         .collect()
 }
 
+/// One form of a section: its leading field and the fields it owns.
+type Form = (&'static str, &'static [&'static str]);
+
+/// The sections whose fields come in alternative forms: per section, each
+/// form's leading field and the fields that belong to it. A child (or a
+/// `--set`) that gives one form's leading field replaces the parent's
+/// other forms: `devices { positions [...] }` over a parent's `count ...`
+/// and `height ...` drops those two, and `count` over `positions` drops
+/// the positions.
+const FORMS: &[(&str, &[Form])] = &[("devices", &[("count", &["count", "height"]), ("positions", &["positions"])])];
+
+/// `base`'s fields of `head`'s section less those of the forms `over`
+/// replaces (nothing when `over` gives no form's leading field, or several:
+/// that is the block's own error).
+fn drop_replaced_forms(head: &str, base: Vec<Stmt>, over: &[Stmt]) -> Vec<Stmt> {
+    let Some((_, forms)) = FORMS.iter().find(|(h, _)| *h == head) else { return base };
+    let given: Vec<usize> = (0..forms.len()).filter(|&k| over.iter().any(|s| s.head.name == forms[k].0)).collect();
+    let [keep] = given[..] else { return base };
+    base.into_iter()
+        .filter(|b| !forms.iter().enumerate().any(|(k, f)| k != keep && f.1.contains(&b.head.name.as_str())))
+        .collect()
+}
+
 /// Merges `over` into `base`: a statement replaces the one with the same
 /// head, except that a bare block (`fleet { ... }`) merges field by field,
 /// and a bare block over a reference (`model { weight 25 N }` over
@@ -133,7 +157,8 @@ pub(super) fn merge(mut base: Vec<Stmt>, over: Vec<Stmt>) -> Vec<Stmt> {
                 let bare = s.arg.is_none() && s.modifiers.is_empty();
                 match (&b.block, &s.block) {
                     (Some(bb), Some(sb)) if bare => {
-                        let merged = merge(block_stmts(bb), block_stmts(sb));
+                        let over = block_stmts(sb);
+                        let merged = merge(drop_replaced_forms(&s.head.name, block_stmts(bb), &over), over);
                         let span = sb.span;
                         b.block = Some(Block { items: merged.into_iter().map(Item::Stmt).collect(), span });
                     }

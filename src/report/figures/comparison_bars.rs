@@ -1,7 +1,7 @@
 //! The comparison bars of several methods per instance.
 
 use super::style::*;
-use crate::report::{Row, register_font, uav_color};
+use crate::report::{Row, register_font};
 use plotters::coord::Shift;
 use plotters::prelude::*;
 use plotters::style::text_anchor::{HPos, Pos, VPos};
@@ -32,8 +32,14 @@ fn methods_of(rows: &[Row]) -> Vec<&str> {
 /// The legend: each method's colour and marker (the marker sits on its
 /// bars, so the bars read in grey too), the bounds, the violations.
 fn bar_keys(rows: &[Row]) -> Vec<(Key, String)> {
-    let mut keys: Vec<(Key, String)> =
-        methods_of(rows).iter().enumerate().map(|(mi, m)| (Key::BarMarker(mi, uav_color(mi)), m.to_string())).collect();
+    let mut keys: Vec<(Key, String)> = methods_of(rows)
+        .iter()
+        .enumerate()
+        .map(|(mi, m)| {
+            let k = series_style(m, mi);
+            (Key::BarMarker(k, series_color(k)), m.to_string())
+        })
+        .collect();
     if rows.iter().any(|r| r.lower_bound.as_ref().is_some_and(|b| b.value_j.is_finite())) {
         keys.push((Key::Line { color: BLACK, width: 3, dash: None }, "its proven lower bound".into()));
     }
@@ -103,7 +109,8 @@ where
     let k = methods.len().max(1) as f64;
     let bad = BLACK;
     for (mi, m) in methods.iter().enumerate() {
-        let c = uav_color(mi);
+        let style = series_style(m, mi);
+        let c = series_color(style);
         for r in rows.iter().filter(|r| r.method == *m) {
             let Some(i) = instances.iter().position(|x| *x == r.instance) else { continue };
             let x0 = i as f64 + 0.1 + 0.8 * mi as f64 / k;
@@ -115,9 +122,9 @@ where
                 // short bar, in its colour): the bars read without colour.
                 let mid = (x0 + x1) / 2.0;
                 if y > 0.12 * ymax {
-                    draw_marker(&mut chart, (mid, y - 0.045 * ymax), mi, WHITE, 7)?;
+                    draw_marker(&mut chart, (mid, y - 0.045 * ymax), style, WHITE, 7)?;
                 } else {
-                    draw_marker(&mut chart, (mid, y + 0.04 * ymax), mi, c, 7)?;
+                    draw_marker(&mut chart, (mid, y + 0.04 * ymax), style, c, 7)?;
                 }
             } else {
                 // Hatched, outlined and crossed: never mistaken for a valid run.

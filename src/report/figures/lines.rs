@@ -1,7 +1,7 @@
 //! Line plots of a quantity against a numeric value, with bands.
 
 use super::style::*;
-use crate::report::{register_font, uav_color};
+use crate::report::register_font;
 use plotters::coord::Shift;
 use plotters::prelude::*;
 
@@ -11,6 +11,9 @@ use plotters::prelude::*;
 #[derive(Clone, Debug, PartialEq)]
 pub struct PlotSeries {
     pub name: String,
+    /// Its style (colour, marker, dash): a method's [`method_style`], the
+    /// control's [`CONTROL_STYLE`], or [`series_style`].
+    pub style: usize,
     pub points: Vec<[f64; 4]>,
     pub invalid: Vec<f64>,
 }
@@ -34,8 +37,7 @@ const PLOT_H: u32 = 760;
 fn line_keys(series: &[PlotSeries], band: &str) -> Vec<(Key, String)> {
     let mut keys: Vec<(Key, String)> = series
         .iter()
-        .enumerate()
-        .map(|(k, s)| (Key::Series { k, color: uav_color(k), marker: true }, s.name.clone()))
+        .map(|s| (Key::Series { k: s.style, color: series_color(s.style), marker: true }, s.name.clone()))
         .collect();
     if series.iter().any(|s| !s.invalid.is_empty()) {
         keys.push((Key::Cross(BLACK), "fails verification".into()));
@@ -85,8 +87,8 @@ where
     let x_ticks = if integers { distinct.clamp(2, 8) } else { 6 };
     let axes = Axes { x: x_label, y: y_label, ticks: (x_ticks, 6), integer_x: integers, light_grid: false };
     draw_axes(&mut chart, axes)?;
-    for (k, s) in series.iter().enumerate() {
-        let c = uav_color(k);
+    for s in series {
+        let (k, c) = (s.style, series_color(s.style));
         let line: Vec<(f64, f64)> = s.points.iter().map(|p| (p[0], p[1])).filter(|p| p.1.is_finite()).collect();
         draw_line(&mut chart, line.clone(), k, c)?;
         chart.draw_series(

@@ -20,8 +20,8 @@ pub use convergence_plot::convergence;
 pub use lines::{PlotSeries, line_plot};
 pub use stats::mean_ci95;
 pub use style::{
-    DISTINCT_SERIES, Figure, MIN_TEXT_PX, Marker, PT_PER_PX, TIGHT_MARGIN, WIDTH, equal_aspect, integer_tick,
-    line_style, marker, tick,
+    CONTROL_STYLE, DISTINCT_SERIES, Figure, MIN_TEXT_PX, Marker, PT_PER_PX, TIGHT_MARGIN, WIDTH, equal_aspect,
+    integer_tick, line_style, marker, method_style, series_color, series_style, tick,
 };
 pub use sweep::{sweep_axis, sweep_plots};
 pub use timeline_plot::timeline;

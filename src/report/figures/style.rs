@@ -139,8 +139,41 @@ pub(super) const ORANGE: RGBColor = RGBColor(230, 145, 0);
 pub const TIGHT_MARGIN: f64 = 0.05;
 
 /// How many series differ in both marker and dash before either repeats
-/// (colours repeat after 8: the marker and the dash still differ).
-pub const DISTINCT_SERIES: usize = 10;
+/// (colours repeat after 8: the marker and the dash still differ): the
+/// ten methods, the frozen-policy control, and one more.
+pub const DISTINCT_SERIES: usize = 12;
+
+/// Each method's style in every figure (its colour `palette(k)`, marker
+/// and dash): its place in the catalogue (`catalogue::METHODS`), aliases
+/// resolved, so that a method looks the same in Table III, Fig. 2 to 4,
+/// the sensitivity plots and every comparison.
+pub fn method_style(name: &str) -> Option<usize> {
+    crate::catalogue::METHODS.iter().position(|m| m.name == name || m.aliases.contains(&name))
+}
+
+/// The frozen-policy control's style (Fig. 2's control curve, DRL-SDR's
+/// control on the pages; DRL-S&C's is the next): no method's.
+pub const CONTROL_STYLE: usize = 10;
+
+/// The style of the `k`-th series named `name`: its method's; a learner's
+/// frozen-policy control (`"mappo (control)"`) the control's of that
+/// learner; else one after every method's and the controls'.
+pub fn series_style(name: &str, k: usize) -> usize {
+    if let Some(m) = name.strip_suffix(" (control)")
+        && let Some(i) = crate::ir::LEARNERS.iter().position(|l| method_style(l) == method_style(m))
+    {
+        return CONTROL_STYLE + i;
+    }
+    method_style(name).unwrap_or(CONTROL_STYLE + crate::ir::LEARNERS.len() + k)
+}
+
+/// A series' colour: the palette less its yellow, which is barely visible
+/// on white (lines, markers and bars; styles 7 on repeat the colours with
+/// other markers and dashes).
+pub fn series_color(k: usize) -> RGBColor {
+    let (r, g, b) = crate::report::PALETTE[k % 7];
+    RGBColor(r, g, b)
+}
 
 /// Series `k`'s line: solid, then nine dash patterns (dash, gap), each a
 /// different rhythm, so no two of the first [`DISTINCT_SERIES`] look alike
@@ -156,7 +189,9 @@ pub fn line_style(k: usize) -> Option<(u32, u32)> {
         6 => Some((28, 10)),
         7 => Some((5, 8)),
         8 => Some((16, 3)),
-        _ => Some((9, 12)),
+        9 => Some((9, 12)),
+        10 => Some((10, 4)),
+        _ => Some((1, 4)),
     }
 }
 
@@ -173,12 +208,27 @@ pub enum Marker {
     RingHollow,
     SquareHollow,
     Star,
+    TriangleHollow,
+    DiamondHollow,
 }
 
-/// The marker of series `k`: ten shapes, filled and hollow.
+/// The marker of series `k`: twelve shapes, filled and hollow.
 pub fn marker(k: usize) -> Marker {
     use Marker::*;
-    [Circle, Triangle, Square, Diamond, TriangleDown, Cross, Plus, RingHollow, SquareHollow, Star][k % DISTINCT_SERIES]
+    [
+        Circle,
+        Triangle,
+        Square,
+        Diamond,
+        TriangleDown,
+        Cross,
+        Plus,
+        RingHollow,
+        SquareHollow,
+        Star,
+        TriangleHollow,
+        DiamondHollow,
+    ][k % DISTINCT_SERIES]
 }
 
 pub(super) fn draw_line<DB: DrawingBackend>(
@@ -242,6 +292,17 @@ where
         )?,
         Marker::RingHollow => area.draw(&(at() + Circle::new((0, 0), r, c.stroke_width(2))))?,
         Marker::SquareHollow => area.draw(&(at() + Rectangle::new([(-r, -r), (r, r)], c.stroke_width(2))))?,
+        Marker::TriangleHollow => area.draw(
+            &(at()
+                + PathElement::new(vec![(0, -r - 2), (r + 2, r + 1), (-r - 2, r + 1), (0, -r - 2)], c.stroke_width(2))),
+        )?,
+        Marker::DiamondHollow => area.draw(
+            &(at()
+                + PathElement::new(
+                    vec![(0, -r - 2), (r + 2, 0), (0, r + 2), (-r - 2, 0), (0, -r - 2)],
+                    c.stroke_width(2),
+                )),
+        )?,
         Marker::Star => {
             let pts: Vec<(i32, i32)> = (0..10)
                 .map(|i| {

@@ -70,10 +70,19 @@ pub fn sweep_plots(scenario: &str, rows: &[Row]) -> Vec<(String, Figure)> {
         }
     }
     let band = if seeds { "95 % interval over seeds" } else { "one run per point" };
+    // Each series in its method's style; a method's second series (other
+    // extra values) in a style of its own.
+    let mut styles: Vec<usize> = Vec::new();
+    for (k, name) in names.iter().enumerate() {
+        let method = rows.iter().find(|r| label(r) == *name).map_or("", |r| r.method.as_str());
+        let st = series_style(method, k);
+        styles.push(if styles.contains(&st) { series_style("", k) } else { st });
+    }
     let metric = |time: bool| -> Vec<PlotSeries> {
         names
             .iter()
-            .map(|name| {
+            .zip(&styles)
+            .map(|(name, &style)| {
                 let mine: Vec<&Row> = rows.iter().filter(|r| label(r) == *name).collect();
                 let mut xs: Vec<f64> = mine.iter().filter_map(|r| value(r, x_param)).map(|v| v.0).collect();
                 xs.sort_by(f64::total_cmp);
@@ -96,7 +105,7 @@ pub fn sweep_plots(scenario: &str, rows: &[Row]) -> Vec<(String, Figure)> {
                     .copied()
                     .filter(|&x| mine.iter().any(|r| r.violations > 0 && value(r, x_param).map(|v| v.0) == Some(x)))
                     .collect();
-                PlotSeries { name: name.clone(), points, invalid }
+                PlotSeries { name: name.clone(), style, points, invalid }
             })
             .collect()
     };

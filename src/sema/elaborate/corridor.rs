@@ -212,7 +212,9 @@ impl Cx<'_> {
         let placement = match (f.has("count"), f.has("positions")) {
             (true, true) => {
                 let s = f.get("positions")?;
-                let _ = f.get("count");
+                // `height` belongs to `count`: read, so that the one error
+                // is this one (in the block that gives both).
+                let _ = (f.get("count"), f.get("height"));
                 self.err(Diagnostic::duplicate_field(
                     s.head.span,
                     "give either `count` (generated devices) or `positions`, not both",
