@@ -286,6 +286,41 @@ fn docs_results_come_from_the_current_full_grid() {
     }
 }
 
+/// Table III's certified gaps meet the targets of docs/milp.md ("Closing
+/// the gap"): on every instance the best verified complete run (no
+/// frozen-policy control) lies within 1.5 % of the proven bound, and on
+/// the mean over the layout seeds within 1.0 % at every M.
+#[test]
+fn table3s_certified_gaps_meet_their_targets() {
+    let docs = manifest_dir().join("docs/results/table3");
+    let bounds = reproduce::parse_bounds(&std::fs::read_to_string(docs.join("bounds.jsonl")).unwrap());
+    let recs = records(&docs.join("runs.jsonl"));
+    let mut per_m: std::collections::BTreeMap<u64, Vec<f64>> = std::collections::BTreeMap::new();
+    for b in &bounds {
+        let best = recs
+            .iter()
+            .filter(|r| r.run.instance == b.instance && !r.control && r.run.verified())
+            .filter(|r| r.run.devices_collected == r.run.devices_total)
+            .map(|r| r.run.energy_j)
+            .fold(f64::INFINITY, f64::min);
+        let gap = best / b.lower_bound_j - 1.0;
+        assert!(
+            gap <= 0.015,
+            "{}: best verified {best} J, {:.2} % above the bound {} J",
+            b.instance,
+            100.0 * gap,
+            b.lower_bound_j
+        );
+        per_m.entry(b.x as u64).or_default().push(gap);
+    }
+    assert_eq!(per_m.len(), 5, "M = 1..5");
+    for (m, gaps) in per_m {
+        assert_eq!(gaps.len(), 3, "M = {m}: three layout seeds");
+        let mean = gaps.iter().sum::<f64>() / gaps.len() as f64;
+        assert!(mean <= 0.010, "M = {m}: mean gap {:.2} %", 100.0 * mean);
+    }
+}
+
 /// Without `--learners`, a learning method's finished runs are shown, in
 /// the grid's order, once every one of its runs of the grid has finished;
 /// a method with a run missing stays skipped, and nothing is trained.

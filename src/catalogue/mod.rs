@@ -361,6 +361,26 @@ const MILP_INCUMBENTS: OptSpec = sym(
     "the plans milp starts from and flies if none is beaten: Greedy-offline's and the round-robin split's, plus GA's and PSO's at their defaults (searches), or only the first two (greedy)",
 );
 
+/// The order bound's shortest cover, flown as one more candidate by
+/// `milp` (`methods::milp::cover`).
+const MILP_COVER: OptSpec = int(
+    "cover",
+    20_000,
+    0,
+    100_000_000,
+    "SOCP solves of the search for the order bound's shortest cover (the relaxation's own routes), flown as one more candidate with the SOCP's pass points; 0: not searched",
+);
+
+/// Passes of the per-device pass-point tuning of the plan `milp` flies
+/// (`plan::shares`).
+const MILP_REFINE: OptSpec = int(
+    "refine",
+    2,
+    0,
+    16,
+    "passes over the devices tuning each one's pass point (the SOCP's disk at a share of its radius from 0.8 to 0.97) to the slots by scratch flights, kept only where the flight improves; 0: none",
+);
+
 const MILP_METHOD_OPTIONS: &[OptSpec] = &[
     MILP_TIME_LIMIT,
     MILP_NODES,
@@ -372,6 +392,8 @@ const MILP_METHOD_OPTIONS: &[OptSpec] = &[
     MILP_INCUMBENTS,
     PASSES,
     MILP_ORDER_SOLVES,
+    MILP_COVER,
+    MILP_REFINE,
 ];
 
 const MILP_CONNECTED_OPTIONS: &[OptSpec] = &[

@@ -11,6 +11,7 @@ pub mod leash;
 pub mod links;
 pub mod pass;
 pub mod refly;
+pub mod shares;
 pub mod split;
 
 use crate::model::Instance;

@@ -20,6 +20,7 @@
 //! the goal within the budget.
 
 mod bound;
+mod cover;
 mod highs;
 mod orders;
 mod routing;
@@ -151,6 +152,12 @@ pub struct Milp {
     /// Start from GA's and PSO's plans too (`incumbents searches`), not
     /// only from Greedy-offline's and the round-robin split's.
     pub searches: Option<Searches>,
+    /// SOCP solves of the search for the order bound's shortest cover,
+    /// flown as a candidate (`cover`; 0: none; `milp` only).
+    pub cover: u64,
+    /// Passes of the per-device pass-point tuning of the plan flown
+    /// (`refine`; 0: none; `milp` only).
+    pub refine: usize,
 }
 
 /// GA and PSO as the scenario sets them (their options, or the catalogue's
@@ -375,10 +382,20 @@ impl Method for Milp {
                 for c in &searched {
                     add(&c.name, vec![c.clone()]);
                 }
+                // The relaxation's own routes (`cover`), then the pick's
+                // pass points tuned to the slots (`refine`).
+                let (cover, cover_note) = cover::cover_candidates(inst, &radius, self.cover, self.passes);
+                report.notes.push(cover_note);
+                add("the order bound's cover", cover);
                 let (best, note) = pick_free(inst, &radius, &cands);
                 report.notes.push(note);
                 report.flew = whose[best].clone();
-                let c = &cands[best];
+                let mut c = cands[best].clone();
+                let score = free_score(inst, &c.routes, &radius, c.pass.as_deref());
+                if let Some((tuned, note)) = cover::refined(inst, &radius, &c, &score, self.refine) {
+                    report.notes.push(note);
+                    c = tuned;
+                }
                 fly(sim, lower, &c.routes, &radius, c.pass.as_deref());
             }
             Some(leash) => {
@@ -555,6 +572,8 @@ pub fn build_given(o: &Options, ir: &ScenarioIr, given: Option<[Plan; 2]>) -> Bo
         } else {
             None
         },
+        cover: o.int("cover") as u64,
+        refine: o.int("refine"),
     })
 }
 
@@ -568,5 +587,7 @@ pub fn build_connected(o: &Options) -> Box<dyn Method> {
         rounds: o.int("rounds").max(1),
         passes: PassMode::from_sym(o.sym("passes")),
         searches: None,
+        cover: 0,
+        refine: 0,
     })
 }

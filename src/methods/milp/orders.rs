@@ -71,6 +71,10 @@ pub struct OrderBound {
     /// The shortest cover found (m): a node whose SOCP paths pass every
     /// disk (their points as Clarabel returns them, to its tolerance).
     pub incumbent_m: Option<f64>,
+    /// That cover's routes: per UAV its sequence's MDs and, where its
+    /// path passes them on the way, the other MDs, in the order along the
+    /// path (empty without a cover).
+    pub incumbent_routes: Vec<Vec<usize>>,
 }
 
 impl OrderBound {
@@ -156,6 +160,55 @@ fn farthest_outside(
     worst
 }
 
+/// The routes of a cover: each leg's sequence with every other active MD
+/// inserted where the nearest leg's path passes it (by segment, then by
+/// the place along the segment).
+fn cover_routes(
+    legs: &[Rc<Leg>],
+    active: &[usize],
+    centres: &[[f64; 2]],
+    start: [f64; 2],
+    goal: [f64; 2],
+) -> Vec<Vec<usize>> {
+    // Per leg, per segment, the MDs passed there with their place on it.
+    let mut passed: Vec<Vec<Vec<(f64, usize)>>> = legs.iter().map(|l| vec![Vec::new(); l.points.len() + 1]).collect();
+    for &j in active {
+        if legs.iter().any(|l| l.seq.contains(&(j as u16))) {
+            continue;
+        }
+        let mut best = (f64::INFINITY, 0, 0, 0.0);
+        for (u, l) in legs.iter().enumerate() {
+            let mut at = start;
+            for (k, &p) in l.points.iter().chain(std::iter::once(&goal)).enumerate() {
+                let d = to_segment(centres[j], at, p);
+                if d < best.0 {
+                    let (dx, dy) = (p[0] - at[0], p[1] - at[1]);
+                    let l2 = dx * dx + dy * dy;
+                    let along =
+                        if l2 > 0.0 { ((centres[j][0] - at[0]) * dx + (centres[j][1] - at[1]) * dy) / l2 } else { 0.0 };
+                    best = (d, u, k, along);
+                }
+                at = p;
+            }
+        }
+        passed[best.1][best.2].push((best.3, j));
+    }
+    legs.iter()
+        .zip(passed)
+        .map(|(l, mut segs)| {
+            let mut route = Vec::new();
+            for (k, seg) in segs.iter_mut().enumerate() {
+                seg.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+                route.extend(seg.iter().map(|&(_, j)| j));
+                if let Some(&m) = l.seq.get(k) {
+                    route.push(usize::from(m));
+                }
+            }
+            route
+        })
+        .collect()
+}
+
 /// The order bound over the MDs with a finite radius (an MD heard
 /// everywhere constrains no path), ending after `solve_limit` SOCPs.
 pub fn order_bound(inst: &Instance, radius: &[f64], solve_limit: u64) -> OrderBound {
@@ -221,6 +274,7 @@ pub fn order_bound_on(t: &Tour, solve_limit: u64) -> OrderBound {
         deepest: 0,
         troubled: 0,
         incumbent_m: None,
+        incumbent_routes: Vec::new(),
     };
     // Sequences hold MD indices as u16: beyond that, the straight line
     // (unexpanded, so the MIP runs too).
@@ -294,7 +348,10 @@ pub fn order_bound_on(t: &Tour, solve_limit: u64) -> OrderBound {
                 let lower: f64 = legs.iter().map(|l| t.steps(l.lower)).sum();
                 if farthest_outside(&legs, &active, centres, radius, start, goal).is_none() {
                     let length: f64 = legs.iter().map(|l| t.steps(path_length(start, goal, &l.points))).sum();
-                    out.incumbent_m = Some(out.incumbent_m.map_or(length, |i| i.min(length)));
+                    if out.incumbent_m.is_none_or(|i| length < i) {
+                        out.incumbent_m = Some(length);
+                        out.incumbent_routes = cover_routes(&legs, &active, centres, start, goal);
+                    }
                 }
                 out.deepest = out.deepest.max(legs.iter().map(|l| l.seq.len()).sum());
                 heap.push(Node { lower: lower.max(node.lower), id: next_id, legs });
