@@ -83,7 +83,7 @@ def test_a_python_policys_schedule_is_what_dlrc_verify_and_export_take(quickstar
     v = subprocess.run([exe, "verify", str(path), "--scenario", str(REPO / "scenarios/quickstart.dlr")], capture_output=True, text=True)
     assert v.returncode == 0, v.stdout + v.stderr
     assert "satisfies every constraint" in v.stdout
-    out = tmp_path / "plan.geojson"
+    out = tmp_path / "plan"
     e = subprocess.run([exe, "export", str(path), "--to", "geojson", "--out", str(out)], capture_output=True, text=True)
     assert e.returncode == 0, e.stdout + e.stderr
-    assert json.loads(out.read_text())["type"] == "FeatureCollection"
+    assert json.loads((out / "mission.geojson").read_text())["type"] == "FeatureCollection"
