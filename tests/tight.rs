@@ -194,9 +194,9 @@ fn every_offline_planner_completes_every_tight_case() {
     assert!(failures.is_empty(), "{} failures:\n{}", failures.len(), failures.join("\n"));
 }
 
-/// milp on every case too (about 6 minutes on 2 cores: 6 to 35 s a case
-/// on the Table III and Fig. 3 variants): `cargo test --release --test
-/// tight -- --ignored --nocapture`.
+/// milp on every case too (355 s on 2 cores beside a regeneration,
+/// 2026-12-25: 2 to 3 s a quickstart case, up to 43 s at Fig. 3's 50 MDs):
+/// `cargo test --release --test tight -- --ignored --nocapture`.
 #[test]
 #[ignore]
 fn milp_completes_every_tight_case() {
